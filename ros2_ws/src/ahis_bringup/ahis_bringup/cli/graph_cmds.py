@@ -1,0 +1,189 @@
+"""``ahis up`` / ``down`` / ``status``: the local stand-in for ``ros2 launch`` and ``ros2 node list``."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+from pathlib import Path
+
+from ahis_bringup.procs import kill_group, project_root, start_process
+
+STATE_FILE = "graph.json"
+
+
+def run_dir() -> Path:
+    return Path(os.environ.get("AHIS_RUN_DIR", project_root() / ".run"))
+
+
+def register(sub) -> None:
+    p = sub.add_parser("up", help="start the rig graph (default: the emulated rig)")
+    p.add_argument("--graph", default="emulated", help="graph configuration (default: emulated)")
+    p.add_argument("--clock", choices=("realtime", "lockstep"), default=None,
+                   help="plant clock mode (default: the plant's config file)")
+    p.add_argument("-p", "--param", action="append", default=[], metavar="NODE.NAME=VALUE",
+                   help="override a node parameter, e.g. plant.seed=3 (repeatable)")
+    p.add_argument("--timeout", type=float, default=60.0, help="seconds to wait for every node [60]")
+    p.set_defaults(func=cmd_up)
+    d = sub.add_parser("down", help="stop the graph started by 'up'")
+    d.add_argument("--grace", type=float, default=5.0, help="seconds between SIGINT and SIGKILL [5]")
+    d.set_defaults(func=cmd_down)
+    s = sub.add_parser("status", help="list running nodes, topics and services")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    s.add_argument("--settle", type=float, default=1.5, help="seconds of discovery before listing [1.5]")
+    s.set_defaults(func=cmd_status)
+
+
+def _read_state() -> dict | None:
+    path = run_dir() / STATE_FILE
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    # a zombie counts as gone
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().split()[2] != "Z"
+    except OSError:
+        return False
+
+
+def parse_overrides(items: list[str]) -> dict[str, dict[str, str]]:
+    from ahis_bringup.cli.main import UsageError
+    out: dict[str, dict[str, str]] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        node, dot, name = key.partition(".")
+        if not sep or not dot or not node or not name:
+            raise UsageError(f"bad --param {item!r}: expected NODE.NAME=VALUE")
+        out.setdefault(node, {})[name] = value
+    return out
+
+
+def cmd_up(args) -> int:
+    import rclpy
+
+    from ahis_bringup.graph import available, graph
+    from ahis_bringup.graphcheck import wait_for_nodes
+    from ahis_bringup.cli.main import UsageError
+
+    state = _read_state()
+    if state and any(_alive(p["pid"]) for p in state["processes"]):
+        print(f"a graph is already up (domain {state['domain_id']}); 'bin/ahis down' first")
+        return 1
+    try:
+        specs = graph(args.graph)
+    except KeyError as exc:
+        raise UsageError(str(exc)) from None
+    overrides = parse_overrides(args.param)
+    unknown = set(overrides) - {s.name for s in specs}
+    if unknown:
+        raise UsageError(f"--param names unknown node(s): {', '.join(sorted(unknown))}")
+    ready = available(specs)
+    missing = [s.name for s in specs if s not in ready]
+    if missing:
+        print(f"warning: not installed yet, not started: {', '.join(missing)}")
+    log_dir = run_dir() / "logs" / time.strftime("%Y%m%d-%H%M%S")
+    procs = []
+    for spec in ready:
+        node_over = dict(overrides.get(spec.name, {}))
+        if args.clock and spec.name == "plant":
+            node_over.setdefault("clock_mode", args.clock)
+        procs.append(start_process(spec.name, spec.argv(node_over), log_dir))
+    state = {"graph": args.graph, "domain_id": int(os.environ.get("ROS_DOMAIN_ID", "0")),
+             "log_dir": str(log_dir), "started": time.time(),
+             "processes": [{"name": p.name, "pid": p.pid, "log": str(p.log_path)} for p in procs]}
+    run_dir().mkdir(parents=True, exist_ok=True)
+    (run_dir() / STATE_FILE).write_text(json.dumps(state, indent=2))
+
+    rclpy.init(args=[])
+    node = rclpy.create_node("ahis_cli_up")
+    try:
+        missing_nodes = wait_for_nodes(node, [s.name for s in ready], timeout_s=args.timeout)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    dead = [p for p in procs if not p.alive()]
+    for p in procs:
+        mark = "up" if p.alive() and p.name not in missing_nodes else "FAILED"
+        print(f"  {p.name:<16} pid {p.pid:<8} {mark:<7} log {p.log_path}")
+    if dead or missing_nodes:
+        for p in dead:
+            tail = "\n    ".join(p.output().strip().splitlines()[-8:])
+            print(f"{p.name} exited with {p.popen.returncode}:\n    {tail}")
+        print("graph did not come up completely; stopping it")
+        cmd_down(type("A", (), {"grace": 3.0})())
+        return 1
+    print(f"graph '{args.graph}' up on ROS domain {state['domain_id']} "
+          f"(discovery {os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'default')}); 'bin/ahis down' stops it")
+    return 0
+
+
+def cmd_down(args) -> int:
+    state = _read_state()
+    if not state:
+        print("no graph is up")
+        return 0
+    procs = [p for p in state["processes"] if _alive(p["pid"])]
+    for p in procs:
+        try:
+            os.kill(p["pid"], signal.SIGINT)
+        except ProcessLookupError:
+            pass
+    deadline = time.monotonic() + args.grace
+    while time.monotonic() < deadline and any(_alive(p["pid"]) for p in procs):
+        time.sleep(0.05)
+    killed = []
+    for p in procs:
+        if _alive(p["pid"]):
+            kill_group(p["pid"])
+            killed.append(p["name"])
+    (run_dir() / STATE_FILE).unlink(missing_ok=True)
+    print(f"stopped {len(procs)} node(s)" + (f" (SIGKILL: {', '.join(killed)})" if killed else ""))
+    return 0
+
+
+def cmd_status(args) -> int:
+    import rclpy
+
+    from ahis_bringup.graphcheck import snapshot
+
+    rclpy.init(args=[])
+    node = rclpy.create_node("ahis_cli_status")
+    try:
+        snap = snapshot(node, settle_s=args.settle)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    state = _read_state()
+    procs = []
+    if state:
+        procs = [{"name": p["name"], "pid": p["pid"], "alive": _alive(p["pid"]), "log": p["log"]}
+                 for p in state["processes"]]
+    if args.json:
+        print(json.dumps({"domain_id": int(os.environ.get("ROS_DOMAIN_ID", "0")), "processes": procs, **snap}, indent=2))
+        return 0
+    print(f"ROS domain {os.environ.get('ROS_DOMAIN_ID')}, discovery {os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')}")
+    if procs:
+        print("processes started by 'ahis up':")
+        for p in procs:
+            print(f"  {p['name']:<16} pid {p['pid']:<8} {'running' if p['alive'] else 'EXITED'}")
+    print(f"nodes ({len(snap['nodes'])}):")
+    for n in snap["nodes"]:
+        print(f"  /{n}")
+    print(f"topics ({len(snap['topics'])}):")
+    for name, types in snap["topics"]:
+        print(f"  {name:<32} {types}")
+    print(f"services ({len(snap['services'])}):")
+    for name in snap["services"]:
+        print(f"  {name}")
+    return 0

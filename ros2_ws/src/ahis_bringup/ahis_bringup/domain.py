@@ -1,0 +1,41 @@
+"""Pick a ROS domain id no other run on this machine holds (tests, parallel CI).
+
+A lock file per id under the temp directory, held with ``flock`` for as long
+as the returned handle lives; ids 1-100 (Fast DDS port arithmetic allows
+0-232; 0 and the project's default 42 are left to interactive use).
+"""
+from __future__ import annotations
+
+import fcntl
+import os
+import random
+import tempfile
+from pathlib import Path
+
+
+class DomainLease:
+    def __init__(self, domain_id: int, handle):
+        self.domain_id = domain_id
+        self._handle = handle
+
+    def release(self) -> None:
+        if self._handle is not None:
+            fcntl.flock(self._handle, fcntl.LOCK_UN)
+            self._handle.close()
+            self._handle = None
+
+
+def lease_domain(low: int = 1, high: int = 100, exclude: tuple[int, ...] = (42,)) -> DomainLease:
+    ids = [i for i in range(low, high + 1) if i not in exclude]
+    random.Random(os.getpid()).shuffle(ids)
+    lock_dir = Path(tempfile.gettempdir()) / "ahis-domains"
+    lock_dir.mkdir(exist_ok=True)
+    for domain_id in ids:
+        handle = open(lock_dir / f"{domain_id}.lock", "w")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        return DomainLease(domain_id, handle)
+    raise RuntimeError(f"every ROS domain id {low}-{high} is held by another run")

@@ -1,0 +1,59 @@
+"""Wait on the ROS graph itself (not on sleeps): nodes, publishers, services."""
+from __future__ import annotations
+
+import time
+from typing import Iterable
+
+import rclpy
+from rclpy.node import Node
+
+
+def node_names(node: Node) -> set[str]:
+    return {name.lstrip("/") for name, _ns in node.get_node_names_and_namespaces()}
+
+
+def wait_for_nodes(node: Node, names: Iterable[str], timeout_s: float = 30.0) -> set[str]:
+    """Spin until every name is in the graph; return the missing ones (empty = all there)."""
+    wanted = set(names)
+    deadline = time.monotonic() + timeout_s
+    while True:
+        missing = wanted - node_names(node)
+        if not missing or time.monotonic() > deadline:
+            return missing
+        rclpy.spin_once(node, timeout_sec=0.05)
+
+
+def wait_for_publishers(node: Node, topic: str, count: int = 1, timeout_s: float = 30.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while node.count_publishers(topic) < count:
+        if time.monotonic() > deadline:
+            return False
+        rclpy.spin_once(node, timeout_sec=0.05)
+    return True
+
+
+def wait_for_subscribers(node: Node, topic: str, count: int = 1, timeout_s: float = 30.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while node.count_subscribers(topic) < count:
+        if time.monotonic() > deadline:
+            return False
+        rclpy.spin_once(node, timeout_sec=0.05)
+    return True
+
+
+def snapshot(node: Node, settle_s: float = 1.0) -> dict[str, list]:
+    """Nodes, topics (with types) and services seen after ``settle_s`` of discovery."""
+    deadline = time.monotonic() + settle_s
+    while time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    me = node.get_name()
+    return {
+        "nodes": sorted(n for n in node_names(node) if n != me),
+        "topics": sorted((name, ",".join(types)) for name, types in node.get_topic_names_and_types()),
+        "services": sorted(name for name, _types in node.get_service_names_and_types()
+                           if not name.startswith(f"/{me}/") and "/_" not in name
+                           and not name.rsplit("/", 1)[-1].endswith(("_parameters", "_parameter_types", "parameter_events"))
+                           and not name.endswith(("/describe_parameters", "/get_parameters", "/set_parameters",
+                                                  "/list_parameters", "/get_parameter_types",
+                                                  "/set_parameters_atomically", "/get_type_description"))),
+    }

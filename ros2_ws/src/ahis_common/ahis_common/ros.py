@@ -1,0 +1,125 @@
+"""Thin rclpy helpers shared by every node (the only rclpy-importing module here)."""
+from __future__ import annotations
+
+import sys
+import time
+from typing import Callable, Optional
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ahis_common.paramfile import ParameterFileError
+from ahis_common.topics import QosSpec, Topic, service, topic
+
+
+def qos_profile(spec: QosSpec) -> QoSProfile:
+    """rclpy QoSProfile for a :class:`QosSpec`."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST if spec.history == "keep_last" else HistoryPolicy.KEEP_ALL,
+        depth=spec.depth,
+        reliability=(ReliabilityPolicy.RELIABLE if spec.reliability == "reliable"
+                     else ReliabilityPolicy.BEST_EFFORT),
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
+                    else DurabilityPolicy.VOLATILE),
+    )
+
+
+def publisher(node: Node, key: str):
+    """Publisher for the topic ``key`` of ahis_common.topics (name, type, QoS from there)."""
+    t: Topic = topic(key)
+    return node.create_publisher(t.msg_class, t.name, qos_profile(t.qos))
+
+
+def subscription(node: Node, key: str, callback: Callable, raw: bool = False, **kwargs):
+    """Subscription to the topic ``key`` with its defined type and QoS."""
+    t = topic(key)
+    return node.create_subscription(t.msg_class, t.name, callback, qos_profile(t.qos), raw=raw, **kwargs)
+
+
+def service_server(node: Node, key: str, callback: Callable, **kwargs):
+    name, srv_type = service(key)
+    return node.create_service(srv_type, name, callback, **kwargs)
+
+
+def service_client(node: Node, key: str, **kwargs):
+    name, srv_type = service(key)
+    return node.create_client(srv_type, name, **kwargs)
+
+
+def stamp_from_ns(ns: int):
+    """builtin_interfaces/Time from integer nanoseconds."""
+    from builtin_interfaces.msg import Time
+    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def stamp_to_ns(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def call_service(node: Node, key: str, request, timeout_s: float = 10.0):
+    """Call a service synchronously from outside a spinning executor (CLI, tests).
+
+    Raises TimeoutError with the service name when it is not there or does not answer.
+    """
+    client = service_client(node, key)
+    try:
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            raise TimeoutError(f"service {client.srv_name} is not available (is the graph up? 'bin/ahis status')")
+        future = client.call_async(request)
+        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout_s)
+        if not future.done():
+            raise TimeoutError(f"service {client.srv_name} did not answer within {timeout_s} s")
+        return future.result()
+    finally:
+        node.destroy_client(client)
+
+
+def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None,
+             executor_factory: Callable[[], object] = SingleThreadedExecutor) -> int:
+    """The whole ``main()`` of a node: init, build, spin, clean shutdown.
+
+    SIGINT and SIGTERM end the spin (rclpy's handlers); the node's optional
+    ``close()`` runs before it is destroyed, so files are finalised and
+    outputs zeroed. A :class:`ParameterFileError` or ``ValueError`` raised while
+    building the node is printed as one line and gives exit status 2.
+    """
+    rclpy.init(args=args if args is not None else sys.argv)
+    node = None
+    status = 0
+    try:
+        node = factory()
+        executor = executor_factory()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ParameterFileError, ValueError) as exc:
+        print(f"[{getattr(node, 'get_name', lambda: 'node')()}] configuration error: {exc}", file=sys.stderr, flush=True)
+        status = 2
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if callable(close):
+                try:
+                    close()
+                except Exception as exc:  # noqa: BLE001 - report, still shut down
+                    print(f"error while closing {node.get_name()}: {exc}", file=sys.stderr, flush=True)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+def wait_for(predicate: Callable[[], bool], timeout_s: float, node: Optional[Node] = None,
+             poll_s: float = 0.02) -> bool:
+    """Spin ``node`` (if given) until ``predicate()`` holds or the time is up."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        if node is not None:
+            rclpy.spin_once(node, timeout_sec=poll_s)
+        else:
+            time.sleep(poll_s)
+    return predicate()

@@ -1,0 +1,158 @@
+"""Every topic of the rig graph: name, message type and QoS, defined once.
+
+Nodes, the recorder, the CLI and the tests take names, types and QoS from here
+and nowhere else. The QoS is described by the plain :class:`QosSpec` (no rclpy
+import) so the recorder can write it into bags as rosbag2's
+``offered_qos_profiles`` and pure code can reason about it;
+:func:`ahis_common.ros.qos_profile` turns it into an rclpy ``QoSProfile``.
+
+Streams at the 1 kHz tick are RELIABLE with a deep queue: the recorder must
+record every sample (zero drops), and a lost command is a missed deadline.
+"""
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from typing import Any
+
+TICK_RATE_HZ = 1000.0
+"""The rig's sample and control rate (RIG.md §1: 1 ms timer interrupt)."""
+TICK_PERIOD_S = 1.0 / TICK_RATE_HZ
+
+
+@dataclass(frozen=True)
+class QosSpec:
+    """A QoS profile in rosbag2's vocabulary (values as in rmw's enums)."""
+
+    history: str = "keep_last"          # keep_last | keep_all
+    depth: int = 10
+    reliability: str = "reliable"       # reliable | best_effort
+    durability: str = "volatile"        # volatile | transient_local
+
+    def as_rosbag2(self) -> dict[str, Any]:
+        """The dict rosbag2 writes per profile into ``offered_qos_profiles``."""
+        enum = {
+            "history": {"keep_last": 1, "keep_all": 2},
+            "reliability": {"reliable": 1, "best_effort": 2},
+            "durability": {"transient_local": 1, "volatile": 2},
+        }
+        never = {"sec": 2147483647, "nsec": 4294967295}
+        return {
+            "history": enum["history"][self.history],
+            "depth": self.depth,
+            "reliability": enum["reliability"][self.reliability],
+            "durability": enum["durability"][self.durability],
+            "deadline": dict(never),
+            "lifespan": dict(never),
+            "liveliness": 1,
+            "liveliness_lease_duration": dict(never),
+            "avoid_ros_namespace_conventions": False,
+        }
+
+
+STREAM_QOS = QosSpec(depth=200)
+"""1 kHz rig streams: reliable, 200 samples (0.2 s) of queue."""
+STATUS_QOS = QosSpec(depth=20)
+"""Status and progress topics (a few Hz to 100 Hz)."""
+LATCHED_QOS = QosSpec(depth=1, durability="transient_local")
+"""Last value kept for late joiners (safety status, step markers' consumers)."""
+MARKER_QOS = QosSpec(depth=100, durability="transient_local")
+"""Step markers: few, and every one matters to the analysis."""
+CLOCK_QOS = QosSpec(depth=1, reliability="best_effort")
+"""/clock as rclpy's time source subscribes to it."""
+
+
+@dataclass(frozen=True)
+class Topic:
+    """One topic of the graph."""
+
+    key: str            # short name used in code and on the CLI
+    name: str           # ROS name
+    type_name: str      # ROS type, e.g. "ahis_msgs/msg/AdcFrame"
+    qos: QosSpec
+    recorded: bool = True   # recorded in every experiment bag
+    description: str = ""
+
+    @property
+    def msg_class(self) -> type:
+        """The generated Python message class (imported on first use)."""
+        pkg, _, cls = self.type_name.split("/")
+        return getattr(importlib.import_module(f"{pkg}.msg"), cls)
+
+
+_TOPICS = [
+    Topic("adc", "/rig/adc", "ahis_msgs/msg/AdcFrame", STREAM_QOS,
+          description="raw ADC frame (volts) from the plant or the rig bridge, every tick"),
+    Topic("motor_command", "/rig/motor_speed_command", "ahis_msgs/msg/MotorSpeedCommand", STREAM_QOS,
+          description="servomotor speed command from the compensator"),
+    Topic("disturbance_command", "/rig/disturbance_command", "ahis_msgs/msg/DisturbanceCommand", STREAM_QOS,
+          description="roll-moment command from the roll actuator node"),
+    Topic("truth", "/rig/truth", "ahis_msgs/msg/PlantTruth", STREAM_QOS,
+          description="emulator ground truth (emulated plant only)"),
+    Topic("lvdt", "/sensors/lvdt", "ahis_msgs/msg/LvdtReading", STREAM_QOS,
+          description="calibrated displacements, roll angle and bounce"),
+    Topic("pressure", "/sensors/pressure", "ahis_msgs/msg/PressureReading", STREAM_QOS,
+          description="calibrated circuit pressures and the differential pressure"),
+    Topic("controller_status", "/compensator/status", "ahis_msgs/msg/ControllerStatus", STATUS_QOS,
+          description="compensator mode, armed state, estimate, timing"),
+    Topic("sweep_progress", "/experiment/progress", "ahis_msgs/msg/SweepProgress", STATUS_QOS,
+          description="experiment progress"),
+    Topic("step_marker", "/experiment/step_marker", "ahis_msgs/msg/StepMarker", MARKER_QOS,
+          description="one per recorded step: the window and its excitation"),
+    Topic("safety_status", "/safety/status", "ahis_msgs/msg/SafetyStatus", LATCHED_QOS,
+          description="monitored quantities, limits, trip state"),
+    Topic("diagnostics", "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", STATUS_QOS,
+          description="ROS-convention diagnostics from the safety monitor"),
+    Topic("clock", "/clock", "rosgraph_msgs/msg/Clock", CLOCK_QOS, recorded=False,
+          description="emulated time in lockstep mode"),
+]
+
+TOPICS: dict[str, Topic] = {t.key: t for t in _TOPICS}
+"""Every topic by key."""
+
+
+def topic(key: str) -> Topic:
+    """The topic with this key; a clear error naming the known keys otherwise."""
+    try:
+        return TOPICS[key]
+    except KeyError:
+        raise KeyError(f"unknown topic key {key!r}; known: {', '.join(TOPICS)}") from None
+
+
+def by_name(name: str) -> Topic:
+    """The topic with this ROS name (e.g. ``/sensors/lvdt``)."""
+    for t in _TOPICS:
+        if t.name == name:
+            return t
+    raise KeyError(f"unknown topic {name!r}; known: {', '.join(t.name for t in _TOPICS)}")
+
+
+def recorded_topics() -> list[Topic]:
+    """The topics every experiment bag records."""
+    return [t for t in _TOPICS if t.recorded]
+
+
+# Services: name -> type, also defined once.
+SERVICES: dict[str, tuple[str, str]] = {
+    "sweep_start": ("/experiment/start", "ahis_msgs/srv/StartSweep"),
+    "sweep_stop": ("/experiment/stop", "ahis_msgs/srv/StopSweep"),
+    "sweep_status": ("/experiment/status", "ahis_msgs/srv/GetSweepStatus"),
+    "drop_test": ("/experiment/drop_test", "ahis_msgs/srv/RunDropTest"),
+    "set_mode": ("/compensator/set_mode", "ahis_msgs/srv/SetControllerMode"),
+    "arm": ("/compensator/arm", "std_srvs/srv/SetBool"),
+    "set_disturbance": ("/roll_actuator/set_profile", "ahis_msgs/srv/SetProfile"),
+    "set_excitation": ("/compensator/set_excitation", "ahis_msgs/srv/SetProfile"),
+    "safety_reset": ("/safety/reset", "std_srvs/srv/Trigger"),
+    "record_start": ("/recorder/start", "ahis_msgs/srv/StartRecording"),
+    "record_stop": ("/recorder/stop", "ahis_msgs/srv/StopRecording"),
+}
+
+
+def service(key: str) -> tuple[str, type]:
+    """(ROS name, generated service class) of a service by key."""
+    try:
+        name, type_name = SERVICES[key]
+    except KeyError:
+        raise KeyError(f"unknown service key {key!r}; known: {', '.join(SERVICES)}") from None
+    pkg, _, cls = type_name.split("/")
+    return name, getattr(importlib.import_module(f"{pkg}.srv"), cls)

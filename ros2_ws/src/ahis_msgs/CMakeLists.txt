@@ -1,0 +1,21 @@
+cmake_minimum_required(VERSION 3.16)
+project(ahis_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+
+file(GLOB _msgs RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} msg/*.msg)
+file(GLOB _srvs RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} srv/*.srv)
+list(SORT _msgs)
+list(SORT _srvs)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  ${_msgs}
+  ${_srvs}
+  DEPENDENCIES std_msgs builtin_interfaces
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

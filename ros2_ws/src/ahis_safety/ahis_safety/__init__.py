@@ -1,0 +1,1 @@
+"""Rig safety: limit monitoring, trips, watchdogs and diagnostics."""

@@ -1,0 +1,1 @@
+"""Experiments and identification: the sine-sweep manager, rosbag2-compatible MCAP recorder, and offline Fourier identification from bags."""

@@ -1,0 +1,30 @@
+import os
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "ahis_sysid"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        (os.path.join("share", package_name, "config"), glob("config/*")),
+        (os.path.join("share", package_name, "launch"), glob("launch/*.launch.py")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="AHIS rig software team",
+    maintainer_email="rig-software@ahis.example.org",
+    description="Experiments and identification: the sine-sweep manager, rosbag2-compatible MCAP recorder, and offline Fourier identification from bags.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "sweep_manager = ahis_sysid.nodes.sweep_manager:main",
+            "recorder = ahis_sysid.nodes.recorder:main",
+        ],
+    },
+)

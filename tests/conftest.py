@@ -1,0 +1,62 @@
+"""Shared fixtures. ROS fixtures start rclpy only when a test asks for them."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from harness import Launcher, isolated_env  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED = REPO.parent / "shared"
+HELPERS = Path(__file__).parent / "helpers"
+
+
+@pytest.fixture(scope="session")
+def shared_dir() -> Path:
+    if not SHARED.is_dir():
+        pytest.skip(f"shared reference folder not found at {SHARED}")
+    return SHARED
+
+
+@pytest.fixture(scope="session")
+def ros_env():
+    """Environment of an isolated ROS domain (leased for the whole session)."""
+    env, lease = isolated_env()
+    yield env
+    lease.release()
+
+
+@pytest.fixture(scope="session")
+def ros_node(ros_env):
+    """An rclpy node in the test process, on the isolated domain, for probing the graph."""
+    import rclpy
+    rclpy.init(args=[])
+    node = rclpy.create_node("pytest_probe")
+    yield node
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+@pytest.hookimpl(tryfirst=True, hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    rep = outcome.get_result()
+    setattr(item, f"rep_{rep.when}", rep)
+
+
+@pytest.fixture
+def launcher(request, ros_env, tmp_path):
+    """Start real processes in the isolated domain; all are stopped at teardown.
+
+    When the test fails, every process's captured output is printed.
+    """
+    launch = Launcher(tmp_path / "logs", ros_env)
+    yield launch
+    launch.stop_all()
+    rep = getattr(request.node, "rep_call", None)
+    if rep is not None and rep.failed:
+        print(launch.logs())
