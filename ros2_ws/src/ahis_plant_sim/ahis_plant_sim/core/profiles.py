@@ -1,0 +1,234 @@
+"""Excitation profiles, a pure module shared by the roll-disturbance actuator
+(roll moment, N·m) and the compensator's additive excitation (motor speed, rad/s).
+
+A profile maps profile time t [s] (t = 0 at its start) to a value in the channel's
+unit. The fields are those of ahis_msgs/srv/SetProfile (see :class:`ProfileSpec`):
+
+- ``none``: the offset only.
+- ``sine``: amplitude·sin(2π f t).
+- ``step``: amplitude for t ≥ 0 (the step height; may be negative).
+- ``drop``: hold amplitude for ``duration_s`` (default 2 s), then release to 0
+  (the drop test: hold an initial roll, then let go).
+- ``chirp``: linear sweep start_hz → stop_hz over ``duration_s`` (default 20 s),
+  amplitude·sin(2π(f0 t + (f1 − f0) t²/(2T))); 0 after T.
+- ``multisine``: sum of lines with Schroeder phases φ_k = −π k(k−1)/N (low crest
+  factor), scaled so its peak over one period equals ``amplitude``. Lines are
+  ``frequencies_hz`` if given, else the multiples of 1/T inside [start_hz, stop_hz],
+  T = ``duration_s`` (default 10 s) being the period.
+- ``file``: samples from a CSV file with header ``time_s,value`` (channel unit),
+  linearly interpolated; 0 before the first and after the last sample. ``amplitude``
+  is not used (the file's values are the values).
+
+Every profile gets ``offset`` added, and a cosine ramp-in over ``ramp_s``
+(0.5·(1 − cos(π t/ramp_s))) multiplying the excitation part (not the offset).
+Before t = 0 the value is the offset. A request is validated with a clear
+:class:`ProfileError`: unknown profile, non-finite fields, frequencies outside
+(0, Nyquist), and |offset| + peak beyond the channel's amplitude limit.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+PROFILE_KINDS = ("none", "sine", "step", "drop", "chirp", "multisine", "file")
+DEFAULT_DURATION_S = {"drop": 2.0, "chirp": 20.0, "multisine": 10.0}
+NYQUIST_HZ = 500.0  # 1 kHz tick (ahis_common.topics.TICK_RATE_HZ)
+
+
+class ProfileError(ValueError):
+    """An excitation profile request that cannot be honoured; the message says why."""
+
+
+@dataclass(frozen=True)
+class ProfileSpec:
+    """The SetProfile.srv request fields (channel unit for amplitude/offset)."""
+
+    profile: str = "none"
+    amplitude: float = 0.0
+    offset: float = 0.0
+    frequency_hz: float = 0.0
+    start_hz: float = 0.0
+    stop_hz: float = 0.0
+    duration_s: float = 0.0
+    frequencies_hz: tuple[float, ...] = ()
+    file_path: str = ""
+    ramp_s: float = 0.0
+    start_time_s: float = 0.0
+
+
+@dataclass
+class Profile:
+    """A validated profile; call :meth:`value` (scalar) or :meth:`values` (array)."""
+
+    spec: ProfileSpec
+    peak: float                               # max |excitation| (without offset)
+    _lines_hz: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    _phases: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    _scale: float = 1.0
+    _file_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    _file_v: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    _duration_s: float = 0.0
+
+    @property
+    def kind(self) -> str:
+        return self.spec.profile
+
+    @property
+    def lines_hz(self) -> np.ndarray:
+        """Excited frequencies [Hz] (sine: one; multisine: all; others: empty)."""
+        if self.kind == "sine":
+            return np.array([self.spec.frequency_hz])
+        return self._lines_hz.copy()
+
+    def values(self, t: np.ndarray) -> np.ndarray:
+        """Profile values at profile times ``t`` [s] (vectorised)."""
+        t = np.asarray(t, dtype=float)
+        sp = self.spec
+        a = sp.amplitude
+        kind = sp.profile
+        if kind == "none":
+            x = np.zeros_like(t)
+        elif kind == "sine":
+            x = a * np.sin(2 * np.pi * sp.frequency_hz * t)
+        elif kind == "step":
+            x = np.where(t >= 0, a, 0.0)
+        elif kind == "drop":
+            x = np.where((t >= 0) & (t < self._duration_s), a, 0.0)
+        elif kind == "chirp":
+            T = self._duration_s
+            ph = 2 * np.pi * (sp.start_hz * t + (sp.stop_hz - sp.start_hz) * t**2 / (2 * T))
+            x = np.where((t >= 0) & (t <= T), a * np.sin(ph), 0.0)
+        elif kind == "multisine":
+            x = self._scale * np.sin(2 * np.pi * np.multiply.outer(t, self._lines_hz) + self._phases).sum(axis=-1)
+        else:  # file
+            x = np.interp(t, self._file_t, self._file_v, left=0.0, right=0.0)
+        x = np.where(t >= 0, x, 0.0)
+        if sp.ramp_s > 0:
+            ramp = np.where(t < sp.ramp_s, 0.5 * (1 - np.cos(np.pi * np.clip(t, 0, None) / sp.ramp_s)), 1.0)
+            x = x * ramp
+        return x + sp.offset
+
+    def value(self, t: float) -> float:
+        """Profile value at profile time ``t`` [s]."""
+        return float(self.values(np.array(t)))
+
+
+def _finite(name: str, value: float) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ProfileError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise ProfileError(f"{name} must be finite, got {value!r}")
+    return v
+
+
+def _frequency(name: str, value: float) -> float:
+    if not 0 < value < NYQUIST_HZ:
+        raise ProfileError(f"{name} must be in (0, {NYQUIST_HZ:g}) Hz, got {value:g}")
+    return value
+
+
+def read_profile_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read a ``time_s,value`` CSV; times finite and strictly increasing."""
+    path = Path(path)
+    try:
+        with path.open(newline="") as fh:
+            rows = list(csv.reader(fh))
+    except OSError as exc:
+        raise ProfileError(f"cannot read profile file {path}: {exc.strerror or exc}") from None
+    if not rows or [c.strip() for c in rows[0]] != ["time_s", "value"]:
+        raise ProfileError(f"{path}:1: header must be 'time_s,value'")
+    t, v = [], []
+    for line_no, row in enumerate(rows[1:], start=2):
+        if not row or all(not c.strip() for c in row):
+            continue
+        if len(row) != 2:
+            raise ProfileError(f"{path}:{line_no}: expected 2 columns, got {len(row)}")
+        try:
+            ti, vi = float(row[0]), float(row[1])
+        except ValueError:
+            raise ProfileError(f"{path}:{line_no}: not numbers: {row!r}") from None
+        if not (math.isfinite(ti) and math.isfinite(vi)):
+            raise ProfileError(f"{path}:{line_no}: values must be finite: {row!r}")
+        if t and ti <= t[-1]:
+            raise ProfileError(f"{path}:{line_no}: time_s must increase ({ti} after {t[-1]})")
+        t.append(ti)
+        v.append(vi)
+    if len(t) < 2:
+        raise ProfileError(f"{path}: needs at least 2 samples, has {len(t)}")
+    return np.array(t), np.array(v)
+
+
+def schroeder_phases(n_lines: int) -> np.ndarray:
+    """φ_k = −π k(k−1)/N, k = 1..N (Schroeder's low-crest-factor phases)."""
+    k = np.arange(1, n_lines + 1)
+    return -np.pi * k * (k - 1) / n_lines
+
+
+def make_profile(spec: ProfileSpec, amplitude_limit: float, unit: str = "") -> Profile:
+    """Validate ``spec`` against the channel's amplitude limit and build the profile.
+
+    Raises
+    ------
+    ProfileError
+        Unknown profile name, non-finite or out-of-range field, or
+        |offset| + peak > ``amplitude_limit`` (message names the field and the limit).
+    """
+    kind = spec.profile.strip().lower() if isinstance(spec.profile, str) else spec.profile
+    if kind not in PROFILE_KINDS:
+        raise ProfileError(f"unknown profile {spec.profile!r}; known: {', '.join(PROFILE_KINDS)}")
+    for name in ("amplitude", "offset", "frequency_hz", "start_hz", "stop_hz", "duration_s",
+                 "ramp_s", "start_time_s"):
+        _finite(name, getattr(spec, name))
+    freqs = tuple(_finite("frequencies_hz", f) for f in spec.frequencies_hz)
+    if spec.duration_s < 0 or spec.ramp_s < 0 or spec.start_time_s < 0:
+        raise ProfileError("duration_s, ramp_s and start_time_s must be >= 0")
+    spec = ProfileSpec(kind, float(spec.amplitude), float(spec.offset), float(spec.frequency_hz),
+                       float(spec.start_hz), float(spec.stop_hz), float(spec.duration_s), freqs,
+                       spec.file_path, float(spec.ramp_s), float(spec.start_time_s))
+    if kind in ("sine", "chirp", "multisine") and spec.amplitude < 0:
+        raise ProfileError(f"amplitude of a {kind} is its peak and must be >= 0, got {spec.amplitude:g}")
+    duration = spec.duration_s or DEFAULT_DURATION_S.get(kind, 0.0)
+    prof = Profile(spec, peak=abs(spec.amplitude), _duration_s=duration)
+    if kind == "none":
+        prof.peak = 0.0
+    elif kind == "sine":
+        _frequency("frequency_hz", spec.frequency_hz)
+    elif kind == "chirp":
+        _frequency("start_hz", spec.start_hz)
+        _frequency("stop_hz", spec.stop_hz)
+    elif kind == "multisine":
+        if freqs:
+            lines = np.array([_frequency("frequencies_hz", f) for f in freqs])
+        else:
+            _frequency("start_hz", spec.start_hz)
+            _frequency("stop_hz", spec.stop_hz)
+            if spec.stop_hz < spec.start_hz:
+                raise ProfileError(f"stop_hz ({spec.stop_hz:g}) must be >= start_hz ({spec.start_hz:g})")
+            k = np.arange(math.ceil(spec.start_hz * duration - 1e-9), math.floor(spec.stop_hz * duration + 1e-9) + 1)
+            lines = k[k > 0] / duration
+            if lines.size == 0:
+                raise ProfileError(f"no multiple of 1/{duration:g} s inside [{spec.start_hz:g}, {spec.stop_hz:g}] Hz")
+        prof._lines_hz = lines
+        prof._phases = schroeder_phases(lines.size)
+        grid = np.arange(0.0, duration, 1e-4 if lines.max() < 50 else 1e-5)
+        unit_peak = np.abs(np.sin(2 * np.pi * np.multiply.outer(grid, lines) + prof._phases).sum(axis=-1)).max()
+        prof._scale = spec.amplitude / unit_peak if unit_peak > 0 else 0.0
+    elif kind == "file":
+        if not spec.file_path:
+            raise ProfileError("profile 'file' needs file_path (a CSV with header time_s,value)")
+        prof._file_t, prof._file_v = read_profile_csv(spec.file_path)
+        prof.peak = float(np.abs(prof._file_v).max())
+    total = abs(spec.offset) + prof.peak
+    if total > amplitude_limit:
+        raise ProfileError(f"|offset| + peak = {total:g} {unit} exceeds the channel's limit "
+                           f"{amplitude_limit:g} {unit}".replace("  ", " "))
+    return prof
+
+
+NO_PROFILE = make_profile(ProfileSpec("none"), amplitude_limit=0.0)
