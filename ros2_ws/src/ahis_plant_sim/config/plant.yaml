@@ -1,0 +1,16 @@
+# The emulated rig (plant node). Every key may be overridden by a ROS parameter of the
+# same name (-p key:=value); file paths are relative to this file's folder.
+plant_model: identified        # identified (the RIG.md §8 digital twin) | physical (RIG.md §3-5)
+clock_mode: realtime           # realtime (1 kHz on the steady wall clock) | lockstep (publishes /clock)
+seed: 0                        # sensor-noise seed (numpy Generator); same seed -> same streams
+duration_s: 0.0                # emulated seconds to run, then exit; 0 = forever
+rig_parameters_file: rig_parameters.yaml
+sensors_file: sensors.yaml
+disturbance_servo_bandwidth_hz: 50.0   # roll-disturbance actuator, first order (assumed)
+command_watchdog_s: 0.1        # no motor command for this long (after the first) -> zero motor speed
+lockstep_wait_for: [motor_command, disturbance_command]   # topic keys awaited with sequence == k
+lockstep_timeout_s: 0.1        # wall time to wait for them; expiry = missed deadline, last value held
+lockstep_start_delay_s: 0.5    # settle time after the awaited publishers appear, before tick 0
+lockstep_min_subscribers: 0    # also wait for this many /rig/adc subscribers before tick 0
+realtime_spin_s: 0.0003        # realtime: sleep until deadline - this, then spin on the clock
+timing_report_file: ""         # realtime: write tick-period statistics (JSON) here at exit
