@@ -9,7 +9,7 @@ sensors_file: sensors.yaml
 disturbance_servo_bandwidth_hz: 50.0   # roll-disturbance actuator, first order (assumed)
 command_watchdog_s: 0.1        # no motor command for this long (after the first) -> zero motor speed
 lockstep_wait_for: [motor_command, disturbance_command]   # topic keys awaited with sequence == k
-lockstep_timeout_s: 0.1        # wall time to wait for them; expiry = missed deadline, last value held
+lockstep_timeout_s: 0.5        # wall time to wait for them; expiry = missed deadline, last value held
 lockstep_start_delay_s: 0.5    # settle time after the awaited publishers appear, before tick 0
 lockstep_min_subscribers: 0    # also wait for this many /rig/adc subscribers before tick 0
 realtime_spin_s: 0.0003        # realtime: sleep until deadline - this, then spin on the clock

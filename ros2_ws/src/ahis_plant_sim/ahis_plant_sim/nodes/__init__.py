@@ -1,1 +1,1 @@
-"""ROS 2 nodes: thin shells around the core."""
+"""Thin ROS 2 nodes of the emulated rig: plant, lvdt_sensor, pressure_sensor, roll_actuator."""

@@ -1,0 +1,343 @@
+"""plant: the emulated rig (docs/ARCHITECTURE.md, "The tick and the clock").
+
+Publishes AdcFrame k (and PlantTruth k, and /clock in lockstep) every tick; consumes
+MotorSpeedCommand and DisturbanceCommand. The physics is ahis_plant_sim.core.rig.
+
+- realtime: a dedicated thread ticks at 1 kHz on the steady clock (time.monotonic_ns)
+  with absolute deadlines: sleep until ``realtime_spin_s`` before the deadline, then spin
+  on the clock. Frame k is the state at t_k; commands are latest-value-held and apply
+  from the next step. A late tick catches the physics up (skipped sequence numbers are
+  the missed ticks). No logging and no message construction in the loop.
+- lockstep: frame k is published, then the plant waits for the commands with
+  sequence == k of every stream in ``lockstep_wait_for`` or ``lockstep_timeout_s``
+  (a missed deadline, last value held), steps, and publishes k+1; stamp = k·Ts.
+
+Safety: a tripped SafetyStatus forces zero motor speed; so does the command watchdog
+(no MotorSpeedCommand for ``command_watchdog_s`` after the first one). The reason is
+in PlantTruth.stop_reason. NaN/inf commands are ignored and counted; commands past
+the limits are saturated and flagged (PlantTruth.limit_flags).
+"""
+from __future__ import annotations
+
+import json
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from ahis_common.paramfile import Field
+from ahis_common.ros import publisher, run_node, subscription
+from ahis_common.topics import TICK_PERIOD_S, topic
+from ahis_plant_sim.core.parameters import load_rig_parameters
+from ahis_plant_sim.core.rig import PLANT_MODELS, RigEmulator
+from ahis_plant_sim.core.sensors import load_sensor_config
+from ahis_plant_sim.nodes._params import load_node_config, relative_to
+
+WAITABLE = ("motor_command", "disturbance_command")
+
+
+def _check_wait_for(value) -> str | None:
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        return f"must be a list of topic keys from {', '.join(WAITABLE)}"
+    bad = [v for v in value if v not in WAITABLE]
+    return f"unknown stream(s) {', '.join(bad)}; known: {', '.join(WAITABLE)}" if bad else None
+
+
+SCHEMA = {
+    "plant_model": Field("str", choices=PLANT_MODELS),
+    "clock_mode": Field("str", choices=("realtime", "lockstep")),
+    "seed": Field("int", check="nonnegative"),
+    "duration_s": Field("float", check="nonnegative", doc="emulated seconds, 0 = forever"),
+    "rig_parameters_file": Field("str"),
+    "sensors_file": Field("str"),
+    "disturbance_servo_bandwidth_hz": Field("float", check="positive"),
+    "command_watchdog_s": Field("float", check="positive"),
+    "lockstep_wait_for": Field("any", check=_check_wait_for),
+    "lockstep_timeout_s": Field("float", check="positive"),
+    "lockstep_start_delay_s": Field("float", check="nonnegative"),
+    "lockstep_min_subscribers": Field("int", check="nonnegative"),
+    "realtime_spin_s": Field("float", check="nonnegative"),
+    "timing_report_file": Field("str", required=False, default=""),
+}
+OVERRIDABLE = tuple(k for k in SCHEMA if k not in ("rig_parameters_file", "sensors_file"))
+START_WAIT_LIMIT_S = 10.0
+"""Lockstep: start anyway (with a warning) when the awaited publishers are missing this long."""
+FINISH_LINGER_S = 0.5
+"""After the last tick of a ``duration_s`` run: let reliable transport deliver, then exit."""
+
+
+class PlantNode(Node):
+    def __init__(self) -> None:
+        super().__init__("plant")
+        cfg, path = load_node_config(self, "plant.yaml", SCHEMA, OVERRIDABLE)
+        self.cfg = cfg
+        rig = load_rig_parameters(relative_to(path, cfg["rig_parameters_file"]))
+        sensors = load_sensor_config(relative_to(path, cfg["sensors_file"]))
+        self.emu = RigEmulator(cfg["plant_model"], rig, sensors, seed=cfg["seed"],
+                               servo_bandwidth_hz=cfg["disturbance_servo_bandwidth_hz"])
+        self.lockstep = cfg["clock_mode"] == "lockstep"
+        self.wait_for = tuple(dict.fromkeys(cfg["lockstep_wait_for"])) if self.lockstep else ()
+        self._await_motor = "motor_command" in self.wait_for
+        self._await_moment = "disturbance_command" in self.wait_for
+        self.n_ticks = round(cfg["duration_s"] / TICK_PERIOD_S) if cfg["duration_s"] > 0 else None
+        self.k = 0
+        self.missed_deadlines = 0
+        self.missed_ticks = 0
+        self.finished = False
+        self._have_motor = self._have_moment = False
+        self._waiting = False
+        self._commanded = False
+        self._last_motor_k = 0
+        self._last_motor_ns = 0
+        self._watchdog_ticks = max(1, round(cfg["command_watchdog_s"] / TICK_PERIOD_S))
+        self._watchdog_ns = int(cfg["command_watchdog_s"] * 1e9)
+        self._watchdog_reason = f"command watchdog: no motor command for {cfg['command_watchdog_s']:g} s"
+        self._safety_reason = ""
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+
+        from ahis_msgs.msg import AdcFrame, PlantTruth
+        from rosgraph_msgs.msg import Clock as ClockMsg
+        self._frame, self._truth, self._clock_msg = AdcFrame(), PlantTruth(), ClockMsg()
+        self._pub_adc = publisher(self, "adc")
+        self._pub_truth = publisher(self, "truth")
+        self._pub_clock = publisher(self, "clock") if self.lockstep else None
+        self._subs = [subscription(self, "motor_command", self._on_motor_command),
+                      subscription(self, "disturbance_command", self._on_disturbance_command),
+                      subscription(self, "safety_status", self._on_safety_status)]
+
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        cap = min(self.n_ticks or 600_000, 600_000) + 1
+        self._tick_start_ns = np.zeros(cap, dtype=np.int64)
+        self._tick_late_ns = np.zeros(cap, dtype=np.int64)
+        self._n_recorded = 0
+        self._timeout_timer = None
+        self._free_run_timer = None
+        self._start_poll_timer = None
+        self._finish_timer = None
+        self._start_wait_began = time.monotonic()
+        self._ready_since: float | None = None
+        self.get_logger().info(
+            f"plant model {cfg['plant_model']}, clock {cfg['clock_mode']}, seed {cfg['seed']}, "
+            f"duration {cfg['duration_s']:g} s" + (f", waiting for {list(self.wait_for)}" if self.lockstep else ""))
+        if self.lockstep:
+            self._start_poll_timer = self.create_timer(0.02, self._poll_start, clock=self._steady)
+        else:
+            sys.setswitchinterval(2e-4)   # the executor thread must not hold the GIL for 5 ms
+            self._thread = threading.Thread(target=self._realtime_loop, name="plant_tick", daemon=True)
+            self._thread.start()
+            self._finish_poll = self.create_timer(0.1, self._poll_finished, clock=self._steady)
+
+    # -- commands ---------------------------------------------------------------
+    def _on_motor_command(self, msg) -> None:
+        if self._await_motor:
+            if not self._waiting or msg.sequence != self.k or self._have_motor:
+                return    # stale or duplicate: only the command for this tick counts
+            self._have_motor = True
+        self.emu.set_motor_speed_command(msg.motor_speed_rad_s)
+        self._commanded = True
+        self._last_motor_k = self.k
+        self._last_motor_ns = time.monotonic_ns()
+        if self._waiting:
+            self._maybe_advance()
+
+    def _on_disturbance_command(self, msg) -> None:
+        if self._await_moment:
+            if not self._waiting or msg.sequence != self.k or self._have_moment:
+                return
+            self._have_moment = True
+        self.emu.set_roll_moment_command(msg.roll_moment_nm)
+        if self._waiting:
+            self._maybe_advance()
+
+    def _on_safety_status(self, msg) -> None:
+        self._safety_reason = f"safety: {msg.trip_reason or 'tripped'}" if msg.tripped else ""
+
+    # -- the tick ---------------------------------------------------------------
+    def _update_stop(self) -> None:
+        if self._safety_reason:
+            self.emu.stop_reason = self._safety_reason
+        elif self._commanded and (
+                (self.k - self._last_motor_k) >= self._watchdog_ticks if self.lockstep
+                else time.monotonic_ns() - self._last_motor_ns > self._watchdog_ns):
+            self.emu.stop_reason = self._watchdog_reason
+        else:
+            self.emu.stop_reason = ""
+
+    def _publish(self, stamp_ns: int) -> None:
+        """Frame k (the state at t_k), its truth, and /clock in lockstep."""
+        emu, f, t = self.emu, self._frame, self._truth
+        sec, nsec = divmod(stamp_ns, 1_000_000_000)
+        v = emu.sample()
+        f.header.stamp.sec = sec
+        f.header.stamp.nanosec = nsec
+        f.sequence = self.k
+        f.lvdt_left_v, f.lvdt_right_v, f.pressure_left_v, f.pressure_right_v = v
+        f.saturated_channels = emu.sensors.saturated_channels
+        self._pub_adc.publish(f)
+        tr = emu.truth
+        t.header.stamp.sec = sec
+        t.header.stamp.nanosec = nsec
+        t.sequence = self.k
+        t.roll_angle_rad = tr.roll_angle_rad
+        t.bounce_m = tr.bounce_m
+        t.actuator_displacement_m = tr.actuator_displacement_m
+        t.actuator_speed_m_s = tr.actuator_speed_m_s
+        t.motor_speed_rad_s = tr.motor_speed_rad_s
+        t.motor_speed_command_rad_s = emu.motor_speed_command_rad_s
+        t.roll_moment_nm = tr.roll_moment_nm
+        t.differential_pressure_pa = tr.differential_pressure_pa
+        t.limit_flags = tr.limit_flags
+        t.safety_stop = emu.stopped
+        t.stop_reason = emu.stop_reason
+        t.rejected_commands = emu.rejected_commands
+        t.missed_deadlines = self.missed_deadlines
+        self._pub_truth.publish(t)
+        if self._pub_clock is not None:
+            c = self._clock_msg
+            c.clock.sec = sec
+            c.clock.nanosec = nsec
+            self._pub_clock.publish(c)
+
+    def _advance(self) -> None:
+        self._update_stop()
+        self.emu.step()
+        self.k += 1
+        if self.n_ticks is not None and self.k >= self.n_ticks:
+            self.finished = True
+
+    # -- lockstep -----------------------------------------------------------------
+    def _poll_start(self) -> None:
+        missing = [key for key in self.wait_for if self.count_publishers(topic(key).name) < 1]
+        short = self.count_subscribers(topic("adc").name) < self.cfg["lockstep_min_subscribers"]
+        now = time.monotonic()
+        if missing or short:
+            if now - self._start_wait_began < START_WAIT_LIMIT_S:
+                return
+            self.get_logger().warning(f"lockstep: starting without publishers of {missing} "
+                                      f"(every tick will time out)" if missing else
+                                      "lockstep: starting with fewer /rig/adc subscribers than asked")
+        if self._ready_since is None:
+            self._ready_since = now
+        if now - self._ready_since < self.cfg["lockstep_start_delay_s"]:
+            return
+        self._start_poll_timer.cancel()
+        self.get_logger().info("lockstep: tick 0")
+        if self.wait_for:
+            self._timeout_timer = self.create_timer(self.cfg["lockstep_timeout_s"], self._on_timeout,
+                                                    clock=self._steady)
+            self._publish_and_wait()
+        else:
+            self._free_run_timer = self.create_timer(0.0, self._free_run, clock=self._steady)
+
+    def _publish_and_wait(self) -> None:
+        self._have_motor = not self._await_motor
+        self._have_moment = not self._await_moment
+        self._waiting = True
+        self._timeout_timer.reset()
+        self._publish(self.k * 1_000_000)
+
+    def _maybe_advance(self) -> None:
+        if self._have_motor and self._have_moment:
+            self._step_lockstep()
+
+    def _on_timeout(self) -> None:
+        if self._waiting:
+            self.missed_deadlines += 1
+            self._step_lockstep()
+
+    def _step_lockstep(self) -> None:
+        self._waiting = False
+        self._advance()
+        if self.finished:
+            self._timeout_timer.cancel()
+            self._finish()
+        else:
+            self._publish_and_wait()
+
+    def _free_run(self) -> None:
+        self._publish(self.k * 1_000_000)
+        self._advance()
+        if self.finished:
+            self._free_run_timer.cancel()
+            self._finish()
+
+    # -- realtime ---------------------------------------------------------------------
+    def _realtime_loop(self) -> None:
+        period = 1_000_000
+        spin = int(self.cfg["realtime_spin_s"] * 1e9)
+        starts, lates, cap = self._tick_start_ns, self._tick_late_ns, self._tick_start_ns.size
+        mono, sleep, wall = time.monotonic_ns, time.sleep, time.time_ns
+        deadline = mono() + period
+        n = 0
+        while not self._stop.is_set():
+            remaining = deadline - mono()
+            if remaining > spin:
+                sleep((remaining - spin) * 1e-9)
+            while mono() < deadline:
+                pass
+            start = mono()
+            late = start - deadline
+            starts[n % cap] = start
+            lates[n % cap] = late
+            n += 1
+            self._n_recorded = n
+            if late >= period:            # missed ticks: keep the physics on the wall clock
+                extra = late // period
+                self.missed_ticks += extra
+                for _ in range(extra):
+                    self._advance()
+                deadline += extra * period
+            self._publish(wall())
+            self._advance()
+            deadline += period
+            if self.finished:
+                break
+
+    def _poll_finished(self) -> None:
+        if self.finished and self._finish_timer is None:
+            self._finish()
+
+    def _finish(self) -> None:
+        self._finish_timer = self.create_timer(FINISH_LINGER_S, self._shutdown, clock=self._steady)
+
+    def _shutdown(self) -> None:
+        self._finish_timer.cancel()
+        self.get_logger().info(f"finished after {self.k} ticks ({self.k * TICK_PERIOD_S:g} s emulated), "
+                               f"missed deadlines {self.missed_deadlines}, missed ticks {self.missed_ticks}")
+        self.context.try_shutdown()
+
+    # -- end ------------------------------------------------------------------------------
+    def timing_statistics(self) -> dict:
+        """Realtime tick statistics: period error and lateness percentiles [µs], missed ticks."""
+        n = min(self._n_recorded, self._tick_start_ns.size)
+        starts = self._tick_start_ns[:n]
+        if n < 3:
+            return {"ticks": n}
+        err = np.abs(np.diff(starts) - 1_000_000) / 1e3
+        late = self._tick_late_ns[:n] / 1e3
+        return {"ticks": int(n), "missed_ticks": int(self.missed_ticks),
+                "period_error_us": {"p50": float(np.percentile(err, 50)), "p99": float(np.percentile(err, 99)),
+                                    "max": float(err.max())},
+                "lateness_us": {"p50": float(np.percentile(late, 50)), "p99": float(np.percentile(late, 99)),
+                                "max": float(late.max())}}
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        report = self.cfg.get("timing_report_file")
+        if report and not self.lockstep:
+            Path(report).write_text(json.dumps(self.timing_statistics(), indent=2))
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(PlantNode, args)   # timers on the steady clock: SingleThreadedExecutor
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
