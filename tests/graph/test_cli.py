@@ -28,7 +28,6 @@ def test_no_subcommand_prints_help_and_fails():
 
 
 @pytest.mark.ros
-@pytest.mark.xfail(reason="TEMPORARY: no rig nodes exist until the plant (issue 3) lands", strict=False)
 def test_up_status_down(ros_env, tmp_path):
     env = dict(ros_env, AHIS_RUN_DIR=str(tmp_path / "run"))
     env.pop("AHIS_DOMAIN_ID", None)

@@ -13,4 +13,4 @@ lockstep_timeout_s: 0.5        # wall time to wait for them; expiry = missed dea
 lockstep_start_delay_s: 0.5    # settle time after the awaited publishers appear, before tick 0
 lockstep_min_subscribers: 0    # also wait for this many /rig/adc subscribers before tick 0
 realtime_spin_s: 0.0003        # realtime: sleep until deadline - this, then spin on the clock
-timing_report_file: ""         # realtime: write tick-period statistics (JSON) here at exit
+timing_report_file: ""         # write timing statistics (JSON) here at exit (realtime: tick period error; lockstep: speed)

@@ -121,6 +121,7 @@ class PlantNode(Node):
         self._finish_timer = None
         self._start_wait_began = time.monotonic()
         self._ready_since: float | None = None
+        self._lockstep_t0 = self._lockstep_t1 = 0.0
         self.get_logger().info(
             f"plant model {cfg['plant_model']}, clock {cfg['clock_mode']}, seed {cfg['seed']}, "
             f"duration {cfg['duration_s']:g} s" + (f", waiting for {list(self.wait_for)}" if self.lockstep else ""))
@@ -227,6 +228,7 @@ class PlantNode(Node):
             return
         self._start_poll_timer.cancel()
         self.get_logger().info("lockstep: tick 0")
+        self._lockstep_t0 = time.monotonic()
         if self.wait_for:
             self._timeout_timer = self.create_timer(self.cfg["lockstep_timeout_s"], self._on_timeout,
                                                     clock=self._steady)
@@ -303,17 +305,28 @@ class PlantNode(Node):
             self._finish()
 
     def _finish(self) -> None:
+        self._lockstep_t1 = time.monotonic()
         self._finish_timer = self.create_timer(FINISH_LINGER_S, self._shutdown, clock=self._steady)
 
     def _shutdown(self) -> None:
         self._finish_timer.cancel()
-        self.get_logger().info(f"finished after {self.k} ticks ({self.k * TICK_PERIOD_S:g} s emulated), "
+        stats = self.timing_statistics()
+        extra = (f" in {stats['wall_s']:.2f} s wall ({stats['realtime_factor']:.2f}x real time)"
+                 if self.lockstep and stats.get("realtime_factor") else "")
+        self.get_logger().info(f"finished after {self.k} ticks ({self.k * TICK_PERIOD_S:g} s emulated){extra}, "
                                f"missed deadlines {self.missed_deadlines}, missed ticks {self.missed_ticks}")
         self.context.try_shutdown()
 
     # -- end ------------------------------------------------------------------------------
     def timing_statistics(self) -> dict:
-        """Realtime tick statistics: period error and lateness percentiles [µs], missed ticks."""
+        """Realtime: tick period error and lateness percentiles [µs], missed ticks.
+        Lockstep: emulated seconds per wall second from tick 0 to the last tick."""
+        if self.lockstep:
+            wall = (self._lockstep_t1 or time.monotonic()) - self._lockstep_t0 if self._lockstep_t0 else 0.0
+            emulated = self.k * TICK_PERIOD_S
+            return {"ticks": int(self.k), "emulated_s": emulated, "wall_s": wall,
+                    "realtime_factor": emulated / wall if wall > 0 else None,
+                    "missed_deadlines": int(self.missed_deadlines)}
         n = min(self._n_recorded, self._tick_start_ns.size)
         starts = self._tick_start_ns[:n]
         if n < 3:
@@ -331,7 +344,7 @@ class PlantNode(Node):
         if self._thread is not None:
             self._thread.join(timeout=2.0)
         report = self.cfg.get("timing_report_file")
-        if report and not self.lockstep:
+        if report:
             Path(report).write_text(json.dumps(self.timing_statistics(), indent=2))
 
 

@@ -1,0 +1,158 @@
+"""The plant, sensor and roll-actuator nodes as real processes (isolated ROS domain)."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from ahis_bringup.graphcheck import wait_for_nodes, wait_for_publishers
+from ahis_common.ros import call_service, subscription
+from ahis_common.topics import topic
+from ahis_plant_sim.core.parameters import RigParameters
+from ahis_plant_sim.core.rig import OUTPUTS, RigEmulator
+from ahis_plant_sim.core.sensors import SensorConfig
+
+pytestmark = pytest.mark.ros
+SENSORS = ("lvdt_sensor", "pressure_sensor", "roll_actuator")
+
+
+def _spin_until(node, predicate, timeout_s: float, what: str) -> None:
+    import rclpy
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"timed out after {timeout_s} s waiting for {what}")
+        rclpy.spin_once(node, timeout_sec=0.02)
+
+
+def _set_profile(node, **fields):
+    from ahis_msgs.srv import SetProfile
+    req = SetProfile.Request()
+    for key, value in fields.items():
+        setattr(req, key, value)
+    return call_service(node, "set_disturbance", req, timeout_s=30.0)
+
+
+def _run_lockstep(launcher, ros_node, seconds: float, seed: int, profile: dict) -> dict[str, list]:
+    """Start sensors + roll actuator, set the profile, run the plant in lockstep until it exits;
+    return every received message of the recorded streams as tuples, in arrival order."""
+    for name in SENSORS:
+        launcher.node(name)
+    assert not wait_for_nodes(ros_node, SENSORS, timeout_s=60)
+    res = _set_profile(ros_node, **profile)
+    assert res.success and res.start_sequence == 0, res.message
+    got: dict[str, list] = {"lvdt": [], "pressure": [], "truth": [], "disturbance_command": []}
+    fields = {"lvdt": ("sequence", "roll_angle_rad", "bounce_m", "left_displacement_m", "valid"),
+              "pressure": ("sequence", "left_pa", "right_pa", "differential_pa"),
+              "truth": ("sequence", "roll_angle_rad", "roll_moment_nm", "missed_deadlines", "header"),
+              "disturbance_command": ("sequence", "roll_moment_nm", "profile")}
+
+    def recorder(key):
+        def cb(msg):
+            row = []
+            for f in fields[key]:
+                v = getattr(msg, f)
+                row.append((v.stamp.sec, v.stamp.nanosec) if f == "header" else v)
+            got[key].append(tuple(row))
+        return cb
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    deep = QoSProfile(depth=50_000, reliability=ReliabilityPolicy.RELIABLE)  # never drop in the probe
+    subs = [ros_node.create_subscription(topic(key).msg_class, topic(key).name, recorder(key), deep) for key in got]
+    try:
+        for key in ("lvdt", "pressure", "disturbance_command"):
+            assert wait_for_publishers(ros_node, topic(key).name, timeout_s=30)
+        plant = launcher.node("plant", clock_mode="lockstep", duration_s=seconds, seed=seed,
+                              lockstep_wait_for="[disturbance_command]", lockstep_min_subscribers=3,
+                              lockstep_timeout_s=2.0)
+        n = round(seconds * 1000)
+        _spin_until(ros_node, lambda: all(len(v) >= n for v in got.values()), 100 * seconds + 120,
+                    f"{n} messages of each recorded stream")
+        _spin_until(ros_node, lambda: plant.popen.poll() is not None, 60, "the plant to exit")
+        assert plant.popen.returncode == 0, plant.output()
+    finally:
+        for s in subs:
+            ros_node.destroy_subscription(s)
+        launcher.stop_all()
+    return got
+
+
+def test_lockstep_sine_disturbance_gives_the_model_roll_amplitude_and_phase(launcher, ros_node):
+    f0, amp, seconds = 1.0, 200.0, 8.0
+    got = _run_lockstep(launcher, ros_node, seconds, seed=1,
+                        profile=dict(profile="sine", amplitude=amp, frequency_hz=f0, ramp_s=2.0))
+    assert max(r[3] for r in got["truth"]) == 0        # no missed deadline
+    lvdt = {r[0]: r[1] for r in got["lvdt"]}
+    cmd = {r[0]: r[1] for r in got["disturbance_command"]}
+    window = range(4000, 8000)                           # 4 whole periods after the ramp and settling
+    y = np.array([lvdt[k] for k in window])
+    u = np.array([cmd[k] for k in window])
+    Y, U = np.fft.rfft(y), np.fft.rfft(u)
+    b = int(np.argmax(np.abs(U[1:]))) + 1                # excitation bin (RIG.md §10)
+    assert b == round(f0 * len(window) / 1000)
+    measured = Y[b] / U[b]
+    emu = RigEmulator("identified", RigParameters(), SensorConfig())
+    expected = emu.discrete.response([f0])[0, OUTPUTS.index("roll_angle"), 1]
+    # tolerance 0.2 dB / 2°: sensor noise in the bin is ~0.03 % of the response; what is left of
+    # the start transient after the 2 s cosine ramp and 2 s settling is < 1 %
+    assert abs(20 * np.log10(abs(measured / expected))) < 0.2
+    assert abs(np.degrees(np.angle(measured / expected))) < 2.0
+
+
+def test_same_seed_twice_gives_identical_message_streams(launcher, ros_node):
+    profile = dict(profile="multisine", amplitude=150.0, start_hz=0.5, stop_hz=5.0, duration_s=2.0)
+    a = _run_lockstep(launcher, ros_node, 2.0, seed=5, profile=profile)
+    b = _run_lockstep(launcher, ros_node, 2.0, seed=5, profile=profile)
+    for key in a:
+        assert len(a[key]) == len(b[key]) == 2000, key
+        assert a[key] == b[key], f"{key} stream differs"
+    assert any(r[1] != 0 for r in a["disturbance_command"])
+
+
+def test_set_profile_refuses_bad_requests_and_changes_nothing(launcher, ros_node):
+    launcher.node("roll_actuator")
+    assert not wait_for_nodes(ros_node, ["roll_actuator"], timeout_s=60)
+    bad = _set_profile(ros_node, profile="square", amplitude=10.0)
+    assert not bad.success and "unknown profile 'square'" in bad.message
+    big = _set_profile(ros_node, profile="sine", amplitude=1e5, frequency_hz=1.0)
+    assert not big.success and "exceeds the channel's limit" in big.message
+    nan = _set_profile(ros_node, profile="sine", amplitude=float("nan"), frequency_hz=1.0)
+    assert not nan.success and "finite" in nan.message
+    # nothing changed: a frame still gets a zero 'none' command
+    from ahis_msgs.msg import AdcFrame
+    from ahis_common.ros import publisher
+    replies = []
+    sub = subscription(ros_node, "disturbance_command", replies.append)
+    pub = publisher(ros_node, "adc")
+    try:
+        assert wait_for_publishers(ros_node, topic("disturbance_command").name, timeout_s=30)
+        frame = AdcFrame(sequence=7)
+        _spin_until(ros_node, lambda: ros_node.count_subscribers(topic("adc").name) >= 1, 30, "adc subscriber")
+
+        def poke():
+            if not replies:
+                pub.publish(frame)
+            return bool(replies)
+        _spin_until(ros_node, poke, 30, "a DisturbanceCommand")
+        assert replies[0].sequence == 7 and replies[0].profile == "none" and replies[0].roll_moment_nm == 0.0
+    finally:
+        ros_node.destroy_subscription(sub)
+        ros_node.destroy_publisher(pub)
+
+
+def test_plant_rejects_a_bad_parameter_override_and_a_bad_file(launcher, ros_node, tmp_path):
+    p = launcher.node("plant", plant_model="quantum")
+    _spin_until(ros_node, lambda: p.popen.poll() is not None, 60, "the plant to exit")
+    assert p.popen.returncode == 2
+    assert "key 'plant_model': must be one of physical, identified, got 'quantum'" in p.output()
+    from ahis_plant_sim.core.parameters import package_config_dir
+    bad = tmp_path / "rig_parameters.yaml"
+    bad.write_text((package_config_dir() / "rig_parameters.yaml").read_text().replace("k_t: 172.0e3", "k_t: -1"))
+    cfg = tmp_path / "plant.yaml"
+    cfg.write_text((package_config_dir() / "plant.yaml").read_text()
+                   .replace("sensors_file: sensors.yaml", f"sensors_file: {package_config_dir() / 'sensors.yaml'}"))
+    q = launcher.node("plant", config_file=str(cfg))
+    _spin_until(ros_node, lambda: q.popen.poll() is not None, 60, "the plant to exit")
+    assert q.popen.returncode == 2
+    line = next(i for i, ln in enumerate(bad.read_text().splitlines(), 1) if ln.startswith("k_t:"))
+    assert f"{bad}:{line}: key 'k_t': must be > 0" in q.output()
