@@ -37,6 +37,10 @@ def _set_profile(node, **fields):
 def _run_lockstep(launcher, ros_node, seconds: float, seed: int, profile: dict) -> dict[str, list]:
     """Start sensors + roll actuator, set the profile, run the plant in lockstep until it exits;
     return every received message of the recorded streams as tuples, in arrival order."""
+    from ahis_bringup.graphcheck import node_names
+    # a previous run's nodes must have left the graph, or stale counts would start the plant early
+    _spin_until(ros_node, lambda: not (set(SENSORS) | {"plant"}) & node_names(ros_node), 60,
+                "the previous run's nodes to leave the graph")
     for name in SENSORS:
         launcher.node(name)
     assert not wait_for_nodes(ros_node, SENSORS, timeout_s=60)
