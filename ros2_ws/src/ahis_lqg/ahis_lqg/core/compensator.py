@@ -1,0 +1,295 @@
+"""The per-tick compensator (RIG.md §7): estimator update → control law → limits.
+
+Hot path in plain numpy on preallocated arrays (no python-control), one call
+per roll measurement. Model units inside (``input_unit`` / ``output_unit`` of
+the design, normally command units and mrad); :meth:`Compensator.tick_si` does
+the unit conversion at the edge so the node and the offline simulation run
+exactly the same arithmetic.
+
+Per tick k (current-estimate form, see ahis_lqg.core.design):
+
+    e   = y_k − C x̂⁻                 x̂ = x̂⁻ + M e          u_law = −K x̂
+    u_k = sat(u_law + bumpless offset + excitation)       (or 0: disarmed/tripped/NaN)
+    x̂⁻ ← Ad x̂ + Bd u_k + Lw e        (fed the command actually applied)
+
+Every law's state keeps tracking in every mode, so a mode change starts from a
+consistent state; the step between the old and the new law's command is faded
+out linearly over ``bumpless_ticks`` (bumpless transfer).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.signal as sig
+
+from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S
+from ahis_common.model_units import UNIT_TO_SI
+
+MODES = ("passive", "lqg", "pid", "integral")
+
+
+class CompensatorError(ValueError):
+    pass
+
+
+class LqgLaw:
+    """Current-estimate LQG law with its state x̂⁻ (a-priori estimate)."""
+
+    def __init__(self, Ad, Bd, C, K, M, Lw):
+        self.Ad = np.ascontiguousarray(Ad, dtype=float)
+        self.Bd = np.ascontiguousarray(np.asarray(Bd, dtype=float).ravel())
+        self.C = np.ascontiguousarray(np.asarray(C, dtype=float).ravel())
+        self.K = np.ascontiguousarray(np.asarray(K, dtype=float).ravel())
+        self.M = np.ascontiguousarray(np.asarray(M, dtype=float).ravel())
+        self.Lw = np.ascontiguousarray(np.asarray(Lw, dtype=float).ravel())
+        self.x_prior = np.zeros(self.Ad.shape[0])
+        self.x_post = np.zeros(self.Ad.shape[0])
+        self._e = 0.0
+
+    def reset(self) -> None:
+        self.x_prior[:] = 0.0
+        self.x_post[:] = 0.0
+        self._e = 0.0
+
+    def update(self, y: float) -> float:
+        self._e = y - float(self.C @ self.x_prior)
+        np.multiply(self.M, self._e, out=self.x_post)
+        self.x_post += self.x_prior
+        return -float(self.K @ self.x_post)
+
+    def predict_only(self) -> None:
+        """No measurement (NaN): the a-posteriori estimate is the prior."""
+        self._e = 0.0
+        self.x_post[:] = self.x_prior
+
+    def advance(self, u_applied: float) -> None:
+        self.x_prior = self.Ad @ self.x_post + self.Bd * u_applied + self.Lw * self._e
+
+    @property
+    def estimate(self) -> np.ndarray:
+        return self.x_post
+
+
+class PidLaw:
+    """Velocity-form PID C(s) = s·Kp + Ki + s²·Kd on the elliptic-filtered roll (RIG.md §7).
+
+    The filter is 2nd-order elliptic low pass, 0.1 dB ripple, cut-off 1 Hz (the
+    source's notes); stop-band 40 dB (not given in the source). Discretised at
+    the tick: s → backward difference. u = −plant_sign·C(s)·y, so with the
+    negative command sign of eq 8.2 / the twin (plant_sign = −1) it is negative
+    feedback.
+    """
+
+    def __init__(self, kp: float, ki: float, kd: float, ts: float, plant_sign: float = -1.0,
+                 cutoff_hz: float = 1.0, ripple_db: float = 0.1, stop_db: float = 40.0):
+        self.kp, self.ki, self.kd, self.ts, self.sign = kp, ki, kd, ts, plant_sign
+        self.sos = sig.ellip(2, ripple_db, stop_db, cutoff_hz, btype="low", fs=1.0 / ts, output="sos")
+        self.zi = np.zeros((self.sos.shape[0], 2))
+        self.y1 = self.y2 = 0.0
+        self._primed = 0
+
+    def reset(self) -> None:
+        self.zi[:] = 0.0
+        self.y1 = self.y2 = 0.0
+        self._primed = 0
+
+    def update(self, y: float) -> float:
+        yf = 0.0
+        for i, (b0, b1, b2, _a0, a1, a2) in enumerate(self.sos):  # direct form II transposed
+            z0, z1 = self.zi[i]
+            yf = b0 * y + z0
+            self.zi[i, 0] = b1 * y - a1 * yf + z1
+            self.zi[i, 1] = b2 * y - a2 * yf
+            y = yf
+        if not self._primed:  # no derivative kick from the zero initial state
+            self.y1 = self.y2 = yf
+            self._primed = 1
+        d1 = (yf - self.y1) / self.ts
+        d2 = (yf - 2 * self.y1 + self.y2) / (self.ts * self.ts)
+        self.y2, self.y1 = self.y1, yf
+        return -self.sign * (self.kp * d1 + self.ki * yf + self.kd * d2)
+
+    def predict_only(self) -> None:
+        pass
+
+    def advance(self, u_applied: float) -> None:
+        pass
+
+
+@dataclass
+class TickResult:
+    motor_speed_rad_s: float        # command to publish (after limits) [rad/s]
+    excitation_rad_s: float         # excitation part applied [rad/s]
+    unsaturated_rad_s: float        # what the law + excitation asked for [rad/s]
+    saturated: bool
+    nan_measurement: bool
+    command_model: float            # applied command in model units
+
+
+class Compensator:
+    """Mode switching, arming, limits, excitation and bumpless transfer around the laws."""
+
+    def __init__(self, lqg: LqgLaw | None, pid: PidLaw | None, integral: PidLaw | None, ts: float,
+                 input_unit: str = "command_unit", output_unit: str = "mrad",
+                 max_motor_speed_rad_s: float = MAX_MOTOR_SPEED_RAD_S, bumpless_s: float = 0.1):
+        if not 0 < max_motor_speed_rad_s <= MAX_MOTOR_SPEED_RAD_S:
+            raise CompensatorError(f"motor-speed limit must be in (0, {MAX_MOTOR_SPEED_RAD_S:.6g}] rad/s "
+                                   f"(ahis_common.limits), got {max_motor_speed_rad_s}")
+        try:
+            self.cmd_scale = UNIT_TO_SI[input_unit]      # rad/s per model command unit
+            self.roll_scale = UNIT_TO_SI[output_unit]    # rad per model roll unit
+        except KeyError as exc:
+            raise CompensatorError(f"unknown unit {exc.args[0]!r}; known: {', '.join(UNIT_TO_SI)}") from None
+        self.laws = {"lqg": lqg, "pid": pid, "integral": integral}
+        self.ts = ts
+        self.limit_model = max_motor_speed_rad_s / abs(self.cmd_scale)
+        self.max_motor_speed_rad_s = max_motor_speed_rad_s
+        self.mode = "passive"
+        self.armed = False
+        self.tripped = False
+        self.bumpless_ticks = max(1, int(round(bumpless_s / ts)))
+        self._offset = 0.0
+        self._offset_step = 0.0
+        self._last_law_output = 0.0
+        self._last_applied = 0.0
+        self._pending_transfer = False
+        self.saturation_count = 0
+        self.nan_count = 0
+
+    # ---------------------------------------------------------------- modes
+    def set_mode(self, mode: str, lqg: LqgLaw | None = None) -> None:
+        """Change mode (bumpless). ``lqg``: a new LQG law for mode 'lqg' (starts from zero state)."""
+        if mode not in MODES:
+            raise CompensatorError(f"unknown mode {mode!r}; known: {', '.join(MODES)}")
+        if mode in ("lqg", "pid", "integral") and lqg is None and self.laws[mode] is None:
+            raise CompensatorError(f"mode {mode!r} has no law configured")
+        if lqg is not None:
+            self.laws["lqg"] = lqg
+        if mode != self.mode or lqg is not None:
+            self._pending_transfer = True
+        self.mode = mode
+
+    def arm(self, armed: bool) -> None:
+        if armed and self.tripped:
+            raise CompensatorError("safety is tripped: reset the safety monitor before arming")
+        if armed != self.armed:
+            self._pending_transfer = True
+        self.armed = armed
+
+    def trip(self, tripped: bool) -> None:
+        self.tripped = tripped
+        if tripped:
+            self.armed = False
+
+    # ---------------------------------------------------------------- tick
+    def tick(self, y: float, excitation: float = 0.0) -> tuple[float, float, bool, bool]:
+        """One tick in model units: (applied command, unsaturated command, saturated, nan)."""
+        nan = not math.isfinite(y)
+        outputs = {}
+        for name, law in self.laws.items():
+            if law is None:
+                continue
+            if nan:
+                law.predict_only()
+            else:
+                outputs[name] = law.update(y)
+        law_out = 0.0 if self.mode == "passive" else outputs.get(self.mode, 0.0)
+        if self._pending_transfer:
+            # start the fade from the command applied last tick
+            self._offset = self._last_applied - law_out - (excitation if self._excitation_on() else 0.0)
+            self._offset_step = self._offset / self.bumpless_ticks
+            self._pending_transfer = False
+        active = self.armed and not self.tripped and self.mode != "passive"
+        exc_on = self._excitation_on()
+        if nan or self.tripped or not (active or self.mode == "passive"):
+            requested = 0.0
+            self._offset = 0.0
+        else:
+            requested = (law_out if active else 0.0) + self._offset + (excitation if exc_on else 0.0)
+            if self._offset != 0.0:
+                self._offset -= self._offset_step
+                if abs(self._offset) <= abs(self._offset_step) * 0.5:
+                    self._offset = 0.0
+        applied = min(max(requested, -self.limit_model), self.limit_model)
+        saturated = applied != requested
+        if saturated:
+            self.saturation_count += 1
+        if nan:
+            self.nan_count += 1
+        for law in self.laws.values():
+            if law is not None:
+                law.advance(applied)
+        self._last_applied = applied
+        self._last_law_output = law_out
+        return applied, requested, saturated, nan
+
+    def _excitation_on(self) -> bool:
+        """Excitation reaches the plant when armed, or in passive mode (open-loop identification)."""
+        return not self.tripped and (self.armed or self.mode == "passive")
+
+    def tick_si(self, roll_angle_rad: float, excitation_rad_s: float = 0.0) -> TickResult:
+        """:meth:`tick` with SI in and out (the node and the offline simulation call this)."""
+        y = roll_angle_rad / self.roll_scale
+        exc = excitation_rad_s / self.cmd_scale
+        applied, requested, saturated, nan = self.tick(y, exc)
+        exc_applied = excitation_rad_s if (self._excitation_on() and not nan) else 0.0
+        return TickResult(applied * self.cmd_scale, exc_applied, requested * self.cmd_scale,
+                          saturated, nan, applied)
+
+    @property
+    def state_estimate(self) -> np.ndarray:
+        law = self.laws.get("lqg")
+        return law.estimate if law is not None else np.zeros(0)
+
+
+def simulate(comp: Compensator, roll_angle_rad: np.ndarray, excitation_rad_s: np.ndarray | None = None) -> np.ndarray:
+    """Offline run of a compensator over a recorded roll sequence: motor-speed commands [rad/s]."""
+    exc = np.zeros(len(roll_angle_rad)) if excitation_rad_s is None else excitation_rad_s
+    return np.array([comp.tick_si(float(y), float(e)).motor_speed_rad_s for y, e in zip(roll_angle_rad, exc)])
+
+
+# ------------------------------------------------------------ construction
+
+CONFIG_SCHEMA_DEFAULTS = {
+    "mode": "passive", "preset": "moderate", "q33": 1.0, "noise": "sensor",
+    "pid_kp": 1.0, "pid_ki": 10.0, "pid_kd": 0.1, "integral_ki": 10.0, "plant_sign": -1.0,
+    "bumpless_s": 0.1, "max_motor_speed_rad_s": 0.0,
+}
+
+
+def lqg_law_for(preset: str, ts: float, q33: float = 1.0, noise: str = "sensor") -> tuple[LqgLaw, dict]:
+    """The LQG law of a runnable preset or of a compensator parameter file, and its description.
+
+    Raises presets.UnknownPresetError / ParameterFileError / CompensatorError with the reason.
+    """
+    from ahis_lqg.core import compfile, presets
+    if preset in presets.PRESETS:
+        if preset not in presets.RUNNABLE_PRESETS:
+            raise CompensatorError(f"preset {preset!r} commands actuator displacement (chapter-4 design on the "
+                                   "physical model); the rig's drive takes a motor speed, so it cannot run here")
+        d = presets.preset_design(preset, ts=ts, q33=q33, noise=noise)
+        return LqgLaw(d.Ad, d.Bd, d.C, d.K, d.M, d.Lw), {"preset": preset, "input_unit": d.input_unit,
+                                                         "output_unit": d.output_unit, "ts": ts}
+    if not (preset.endswith(".yaml") or preset.endswith(".yml") or "/" in preset):
+        raise presets.UnknownPresetError(f"unknown preset {preset!r}; known: {', '.join(presets.RUNNABLE_PRESETS)} "
+                                         "or a compensator parameter file path (.yaml)")
+    p = compfile.load(preset)
+    if abs(p["ts"] - ts) > 1e-12:
+        raise CompensatorError(f"{preset}: designed for Ts = {p['ts']} s, the rig ticks at {ts} s")
+    if (p["input_unit"], p["output_unit"]) != ("command_unit", "mrad"):
+        # the node's conversions are per compensator; keep one unit pair per running compensator
+        raise CompensatorError(f"{preset}: units {p['input_unit']}/{p['output_unit']}; the node runs "
+                               "command_unit/mrad compensators (research units)")
+    return LqgLaw(p["Ad"], p["Bd"], p["C"], p["K"], p["M"], p["Lw"]), {
+        "preset": preset, "input_unit": p["input_unit"], "output_unit": p["output_unit"], "ts": p["ts"]}
+
+
+def build(cfg: dict, ts: float, lqg: LqgLaw | None) -> Compensator:
+    """A Compensator from the node's configuration (the node and the offline simulation use this)."""
+    c = {**CONFIG_SCHEMA_DEFAULTS, **cfg}
+    pid = PidLaw(c["pid_kp"], c["pid_ki"], c["pid_kd"], ts, c["plant_sign"])
+    integral = PidLaw(0.0, c["integral_ki"], 0.0, ts, c["plant_sign"])
+    limit = c["max_motor_speed_rad_s"] or MAX_MOTOR_SPEED_RAD_S
+    return Compensator(lqg, pid, integral, ts, max_motor_speed_rad_s=limit, bumpless_s=c["bumpless_s"])

@@ -1,0 +1,282 @@
+"""LQG design: realisations, LQR, discrete Kalman filter, reduction, pole placement.
+
+Everything here works on plain numpy arrays (A, B, C, D) in the model's own
+units (research units for the identified models, ahis_common.model_units).
+python-control and slycot are used for Riccati solutions, balanced
+truncation and Gramians; the discrete Kalman filter is assembled here because
+python-control's ``dlqe`` returns only the predictor gain and has no noise
+cross term for the form that runs on the rig.
+
+Estimator form that runs (RIG.md §7: "each tick, read the roll measurement,
+update the state estimate, command u = −G·x̂"): the **current-estimate** form.
+At tick k the measurement y_k is used for u_k, so there is no extra sample of
+delay in the loop; at 1 kHz the update is a few dozen flops, well inside the
+tick, so nothing is gained by the delayed (predictor) form.
+
+    x̂[k|k]   = x̂[k|k−1] + M (y_k − C x̂[k|k−1])             (measurement update)
+    u_k      = −K x̂[k|k]                                     (control law)
+    x̂[k+1|k] = Ad x̂[k|k] + Bd u_k + Gd Nn S⁻¹ e_k           (time update)
+
+with S = C P Cᵀ + Rn, M = P Cᵀ S⁻¹ and P the a-priori covariance from the DARE
+P = Ad P Adᵀ − (Ad P Cᵀ + Gd Nn) S⁻¹ (·)ᵀ + Gd Qn Gdᵀ. The predictor gain is
+L = (Ad P Cᵀ + Gd Nn) S⁻¹ = Ad M + Gd Nn S⁻¹ (what ``dlqe`` / MATLAB ``kalman`` call L).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.signal as sig
+
+
+class DesignError(ValueError):
+    """A design cannot be carried out (bad shapes, non-stabilisable model, ...)."""
+
+
+@dataclass(frozen=True)
+class StateSpace:
+    """A continuous or discrete LTI model. ``dt`` = 0: continuous; else the sample time [s]."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    dt: float = 0.0
+
+    @property
+    def n_states(self) -> int:
+        return self.A.shape[0]
+
+    def tf(self) -> tuple[np.ndarray, np.ndarray]:
+        """SISO numerator and denominator (highest power first)."""
+        num, den = sig.ss2tf(self.A, self.B, self.C, self.D)
+        return np.asarray(num[0]), np.asarray(den)
+
+
+def as_state_space(A, B, C, D=None, dt: float = 0.0) -> StateSpace:
+    """Realisation **as given**; checks shapes and finiteness."""
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    B = np.asarray(B, dtype=float)
+    B = B.reshape(-1, 1) if B.ndim == 1 else np.atleast_2d(B)
+    C = np.atleast_2d(np.asarray(C, dtype=float))
+    n = A.shape[0]
+    D = np.zeros((C.shape[0], B.shape[1])) if D is None else np.atleast_2d(np.asarray(D, dtype=float))
+    if A.shape != (n, n):
+        raise DesignError(f"A must be square, got shape {A.shape}")
+    if B.shape[0] != n:
+        raise DesignError(f"B must have {n} rows (like A), got shape {B.shape}")
+    if C.shape[1] != n:
+        raise DesignError(f"C must have {n} columns (like A), got shape {C.shape}")
+    if D.shape != (C.shape[0], B.shape[1]):
+        raise DesignError(f"D must have shape {(C.shape[0], B.shape[1])}, got {D.shape}")
+    for name, m in (("A", A), ("B", B), ("C", C), ("D", D)):
+        if not np.all(np.isfinite(m)):
+            raise DesignError(f"{name} contains non-finite values")
+    return StateSpace(A, B, C, D, float(dt))
+
+
+def from_tf(num, den) -> StateSpace:
+    """Controllable canonical realisation of a SISO transfer function (num/den, highest power first)."""
+    num = np.atleast_1d(np.asarray(num, dtype=float))
+    den = np.atleast_1d(np.asarray(den, dtype=float))
+    if den.size < 1 or den[0] == 0:
+        raise DesignError("denominator must have a non-zero leading coefficient")
+    if num.size > den.size:
+        raise DesignError("transfer function is improper (numerator degree > denominator degree)")
+    A, B, C, D = sig.tf2ss(num, den)
+    return as_state_space(A, B, C, D)
+
+
+def canonical(model: StateSpace) -> StateSpace:
+    """Controllable canonical realisation (scipy's tf2ss form) of a SISO model."""
+    num, den = model.tf()
+    return from_tf(np.trim_zeros(num, "f") if np.any(num) else [0.0], den)
+
+
+def balanced(model: StateSpace) -> tuple[StateSpace, np.ndarray]:
+    """Balanced realisation of a stable model and its Hankel singular values.
+
+    The Hankel singular values σ_i = sqrt(λ_i(Wc Wo)) (Gramians Wc, Wo) show how
+    many states matter (RIG.md §5: two dominant states in the actuator → roll channel).
+    """
+    import control
+    sys_ = control.ss(model.A, model.B, model.C, model.D)
+    if np.max(np.real(np.linalg.eigvals(model.A))) >= 0:
+        raise DesignError("balanced realisation needs a stable model (all poles in the left half plane)")
+    bal = control.balred(sys_, model.n_states, method="truncate")
+    hsv = np.real(np.asarray(control.hsvd(sys_)))
+    return as_state_space(bal.A, bal.B, bal.C, bal.D), hsv
+
+
+def balanced_truncation(model: StateSpace, order: int) -> tuple[StateSpace, np.ndarray]:
+    """Reduce a stable model to ``order`` states by balanced truncation (RIG.md §5, §7)."""
+    import control
+    if not 0 < order <= model.n_states:
+        raise DesignError(f"order must be in 1..{model.n_states}, got {order}")
+    if np.max(np.real(np.linalg.eigvals(model.A))) >= 0:
+        raise DesignError("balanced truncation needs a stable model")
+    sys_ = control.ss(model.A, model.B, model.C, model.D)
+    hsv = np.real(np.asarray(control.hsvd(sys_)))
+    red = control.balred(sys_, order, method="truncate")
+    return as_state_space(red.A, red.B, red.C, red.D), hsv
+
+
+def c2d_zoh(model: StateSpace, ts: float) -> StateSpace:
+    """Zero-order-hold discretisation at ``ts`` (exact for piecewise-constant input).
+
+    [Ad Bd; 0 I] = expm([A B; 0 0]·Ts).
+    """
+    if not ts > 0:
+        raise DesignError(f"sample time must be > 0, got {ts}")
+    n, m = model.B.shape
+    big = np.zeros((n + m, n + m))
+    big[:n, :n] = model.A
+    big[:n, n:] = model.B
+    e = sla.expm(big * ts)
+    return StateSpace(e[:n, :n], e[:n, n:], model.C.copy(), model.D.copy(), float(ts))
+
+
+# --------------------------------------------------------------------- LQR
+
+@dataclass(frozen=True)
+class LqrResult:
+    K: np.ndarray           # gain, u = −K x
+    S: np.ndarray           # Riccati solution
+    poles: np.ndarray       # eigenvalues of A − B K
+    residual: float         # ‖Riccati residual‖ / ‖terms‖ (relative)
+
+
+def _weights(Q, R, N, n: int, m: int):
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    R = np.atleast_2d(np.asarray(R, dtype=float))
+    N = np.zeros((n, m)) if N is None else np.asarray(N, dtype=float).reshape(n, m)
+    if Q.shape != (n, n):
+        raise DesignError(f"Q must be {n}x{n} (one weight per state), got {Q.shape}")
+    if R.shape != (m, m):
+        raise DesignError(f"R must be {m}x{m}, got {R.shape}")
+    if not np.all(np.isfinite(Q)) or not np.all(np.isfinite(R)) or not np.all(np.isfinite(N)):
+        raise DesignError("weights must be finite")
+    if np.min(np.linalg.eigvalsh((Q + Q.T) / 2)) < -1e-12 * max(1.0, np.abs(Q).max()):
+        raise DesignError("Q must be positive semi-definite")
+    if np.min(np.linalg.eigvalsh((R + R.T) / 2)) <= 0:
+        raise DesignError("R must be positive definite")
+    return Q, R, N
+
+
+def lqr(model: StateSpace, Q, R, N=None) -> LqrResult:
+    """Continuous LQR: minimise J = ∫ (xᵀQx + uᵀRu + 2xᵀNu) dt (RIG.md §7).
+
+    Solves AᵀS + SA − (SB + N) R⁻¹ (BᵀS + Nᵀ) + Q = 0, K = R⁻¹(BᵀS + Nᵀ).
+    """
+    A, B = model.A, model.B
+    Q, R, N = _weights(Q, R, N, *B.shape)
+    try:
+        S = sla.solve_continuous_are(A, B, Q, R, s=N)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DesignError(f"continuous Riccati equation has no stabilising solution: {exc}") from None
+    K = np.linalg.solve(R, B.T @ S + N.T)
+    res = A.T @ S + S @ A - (S @ B + N) @ K + Q
+    scale = max(np.linalg.norm(A.T @ S) * 2, np.linalg.norm(Q), np.linalg.norm((S @ B + N) @ K), 1e-300)
+    return LqrResult(K, S, np.linalg.eigvals(A - B @ K), float(np.linalg.norm(res) / scale))
+
+
+def dlqr(model: StateSpace, Q, R, N=None) -> LqrResult:
+    """Discrete LQR: minimise Σ xᵀQx + uᵀRu + 2xᵀNu on x_{k+1} = Ad x + Bd u.
+
+    S = AᵀSA − (AᵀSB + N)(R + BᵀSB)⁻¹(BᵀSA + Nᵀ) + Q, K = (R + BᵀSB)⁻¹(BᵀSA + Nᵀ).
+    """
+    A, B = model.A, model.B
+    Q, R, N = _weights(Q, R, N, *B.shape)
+    try:
+        S = sla.solve_discrete_are(A, B, Q, R, s=N)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DesignError(f"discrete Riccati equation has no stabilising solution: {exc}") from None
+    K = np.linalg.solve(R + B.T @ S @ B, B.T @ S @ A + N.T)
+    res = A.T @ S @ A - (A.T @ S @ B + N) @ K + Q - S
+    scale = max(np.linalg.norm(A.T @ S @ A), np.linalg.norm(Q), np.linalg.norm(S), 1e-300)
+    return LqrResult(K, S, np.linalg.eigvals(A - B @ K), float(np.linalg.norm(res) / scale))
+
+
+# ----------------------------------------------------------------- Kalman
+
+@dataclass(frozen=True)
+class KalmanResult:
+    M: np.ndarray           # current-estimate (measurement-update) gain, n x p
+    L: np.ndarray           # predictor gain (= Ad M + Gd Nn S⁻¹), n x p
+    P: np.ndarray           # a-priori error covariance (DARE solution)
+    Z: np.ndarray           # a-posteriori covariance (I − M C) P
+    residual: float         # relative DARE residual
+    estimator_poles: np.ndarray   # eig(Ad − L C)
+
+
+def dkalman(dmodel: StateSpace, Qn, Rn, Nn=None, G=None) -> KalmanResult:
+    """Discrete Kalman filter for x_{k+1} = Ad x + Bd u + G w, y = C x + v.
+
+    E[w wᵀ] = Qn, E[v vᵀ] = Rn, E[w vᵀ] = Nn. G defaults to Bd (process noise
+    enters like the input, RIG.md §7 "G = B"). Returns both gains; see the
+    module docstring for the form that runs.
+    """
+    A, C = dmodel.A, dmodel.C
+    n, p = A.shape[0], C.shape[0]
+    G = dmodel.B if G is None else np.asarray(G, dtype=float).reshape(n, -1)
+    q = G.shape[1]
+    Qn = np.atleast_2d(np.asarray(Qn, dtype=float))
+    Rn = np.atleast_2d(np.asarray(Rn, dtype=float))
+    Nn = np.zeros((q, p)) if Nn is None else np.asarray(Nn, dtype=float).reshape(q, p)
+    if Qn.shape != (q, q) or Rn.shape != (p, p):
+        raise DesignError(f"Qn must be {q}x{q} and Rn {p}x{p}, got {Qn.shape} and {Rn.shape}")
+    if np.min(np.linalg.eigvalsh(Rn)) <= 0:
+        raise DesignError("Rn (measurement noise intensity) must be positive definite")
+    if np.min(np.linalg.eigvalsh(Qn)) < 0:
+        raise DesignError("Qn (process noise intensity) must be positive semi-definite")
+    GQG = G @ Qn @ G.T
+    GN = G @ Nn
+    try:
+        # dual of the control DARE: (Aᵀ, Cᵀ, G Qn Gᵀ, Rn, G Nn)
+        P = sla.solve_discrete_are(A.T, C.T, GQG, Rn, s=GN)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DesignError(f"Kalman Riccati equation has no stabilising solution: {exc}") from None
+    P = (P + P.T) / 2
+    S = C @ P @ C.T + Rn
+    M = np.linalg.solve(S.T, (P @ C.T).T).T
+    L = np.linalg.solve(S.T, (A @ P @ C.T + GN).T).T
+    res = A @ P @ A.T - (A @ P @ C.T + GN) @ L.T + GQG - P
+    scale = max(np.linalg.norm(A @ P @ A.T), np.linalg.norm(GQG), np.linalg.norm(P), 1e-300)
+    Z = (np.eye(n) - M @ C) @ P
+    return KalmanResult(M, L, P, Z, float(np.linalg.norm(res) / scale), np.linalg.eigvals(A - L @ C))
+
+
+# ------------------------------------------------------------ pole placement
+
+def acker(A, B, poles) -> np.ndarray:
+    """SISO pole placement by Ackermann's formula: K = e_nᵀ 𝒞⁻¹ φ(A), eig(A − B K) = poles."""
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    B = np.asarray(B, dtype=float).reshape(A.shape[0], -1)
+    if B.shape[1] != 1:
+        raise DesignError("Ackermann's formula is single-input; use place() for MIMO")
+    n = A.shape[0]
+    poles = np.atleast_1d(np.asarray(poles))
+    if poles.size != n:
+        raise DesignError(f"need {n} poles, got {poles.size}")
+    ctrb = np.hstack([np.linalg.matrix_power(A, i) @ B for i in range(n)])
+    if np.linalg.matrix_rank(ctrb) < n:
+        raise DesignError("model is not controllable; poles cannot be placed")
+    coeffs = np.real(np.poly(poles))
+    phi = sum(c * np.linalg.matrix_power(A, n - i) for i, c in enumerate(coeffs))
+    en = np.zeros((1, n))
+    en[0, -1] = 1.0
+    return en @ np.linalg.solve(ctrb, phi)
+
+
+def place(A, B, poles) -> np.ndarray:
+    """Pole placement K with eig(A − B K) = poles: Ackermann for SISO, scipy place_poles for MIMO."""
+    B = np.asarray(B, dtype=float).reshape(np.shape(A)[0], -1)
+    if B.shape[1] == 1:
+        return acker(A, B, poles)
+    return sig.place_poles(np.asarray(A, float), B, np.asarray(poles)).gain_matrix
+
+
+def luenberger(model: StateSpace, poles) -> np.ndarray:
+    """Observer gain L with eig(A − L C) = poles, by placement on (Aᵀ, Cᵀ) (RIG.md §7)."""
+    return place(model.A.T, model.C.T, poles).T

@@ -1,0 +1,146 @@
+"""Predictions of a discrete compensator on a plant model (RIG.md §10 validation).
+
+The loop is predicted in discrete time, exactly as it runs in lockstep: the
+plant (command and disturbance channels, research units) is discretised with
+a zero-order hold at Ts, y_k is sampled at t_k, u_k (computed from y_k, current
+estimator form) is held over [t_k, t_k+1). The compensator is the linear map
+y → u of :func:`compensator_ss` (armed, unsaturated, no excitation).
+
+    roll = P_w w + P_u u,  u = C_d roll   ⇒   roll = P_w w / (1 − P_u C_d)
+
+so the attenuation at a frequency is |1/(1 − P_u C_d)| in dB (sensitivity),
+independent of the disturbance channel's own dynamics.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ahis_lqg.core.design import StateSpace, c2d_zoh
+
+
+@dataclass(frozen=True)
+class PlantChannels:
+    """A plant model with two inputs: motor-speed command and roll disturbance; output roll.
+
+    Continuous, research units (command_unit, kN·m → mrad). B[:, 0] is the command
+    channel, B[:, 1] the disturbance channel.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    name: str = "plant"
+
+    def discrete(self, ts: float) -> StateSpace:
+        return c2d_zoh(StateSpace(self.A, self.B, self.C, np.zeros((1, 2))), ts)
+
+
+def compensator_ss(Ad, Bd, C, K, M, Lw) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Discrete state space (Ac, Bc, Cc, Dc) of the current-estimate LQG, y → u.
+
+    State: the a-priori estimate x̂[k|k−1] (see ahis_lqg.core.design).
+    """
+    n = Ad.shape[0]
+    F = np.eye(n) - M @ C
+    AB = Ad - Bd @ K
+    Ac = AB @ F - Lw @ C
+    Bc = AB @ M + Lw
+    Cc = -K @ F
+    Dc = -K @ M
+    return Ac, Bc, Cc, Dc
+
+
+def _frf(A, B, C, D, z: np.ndarray) -> np.ndarray:
+    n = A.shape[0]
+    out = np.empty(z.shape, dtype=complex)
+    for i, zi in enumerate(z):
+        out[i] = (C @ np.linalg.solve(zi * np.eye(n) - A, B) + D)[0, 0]
+    return out
+
+
+@dataclass(frozen=True)
+class Prediction:
+    freq_hz: np.ndarray
+    open_loop_db: np.ndarray       # |roll/w| without control
+    closed_loop_db: np.ndarray     # |roll/w| with the compensator
+    attenuation_db: np.ndarray     # open − closed (positive: control reduces roll)
+    peak_open_hz: float
+    peak_attenuation_db: float     # open-loop peak − closed-loop peak [dB]
+    gain_margin_db: float
+    phase_margin_deg: float
+    closed_loop_stable: bool
+    closed_loop_poles: np.ndarray  # z-plane
+
+
+def closed_loop_matrices(plant_d: StateSpace, comp: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Discrete closed loop (plant ⊕ compensator), input w, output roll."""
+    Ac, Bc, Cc, Dc = comp
+    Ap, Bp, Cp = plant_d.A, plant_d.B, plant_d.C
+    Bu, Bw = Bp[:, :1], Bp[:, 1:2]
+    top = np.hstack([Ap + Bu @ Dc @ Cp, Bu @ Cc])
+    bot = np.hstack([Bc @ Cp, Ac])
+    Acl = np.vstack([top, bot])
+    Bcl = np.vstack([Bw, np.zeros((Ac.shape[0], 1))])
+    Ccl = np.hstack([Cp, np.zeros((1, Ac.shape[0]))])
+    return Acl, Bcl, Ccl
+
+
+def predict(plant: PlantChannels, comp: tuple, ts: float,
+            freq_hz: np.ndarray | None = None) -> Prediction:
+    """Disturbance → roll FRF with and without the compensator, margins, attenuation."""
+    import control
+    freq_hz = np.logspace(-1, 1, 400) if freq_hz is None else np.asarray(freq_hz, dtype=float)
+    pd = plant.discrete(ts)
+    z = np.exp(1j * 2 * np.pi * freq_hz * ts)
+    Pw = _frf(pd.A, pd.B[:, 1:2], pd.C, np.zeros((1, 1)), z)
+    Pu = _frf(pd.A, pd.B[:, :1], pd.C, np.zeros((1, 1)), z)
+    Cd = _frf(*comp, z)
+    closed = Pw / (1 - Pu * Cd)
+    open_db = 20 * np.log10(np.abs(Pw))
+    closed_db = 20 * np.log10(np.abs(closed))
+    Acl, _, _ = closed_loop_matrices(pd, comp)
+    poles = np.linalg.eigvals(Acl)
+    # loop gain in the negative-feedback convention: 1 + Lg = 1 − P_u C_d
+    Ac, Bc, Cc, Dc = comp
+    loop = -control.ss(pd.A, pd.B[:, :1], pd.C, 0, ts) * control.ss(Ac, Bc, Cc, Dc, ts)
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        gm, pm = control.stability_margins(loop)[:2]
+    i_peak = int(np.argmax(open_db))
+    return Prediction(
+        freq_hz=freq_hz, open_loop_db=open_db, closed_loop_db=closed_db,
+        attenuation_db=open_db - closed_db, peak_open_hz=float(freq_hz[i_peak]),
+        peak_attenuation_db=float(open_db.max() - closed_db.max()),
+        gain_margin_db=float(20 * np.log10(gm)) if np.isfinite(gm) and gm > 0 else float("inf"),
+        phase_margin_deg=float(pm) if np.isfinite(pm) else float("inf"),
+        closed_loop_stable=bool(np.max(np.abs(poles)) < 1.0), closed_loop_poles=poles,
+    )
+
+
+def attenuation_at(plant: PlantChannels, comp: tuple, ts: float, freq_hz: float) -> float:
+    """Predicted attenuation [dB] of the roll response to a disturbance sine at ``freq_hz``."""
+    pd = plant.discrete(ts)
+    z = np.array([np.exp(1j * 2 * np.pi * freq_hz * ts)])
+    Pu = _frf(pd.A, pd.B[:, :1], pd.C, np.zeros((1, 1)), z)
+    Cd = _frf(*comp, z)
+    return float(-20 * np.log10(np.abs(1.0 / (1 - Pu * Cd)))[0])
+
+
+def step_response(plant: PlantChannels, comp: tuple | None, ts: float, duration_s: float = 3.0,
+                  input_channel: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Roll response to a unit step on the disturbance (channel 1) with/without control."""
+    pd = plant.discrete(ts)
+    n_steps = int(round(duration_s / ts))
+    if comp is None:
+        A, B, C = pd.A, pd.B[:, input_channel:input_channel + 1], pd.C
+    else:
+        A, B, C = closed_loop_matrices(pd, comp)
+    x = np.zeros((A.shape[0], 1))
+    y = np.empty(n_steps)
+    for k in range(n_steps):
+        y[k] = (C @ x)[0, 0]
+        x = A @ x + B
+    return np.arange(n_steps) * ts, y

@@ -1,0 +1,168 @@
+"""Compensator presets of RIG.md §7 and the design step that produces a compensator.
+
+- ``moderate`` / ``aggressive``: the chapter-8 LQG on the eq 8.2 model. Continuous
+  LQR with R = 1, N = 0 and Q = diag(1, 1, q33, q44), q44 = 1e5 / 1e7. The gains
+  that ran on the rig are reproduced with q33 = 1 (RIG.md §7 note), so that is the
+  preset default; ``q33=1e3`` gives the printed Q.
+- ``physical_lqr``: the chapter-4 design on the physical model's actuator → roll
+  channel reduced to order 2 by balanced truncation, Q = diag(1, 10), R = 0.01,
+  Luenberger observer poles −200, −201. Its input is actuator *displacement*, not a
+  motor speed, so it is a design/prediction preset; the node refuses to run it.
+
+Kalman noise intensities (RIG.md §7 note: the printed Qn = 1, Rn = 1e5 make the
+estimator ignore the measurement, ≈ 0 dB predicted attenuation):
+
+- ``noise="sensor"`` (default): Rn is the variance of the roll-measurement noise
+  actually present, 30 dB below the roll signal (RIG.md §1, §9), in mrad²:
+  Rn = (roll_signal_rms_mrad / 10^(snr_db/20))². Qn (process noise through B, in
+  command units² per tick) is Rn·process_to_measurement (default 1e3): a tuning
+  choice that sets the estimator bandwidth, not a measured quantity. With the
+  defaults the predicted resonant-peak attenuation on the twin is ≈ 3.9 dB
+  (moderate) and ≈ 7.5 dB (aggressive), close to the reported 4 and 8 dB.
+- ``noise="printed"``: Qn = 1, Rn = 1e5.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ahis_lqg.core import design as dz
+from ahis_lqg.core.models import eq_8_2
+
+PRESETS = ("moderate", "aggressive", "physical_lqr")
+RUNNABLE_PRESETS = ("moderate", "aggressive")
+Q44 = {"moderate": 1e5, "aggressive": 1e7}
+PRINTED_QN, PRINTED_RN = 1.0, 1e5
+SNR_DB = 30.0
+ROLL_SIGNAL_RMS_MRAD = 10.0
+"""Roll signal level the 30 dB SNR refers to [mrad] (≈ 0.6°, the order of the resonance tests)."""
+PROCESS_TO_MEASUREMENT = 1e3
+
+
+class UnknownPresetError(ValueError):
+    pass
+
+
+@dataclass
+class LqgDesign:
+    """A designed discrete compensator (current-estimate LQG) in model units."""
+
+    Ad: np.ndarray
+    Bd: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    M: np.ndarray           # current-estimate gain
+    L: np.ndarray           # predictor gain
+    ts: float
+    preset: str
+    model: dz.StateSpace    # continuous design model
+    provenance: dict[str, Any] = field(default_factory=dict)
+    lqr_residual: float = 0.0
+    kalman_residual: float = 0.0
+    continuous_poles: np.ndarray | None = None
+    input_unit: str = "command_unit"
+    output_unit: str = "mrad"
+
+    @property
+    def Lw(self) -> np.ndarray:
+        """Noise cross-term correction of the time update, L − Ad M (zero when Nn = 0)."""
+        return self.L - self.Ad @ self.M
+
+    def compensator_ss(self):
+        from ahis_lqg.core.predict import compensator_ss
+        return compensator_ss(self.Ad, self.Bd, self.C, self.K, self.M, self.Lw)
+
+
+def sensor_noise(snr_db: float = SNR_DB, roll_signal_rms_mrad: float = ROLL_SIGNAL_RMS_MRAD,
+                 process_to_measurement: float = PROCESS_TO_MEASUREMENT) -> tuple[float, float]:
+    """(Qn, Rn) from the roll-measurement SNR (see the module docstring)."""
+    rn = (roll_signal_rms_mrad / 10 ** (snr_db / 20.0)) ** 2
+    return rn * process_to_measurement, rn
+
+
+def design_lqg(model: dz.StateSpace, q_diag, r: float, qn: float, rn: float, ts: float = 1e-3,
+               preset: str = "custom", discrete_lqr: bool = False, model_name: str = "",
+               input_unit: str = "command_unit", output_unit: str = "mrad",
+               extra: dict[str, Any] | None = None) -> LqgDesign:
+    """LQR (continuous as in RIG.md §7, or discrete) + discrete Kalman at ``ts`` (ZOH, G = Bd)."""
+    if np.any(model.D):
+        raise dz.DesignError("the compensator needs a strictly proper model (D = 0)")
+    if model.B.shape[1] != 1 or model.C.shape[0] != 1:
+        raise dz.DesignError("the compensator is single-input single-output (motor speed → roll)")
+    q_diag = np.asarray(q_diag, dtype=float).ravel()
+    if q_diag.size != model.n_states:
+        raise dz.DesignError(f"Q needs {model.n_states} diagonal weights (one per state), got {q_diag.size}")
+    dmodel = dz.c2d_zoh(model, ts)
+    res = dz.dlqr(dmodel, np.diag(q_diag), [[r]]) if discrete_lqr else dz.lqr(model, np.diag(q_diag), [[r]])
+    kal = dz.dkalman(dmodel, [[qn]], [[rn]])
+    prov = {
+        "model": model_name, "preset": preset, "Q_diag": q_diag.tolist(), "R": float(r),
+        "Qn": float(qn), "Rn": float(rn), "Nn": 0.0, "G": "B", "lqr": "discrete" if discrete_lqr else "continuous",
+        "estimator": "current-estimate Kalman (u_k from y_k)", "discretisation": "zoh",
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+    }
+    prov.update(extra or {})
+    return LqgDesign(dmodel.A, dmodel.B, dmodel.C, res.K, kal.M, kal.L, ts, preset, model, prov,
+                     res.residual, kal.residual, res.poles, input_unit, output_unit)
+
+
+def preset_design(name: str, ts: float = 1e-3, q33: float = 1.0, noise: str = "sensor",
+                  qn: float | None = None, rn: float | None = None) -> LqgDesign:
+    """A preset of RIG.md §7 (``moderate``, ``aggressive``; ``physical_lqr`` via physical_lqr_design)."""
+    if name not in PRESETS:
+        raise UnknownPresetError(f"unknown preset {name!r}; known: {', '.join(PRESETS)}")
+    if name == "physical_lqr":
+        raise UnknownPresetError("physical_lqr is a state-feedback/observer design on actuator "
+                                 "displacement; use physical_lqr_design()")
+    if noise not in ("sensor", "printed"):
+        raise ValueError(f"noise must be 'sensor' or 'printed', got {noise!r}")
+    dqn, drn = sensor_noise() if noise == "sensor" else (PRINTED_QN, PRINTED_RN)
+    qn = dqn if qn is None else qn
+    rn = drn if rn is None else rn
+    return design_lqg(eq_8_2(), [1.0, 1.0, q33, Q44[name]], 1.0, qn, rn, ts, preset=name,
+                      model_name="eq 8.2 (RIG.md §7)", extra={"noise": noise, "q33": q33})
+
+
+# ---------------------------------------------------------- physical model
+
+@dataclass
+class ObserverDesign:
+    """Chapter-4 design: LQR K and Luenberger L on the reduced model (continuous)."""
+
+    reduced: dz.StateSpace
+    hankel_singular_values: np.ndarray
+    K: np.ndarray
+    L: np.ndarray
+    lqr_residual: float
+    closed_loop_poles: np.ndarray
+    observer_poles: np.ndarray
+
+    def observer_system(self):
+        """A'' = A − LC − BK, B'' = L, C'' = I (RIG.md §7)."""
+        r = self.reduced
+        return r.A - self.L @ r.C - r.B @ self.K, self.L, np.eye(r.n_states)
+
+
+def physical_actuator_to_roll() -> dz.StateSpace:
+    """Actuator displacement Δx_a [m] → roll φ_s [rad] of the active-HIS model (RIG.md §5).
+
+    Uses ahis_plant_sim.core when the plant engineer's model is there; otherwise the
+    local implementation of eqs 4.32–4.45 in :mod:`ahis_lqg.core.physical`.
+    """
+    from ahis_lqg.core.physical import active_his_state_space
+    A, B, C, D = active_his_state_space()
+    return dz.as_state_space(A, B[:, 3:4], C[3:4, :], D[3:4, 3:4])
+
+
+def physical_lqr_design(order: int = 2, q_diag=(1.0, 10.0), r: float = 0.01,
+                        observer_poles=(-200.0, -201.0)) -> ObserverDesign:
+    """RIG.md §7 chapter-4 design: balanced truncation to order 2, LQR, Luenberger at −200, −201."""
+    full = physical_actuator_to_roll()
+    red, hsv = dz.balanced_truncation(full, order)
+    res = dz.lqr(red, np.diag(q_diag), [[r]])
+    L = dz.luenberger(red, observer_poles)
+    return ObserverDesign(red, hsv, res.K, L, res.residual, res.poles,
+                          np.linalg.eigvals(red.A - L @ red.C))

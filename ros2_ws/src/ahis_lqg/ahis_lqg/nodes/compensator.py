@@ -1,0 +1,232 @@
+"""Node ``compensator``: the 1 kHz roll compensator (RIG.md §7) as a thin shell.
+
+On every LvdtReading k: core tick (estimator update → law → limits) → one
+MotorSpeedCommand with ``sequence`` = k. All arithmetic is in
+:mod:`ahis_lqg.core.compensator`; this file converts messages and owns the
+services, the watchdog and the status topic.
+
+Excitation (``/compensator/set_excitation``, rad/s, additive): applied when armed
+(closed-loop identification) or in passive mode (open-loop identification: the law
+outputs zero and the excitation alone reaches the plant). A tripped safety status
+stops everything.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S
+from ahis_common.paramfile import Field, ParameterFileError, load_parameters
+from ahis_common.ros import publisher, service_server, stamp_from_ns, stamp_to_ns, subscription, run_node
+from ahis_common.topics import TICK_PERIOD_S
+from ahis_lqg.core import compensator as core
+from ahis_lqg.core.excitation import ProfileError, make_profile
+from ahis_msgs.msg import ControllerStatus, MotorSpeedCommand
+from rclpy.node import Node
+
+SCHEMA = {
+    "mode": Field("str", required=False, default="passive", choices=core.MODES),
+    "preset": Field("str", required=False, default="moderate"),
+    "q33": Field("float", required=False, default=1.0, check="positive"),
+    "noise": Field("str", required=False, default="sensor", choices=("sensor", "printed")),
+    "pid_kp": Field("float", required=False, default=1.0),
+    "pid_ki": Field("float", required=False, default=10.0),
+    "pid_kd": Field("float", required=False, default=0.1),
+    "integral_ki": Field("float", required=False, default=10.0),
+    "plant_sign": Field("float", required=False, default=-1.0, choices=(-1.0, 1.0)),
+    "bumpless_s": Field("float", required=False, default=0.1, check="nonnegative"),
+    "watchdog_s": Field("float", required=False, default=0.05, check="positive"),
+    "status_rate_hz": Field("float", required=False, default=50.0, check="positive"),
+    "max_motor_speed_rad_s": Field("float", required=False, default=0.0, check=lambda v: None if
+                                   0 <= v <= MAX_MOTOR_SPEED_RAD_S else
+                                   f"must be in [0, {MAX_MOTOR_SPEED_RAD_S:.6g}] rad/s (0 = the rig limit)"),
+}
+
+
+class CompensatorNode(Node):
+    def __init__(self) -> None:
+        super().__init__("compensator")
+        path = self.declare_parameter("config_file", "").value
+        self.cfg = load_parameters(path, SCHEMA, section="compensator") if path else \
+            {k: f.default for k, f in SCHEMA.items()}
+        self.ts = TICK_PERIOD_S
+        self.config_error = ""
+        lqg, info = None, {"preset": ""}
+        try:
+            lqg, info = core.lqg_law_for(self.cfg["preset"], self.ts, self.cfg["q33"], self.cfg["noise"])
+        except (ParameterFileError, ValueError) as exc:
+            self.config_error = f"lqg law rejected: {exc}"
+            self.get_logger().error(self.config_error + " — staying passive, arming refused")
+        self.preset = info["preset"]
+        self.comp = core.build(self.cfg, self.ts, lqg)
+        mode = self.cfg["mode"]
+        if mode != "passive" and not (mode == "lqg" and lqg is None):
+            self.comp.set_mode(mode)
+        self.pub_cmd = publisher(self, "motor_command")
+        self.pub_status = publisher(self, "controller_status")
+        self.sub_lvdt = subscription(self, "lvdt", self.on_reading)
+        self.sub_safety = subscription(self, "safety_status", self.on_safety)
+        self.srv_mode = service_server(self, "set_mode", self.on_set_mode)
+        self.srv_arm = service_server(self, "arm", self.on_arm)
+        self.srv_exc = service_server(self, "set_excitation", self.on_set_excitation)
+        self.timer = self.create_timer(1.0 / self.cfg["status_rate_hz"], self.on_status)
+        self.profile = None
+        self.profile_start_s = 0.0
+        self.profile_start_seq = None
+        self.last_seq: int | None = None
+        self.last_stamp_s = 0.0
+        self.last_rx_wall = None
+        self.missed = 0
+        self.compute_s = 0.0
+        self.compute_max_s = 0.0
+        self.latency_s = 0.0
+        self.last_result = None
+        self.stale = False
+        self.message = self.config_error
+        self.get_logger().info(f"compensator ready: mode {self.comp.mode}, preset {self.preset or '-'}")
+
+    # ------------------------------------------------------------- stream
+    def on_reading(self, msg) -> None:
+        rx_wall_ns = time.time_ns()
+        seq = int(msg.sequence)
+        if self.last_seq is not None and seq > self.last_seq + 1:
+            self.missed += seq - self.last_seq - 1
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        t_s = stamp_ns * 1e-9
+        exc = 0.0
+        if self.profile is not None:
+            if self.profile_start_seq is None:
+                self.profile_start_seq, self.profile_start_s = seq, t_s
+            exc = self.profile(t_s - self.profile_start_s)
+        roll = msg.roll_angle_rad if msg.valid else math.nan
+        t0 = time.perf_counter()
+        res = self.comp.tick_si(roll, exc)
+        self.compute_s = time.perf_counter() - t0
+        self.compute_max_s = max(self.compute_max_s, self.compute_s)
+        out = MotorSpeedCommand()
+        out.header.stamp = msg.header.stamp
+        out.sequence = seq
+        out.motor_speed_rad_s = res.motor_speed_rad_s
+        out.excitation_rad_s = res.excitation_rad_s
+        self.pub_cmd.publish(out)
+        now_ns = time.time_ns()
+        # realtime: stamp is wall time; lockstep: stamp is emulated time, so use receipt → publish
+        self.latency_s = (now_ns - stamp_ns) * 1e-9 if abs(now_ns - stamp_ns) < 10e9 else (now_ns - rx_wall_ns) * 1e-9
+        self.last_seq, self.last_stamp_s, self.last_rx_wall = seq, t_s, time.monotonic()
+        self.last_result = res
+        if self.stale:
+            self.stale = False
+
+    def on_safety(self, msg) -> None:
+        was = self.comp.tripped
+        self.comp.trip(bool(msg.tripped))
+        if msg.tripped and not was:
+            self.message = f"safety tripped ({msg.trip_reason}): disarmed"
+            self.get_logger().warning(self.message)
+            self.on_status()
+
+    # ----------------------------------------------------------- services
+    def on_set_mode(self, request, response):
+        mode, preset = request.mode.strip(), request.preset.strip()
+        law = None
+        try:
+            if mode not in core.MODES:
+                raise core.CompensatorError(f"unknown mode {mode!r}; known: {', '.join(core.MODES)}")
+            if mode == "lqg" and preset and preset != self.preset:
+                law, info = core.lqg_law_for(preset, self.ts, self.cfg["q33"], self.cfg["noise"])
+            elif mode == "lqg" and self.comp.laws["lqg"] is None:
+                raise core.CompensatorError(f"no valid lqg law ({self.config_error or 'none loaded'}); "
+                                            "give a preset or a parameter file")
+            self.comp.set_mode(mode, law)
+            if law is not None:
+                self.preset = info["preset"]
+                self.config_error = ""
+            response.success = True
+            response.message = f"mode {mode}" + (f", preset {self.preset}" if mode == "lqg" else "")
+        except (ParameterFileError, ValueError) as exc:
+            response.success = False
+            response.message = str(exc)
+            self.get_logger().error(f"set_mode refused: {exc}")
+        response.mode, response.preset = self.comp.mode, self.preset
+        self.message = response.message
+        self.on_status()
+        return response
+
+    def on_arm(self, request, response):
+        try:
+            if request.data and self.config_error and self.comp.mode in ("passive", "lqg") \
+                    and self.comp.laws["lqg"] is None:
+                raise core.CompensatorError(f"arming refused: {self.config_error}")
+            if request.data and self.stale:
+                raise core.CompensatorError("arming refused: no roll measurement (stale)")
+            self.comp.arm(bool(request.data))
+            response.success, response.message = True, "armed" if request.data else "disarmed"
+        except core.CompensatorError as exc:
+            response.success, response.message = False, str(exc)
+        self.message = response.message
+        self.on_status()
+        return response
+
+    def on_set_excitation(self, request, response):
+        try:
+            if request.profile == "file":
+                raise ProfileError("profile 'file' is not supported by the compensator excitation")
+            prof = make_profile(request.profile, request.amplitude, request.offset, request.frequency_hz,
+                                request.start_hz, request.stop_hz, request.duration_s,
+                                list(request.frequencies_hz), request.ramp_s,
+                                max_abs=self.comp.max_motor_speed_rad_s)
+            if request.profile == "none":
+                self.profile = None
+                response.start_time_s, response.start_sequence = 0.0, 0
+            else:
+                next_seq = (self.last_seq + 1) if self.last_seq is not None else 0
+                if request.start_time_s > 0:
+                    self.profile_start_s = request.start_time_s
+                    self.profile_start_seq = next_seq + max(0, int(round((request.start_time_s - self.last_stamp_s) / self.ts)) - 1)
+                else:
+                    self.profile_start_s = self.last_stamp_s + self.ts if self.last_seq is not None else 0.0
+                    self.profile_start_seq = next_seq if self.last_seq is not None else None
+                self.profile = prof
+                response.start_time_s = float(self.profile_start_s)
+                response.start_sequence = int(self.profile_start_seq or 0)
+            response.success, response.message = True, f"excitation {request.profile}"
+        except ProfileError as exc:
+            response.success, response.message = False, str(exc)
+        return response
+
+    # ------------------------------------------------------------- status
+    def on_status(self) -> None:
+        if self.last_rx_wall is not None and time.monotonic() - self.last_rx_wall > self.cfg["watchdog_s"]:
+            if not self.stale:
+                self.stale = True
+                zero = MotorSpeedCommand()
+                zero.header.stamp = stamp_from_ns(time.time_ns())
+                zero.sequence = self.last_seq or 0
+                self.pub_cmd.publish(zero)  # lost sensor stream -> zero motor speed, reported
+        s = ControllerStatus()
+        s.header.stamp = self.get_clock().now().to_msg()
+        s.mode, s.preset, s.armed = self.comp.mode, self.preset, self.comp.armed
+        s.state_estimate = [float(v) for v in self.comp.state_estimate]
+        r = self.last_result
+        s.motor_speed_command_rad_s = r.motor_speed_rad_s if r else 0.0
+        s.unsaturated_command_rad_s = r.unsaturated_rad_s if r else 0.0
+        s.saturated = bool(r.saturated) if r else False
+        s.saturation_count = self.comp.saturation_count
+        s.compute_time_s, s.compute_time_max_s = self.compute_s, self.compute_max_s
+        self.compute_max_s = 0.0
+        s.latency_s = self.latency_s
+        s.missed_samples = self.missed
+        s.nan_measurements = self.comp.nan_count
+        s.stale_measurement = self.stale
+        s.last_sequence = self.last_seq or 0
+        s.message = self.message
+        self.pub_status.publish(s)
+
+    def close(self) -> None:
+        zero = MotorSpeedCommand()
+        zero.sequence = self.last_seq or 0
+        self.pub_cmd.publish(zero)
+
+
+def main(args=None) -> int:
+    return run_node(CompensatorNode, args)

@@ -1,0 +1,16 @@
+# Compensator node configuration (ahis_lqg/nodes/compensator.py). Units: SI unless named.
+compensator:
+  ros__parameters:
+    mode: passive            # start-up mode: passive | lqg | pid | integral (always starts disarmed)
+    preset: moderate         # lqg law at start: moderate | aggressive, or a compensator parameter file path
+    q33: 1.0                 # presets: 1 reproduces the gains that ran on the rig; 1e3 = printed Q (RIG.md §7)
+    noise: sensor            # presets: sensor (30 dB SNR design) | printed (Qn = 1, Rn = 1e5)
+    pid_kp: 1.0              # RIG.md §7 chapter-6 baseline gains (velocity form)
+    pid_ki: 10.0
+    pid_kd: 0.1
+    integral_ki: 10.0        # integral mode: the PID's Ki alone
+    plant_sign: -1.0         # sign of the command -> roll model (eq 8.2 / twin: negative)
+    bumpless_s: 0.1          # fade time of the command step at a mode change / arming [s]
+    watchdog_s: 0.05         # no measurement for this long -> stale flag, zero command published
+    status_rate_hz: 50.0
+    max_motor_speed_rad_s: 0.0   # 0 = ahis_common.limits.MAX_MOTOR_SPEED_RAD_S; a value above it is rejected
