@@ -149,7 +149,7 @@ class Compensator:
         self.mode = "passive"
         self.armed = False
         self.tripped = False
-        self.bumpless_ticks = max(1, int(round(bumpless_s / ts)))
+        self.bumpless_ticks = int(round(bumpless_s / ts))   # 0: no fade
         self._offset = 0.0
         self._offset_step = 0.0
         self._last_law_output = 0.0
@@ -196,11 +196,12 @@ class Compensator:
             else:
                 outputs[name] = law.update(y)
         law_out = 0.0 if self.mode == "passive" else outputs.get(self.mode, 0.0)
-        if self._pending_transfer:
+        if self._pending_transfer and self.bumpless_ticks > 0:
             # start the fade from the command applied last tick
             self._offset = self._last_applied - law_out - (excitation if self._excitation_on() else 0.0)
             self._offset_step = self._offset / self.bumpless_ticks
             self._pending_transfer = False
+        self._pending_transfer = False
         active = self.armed and not self.tripped and self.mode != "passive"
         exc_on = self._excitation_on()
         if nan or self.tripped or not (active or self.mode == "passive"):

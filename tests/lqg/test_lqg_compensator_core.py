@@ -1,0 +1,198 @@
+"""Per-tick compensator and the parameter file (no ROS)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S
+from ahis_common.model_units import MOTOR_RAD_S_PER_COMMAND_UNIT
+from ahis_common.paramfile import ParameterFileError
+from ahis_lqg.core import compfile, presets
+from ahis_lqg.core import compensator as core
+from ahis_lqg.core.excitation import ProfileError, make_profile
+from ahis_lqg.core.models import twin_channels
+from ahis_lqg.core.predict import attenuation_at
+
+TS = 1e-3
+
+
+def lqg_comp(name="moderate", **cfg):
+    law, _ = core.lqg_law_for(name, TS)
+    c = core.build(cfg, TS, law)
+    c.set_mode("lqg")
+    c.arm(True)
+    return c
+
+
+def run_twin(comp, n, moment_knm):
+    """Closed loop of the compensator core with the discretised twin (research units)."""
+    pd = twin_channels().discrete(TS)
+    x = np.zeros(pd.n_states)
+    roll = np.empty(n)
+    for k in range(n):
+        roll[k] = float((pd.C @ x)[0])
+        res = comp.tick_si(roll[k] * 1e-3)
+        x = pd.A @ x + pd.B[:, 0] * res.command_model + pd.B[:, 1] * moment_knm(k * TS)
+    return roll
+
+
+class TestTick:
+    def test_matches_the_linear_compensator_model_when_unsaturated(self):
+        d = presets.preset_design("moderate")
+        Ac, Bc, Cc, Dc = d.compensator_ss()
+        comp = lqg_comp(bumpless_s=0.0)
+        rng = np.random.default_rng(1)
+        y = rng.normal(0, 0.5, 300)  # mrad
+        xs = np.zeros((Ac.shape[0], 1))
+        for yk in y:
+            u_ref = float((Cc @ xs + Dc * yk)[0, 0])
+            xs = Ac @ xs + Bc * yk
+            applied, *_ = comp.tick(yk)
+            assert applied == pytest.approx(u_ref, rel=1e-9, abs=1e-12)
+
+    def test_units_convert_at_the_edges(self):
+        comp = lqg_comp(bumpless_s=0.0)
+        ref = lqg_comp(bumpless_s=0.0)
+        r = comp.tick_si(2e-3)             # 2 mrad
+        u_model, *_ = ref.tick(2.0)
+        assert r.motor_speed_rad_s == pytest.approx(u_model * MOTOR_RAD_S_PER_COMMAND_UNIT, rel=1e-12)
+
+    def test_command_never_exceeds_the_rig_limit_and_saturation_is_counted(self):
+        comp = lqg_comp(bumpless_s=0.0)
+        for _ in range(50):
+            r = comp.tick_si(1.0)   # 1 rad: absurd roll drives the law far past the limit
+            assert abs(r.motor_speed_rad_s) <= MAX_MOTOR_SPEED_RAD_S * (1 + 1e-12)
+        assert comp.saturation_count > 0
+
+    def test_estimator_is_fed_the_applied_command(self):
+        comp = lqg_comp(bumpless_s=0.0)
+        law = comp.laws["lqg"]
+        comp.tick_si(1.0)
+        applied = comp._last_applied
+        expected = law.Ad @ law.x_post + law.Bd * applied + law.Lw * law._e
+        np.testing.assert_allclose(law.x_prior, expected, rtol=1e-15)
+
+    def test_nan_measurement_gives_zero_command_and_is_counted(self):
+        comp = lqg_comp()
+        comp.tick_si(1e-3)
+        r = comp.tick_si(math.nan)
+        assert r.motor_speed_rad_s == 0.0 and r.nan_measurement
+        assert comp.nan_count == 1
+        assert np.all(np.isfinite(comp.state_estimate))
+
+    def test_disarmed_commands_zero_but_the_estimator_keeps_tracking(self):
+        comp = lqg_comp()
+        comp.arm(False)
+        x0 = comp.state_estimate.copy()
+        r = comp.tick_si(3e-3)
+        assert r.motor_speed_rad_s == 0.0
+        assert not np.allclose(comp.state_estimate, x0)
+
+    def test_passive_mode_applies_excitation_only(self):
+        law, _ = core.lqg_law_for("moderate", TS)
+        comp = core.build({}, TS, law)
+        r = comp.tick_si(5e-3, excitation_rad_s=2.0)
+        assert r.motor_speed_rad_s == pytest.approx(2.0, rel=1e-12)
+        assert r.excitation_rad_s == 2.0
+
+    def test_tripped_safety_disarms_and_refuses_arming(self):
+        comp = lqg_comp()
+        comp.trip(True)
+        assert not comp.armed
+        with pytest.raises(core.CompensatorError, match="tripped"):
+            comp.arm(True)
+        assert comp.tick_si(1e-3, 3.0).motor_speed_rad_s == 0.0
+
+    def test_mode_change_is_bumpless(self):
+        comp = lqg_comp(bumpless_s=0.05)
+        rng = np.random.default_rng(2)
+        out = []
+        for k in range(400):
+            if k == 200:
+                comp.set_mode("integral")
+            out.append(comp.tick_si(1e-3 * np.sin(0.02 * k) + rng.normal(0, 1e-6)).motor_speed_rad_s)
+        steps = np.abs(np.diff(out))
+        assert steps[199] < 5 * np.median(steps[150:199]) + 1e-9
+
+    def test_unknown_mode_is_an_error_and_nothing_changes(self):
+        comp = lqg_comp()
+        with pytest.raises(core.CompensatorError, match="unknown mode"):
+            comp.set_mode("turbo")
+        assert comp.mode == "lqg"
+
+    def test_physical_lqr_preset_is_refused_with_its_reason(self):
+        with pytest.raises(core.CompensatorError, match="displacement"):
+            core.lqg_law_for("physical_lqr", TS)
+
+    def test_limit_above_the_rig_limit_is_rejected(self):
+        with pytest.raises(core.CompensatorError):
+            core.build({"max_motor_speed_rad_s": MAX_MOTOR_SPEED_RAD_S * 1.01}, TS, None)
+
+
+class TestClosedLoopOnTheTwin:
+    @pytest.mark.parametrize("name", ["moderate", "aggressive"])
+    def test_resonant_sine_attenuation_matches_prediction_within_0_1_db(self, name):
+        # same discrete loop as the prediction, so only the finite record (transient) differs
+        f_hz = 2.1
+        n = 12000
+        def moment(t):
+            return 0.05 * math.sin(2 * math.pi * f_hz * t)
+        roll_open = run_twin(core.build({}, TS, core.lqg_law_for(name, TS)[0]), n, moment)
+        roll_closed = run_twin(lqg_comp(name), n, moment)
+        tail = slice(n - 4762, n)  # 10 periods of 2.1 Hz after the transient
+        att = 20 * np.log10(np.ptp(roll_open[tail]) / np.ptp(roll_closed[tail]))
+        law = presets.preset_design(name)
+        assert att == pytest.approx(attenuation_at(twin_channels(), law.compensator_ss(), TS, f_hz), abs=0.1)
+
+
+class TestParameterFile:
+    def test_written_file_loads_back_to_the_same_matrices(self, tmp_path):
+        d = presets.preset_design("aggressive")
+        p = compfile.load(compfile.write(d, tmp_path / "c.yaml"))
+        np.testing.assert_array_equal(p["K"], d.K)
+        np.testing.assert_array_equal(p["M"], d.M)
+        assert p["provenance"]["preset"] == "aggressive"
+
+    def _edit(self, tmp_path, old, new):
+        path = compfile.write(presets.preset_design("moderate"), tmp_path / "c.yaml")
+        text = path.read_text()
+        assert old in text
+        path.write_text(text.replace(old, new, 1))
+        return path
+
+    def test_nan_entry_is_rejected_with_the_key_and_line(self, tmp_path):
+        path = compfile.write(presets.preset_design("moderate"), tmp_path / "c.yaml")
+        lines = path.read_text().splitlines()
+        i = next(j for j, line in enumerate(lines) if line.strip().startswith("K:"))
+        lines[i + 1] = "  - - .nan"
+        path.write_text("\n".join(lines) + "\n")
+        with pytest.raises(ParameterFileError, match=r"c.yaml:\d+: key 'K'.*finite"):
+            compfile.load(path)
+
+    def test_wrong_shape_is_rejected(self, tmp_path):
+        path = self._edit(tmp_path, "  K:\n  - - ", "  K:\n  - - 1.0\n    - ")
+        with pytest.raises(ParameterFileError, match="shape"):
+            compfile.load(path)
+
+    def test_unstable_closed_loop_is_rejected(self, tmp_path):
+        d = presets.preset_design("moderate")
+        d.K = -d.K   # wrong feedback sign
+        path = compfile.write(d, tmp_path / "c.yaml")
+        with pytest.raises(ParameterFileError, match="unstable"):
+            compfile.load(path)
+
+
+class TestExcitation:
+    def test_sine_profile_value(self):
+        p = make_profile("sine", amplitude=2.0, frequency_hz=1.0)
+        assert p(0.25) == pytest.approx(2.0)
+
+    def test_amplitude_past_the_limit_is_refused(self):
+        with pytest.raises(ProfileError, match="limit"):
+            make_profile("sine", amplitude=1e4, frequency_hz=1.0, max_abs=MAX_MOTOR_SPEED_RAD_S)
+
+    def test_unknown_profile_is_refused(self):
+        with pytest.raises(ProfileError, match="unknown"):
+            make_profile("square")

@@ -1,0 +1,152 @@
+"""The compensator node as a real process: command sequence, services, bad input."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import rclpy
+
+from ahis_bringup.graphcheck import wait_for_nodes, wait_for_subscribers
+from ahis_common.ros import call_service, publisher, stamp_from_ns, subscription
+from ahis_common.topics import service as service_of, topic
+from ahis_lqg.core import compensator as core
+from ahis_lqg.core import compfile, presets
+from ahis_msgs.msg import LvdtReading
+
+pytestmark = pytest.mark.ros
+TS = 1e-3
+
+
+class Rig:
+    """The test process plays sensor and plant: one reading out, waits for the answering command."""
+
+    def __init__(self, node):
+        self.node = node
+        self.pub = publisher(node, "lvdt")
+        self.commands = {}
+        self.status = []
+        self.subs = [subscription(node, "motor_command", lambda m: self.commands.__setitem__(m.sequence, m)),
+                     subscription(node, "controller_status", self.status.append)]
+
+    def step(self, seq: int, roll_rad: float, valid: bool = True, timeout_s: float = 20.0):
+        msg = LvdtReading(sequence=seq, roll_angle_rad=roll_rad, valid=valid)
+        msg.header.stamp = stamp_from_ns(int(seq * 1e6))  # lockstep-like stamps k·Ts
+        self.commands.pop(seq, None)
+        self.pub.publish(msg)
+        deadline = self.node.get_clock().now().nanoseconds + timeout_s * 1e9
+        while seq not in self.commands:
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+            assert self.node.get_clock().now().nanoseconds < deadline, f"no command for reading {seq}"
+        return self.commands[seq]
+
+    def close(self):
+        for s in self.subs:
+            self.node.destroy_subscription(s)
+        self.node.destroy_publisher(self.pub)
+
+
+def start(launcher, ros_node, **params):
+    launcher.node("compensator", **params)
+    assert not wait_for_nodes(ros_node, ["compensator"], timeout_s=60), launcher.logs()
+    assert wait_for_subscribers(ros_node, topic("lvdt").name, timeout_s=30), launcher.logs()
+    rig = Rig(ros_node)
+    return rig
+
+
+def mode(ros_node, m, preset=""):
+    _n, srv = service_of("set_mode")
+    return call_service(ros_node, "set_mode", srv.Request(mode=m, preset=preset), timeout_s=30)
+
+
+def arm(ros_node, on=True):
+    _n, srv = service_of("arm")
+    return call_service(ros_node, "arm", srv.Request(data=on), timeout_s=30)
+
+
+def test_node_command_sequence_equals_the_offline_core_simulation(launcher, ros_node):
+    rig = start(launcher, ros_node)
+    try:
+        assert mode(ros_node, "lqg", "aggressive").success
+        assert arm(ros_node).success
+        rng = np.random.default_rng(7)
+        k = np.arange(600)
+        roll = 2e-3 * np.sin(2 * np.pi * 2.1 * k * TS) + rng.normal(0, 3e-4, k.size)
+        roll[300] = math.nan
+        got = np.array([rig.step(int(i), float(r)).motor_speed_rad_s for i, r in zip(k, roll)])
+    finally:
+        rig.close()
+    law, _ = core.lqg_law_for("aggressive", TS)
+    comp = core.build(compfile_free_cfg(), TS, law)
+    comp.set_mode("lqg")
+    comp.arm(True)
+    expected = core.simulate(comp, roll)
+    assert got[300] == 0.0
+    # same arithmetic in both processes; 1e-12 is the issue's figure (rad/s)
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+    assert np.max(np.abs(got)) > 1.0, "the loop did act"
+
+
+def compfile_free_cfg():
+    """The node's shipped configuration, as the node reads it."""
+    from ahis_common.paramfile import load_parameters
+    from ahis_bringup.procs import share_dir
+    from ahis_lqg.nodes.compensator import SCHEMA
+    return load_parameters(share_dir("ahis_lqg") / "config" / "compensator.yaml", SCHEMA, section="compensator")
+
+
+def test_unknown_mode_and_preset_are_refused_and_nothing_changes(launcher, ros_node):
+    rig = start(launcher, ros_node)
+    try:
+        assert mode(ros_node, "lqg", "moderate").success
+        bad = mode(ros_node, "warp")
+        assert not bad.success and "unknown mode" in bad.message and bad.mode == "lqg"
+        bad = mode(ros_node, "lqg", "wild")
+        assert not bad.success and "unknown preset" in bad.message and bad.preset == "moderate"
+        phys = mode(ros_node, "lqg", "physical_lqr")
+        assert not phys.success and "displacement" in phys.message
+    finally:
+        rig.close()
+
+
+def test_bad_parameter_file_is_rejected_and_nan_reading_gives_zero_counted(launcher, ros_node, tmp_path):
+    d = presets.preset_design("moderate")
+    d.K = -d.K
+    bad = compfile.write(d, tmp_path / "unstable.yaml")
+    rig = start(launcher, ros_node)
+    try:
+        r = mode(ros_node, "lqg", str(bad))
+        assert not r.success and "unstable" in r.message and r.mode == "passive"
+        good = compfile.write(presets.preset_design("moderate"), tmp_path / "good.yaml")
+        assert mode(ros_node, "lqg", str(good)).success
+        assert arm(ros_node).success
+        for i in range(5):
+            rig.step(i, 1e-3)
+        cmd = rig.step(5, math.nan)
+        assert cmd.motor_speed_rad_s == 0.0
+        rig.step(6, float("nan"), valid=False)
+        deadline = 200
+        while not any(s.nan_measurements == 2 for s in rig.status) and deadline:
+            rclpy.spin_once(ros_node, timeout_sec=0.05)
+            deadline -= 1
+        assert any(s.nan_measurements == 2 and s.armed for s in rig.status)
+    finally:
+        rig.close()
+
+
+def test_node_started_with_a_bad_file_stays_passive_and_refuses_to_arm(launcher, ros_node, tmp_path):
+    path = compfile.write(presets.preset_design("moderate"), tmp_path / "nan.yaml")
+    lines = path.read_text().splitlines()
+    i = lines.index("  K:")
+    lines[i + 1] = "  - - .nan"
+    path.write_text("\n".join(lines) + "\n")
+    cfg = tmp_path / "compensator.yaml"
+    cfg.write_text(f"compensator:\n  ros__parameters:\n    mode: lqg\n    preset: {path}\n")
+    rig = start(launcher, ros_node, config_file=str(cfg))
+    try:
+        cmd = rig.step(0, 5e-3)
+        assert cmd.motor_speed_rad_s == 0.0
+        r = arm(ros_node)
+        assert not r.success and "rejected" in r.message
+    finally:
+        rig.close()
