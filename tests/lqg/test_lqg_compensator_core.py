@@ -11,7 +11,6 @@ from ahis_common.model_units import MOTOR_RAD_S_PER_COMMAND_UNIT
 from ahis_common.paramfile import ParameterFileError
 from ahis_lqg.core import compfile, presets
 from ahis_lqg.core import compensator as core
-from ahis_lqg.core.excitation import ProfileError, make_profile
 from ahis_lqg.core.models import twin_channels
 from ahis_lqg.core.predict import attenuation_at
 
@@ -182,17 +181,3 @@ class TestParameterFile:
         path = compfile.write(d, tmp_path / "c.yaml")
         with pytest.raises(ParameterFileError, match="unstable"):
             compfile.load(path)
-
-
-class TestExcitation:
-    def test_sine_profile_value(self):
-        p = make_profile("sine", amplitude=2.0, frequency_hz=1.0)
-        assert p(0.25) == pytest.approx(2.0)
-
-    def test_amplitude_past_the_limit_is_refused(self):
-        with pytest.raises(ProfileError, match="limit"):
-            make_profile("sine", amplitude=1e4, frequency_hz=1.0, max_abs=MAX_MOTOR_SPEED_RAD_S)
-
-    def test_unknown_profile_is_refused(self):
-        with pytest.raises(ProfileError, match="unknown"):
-            make_profile("square")

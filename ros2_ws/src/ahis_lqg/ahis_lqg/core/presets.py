@@ -13,8 +13,9 @@ Kalman noise intensities (RIG.md §7 note: the printed Qn = 1, Rn = 1e5 make the
 estimator ignore the measurement, ≈ 0 dB predicted attenuation):
 
 - ``noise="sensor"`` (default): Rn is the variance of the roll-measurement noise
-  actually present, 30 dB below the roll signal (RIG.md §1, §9), in mrad²:
-  Rn = (roll_signal_rms_mrad / 10^(snr_db/20))². Qn (process noise through B, in
+  actually present in the emulated sensor chain (30 dB SNR per LVDT on a 1 V RMS
+  reference signal, 12-bit ADC; RIG.md §1, §9), in mrad²: Rn = σ_φ², σ_φ ≈ 0.19 mrad
+  (:func:`roll_noise_std_mrad`). Qn (process noise through B, in
   command units² per tick) is Rn·process_to_measurement (default 1e3): a tuning
   choice that sets the estimator bandwidth, not a measured quantity. With the
   defaults the predicted resonant-peak attenuation on the twin is ≈ 3.9 dB
@@ -36,9 +37,6 @@ PRESETS = ("moderate", "aggressive", "physical_lqr")
 RUNNABLE_PRESETS = ("moderate", "aggressive")
 Q44 = {"moderate": 1e5, "aggressive": 1e7}
 PRINTED_QN, PRINTED_RN = 1.0, 1e5
-SNR_DB = 30.0
-ROLL_SIGNAL_RMS_MRAD = 10.0
-"""Roll signal level the 30 dB SNR refers to [mrad] (≈ 0.6°, the order of the resonance tests)."""
 PROCESS_TO_MEASUREMENT = 1e3
 
 
@@ -76,10 +74,24 @@ class LqgDesign:
         return compensator_ss(self.Ad, self.Bd, self.C, self.K, self.M, self.Lw)
 
 
-def sensor_noise(snr_db: float = SNR_DB, roll_signal_rms_mrad: float = ROLL_SIGNAL_RMS_MRAD,
-                 process_to_measurement: float = PROCESS_TO_MEASUREMENT) -> tuple[float, float]:
-    """(Qn, Rn) from the roll-measurement SNR (see the module docstring)."""
-    rn = (roll_signal_rms_mrad / 10 ** (snr_db / 20.0)) ** 2
+def roll_noise_std_mrad(sensor_config=None) -> float:
+    """Standard deviation of the roll-measurement noise [mrad] of the sensor chain (RIG.md §1, §9).
+
+    Each LVDT carries white noise σ_V = reference_rms_v·10^(−snr_db/20) plus 12-bit
+    quantisation LSB/√12 (ahis_plant_sim.core.sensors); the LVDT gain is
+    |6.0037| mm/V (table 6.1) and φ_s = (x_r − x_l)/(2s), so
+    σ_φ = √2·σ_x/(2s) (mm over m = mrad).
+    """
+    from ahis_plant_sim.core.sensors import LVDT_MM_PER_V, SensorConfig
+    cfg = sensor_config or SensorConfig()
+    sigma_v = float(np.hypot(cfg.noise_sigmas_v()[0], cfg.lvdt_range.lsb_v / np.sqrt(12.0)))
+    sigma_x_mm = abs(LVDT_MM_PER_V) * sigma_v
+    return float(np.sqrt(2.0) * sigma_x_mm / (2.0 * cfg.lvdt_half_spacing_m))
+
+
+def sensor_noise(sensor_config=None, process_to_measurement: float = PROCESS_TO_MEASUREMENT) -> tuple[float, float]:
+    """(Qn, Rn) from the sensor noise actually present (see the module docstring)."""
+    rn = roll_noise_std_mrad(sensor_config) ** 2
     return rn * process_to_measurement, rn
 
 
@@ -147,14 +159,15 @@ class ObserverDesign:
 
 
 def physical_actuator_to_roll() -> dz.StateSpace:
-    """Actuator displacement Δx_a [m] → roll φ_s [rad] of the active-HIS model (RIG.md §5).
+    """Actuator displacement Δx_a [m] → roll φ_s [rad] of the active-HIS model (RIG.md §5, eqs 4.42–4.45).
 
-    Uses ahis_plant_sim.core when the plant engineer's model is there; otherwise the
-    local implementation of eqs 4.32–4.45 in :mod:`ahis_lqg.core.physical`.
+    From the plant's physical model (ahis_plant_sim.core.physical, RIG.md §2 parameters).
     """
-    from ahis_lqg.core.physical import active_his_state_space
-    A, B, C, D = active_his_state_space()
-    return dz.as_state_space(A, B[:, 3:4], C[3:4, :], D[3:4, 3:4])
+    from ahis_plant_sim.core.parameters import default_rig_parameters
+    from ahis_plant_sim.core.physical import his_state_space
+    m = his_state_space(default_rig_parameters(), active=True)
+    i_in, i_out = m.inputs.index("dx_a"), m.outputs.index("phi_s")
+    return dz.as_state_space(m.A, m.B[:, i_in:i_in + 1], m.C[i_out:i_out + 1, :], m.D[i_out:i_out + 1, i_in:i_in + 1])
 
 
 def physical_lqr_design(order: int = 2, q_diag=(1.0, 10.0), r: float = 0.01,

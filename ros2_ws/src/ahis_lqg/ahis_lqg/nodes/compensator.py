@@ -20,7 +20,7 @@ from ahis_common.paramfile import Field, ParameterFileError, load_parameters
 from ahis_common.ros import publisher, service_server, stamp_from_ns, stamp_to_ns, subscription, run_node
 from ahis_common.topics import TICK_PERIOD_S
 from ahis_lqg.core import compensator as core
-from ahis_lqg.core.excitation import ProfileError, make_profile
+from ahis_plant_sim.core.profiles import ProfileError, ProfileSpec, make_profile
 from ahis_msgs.msg import ControllerStatus, MotorSpeedCommand
 from rclpy.node import Node
 
@@ -169,12 +169,11 @@ class CompensatorNode(Node):
 
     def on_set_excitation(self, request, response):
         try:
-            if request.profile == "file":
-                raise ProfileError("profile 'file' is not supported by the compensator excitation")
-            prof = make_profile(request.profile, request.amplitude, request.offset, request.frequency_hz,
-                                request.start_hz, request.stop_hz, request.duration_s,
-                                list(request.frequencies_hz), request.ramp_s,
-                                max_abs=self.comp.max_motor_speed_rad_s)
+            spec = ProfileSpec(request.profile, request.amplitude, request.offset, request.frequency_hz,
+                               request.start_hz, request.stop_hz, request.duration_s,
+                               tuple(request.frequencies_hz), request.file_path, request.ramp_s,
+                               request.start_time_s)
+            prof = make_profile(spec, amplitude_limit=self.comp.max_motor_speed_rad_s, unit="rad/s").value
             if request.profile == "none":
                 self.profile = None
                 response.start_time_s, response.start_sequence = 0.0, 0
