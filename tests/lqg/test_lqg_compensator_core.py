@@ -181,3 +181,12 @@ class TestParameterFile:
         path = compfile.write(d, tmp_path / "c.yaml")
         with pytest.raises(ParameterFileError, match="unstable"):
             compfile.load(path)
+
+
+def test_switching_between_presets_of_the_same_model_keeps_the_estimate():
+    comp = lqg_comp("moderate")
+    for k in range(100):
+        comp.tick_si(1e-3 * math.sin(0.05 * k))
+    x = comp.state_estimate.copy()
+    comp.set_mode("lqg", core.lqg_law_for("aggressive", TS)[0])
+    np.testing.assert_array_equal(comp.state_estimate, x)

@@ -166,6 +166,12 @@ class Compensator:
         if mode in ("lqg", "pid", "integral") and lqg is None and self.laws[mode] is None:
             raise CompensatorError(f"mode {mode!r} has no law configured")
         if lqg is not None:
+            old = self.laws["lqg"]
+            if old is not None and old.Ad.shape == lqg.Ad.shape and np.array_equal(old.Ad, lqg.Ad) \
+                    and np.array_equal(old.Bd, lqg.Bd) and np.array_equal(old.C, lqg.C):
+                # same model (e.g. moderate -> aggressive): the running estimate stays valid
+                lqg.x_prior[:] = old.x_prior
+                lqg.x_post[:] = old.x_post
             self.laws["lqg"] = lqg
         if mode != self.mode or lqg is not None:
             self._pending_transfer = True

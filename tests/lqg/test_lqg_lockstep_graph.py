@@ -1,0 +1,84 @@
+"""Lockstep closed loop with the real plant processes: plant, lvdt_sensor, roll_actuator, compensator.
+
+A disturbance sine at the twin's roll resonance; the compensator switches passive →
+moderate → aggressive in one run. The roll amplitude of each segment's settled part
+(least-squares sine fit on the LvdtReading stream, by stamp, so a dropped sample in
+the probe does not matter) is compared with the prediction of the design core.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import rclpy
+
+from ahis_bringup.graph import available, graph
+from ahis_bringup.graphcheck import wait_for_nodes
+from ahis_common.ros import call_service, stamp_to_ns, subscription
+from ahis_common.topics import service as service_of
+from ahis_lqg.core import presets
+from ahis_lqg.core.models import twin_channels
+from ahis_lqg.core.predict import attenuation_at
+
+pytestmark = pytest.mark.ros
+NEEDED = ("plant", "lvdt_sensor", "roll_actuator", "compensator")
+F_RES_HZ = 2.1
+SEGMENT_S = 8.0      # per mode: 5 s to settle, 3 s (6.3 periods) analysed
+SETTLE_S = 5.0
+
+
+def _specs_available() -> bool:
+    have = {s.name for s in available(graph("emulated"))}
+    return all(n in have for n in NEEDED)
+
+
+@pytest.mark.skipif(not _specs_available(), reason="plant nodes not merged into this branch yet")
+def test_lockstep_resonant_roll_lqg_below_passive_aggressive_below_moderate(launcher, ros_node):
+    launcher.node("compensator")
+    launcher.node("lvdt_sensor")
+    launcher.node("roll_actuator")
+    launcher.node("plant", clock_mode="lockstep", duration_s=3 * SEGMENT_S + 2.0)
+    assert not wait_for_nodes(ros_node, list(NEEDED), timeout_s=90), launcher.logs()
+    readings: list[tuple[float, float]] = []
+    sub = subscription(ros_node, "lvdt", lambda m: readings.append((stamp_to_ns(m.header.stamp) * 1e-9,
+                                                                     m.roll_angle_rad)))
+    _n, prof = service_of("set_disturbance")
+    _n, mode_srv = service_of("set_mode")
+    _n, arm_srv = service_of("arm")
+    try:
+        r = call_service(ros_node, "set_disturbance",
+                         prof.Request(profile="sine", amplitude=30.0, frequency_hz=F_RES_HZ), timeout_s=60)
+        assert r.success, r.message
+        switch_at = {}
+        for name, t_switch in (("moderate", SEGMENT_S), ("aggressive", 2 * SEGMENT_S)):
+            while not readings or readings[-1][0] < t_switch:
+                rclpy.spin_once(ros_node, timeout_sec=0.1)
+                assert all(p.alive() for p in launcher.procs), launcher.logs()
+            resp = call_service(ros_node, "set_mode", mode_srv.Request(mode="lqg", preset=name), timeout_s=30)
+            assert resp.success, resp.message
+            if name == "moderate":
+                assert call_service(ros_node, "arm", arm_srv.Request(data=True), timeout_s=30).success
+            switch_at[name] = readings[-1][0]
+        while readings[-1][0] < switch_at["aggressive"] + SEGMENT_S:
+            rclpy.spin_once(ros_node, timeout_sec=0.1)
+            assert any(p.alive() for p in launcher.procs), launcher.logs()
+    finally:
+        ros_node.destroy_subscription(sub)
+    t, roll = np.array(readings).T
+
+    def amplitude(t0: float) -> float:
+        sel = (t >= t0 + SETTLE_S) & (t < t0 + SEGMENT_S - 0.05)
+        tt = t[sel]
+        basis = np.column_stack([np.sin(2 * np.pi * F_RES_HZ * tt), np.cos(2 * np.pi * F_RES_HZ * tt),
+                                 np.ones_like(tt), tt])
+        coef, *_ = np.linalg.lstsq(basis, roll[sel], rcond=None)
+        return float(math.hypot(coef[0], coef[1]))
+
+    a_passive = amplitude(0.0)
+    a_mod = amplitude(switch_at["moderate"])
+    a_agg = amplitude(switch_at["aggressive"])
+    assert a_mod < a_passive and a_agg < a_mod, (a_passive, a_mod, a_agg)
+    for name, a in (("moderate", a_mod), ("aggressive", a_agg)):
+        predicted = attenuation_at(twin_channels(), presets.preset_design(name).compensator_ss(), 1e-3, F_RES_HZ)
+        assert 20 * math.log10(a_passive / a) == pytest.approx(predicted, abs=1.0)  # issue: within 1 dB
