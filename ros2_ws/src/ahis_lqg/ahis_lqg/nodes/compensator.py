@@ -87,6 +87,21 @@ class CompensatorNode(Node):
 
     # ------------------------------------------------------------- stream
     def on_reading(self, msg) -> None:
+        """Handle a reading, then drain readings already queued without a trip through the executor.
+
+        rclpy's executor costs far more per callback than the tick itself; when readings
+        queue up (loaded machine), taking them here keeps the node at the 1 kHz rate.
+        """
+        self._handle(msg)
+        handle = self.sub_lvdt.handle
+        for _ in range(100):
+            with handle:
+                taken = handle.take_message(self.sub_lvdt.msg_type, False)
+            if taken is None:
+                return
+            self._handle(taken[0])
+
+    def _handle(self, msg) -> None:
         rx_wall_ns = time.time_ns()
         seq = int(msg.sequence)
         if self.last_seq is not None and seq > self.last_seq + 1:
