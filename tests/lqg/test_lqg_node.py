@@ -150,3 +150,39 @@ def test_node_started_with_a_bad_file_stays_passive_and_refuses_to_arm(launcher,
         assert not r.success and "rejected" in r.message
     finally:
         rig.close()
+
+
+def test_passive_mode_passes_the_excitation_and_reports_it(launcher, ros_node):
+    rig = start(launcher, ros_node)
+    try:
+        rig.step(0, 0.0)
+        _n, srv = service_of("set_excitation")
+        r = call_service(ros_node, "set_excitation",
+                         srv.Request(profile="sine", amplitude=5.0, frequency_hz=10.0), timeout_s=30)
+        assert r.success, r.message
+        assert r.start_sequence == 1
+        cmds = [rig.step(k, 1e-3) for k in range(1, 40)]
+        t = (np.arange(1, 40) - 1) * TS
+        np.testing.assert_allclose([c.excitation_rad_s for c in cmds], 5.0 * np.sin(2 * np.pi * 10.0 * t), atol=1e-9)
+        np.testing.assert_allclose([c.motor_speed_rad_s for c in cmds], [c.excitation_rad_s for c in cmds], atol=1e-12)
+        too_big = call_service(ros_node, "set_excitation",
+                               srv.Request(profile="sine", amplitude=1e4, frequency_hz=1.0), timeout_s=30)
+        assert not too_big.success and "limit" in too_big.message
+    finally:
+        rig.close()
+
+
+def test_missing_readings_raise_the_stale_flag(launcher, ros_node):
+    rig = start(launcher, ros_node)
+    try:
+        rig.step(0, 0.0)
+        rig.step(5, 0.0)   # 4 readings missing
+        deadline = 400
+        while not any(s.stale_measurement and s.missed_samples == 4 for s in rig.status) and deadline:
+            rclpy.spin_once(ros_node, timeout_sec=0.05)
+            deadline -= 1
+        assert any(s.stale_measurement and s.missed_samples == 4 for s in rig.status)
+        refused = arm(ros_node)
+        assert not refused.success and "stale" in refused.message
+    finally:
+        rig.close()
