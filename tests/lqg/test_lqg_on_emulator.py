@@ -24,14 +24,14 @@ MOMENT_NM = 30.0
 N_TICKS = 9000           # 9 s: ≥ 5 s settle, then 4 s = 8.4 periods analysed
 
 
-def roll_amplitude(name: str | None, seed: int = 3) -> float:
+def roll_amplitude(name: str | None, seed: int = 3, mode: str = "lqg") -> float:
     """Amplitude [rad] of the roll at F_RES_HZ (least-squares sine fit of the measured roll)."""
     cfg = SensorConfig()
     emu = RigEmulator("identified", default_rig_parameters(), cfg, seed=seed)
     law = core.lqg_law_for(name or "moderate", TS)[0]
     comp = core.build({}, TS, law)
     if name is not None:
-        comp.set_mode("lqg")
+        comp.set_mode(mode)
         comp.arm(True)
     roll = np.empty(N_TICKS)
     for k in range(N_TICKS):
@@ -62,3 +62,7 @@ def test_measured_attenuation_is_within_1_db_of_the_prediction(amplitudes, name)
     predicted = attenuation_at(twin_channels(), presets.preset_design(name).compensator_ss(), TS, F_RES_HZ)
     # 1 dB: the issue's figure; covers noise, quantisation and the finite record
     assert measured == pytest.approx(predicted, abs=1.0), (measured, predicted)
+
+
+def test_integral_baseline_has_the_right_feedback_sign_and_reduces_the_roll(amplitudes):
+    assert roll_amplitude("moderate", mode="integral") < amplitudes[None]

@@ -8,7 +8,8 @@ compensator:
     pid_kp: 1.0              # RIG.md §7 chapter-6 baseline gains (velocity form)
     pid_ki: 10.0
     pid_kd: 0.1
-    integral_ki: 10.0        # integral mode: the PID's Ki alone
+    integral_ki: 1.0         # integral mode (velocity-form Ki alone). The source's Ki = 10 (its units) is
+                             # unstable on the twin in research units (command unit per mrad); 1 attenuates
     plant_sign: -1.0         # sign of the command -> roll model (eq 8.2 / twin: negative)
     bumpless_s: 0.1          # fade time of the command step at a mode change / arming [s]
     watchdog_s: 0.05         # no measurement for this long -> stale flag, zero command published

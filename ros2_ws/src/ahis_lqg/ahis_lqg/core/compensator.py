@@ -261,7 +261,7 @@ def simulate(comp: Compensator, roll_angle_rad: np.ndarray, excitation_rad_s: np
 
 CONFIG_SCHEMA_DEFAULTS = {
     "mode": "passive", "preset": "moderate", "q33": 1.0, "noise": "sensor",
-    "pid_kp": 1.0, "pid_ki": 10.0, "pid_kd": 0.1, "integral_ki": 10.0, "plant_sign": -1.0,
+    "pid_kp": 1.0, "pid_ki": 10.0, "pid_kd": 0.1, "integral_ki": 1.0, "plant_sign": -1.0,
     "bumpless_s": 0.1, "max_motor_speed_rad_s": 0.0,
 }
 

@@ -32,7 +32,7 @@ SCHEMA = {
     "pid_kp": Field("float", required=False, default=1.0),
     "pid_ki": Field("float", required=False, default=10.0),
     "pid_kd": Field("float", required=False, default=0.1),
-    "integral_ki": Field("float", required=False, default=10.0),
+    "integral_ki": Field("float", required=False, default=1.0),
     "plant_sign": Field("float", required=False, default=-1.0, choices=(-1.0, 1.0)),
     "bumpless_s": Field("float", required=False, default=0.1, check="nonnegative"),
     "watchdog_s": Field("float", required=False, default=0.05, check="positive"),
