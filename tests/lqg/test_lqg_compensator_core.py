@@ -190,3 +190,24 @@ def test_switching_between_presets_of_the_same_model_keeps_the_estimate():
     x = comp.state_estimate.copy()
     comp.set_mode("lqg", core.lqg_law_for("aggressive", TS)[0])
     np.testing.assert_array_equal(comp.state_estimate, x)
+
+
+def test_pid_prefilter_is_the_elliptic_1_hz_low_pass():
+    import scipy.signal as sig
+    pid = core.PidLaw(1.0, 10.0, 0.1, TS)
+    _, h = sig.sosfreqz(pid.sos, worN=[0.3, 0.9], fs=1 / TS)
+    db = 20 * np.log10(np.abs(h))
+    assert np.all(db > -0.1 - 1e-6) and np.all(db < 1e-6)   # 0.1 dB pass-band ripple up to the 1 Hz cut-off
+    _, hs = sig.sosfreqz(pid.sos, worN=np.linspace(30.0, 499.0, 200), fs=1 / TS)
+    assert np.max(20 * np.log10(np.abs(hs))) < -40.0 + 0.01   # 40 dB equiripple stop band (our choice)
+
+
+def test_pid_derivative_terms_amplify_sensor_noise_far_more_than_integral():
+    # RIG.md §7/§9: the s and s² terms destroy a 30 dB-SNR signal at 1 kHz
+    rng = np.random.default_rng(0)
+    noise_mrad = rng.normal(0, 0.19, 3000)
+    pid = core.PidLaw(1.0, 10.0, 0.1, TS)
+    integ = core.PidLaw(0.0, 10.0, 0.0, TS)
+    u_pid = np.array([pid.update(v) for v in noise_mrad])[1000:]
+    u_int = np.array([integ.update(v) for v in noise_mrad])[1000:]
+    assert np.std(u_pid) > 10 * np.std(u_int)
