@@ -81,4 +81,7 @@ def test_lockstep_resonant_roll_lqg_below_passive_aggressive_below_moderate(laun
     assert a_mod < a_passive and a_agg < a_mod, (a_passive, a_mod, a_agg)
     for name, a in (("moderate", a_mod), ("aggressive", a_agg)):
         predicted = attenuation_at(twin_channels(), presets.preset_design(name).compensator_ss(), 1e-3, F_RES_HZ)
-        assert 20 * math.log10(a_passive / a) == pytest.approx(predicted, abs=1.0)  # issue: within 1 dB
+        measured = 20 * math.log10(a_passive / a)
+        print(f"lockstep {name}: roll {a * 1e3:.3f} mrad vs passive {a_passive * 1e3:.3f} mrad, "
+              f"attenuation measured {measured:.2f} dB, predicted {predicted:.2f} dB")
+        assert measured == pytest.approx(predicted, abs=1.0)  # issue: within 1 dB
