@@ -1,0 +1,320 @@
+"""Planning of forced-vibration experiments in ticks (no rclpy).
+
+RIG.md §10: excite one channel with a sine, let the transient die out, then
+record an integer number of periods so the Fourier coefficient at the
+excitation frequency has no leakage. At the 1 kHz tick a window of ``P``
+periods of frequency ``f`` holds ``P·fs/f`` samples, generally not an
+integer; each frequency is therefore *snapped* to
+
+    N = round(P·fs/f),   f_actual = P·fs/N                                (1)
+
+so the window holds exactly ``P`` periods in exactly ``N`` samples (the DFT bin
+``P`` of the window is the excitation). The plan records ``f_actual``; a
+frequency whose snap moves it by more than ``max_snap_error`` (relative) or
+that has fewer than ``min_samples_per_period`` samples per period is refused
+as one the sampling cannot support.
+
+The multisine run excites every line ``k·f0`` of the band at once with
+Schroeder phases (flat spectrum, low crest factor)
+
+    φ_k = −π·k·(k − 1)/K,   k = 1..K                                      (2)
+
+with ``f0`` snapped so one period is a whole number of samples
+(``N0 = round(fs/f0)``, ``f0 = fs/N0``); the record holds ``P`` whole
+periods, so every line falls on a DFT bin.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from ahis_common.limits import BALL_SCREW_LEAD_M, LIMIT_BY_NAME, MAX_MOTOR_SPEED_RAD_S
+from ahis_common.topics import TICK_RATE_HZ
+
+KINDS = ("stepped_sine", "multisine")
+CHANNELS = ("disturbance", "motor_speed")
+CONTROLLER_MODES = ("", "passive", "lqg", "pid", "integral")
+
+DEFAULT_START_HZ = 0.1
+DEFAULT_STOP_HZ = 10.0
+DEFAULT_STEP_HZ = 0.1
+DEFAULT_SETTLE_TIME_S = 2.0
+DEFAULT_SETTLE_CYCLES = 3
+DEFAULT_RECORD_PERIODS = 5
+"""Defaults of StartSweep.srv (its comments)."""
+
+
+class SweepRequestError(ValueError):
+    """An experiment request that cannot be run; the text says which field and why."""
+
+
+@dataclass(frozen=True)
+class ChannelLimits:
+    """Amplitude rules of the excitation channels (SI: N·m and rad/s)."""
+
+    disturbance_max_nm: float
+    disturbance_default_nm: float
+    motor_speed_max_rad_s: float = MAX_MOTOR_SPEED_RAD_S
+    motor_speed_default_rad_s: float = 20.0
+    actuator_displacement_max_m: float = LIMIT_BY_NAME["actuator_displacement"].limit
+
+    def max_amplitude(self, channel: str) -> float:
+        return self.disturbance_max_nm if channel == "disturbance" else self.motor_speed_max_rad_s
+
+    def default_amplitude(self, channel: str) -> float:
+        return self.disturbance_default_nm if channel == "disturbance" else self.motor_speed_default_rad_s
+
+    def unit(self, channel: str) -> str:
+        return "N·m" if channel == "disturbance" else "rad/s"
+
+
+@dataclass(frozen=True)
+class PlanRules:
+    sample_rate_hz: float = TICK_RATE_HZ
+    min_samples_per_period: int = 20
+    max_snap_error: float = 0.01
+    ramp_time_s: float = 0.5
+    max_steps: int = 2000
+
+
+@dataclass(frozen=True)
+class SweepRequest:
+    """StartSweep.srv fields (zero/empty = default)."""
+
+    kind: str = ""
+    channel: str = ""
+    frequencies_hz: Sequence[float] = ()
+    start_hz: float = 0.0
+    stop_hz: float = 0.0
+    step_hz: float = 0.0
+    amplitude: float = 0.0
+    settle_time_s: float = 0.0
+    settle_cycles: int = 0
+    record_periods: int = 0
+    controller_mode: str = ""
+    controller_preset: str = ""
+    run_name: str = ""
+
+
+@dataclass(frozen=True)
+class Step:
+    """One excitation of the plan, in ticks from the step's own start (profile t = 0)."""
+
+    index: int
+    requested_hz: float
+    frequency_hz: float                 # snapped, eq (1) / multisine fundamental
+    periods: int
+    settle_samples: int
+    record_samples: int
+    frequencies_hz: tuple[float, ...]   # multisine: every line; else (frequency_hz,)
+    ramp_s: float
+
+    @property
+    def samples(self) -> int:
+        return self.settle_samples + self.record_samples
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    kind: str
+    channel: str
+    amplitude: float
+    controller_mode: str
+    controller_preset: str
+    run_name: str
+    steps: tuple[Step, ...]
+    sample_rate_hz: float
+    phases_rad: tuple[float, ...] = field(default=())   # multisine Schroeder phases, eq (2)
+
+    @property
+    def total_samples(self) -> int:
+        return sum(s.samples for s in self.steps)
+
+    @property
+    def duration_s(self) -> float:
+        """Experiment time of the excitation (settling + recording of every step)."""
+        return self.total_samples / self.sample_rate_hz
+
+
+def _finite(name: str, value: float) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise SweepRequestError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise SweepRequestError(f"{name} must be finite, got {v!r}")
+    return v
+
+
+def snap_frequency(f_hz: float, periods: int, fs: float) -> tuple[float, int]:
+    """Eq (1): (f_actual, N) with exactly ``periods`` periods in N whole samples."""
+    n = max(1, int(round(periods * fs / f_hz)))
+    return periods * fs / n, n
+
+
+def frequency_list(req: SweepRequest) -> list[float]:
+    """The requested frequencies: the explicit list, or start..stop in step (inclusive)."""
+    if req.frequencies_hz:
+        freqs = [_finite("frequencies_hz[%d]" % i, f) for i, f in enumerate(req.frequencies_hz)]
+        for i, f in enumerate(freqs):
+            if f <= 0:
+                raise SweepRequestError(f"frequencies_hz[{i}] = {f} Hz: frequencies must be > 0")
+        return freqs
+    start = _finite("start_hz", req.start_hz) or DEFAULT_START_HZ
+    stop = _finite("stop_hz", req.stop_hz) or DEFAULT_STOP_HZ
+    step = _finite("step_hz", req.step_hz) or DEFAULT_STEP_HZ
+    if start <= 0:
+        raise SweepRequestError(f"start_hz = {start} Hz: must be > 0 (0 = default {DEFAULT_START_HZ})")
+    if step <= 0:
+        raise SweepRequestError(f"step_hz = {step} Hz: must be > 0 (0 = default {DEFAULT_STEP_HZ})")
+    if stop <= start:
+        raise SweepRequestError(f"stop_hz = {stop} Hz must be above start_hz = {start} Hz")
+    n = int(math.floor((stop - start) / step + 1e-9)) + 1
+    return [round(start + i * step, 12) for i in range(n)]
+
+
+def schroeder_phases(k_count: int) -> np.ndarray:
+    """Eq (2): φ_k = −π k (k − 1) / K for k = 1..K."""
+    k = np.arange(1, k_count + 1)
+    return -np.pi * k * (k - 1) / k_count
+
+
+def multisine(t_s: np.ndarray, frequencies_hz: Sequence[float], peak: float,
+              phases_rad: Sequence[float] | None = None) -> np.ndarray:
+    """Σ a·cos(2π f_k t + φ_k), a chosen so the peak of one period is ``peak``."""
+    f = np.asarray(frequencies_hz, float)
+    ph = schroeder_phases(len(f)) if phases_rad is None else np.asarray(phases_rad, float)
+    unit = np.cos(2 * np.pi * np.outer(t_s, f) + ph).sum(axis=1)
+    scale = np.max(np.abs(unit)) if unit.size else 1.0
+    return peak * unit / (scale or 1.0)
+
+
+def plan_sweep(req: SweepRequest, limits: ChannelLimits, rules: PlanRules = PlanRules()) -> SweepPlan:
+    """Validate a StartSweep request and turn it into whole-sample steps.
+
+    Raises SweepRequestError naming the field at fault.
+    """
+    fs = rules.sample_rate_hz
+    kind = req.kind or "stepped_sine"
+    if kind not in KINDS:
+        raise SweepRequestError(f"kind {kind!r} unknown; use one of {', '.join(KINDS)}")
+    channel = req.channel or "disturbance"
+    if channel not in CHANNELS:
+        raise SweepRequestError(f"channel {channel!r} unknown; use one of {', '.join(CHANNELS)}")
+    if req.controller_mode not in CONTROLLER_MODES:
+        known = ", ".join(repr(m) for m in CONTROLLER_MODES)
+        raise SweepRequestError(f"controller_mode {req.controller_mode!r} unknown; use one of {known}")
+    amplitude = _finite("amplitude", req.amplitude)
+    if amplitude < 0:
+        raise SweepRequestError(f"amplitude = {amplitude}: must be > 0 (0 = channel default)")
+    amplitude = amplitude or limits.default_amplitude(channel)
+    unit = limits.unit(channel)
+    if amplitude > limits.max_amplitude(channel):
+        raise SweepRequestError(f"amplitude {amplitude} {unit} is beyond the {channel} channel's limit "
+                                f"{limits.max_amplitude(channel):.4g} {unit}")
+    settle_time = _finite("settle_time_s", req.settle_time_s)
+    if settle_time < 0:
+        raise SweepRequestError(f"settle_time_s = {settle_time}: must be >= 0")
+    settle_time = settle_time or DEFAULT_SETTLE_TIME_S
+    settle_cycles = int(req.settle_cycles) or DEFAULT_SETTLE_CYCLES
+    periods = int(req.record_periods) or DEFAULT_RECORD_PERIODS
+    freqs = frequency_list(req)
+    if not freqs:
+        raise SweepRequestError("the frequency list is empty")
+    f_max = fs / rules.min_samples_per_period
+    for f in freqs:
+        if f > f_max:
+            raise SweepRequestError(f"{f} Hz is beyond what {fs:g} Hz sampling supports "
+                                    f"(at most {f_max:g} Hz: {rules.min_samples_per_period} samples per period)")
+    if len(freqs) > rules.max_steps:
+        raise SweepRequestError(f"{len(freqs)} frequencies: at most {rules.max_steps} per run")
+    if channel == "motor_speed":
+        # a sine of speed amplitude A moves the actuator by A·lead/(2π)/(2π f): worst at the lowest f
+        f_low = min(freqs)
+        x_amp = amplitude / (2 * math.pi) * BALL_SCREW_LEAD_M / (2 * math.pi * f_low)
+        if x_amp > limits.actuator_displacement_max_m:
+            raise SweepRequestError(
+                f"amplitude {amplitude} rad/s at {f_low} Hz moves the actuator ±{x_amp * 1e3:.1f} mm, beyond its "
+                f"±{limits.actuator_displacement_max_m * 1e3:.0f} mm limit; lower the amplitude or raise the lowest frequency")
+
+    steps: list[Step] = []
+    phases: tuple[float, ...] = ()
+    if kind == "stepped_sine":
+        for i, f in enumerate(freqs):
+            f_act, n = snap_frequency(f, periods, fs)
+            if abs(f_act - f) > rules.max_snap_error * f:
+                raise SweepRequestError(f"{f} Hz cannot be recorded as {periods} whole periods at {fs:g} Hz "
+                                        f"(nearest {f_act:.6g} Hz); choose another frequency or more periods")
+            settle_s = max(settle_time, settle_cycles / f_act)
+            settle_n = int(math.ceil(settle_s * fs - 1e-9))
+            steps.append(Step(i, f, f_act, periods, settle_n, n, (f_act,), min(rules.ramp_time_s, settle_s / 2)))
+    else:
+        ordered = sorted(set(freqs))
+        f0_req = ordered[0] if len(ordered) == 1 else min(
+            [ordered[0]] + [b - a for a, b in zip(ordered, ordered[1:])])
+        n0 = int(round(fs / f0_req))
+        f0 = fs / n0
+        lines = sorted({max(1, int(round(f / f0))) for f in ordered})
+        for f in ordered:
+            k = max(1, int(round(f / f0)))
+            if abs(k * f0 - f) > rules.max_snap_error * f:
+                raise SweepRequestError(f"{f} Hz is not a multiple of the multisine fundamental {f0:.6g} Hz; "
+                                        f"use an evenly spaced band (start/stop/step)")
+        line_f = tuple(k * f0 for k in lines)
+        phases = tuple(float(p) for p in schroeder_phases(len(lines)))
+        settle_periods = max(1, int(math.ceil(settle_time * f0 - 1e-9)))
+        steps.append(Step(0, f0_req, f0, periods, settle_periods * n0, periods * n0, line_f,
+                          min(rules.ramp_time_s, settle_periods / f0 / 2)))
+    return SweepPlan(kind, channel, amplitude, req.controller_mode, req.controller_preset, req.run_name,
+                     tuple(steps), fs, phases)
+
+
+@dataclass(frozen=True)
+class DropTestRequest:
+    hold_moment_nm: float = 0.0
+    hold_time_s: float = 0.0
+    record_time_s: float = 0.0
+    controller_mode: str = ""
+    controller_preset: str = ""
+    run_name: str = ""
+
+
+@dataclass(frozen=True)
+class DropTestPlan:
+    hold_moment_nm: float
+    hold_samples: int
+    record_samples: int
+    controller_mode: str
+    controller_preset: str
+    run_name: str
+    sample_rate_hz: float
+
+    @property
+    def total_samples(self) -> int:
+        return self.hold_samples + self.record_samples
+
+    @property
+    def duration_s(self) -> float:
+        return self.total_samples / self.sample_rate_hz
+
+
+def plan_drop_test(req: DropTestRequest, limits: ChannelLimits, rules: PlanRules = PlanRules()) -> DropTestPlan:
+    """RunDropTest.srv (defaults: hold 3 s, record 5 s, hold moment = disturbance default)."""
+    fs = rules.sample_rate_hz
+    moment = _finite("hold_moment_nm", req.hold_moment_nm) or limits.disturbance_default_nm
+    if abs(moment) > limits.disturbance_max_nm:
+        raise SweepRequestError(f"hold_moment_nm {moment} N·m is beyond the disturbance limit "
+                                f"{limits.disturbance_max_nm:g} N·m")
+    hold = _finite("hold_time_s", req.hold_time_s)
+    rec = _finite("record_time_s", req.record_time_s)
+    if hold < 0 or rec < 0:
+        raise SweepRequestError("hold_time_s and record_time_s must be >= 0 (0 = default)")
+    if req.controller_mode not in CONTROLLER_MODES:
+        raise SweepRequestError(f"controller_mode {req.controller_mode!r} unknown")
+    hold = hold or 3.0
+    rec = rec or 5.0
+    return DropTestPlan(moment, int(round(hold * fs)), int(round(rec * fs)), req.controller_mode,
+                        req.controller_preset, req.run_name, fs)

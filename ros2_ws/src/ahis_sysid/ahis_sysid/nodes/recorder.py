@@ -1,0 +1,171 @@
+"""Node ``recorder``: every rig topic into a rosbag2-compatible MCAP bag.
+
+Subscribes (raw CDR bytes) to every recorded topic of ahis_common.topics from
+the start, so discovery is done before a recording begins; messages are
+written only while a recording is active. Services ``/recorder/start``
+(StartRecording) and ``/recorder/stop`` (StopRecording). SIGINT/SIGTERM
+finalise an open bag (summary, footer, metadata.yaml). The writing itself is
+ahis_sysid.core.bag.
+
+Log time = reception time (rmw ``received_timestamp``), publish time = the
+publisher's ``source_timestamp``, as rosbag2 records them. Latched
+(transient-local) topics: the last message received before the start is
+written at the start, as rosbag2 would receive it on subscribing.
+"""
+from __future__ import annotations
+
+import os
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+
+from ahis_common.paramfile import Field, load_parameters
+from ahis_common.ros import qos_profile, run_node, service_server
+from ahis_common.topics import recorded_topics, topic
+from ahis_sysid.core.bag import BagError, BagTopic, BagWriter
+
+SCHEMA = {
+    "bag_root": Field("str", required=False, default="",
+                      doc="directory of the bags; '' = <repo>/runs/bags (AHIS_ROOT) or ./runs/bags"),
+    "chunk_size_bytes": Field("int", required=False, default=262144, check="positive"),
+    "flush_period_s": Field("float", required=False, default=1.0, check="positive",
+                            doc="the open chunk is closed and flushed at least this often"),
+    "queue_depth": Field("int", required=False, default=5000, check="positive",
+                         doc="subscription queue per topic (samples), absorbs writer pauses"),
+    "compression": Field("str", required=False, default="none", choices=("none", "zstd", "lz4")),
+}
+
+
+def default_bag_root() -> Path:
+    root = os.environ.get("AHIS_ROOT")
+    return (Path(root) if root else Path.cwd()) / "runs" / "bags"
+
+
+def load_config(path: str) -> dict:
+    return load_parameters(path, SCHEMA, section="recorder")
+
+
+class Recorder(Node):
+    def __init__(self):
+        super().__init__("recorder")
+        self.declare_parameter("config_file", "")
+        self.declare_parameter("bag_root", "")
+        path = self.get_parameter("config_file").value
+        cfg = load_config(path) if path else {k: f.default for k, f in SCHEMA.items()}
+        override = self.get_parameter("bag_root").value
+        self.bag_root = Path(override or cfg["bag_root"] or default_bag_root()).expanduser()
+        self.cfg = cfg
+        self.writer: BagWriter | None = None
+        self.active_topics: set[str] = set()
+        self.latched: dict[str, tuple[bytes, int, int]] = {}
+        self.subs = []
+        for t in recorded_topics():
+            qos = qos_profile(t.qos)
+            qos = QoSProfile(history=qos.history, depth=max(qos.depth, cfg["queue_depth"]),
+                             reliability=qos.reliability, durability=qos.durability)
+            cb = self._callback(t.name, t.qos.durability == "transient_local")
+            sub = self.create_subscription(t.msg_class, t.name, cb, qos, raw=True)
+            self.subs.append((sub, cb))
+        service_server(self, "record_start", self.on_start)
+        service_server(self, "record_stop", self.on_stop)
+        self.create_timer(cfg["flush_period_s"], self.on_flush)
+        self.get_logger().info(f"recorder ready; bags in {self.bag_root}")
+
+    def _callback(self, name: str, latched: bool):
+        def callback(data: bytes, info) -> None:
+            recv = int(info.get("received_timestamp", 0)) or time.time_ns()
+            sent = int(info.get("source_timestamp", 0)) or recv
+            if latched:
+                self.latched[name] = (data, recv, sent)
+            w = self.writer
+            if w is not None and name in self.active_topics:
+                w.write(name, data, recv, sent)
+        return callback
+
+    def on_start(self, request, response):
+        response.success = False
+        if self.writer is not None:
+            response.message = f"already recording {self.writer.path}; stop it first"
+            response.bag_path = str(self.writer.path)
+            return response
+        try:
+            wanted = [topic_by_any(n) for n in request.topics] if request.topics else recorded_topics()
+        except KeyError as exc:
+            response.message = str(exc.args[0])
+            return response
+        name = request.name or datetime.now(timezone.utc).strftime("run_%Y%m%d_%H%M%S")
+        try:
+            self.writer = BagWriter(self.bag_root, name, [BagTopic(t.name, t.type_name, t.qos) for t in wanted],
+                                    chunk_size=self.cfg["chunk_size_bytes"], compression=self.cfg["compression"])
+        except (BagError, OSError) as exc:
+            response.message = str(exc)
+            return response
+        self.active_topics = {t.name for t in wanted}
+        for tname, (data, recv, sent) in self.latched.items():
+            if tname in self.active_topics:
+                self.writer.write(tname, data, recv, sent)
+        response.success = True
+        response.bag_path = str(self.writer.path)
+        response.message = f"recording {len(wanted)} topics into {self.writer.path}"
+        self.get_logger().info(response.message)
+        return response
+
+    def on_stop(self, request, response):
+        if self.writer is None:
+            response.success = False
+            response.message = "not recording"
+            return response
+        path, count = self._finish()
+        response.success = True
+        response.bag_path = str(path)
+        response.message_count = count
+        response.message = f"bag {path} closed with {count} messages"
+        self.get_logger().info(response.message)
+        return response
+
+    def on_flush(self) -> None:
+        if self.writer is not None:
+            self.writer.flush()
+
+    def _drain(self) -> None:
+        """Write every message still queued in the subscriptions (taken directly, in order per topic)."""
+        for sub, cb in self.subs:
+            for _ in range(1_000_000):
+                try:
+                    with sub.handle:
+                        taken = sub.handle.take_message(sub.msg_type, True)
+                except Exception:  # noqa: BLE001 - destroyed during shutdown
+                    break
+                if taken is None:
+                    break
+                cb(*taken)
+
+    def _finish(self):
+        self._drain()
+        w, self.writer = self.writer, None
+        self.active_topics = set()
+        w.close()
+        return w.path, w.message_count
+
+    def close(self) -> None:
+        """SIGINT/SIGTERM: finalise the open bag."""
+        if self.writer is not None:
+            path, count = self._finish()
+            print(f"[recorder] finalised {path} ({count} messages)", flush=True)
+
+
+def topic_by_any(name: str):
+    """A recorded topic by ROS name or key."""
+    from ahis_common.topics import by_name
+    return by_name(name) if name.startswith("/") else topic(name)
+
+
+def main(args=None) -> int:
+    return run_node(Recorder, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,433 @@
+"""Node ``sweep_manager``: runs forced-vibration experiments in experiment time.
+
+docs/ARCHITECTURE.md "Experiments": start the recorder, set the controller
+mode, set the excitation profile (roll actuator, N·m, or compensator
+excitation, rad/s), wait in experiment time (AdcFrame sequence and stamps,
+never a wall timer), publish a StepMarker per recorded window, stop the
+recorder. Plans come from ahis_sysid.core.sweep_plan (whole periods in whole
+samples).
+
+Services: /experiment/start (StartSweep), /experiment/stop, /experiment/status,
+/experiment/drop_test. Progress on /experiment/progress.
+
+A run ends early — excitation set to zero (profile ``none``), recorder stopped
+so the bag is finalised, status ``aborted`` with the reason — on a stop
+request, a safety trip (SafetyStatus.tripped), AdcFrames stopping for
+``adc_timeout_s`` of wall time, or a service the run needs disappearing.
+
+Each run executes in its own thread that blocks on experiment-time
+conditions fed by the AdcFrame callback; services and clients use a
+reentrant callback group on a multi-threaded executor so that the thread
+and the service handlers can call other nodes' services synchronously.
+"""
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.node import Node
+
+from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S
+from ahis_common.paramfile import Field, load_parameters
+from ahis_common.ros import publisher, run_node, service_client, service_server, stamp_from_ns, stamp_to_ns, subscription
+from ahis_common.topics import TICK_RATE_HZ, service, topic
+from ahis_sysid.core.sweep_plan import (
+    ChannelLimits, DropTestRequest, PlanRules, SweepRequest, SweepRequestError, plan_drop_test, plan_sweep,
+)
+
+SCHEMA = {
+    "disturbance_max_nm": Field("float", check="positive",
+                                doc="roll-moment amplitude limit of the disturbance actuator [N·m]"),
+    "disturbance_default_nm": Field("float", check="positive"),
+    "motor_speed_max_rad_s": Field("float", required=False, default=MAX_MOTOR_SPEED_RAD_S, check="positive"),
+    "motor_speed_default_rad_s": Field("float", check="positive"),
+    "min_samples_per_period": Field("int", required=False, default=20, check="positive"),
+    "max_snap_error": Field("float", required=False, default=0.01, check="positive"),
+    "ramp_time_s": Field("float", required=False, default=0.5, check="nonnegative"),
+    "start_lead_s": Field("float", required=False, default=0.2, check="positive",
+                          doc="a profile starts this long (experiment time) after it is requested"),
+    "post_roll_s": Field("float", required=False, default=0.2, check="nonnegative"),
+    "adc_timeout_s": Field("float", required=False, default=2.0, check="positive"),
+    "service_timeout_s": Field("float", required=False, default=5.0, check="positive"),
+    "progress_rate_hz": Field("float", required=False, default=10.0, check="positive"),
+}
+
+
+class RunAborted(Exception):
+    """The running experiment must end now; the text is the reason."""
+
+
+@dataclass
+class Run:
+    kind: str
+    channel: str
+    name: str
+    amplitude: float
+    controller_mode: str
+    controller_preset: str
+    step_count: int
+    total_samples: int
+    plan: object
+    bag_path: str = ""
+    state: str = "starting"
+    step_index: int = 0
+    frequency_hz: float = 0.0
+    start_k: int | None = None
+    start_ns: int | None = None
+    stop_reason: str = ""
+    message: str = ""
+    needed: list = field(default_factory=list)   # (key, client) that must stay available
+
+
+class SweepManager(Node):
+    def __init__(self):
+        super().__init__("sweep_manager")
+        self.declare_parameter("config_file", "")
+        path = self.get_parameter("config_file").value
+        if not path:
+            raise ValueError("parameter config_file is required (ahis_sysid share/config/sweep_manager.yaml)")
+        cfg = load_parameters(path, SCHEMA, section="sweep_manager")
+        self.cfg = cfg
+        self.limits = ChannelLimits(cfg["disturbance_max_nm"], cfg["disturbance_default_nm"],
+                                    min(cfg["motor_speed_max_rad_s"], MAX_MOTOR_SPEED_RAD_S),
+                                    cfg["motor_speed_default_rad_s"])
+        self.rules = PlanRules(TICK_RATE_HZ, cfg["min_samples_per_period"], cfg["max_snap_error"], cfg["ramp_time_s"])
+        self.fs = TICK_RATE_HZ
+        self.lock = threading.Condition()
+        self.last_k: int | None = None
+        self.last_ns: int | None = None
+        self.last_adc_wall = 0.0
+        self.safety_tripped = ""
+        self.run: Run | None = None
+        self.last_run: Run | None = None
+        self.thread: threading.Thread | None = None
+
+        tick_group = MutuallyExclusiveCallbackGroup()
+        self.group = ReentrantCallbackGroup()
+        subscription(self, "adc", self.on_adc, callback_group=tick_group)
+        subscription(self, "safety_status", self.on_safety, callback_group=self.group)
+        self.progress_pub = publisher(self, "sweep_progress")
+        self.marker_pub = publisher(self, "step_marker")
+        self.clients_ = {k: service_client(self, k, callback_group=self.group)
+                         for k in ("record_start", "record_stop", "set_mode", "set_disturbance", "set_excitation")}
+        service_server(self, "sweep_start", self.on_start, callback_group=self.group)
+        service_server(self, "sweep_stop", self.on_stop, callback_group=self.group)
+        service_server(self, "sweep_status", self.on_status, callback_group=self.group)
+        service_server(self, "drop_test", self.on_drop_test, callback_group=self.group)
+        self.create_timer(1.0 / cfg["progress_rate_hz"], self.publish_progress, callback_group=self.group)
+        self.get_logger().info("sweep manager ready")
+
+    # ------------------------------------------------------------ inputs
+    def on_adc(self, msg) -> None:
+        with self.lock:
+            self.last_k = int(msg.sequence)
+            self.last_ns = stamp_to_ns(msg.header.stamp)
+            self.last_adc_wall = time.monotonic()
+            self.lock.notify_all()
+
+    def on_safety(self, msg) -> None:
+        with self.lock:
+            self.safety_tripped = (msg.trip_reason or "tripped") if msg.tripped else ""
+            self.lock.notify_all()
+
+    # ---------------------------------------------------------- services
+    def on_start(self, request, response):
+        req = SweepRequest(request.kind, request.channel, tuple(request.frequencies_hz), request.start_hz,
+                           request.stop_hz, request.step_hz, request.amplitude, request.settle_time_s,
+                           int(request.settle_cycles), int(request.record_periods), request.controller_mode,
+                           request.controller_preset, request.run_name)
+        response.accepted = False
+        try:
+            plan = plan_sweep(req, self.limits, self.rules)
+        except SweepRequestError as exc:
+            response.message = f"refused: {exc}"
+            return response
+        lead = self._lead_samples()
+        run = Run(plan.kind, plan.channel, "", plan.amplitude, plan.controller_mode, plan.controller_preset,
+                  len(plan.steps), plan.total_samples + len(plan.steps) * lead + self._post_samples(), plan)
+        err = self._begin(run, request.run_name)
+        if err:
+            response.message = f"refused: {err}"
+            return response
+        response.accepted = True
+        response.run_name = run.name
+        response.bag_path = run.bag_path
+        response.step_count = run.step_count
+        response.expected_duration_s = run.total_samples / self.fs
+        response.message = (f"{plan.kind} on {plan.channel}: {run.step_count} steps, "
+                            f"{response.expected_duration_s:.1f} s experiment time, recording into {run.bag_path}")
+        return response
+
+    def on_drop_test(self, request, response):
+        req = DropTestRequest(request.hold_moment_nm, request.hold_time_s, request.record_time_s,
+                              request.controller_mode, request.controller_preset, request.run_name)
+        response.accepted = False
+        try:
+            plan = plan_drop_test(req, self.limits, self.rules)
+        except SweepRequestError as exc:
+            response.message = f"refused: {exc}"
+            return response
+        run = Run("drop_test", "disturbance", "", plan.hold_moment_nm, plan.controller_mode, plan.controller_preset,
+                  1, plan.total_samples + self._lead_samples() + self._post_samples(), plan)
+        err = self._begin(run, request.run_name)
+        if err:
+            response.message = f"refused: {err}"
+            return response
+        response.accepted = True
+        response.run_name = run.name
+        response.bag_path = run.bag_path
+        response.expected_duration_s = run.total_samples / self.fs
+        response.message = f"drop test: hold {plan.hold_moment_nm:g} N·m, recording into {run.bag_path}"
+        return response
+
+    def on_stop(self, request, response):
+        with self.lock:
+            run = self.run
+            if run is None:
+                response.success = False
+                response.message = "no experiment is running"
+                return response
+            run.stop_reason = f"stopped: {request.reason or 'stop requested'}"
+            self.lock.notify_all()
+        if self.thread is not None:
+            self.thread.join(timeout=self.cfg["service_timeout_s"] * 3)
+        response.success = True
+        response.message = f"run {run.name} {run.state}: {run.message}"
+        return response
+
+    def on_status(self, request, response):
+        response.progress = self._progress_msg()
+        return response
+
+    # ---------------------------------------------------------- run life
+    def _lead_samples(self) -> int:
+        return int(math.ceil(self.cfg["start_lead_s"] * self.fs))
+
+    def _post_samples(self) -> int:
+        return int(math.ceil(self.cfg["post_roll_s"] * self.fs))
+
+    def _begin(self, run: Run, requested_name: str) -> str:
+        """Checks, recorder start, then the run thread. Returns an error text or ''."""
+        with self.lock:
+            if self.run is not None:
+                return f"an experiment is already running ({self.run.name}, {self.run.state}); stop it first"
+            if self.last_k is None or time.monotonic() - self.last_adc_wall > self.cfg["adc_timeout_s"]:
+                return f"no AdcFrames on {topic('adc').name} (the clock source): is the plant running?"
+            if self.safety_tripped:
+                return f"safety is tripped ({self.safety_tripped}); reset it first"
+            self.run = run    # reserve
+        exc_key = "set_disturbance" if run.channel == "disturbance" else "set_excitation"
+        needed = ["record_start", "record_stop", exc_key] + (["set_mode"] if run.controller_mode else [])
+        for key in needed:
+            if not self.clients_[key].wait_for_service(timeout_sec=min(1.0, self.cfg["service_timeout_s"])):
+                self.run = None
+                return f"service {service(key)[0]} is not available (node missing)"
+        run.needed = [(k, self.clients_[k]) for k in needed]
+        run.name = requested_name or datetime.now(timezone.utc).strftime(f"{run.kind}_{run.channel}_%Y%m%d_%H%M%S")
+        try:
+            req = service("record_start")[1].Request(name=run.name)
+            resp = self._call("record_start", req)
+            if not resp.success:
+                raise RunAborted(f"recorder refused: {resp.message}")
+            run.bag_path = resp.bag_path
+            if run.controller_mode:
+                r = self._call("set_mode", service("set_mode")[1].Request(mode=run.controller_mode,
+                                                                          preset=run.controller_preset))
+                if not r.success:
+                    raise RunAborted(f"controller refused mode {run.controller_mode!r}: {r.message}")
+        except (RunAborted, TimeoutError) as exc:
+            if run.bag_path:
+                self._try_call("record_stop", service("record_stop")[1].Request())
+            self.run = None
+            return str(exc)
+        self.thread = threading.Thread(target=self._run_thread, args=(run,), daemon=True, name=f"run-{run.name}")
+        self.thread.start()
+        return ""
+
+    def _call(self, key: str, request, timeout_s: float | None = None):
+        client = self.clients_[key]
+        timeout_s = timeout_s or self.cfg["service_timeout_s"]
+        if not client.service_is_ready() and not client.wait_for_service(timeout_sec=timeout_s):
+            raise TimeoutError(f"service {client.srv_name} is not available (node lost)")
+        done = threading.Event()
+        future = client.call_async(request)
+        future.add_done_callback(lambda _f: done.set())
+        if not done.wait(timeout_s):
+            client.remove_pending_request(future)
+            raise TimeoutError(f"service {client.srv_name} did not answer within {timeout_s} s")
+        return future.result()
+
+    def _try_call(self, key: str, request):
+        try:
+            return self._call(key, request)
+        except Exception as exc:  # noqa: BLE001 - best effort during clean-up
+            self.get_logger().error(f"{key}: {exc}")
+            return None
+
+    def _check(self, run: Run) -> None:
+        """Raise RunAborted when the run must end (called with the lock held)."""
+        if run.stop_reason:
+            raise RunAborted(run.stop_reason)
+        if self.safety_tripped:
+            raise RunAborted(f"safety trip: {self.safety_tripped}")
+        if time.monotonic() - self.last_adc_wall > self.cfg["adc_timeout_s"]:
+            raise RunAborted(f"lost node: no AdcFrames for {self.cfg['adc_timeout_s']} s (plant gone?)")
+        for key, client in run.needed:
+            if not client.service_is_ready():
+                raise RunAborted(f"lost node: service {client.srv_name} disappeared")
+
+    def _wait_tick(self, run: Run, k_target: int) -> tuple[int, int]:
+        """Block until the AdcFrame with sequence >= k_target; (sequence, stamp ns) of that frame."""
+        with self.lock:
+            while True:
+                self._check(run)
+                if self.last_k is not None and self.last_k >= k_target:
+                    return self.last_k, self.last_ns
+                self.lock.wait(timeout=0.1)
+
+    def _now(self) -> tuple[int, int]:
+        with self.lock:
+            return self.last_k, self.last_ns
+
+    def _set_profile(self, run: Run, **fields) -> int:
+        """Ask for a profile starting ``start_lead_s`` from now; returns its start tick."""
+        k_now, ns_now = self._now()
+        lead = self._lead_samples()
+        k0 = k_now + lead
+        start_s = (ns_now + lead * 1_000_000_000 // int(self.fs)) / 1e9
+        key = "set_disturbance" if run.channel == "disturbance" else "set_excitation"
+        req = service(key)[1].Request(start_time_s=start_s, **fields)
+        resp = self._call(key, req)
+        if not resp.success:
+            raise RunAborted(f"excitation refused by {service(key)[0]}: {resp.message}")
+        return int(resp.start_sequence) if resp.start_sequence else k0
+
+    def _marker(self, run: Run, index: int, f_hz: float, periods: int, freqs, ws, we, n) -> None:
+        m = topic("step_marker").msg_class()
+        m.header.stamp = stamp_from_ns(we[1])
+        m.run_name, m.kind, m.channel = run.name, run.kind, run.channel
+        m.step_index, m.frequency_hz, m.amplitude, m.periods = index, float(f_hz), float(run.amplitude), int(periods)
+        m.window_start, m.window_end = stamp_from_ns(ws[1]), stamp_from_ns(we[1])
+        m.first_sequence, m.sample_count = int(ws[0]), int(n)
+        m.controller_mode = run.controller_mode
+        m.frequencies_hz = [float(f) for f in freqs]
+        self.marker_pub.publish(m)
+
+    def _run_thread(self, run: Run) -> None:
+        try:
+            k, ns = self._now()
+            run.start_k, run.start_ns = k, ns
+            if run.kind == "drop_test":
+                self._drop(run)
+            else:
+                self._sweep(run)
+            run.state, run.message = "finishing", "excitation done"
+            self._try_call("set_disturbance" if run.channel == "disturbance" else "set_excitation",
+                           service("set_disturbance")[1].Request(profile="none"))
+            k, _ = self._now()
+            self._wait_tick(run, k + self._post_samples())
+            final_state, message = "done", f"completed {run.step_count} steps"
+        except (RunAborted, TimeoutError) as exc:
+            final_state, message = "aborted", str(exc)
+            self.get_logger().warn(f"run {run.name} aborted: {exc}")
+            self._try_call("set_disturbance" if run.channel == "disturbance" else "set_excitation",
+                           service("set_disturbance")[1].Request(profile="none"))
+        except Exception as exc:  # noqa: BLE001 - never leave excitation on
+            final_state, message = "failed", f"{type(exc).__name__}: {exc}"
+            self.get_logger().error(f"run {run.name} failed: {message}")
+            self._try_call("set_disturbance" if run.channel == "disturbance" else "set_excitation",
+                           service("set_disturbance")[1].Request(profile="none"))
+        stop = self._try_call("record_stop", service("record_stop")[1].Request())
+        if stop is None or not stop.success:
+            message += f"; recorder did not close the bag ({'no answer' if stop is None else stop.message}): " \
+                       f"run 'bin/ahis bag repair {run.bag_path}'"
+        with self.lock:
+            run.state, run.message = final_state, message
+            self.last_run, self.run = run, None
+        self.publish_progress(run)
+        self.get_logger().info(f"run {run.name} {final_state}: {message}")
+
+    def _sweep(self, run: Run) -> None:
+        plan = run.plan
+        for step in plan.steps:
+            run.step_index, run.frequency_hz, run.state = step.index, step.frequency_hz, "settling"
+            if plan.kind == "multisine":
+                k0 = self._set_profile(run, profile="multisine", amplitude=plan.amplitude,
+                                       frequencies_hz=list(step.frequencies_hz),
+                                       start_hz=min(step.frequencies_hz), stop_hz=max(step.frequencies_hz),
+                                       duration_s=step.record_samples / step.periods / self.fs, ramp_s=step.ramp_s)
+            else:
+                k0 = self._set_profile(run, profile="sine", amplitude=plan.amplitude,
+                                       frequency_hz=step.frequency_hz, ramp_s=step.ramp_s)
+            ws = self._wait_tick(run, k0 + step.settle_samples)
+            run.state = "recording"
+            we = self._wait_tick(run, k0 + step.settle_samples + step.record_samples)
+            self._marker(run, step.index, step.frequency_hz, step.periods, step.frequencies_hz, ws, we,
+                         step.record_samples)
+
+    def _drop(self, run: Run) -> None:
+        plan = run.plan
+        run.state = "settling"
+        ramp = min(self.cfg["ramp_time_s"], plan.hold_samples / self.fs / 2)
+        k0 = self._set_profile(run, profile="drop", amplitude=plan.hold_moment_nm,
+                               duration_s=plan.hold_samples / self.fs, ramp_s=ramp)
+        ws = self._wait_tick(run, k0 + plan.hold_samples)
+        run.state = "recording"
+        we = self._wait_tick(run, k0 + plan.hold_samples + plan.record_samples)
+        # frequencies_hz = [frequency_hz] as the message says for non-multisine kinds (also avoids an
+        # empty trailing float64[], whose Fast CDR padding rosbags 0.11.9 refuses to deserialise)
+        self._marker(run, 0, 0.0, 0, [0.0], ws, we, plan.record_samples)
+
+    # ---------------------------------------------------------- progress
+    def _progress_msg(self, run: Run | None = None):
+        msg = topic("sweep_progress").msg_class()
+        with self.lock:
+            run = run or self.run or self.last_run
+            k, ns = self.last_k, self.last_ns
+        if ns is not None:
+            msg.header.stamp = stamp_from_ns(ns)
+        if run is None:
+            msg.state = "idle"
+            msg.message = "no experiment has run"
+            return msg
+        msg.run_name, msg.kind, msg.state, msg.channel = run.name, run.kind, run.state, run.channel
+        msg.step_index, msg.step_count = run.step_index, run.step_count
+        msg.frequency_hz, msg.amplitude = float(run.frequency_hz), float(run.amplitude)
+        msg.bag_path, msg.message = run.bag_path, run.message
+        if run.start_k is not None and k is not None:
+            done = max(0, k - run.start_k)
+            msg.elapsed_s = done / self.fs
+            if run.state == "done":
+                msg.percent, msg.eta_s = 100.0, 0.0
+            else:
+                msg.percent = min(100.0, 100.0 * done / max(1, run.total_samples))
+                msg.eta_s = max(0.0, (run.total_samples - done) / self.fs)
+        return msg
+
+    def publish_progress(self, run: Run | None = None) -> None:
+        if run is None and self.run is None:
+            return
+        self.progress_pub.publish(self._progress_msg(run))
+
+    def close(self) -> None:
+        """Shutdown: end a running experiment cleanly."""
+        with self.lock:
+            run = self.run
+            if run is not None:
+                run.stop_reason = "stopped: sweep manager shut down"
+                self.lock.notify_all()
+        if run is not None and self.thread is not None:
+            self.thread.join(timeout=5.0)
+
+
+def main(args=None) -> int:
+    return run_node(SweepManager, args, executor_factory=lambda: MultiThreadedExecutor(num_threads=4))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
