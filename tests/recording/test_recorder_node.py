@@ -1,0 +1,112 @@
+"""The recorder node records every rig stream at 1 kHz without drops, and a killed one is repairable."""
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import pytest
+
+from ahis_bringup.graphcheck import wait_for_nodes, wait_for_subscribers
+from ahis_common.ros import call_service
+from ahis_common.topics import recorded_topics, service, topic
+from ahis_sysid.core import bag as bagcore
+
+from conftest import HELPERS
+
+pytestmark = pytest.mark.ros
+STREAMS = ("adc", "motor_command", "disturbance_command", "truth", "lvdt", "pressure")
+
+
+def _start_recorder(launcher, ros_node, root):
+    proc = launcher.node("recorder", bag_root=str(root))
+    assert not wait_for_nodes(ros_node, ["recorder"], timeout_s=60), launcher.logs()
+    for key in STREAMS:
+        assert wait_for_subscribers(ros_node, topic(key).name, timeout_s=60), key
+    return proc
+
+
+def _record_start(ros_node, name):
+    resp = call_service(ros_node, "record_start", service("record_start")[1].Request(name=name), timeout_s=30)
+    assert resp.success, resp.message
+    return resp
+
+
+def _wait_exit(proc, timeout_s):
+    deadline = time.monotonic() + timeout_s
+    while proc.popen.poll() is None:
+        assert time.monotonic() < deadline, f"{proc.name} still running"
+        time.sleep(0.1)
+    return proc.output()
+
+
+def _sequences(bag_dir):
+    from rosbags.highlevel import AnyReader
+    seqs: dict[str, list[int]] = {}
+    with AnyReader([bag_dir]) as reader:
+        for conn, _ts, raw in reader.messages():
+            msg = reader.deserialize(raw, conn.msgtype)
+            seqs.setdefault(conn.topic, []).append(int(getattr(msg, "sequence", -1)))
+    return seqs
+
+
+def test_every_stream_at_1khz_is_recorded_without_a_gap(launcher, ros_node, tmp_path):
+    ticks = 5000  # 5 s at 1 kHz x 6 streams in the default suite; the 60 s run is benchmarks/recorder_zero_drops.py
+    _start_recorder(launcher, ros_node, tmp_path)
+    resp = _record_start(ros_node, "streams")
+    assert resp.bag_path == str(tmp_path / "streams")
+    pub = launcher.python("rig_streams", HELPERS / "rig_streams.py", str(ticks), "1000", ",".join(STREAMS))
+    out = _wait_exit(pub, 180)
+    assert f"adc={ticks}" in out, out
+    stop = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=30)
+    assert stop.success and stop.message_count == ticks * len(STREAMS), stop.message
+
+    meta = bagcore.read_metadata(tmp_path / "streams")
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    seqs = _sequences(tmp_path / "streams")
+    for key in STREAMS:
+        name = topic(key).name
+        assert seqs[name] == list(range(ticks)), f"{name}: gaps or duplicates"
+        assert counts[name] == ticks
+    assert set(counts) == {t.name for t in recorded_topics()}  # every recorded topic is in the bag
+
+
+def test_an_existing_bag_name_is_refused_and_the_recorder_keeps_running(launcher, ros_node, tmp_path):
+    (tmp_path / "taken").mkdir()
+    (tmp_path / "taken" / "keep.txt").write_text("x")
+    _start_recorder(launcher, ros_node, tmp_path)
+    req = service("record_start")[1].Request(name="taken")
+    resp = call_service(ros_node, "record_start", req, timeout_s=30)
+    assert not resp.success and "never overwritten" in resp.message
+    assert (tmp_path / "taken" / "keep.txt").read_text() == "x"
+    bad = call_service(ros_node, "record_start", service("record_start")[1].Request(name="a/../b"), timeout_s=30)
+    assert not bad.success and "bad bag name" in bad.message
+    ok = _record_start(ros_node, "fresh")
+    stop = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=30)
+    assert stop.success and stop.bag_path == ok.bag_path
+
+
+def test_sigterm_finalises_the_open_bag(launcher, ros_node, tmp_path):
+    rec = _start_recorder(launcher, ros_node, tmp_path)
+    _record_start(ros_node, "term")
+    pub = launcher.python("rig_streams", HELPERS / "rig_streams.py", "500", "1000", "adc")
+    _wait_exit(pub, 120)
+    os.kill(rec.pid, signal.SIGTERM)
+    _wait_exit(rec, 60)
+    assert _sequences(tmp_path / "term")["/rig/adc"] == list(range(500))
+
+
+def test_sigkill_mid_run_then_repair_gives_every_message_up_to_the_last_chunk(launcher, ros_node, tmp_path):
+    rec = _start_recorder(launcher, ros_node, tmp_path)
+    _record_start(ros_node, "killed")
+    pub = launcher.python("rig_streams", HELPERS / "rig_streams.py", "3000", "1000", "adc,lvdt")
+    _wait_exit(pub, 120)
+    time.sleep(2.5)  # > flush_period_s (1 s): everything received is in complete chunks on disk
+    os.kill(rec.pid, signal.SIGKILL)
+    _wait_exit(rec, 30)
+    bag_dir = tmp_path / "killed"
+    assert not (bag_dir / "metadata.yaml").exists()
+    report = bagcore.repair(bag_dir)
+    assert report.counts["/rig/adc"] == 3000 and report.counts["/sensors/lvdt"] == 3000
+    seqs = _sequences(bag_dir)
+    assert seqs["/rig/adc"] == list(range(3000))
