@@ -5,3 +5,4 @@ recorder:
   flush_period_s: 1.0       # ...or at least this often: a killed recorder loses at most this much
   queue_depth: 5000         # per-topic subscription queue [samples] (5 s at 1 kHz)
   compression: none         # none | zstd | lz4 (chunk compression)
+  latched_replay: /safety/status  # latched state topics whose last value opens every bag (comma-separated)

@@ -525,3 +525,24 @@ def read_messages(bag_dir: str | Path, topics: Iterable[str] | None = None) -> I
             for _schema, channel, message, decoded in reader.iter_decoded_messages(
                     topics=list(wanted) if wanted is not None else None, log_time_order=True):
                 yield channel.topic, message.log_time, decoded
+
+
+STEP_MARKER_TOPIC = "/experiment/step_marker"
+
+
+def _time_ns(t: Any) -> int:
+    return int(t.sec) * 1_000_000_000 + int(t.nanosec)
+
+
+def read_step_markers(bag_dir: str | Path, topic_name: str = STEP_MARKER_TOPIC) -> list[dict[str, Any]]:
+    """The StepMarkers of a bag as plain dicts (times in ns), in recorded order."""
+    out = []
+    for _topic, _t, m in read_messages(bag_dir, [topic_name]):
+        out.append({
+            "run_name": m.run_name, "kind": m.kind, "channel": m.channel, "step_index": int(m.step_index),
+            "frequency_hz": float(m.frequency_hz), "amplitude": float(m.amplitude), "periods": int(m.periods),
+            "window_start_ns": _time_ns(m.window_start), "window_end_ns": _time_ns(m.window_end),
+            "first_sequence": int(m.first_sequence), "sample_count": int(m.sample_count),
+            "controller_mode": m.controller_mode, "frequencies_hz": [float(f) for f in m.frequencies_hz],
+        })
+    return out

@@ -8,9 +8,11 @@ finalise an open bag (summary, footer, metadata.yaml). The writing itself is
 ahis_sysid.core.bag.
 
 Log time = reception time (rmw ``received_timestamp``), publish time = the
-publisher's ``source_timestamp``, as rosbag2 records them. Latched
-(transient-local) topics: the last message received before the start is
-written at the start, as rosbag2 would receive it on subscribing.
+publisher's ``source_timestamp``, as rosbag2 records them. Latched state
+topics (``latched_replay``, default /safety/status): the last message received
+before the start is written at the start, as rosbag2 would receive it on
+subscribing. Step markers are latched too but are events of one run, so they
+are not replayed into the next bag.
 """
 from __future__ import annotations
 
@@ -36,6 +38,8 @@ SCHEMA = {
     "queue_depth": Field("int", required=False, default=5000, check="positive",
                          doc="subscription queue per topic (samples), absorbs writer pauses"),
     "compression": Field("str", required=False, default="none", choices=("none", "zstd", "lz4")),
+    "latched_replay": Field("str", required=False, default="/safety/status",
+                            doc="comma-separated latched (state) topics whose last message is written at the start"),
 }
 
 
@@ -62,11 +66,12 @@ class Recorder(Node):
         self.active_topics: set[str] = set()
         self.latched: dict[str, tuple[bytes, int, int]] = {}
         self.subs = []
+        replay = {n.strip() for n in cfg["latched_replay"].split(",") if n.strip()}
         for t in recorded_topics():
             qos = qos_profile(t.qos)
             qos = QoSProfile(history=qos.history, depth=max(qos.depth, cfg["queue_depth"]),
                              reliability=qos.reliability, durability=qos.durability)
-            cb = self._callback(t.name, t.qos.durability == "transient_local")
+            cb = self._callback(t.name, t.name in replay)
             sub = self.create_subscription(t.msg_class, t.name, cb, qos, raw=True)
             self.subs.append((sub, cb))
         service_server(self, "record_start", self.on_start)

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import threading
+from collections import deque
 import time
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
@@ -56,6 +57,10 @@ SCHEMA = {
     "service_timeout_s": Field("float", required=False, default=5.0, check="positive"),
     "progress_rate_hz": Field("float", required=False, default=10.0, check="positive"),
 }
+
+
+STAMP_MEMORY = 60_000
+"""AdcFrame stamps kept by sequence (60 s at 1 kHz): windows are marked with their exact frames."""
 
 
 class RunAborted(Exception):
@@ -102,6 +107,8 @@ class SweepManager(Node):
         self.last_k: int | None = None
         self.last_ns: int | None = None
         self.last_adc_wall = 0.0
+        self.stamps: dict[int, int] = {}
+        self.stamp_order: deque[int] = deque()
         self.safety_tripped = ""
         self.run: Run | None = None
         self.last_run: Run | None = None
@@ -127,6 +134,10 @@ class SweepManager(Node):
         with self.lock:
             self.last_k = int(msg.sequence)
             self.last_ns = stamp_to_ns(msg.header.stamp)
+            self.stamps[self.last_k] = self.last_ns
+            self.stamp_order.append(self.last_k)
+            while len(self.stamp_order) > STAMP_MEMORY:
+                self.stamps.pop(self.stamp_order.popleft(), None)
             self.last_adc_wall = time.monotonic()
             self.lock.notify_all()
 
@@ -282,12 +293,19 @@ class SweepManager(Node):
                 raise RunAborted(f"lost node: service {client.srv_name} disappeared")
 
     def _wait_tick(self, run: Run, k_target: int) -> tuple[int, int]:
-        """Block until the AdcFrame with sequence >= k_target; (sequence, stamp ns) of that frame."""
+        """Block until AdcFrame ``k_target`` has arrived; (k_target, its stamp in ns).
+
+        The stamp is the frame's own; a frame that never arrived (a gap in the
+        sequence) gets the stamp extrapolated from the latest one at the tick period.
+        """
         with self.lock:
             while True:
                 self._check(run)
                 if self.last_k is not None and self.last_k >= k_target:
-                    return self.last_k, self.last_ns
+                    ns = self.stamps.get(k_target)
+                    if ns is None:
+                        ns = self.last_ns - (self.last_k - k_target) * int(round(1e9 / self.fs))
+                    return k_target, ns
                 self.lock.wait(timeout=0.1)
 
     def _now(self) -> tuple[int, int]:

@@ -1,0 +1,193 @@
+"""The sweep manager runs experiments in AdcFrame time, marks whole-period windows, and ends cleanly.
+
+Runs against tests/helpers/fake_roll_rig.py (AdcFrame clock + roll actuator
+stand-in) with the real recorder; the end-to-end sweep with the emulated
+plant is tests/experiment/test_sweep_end_to_end.py.
+"""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from ahis_bringup.graphcheck import wait_for_nodes, wait_for_subscribers
+from ahis_common.ros import call_service, publisher
+from ahis_common.topics import service, topic
+from ahis_sysid.core import bag as bagcore
+
+from conftest import HELPERS
+
+pytestmark = pytest.mark.ros
+FS = 1000.0
+
+
+@pytest.fixture
+def rig(launcher, ros_node, tmp_path):
+    fake = launcher.python("fake_roll_rig", HELPERS / "fake_roll_rig.py")
+    launcher.node("recorder", bag_root=str(tmp_path / "bags"))
+    launcher.node("sweep_manager")
+    assert not wait_for_nodes(ros_node, ["fake_roll_rig", "recorder", "sweep_manager"], timeout_s=90), launcher.logs()
+    for srv in ("sweep_start", "record_start", "set_disturbance"):
+        name, cls = service(srv)
+        c = ros_node.create_client(cls, name)
+        assert c.wait_for_service(timeout_sec=60), name
+        ros_node.destroy_client(c)
+    assert wait_for_subscribers(ros_node, topic("disturbance_command").name, timeout_s=60)
+    return {"fake": fake, "bags": tmp_path / "bags"}
+
+
+def _start(ros_node, **fields):
+    return call_service(ros_node, "sweep_start", service("sweep_start")[1].Request(**fields), timeout_s=30)
+
+
+def _status(ros_node):
+    return call_service(ros_node, "sweep_status", service("sweep_status")[1].Request(), timeout_s=30).progress
+
+
+def _wait_end(ros_node, run_name, timeout_s=180):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        p = _status(ros_node)
+        if p.run_name == run_name and p.state in ("done", "aborted", "failed"):
+            return p
+        time.sleep(0.3)
+    raise TimeoutError(f"run {run_name} did not end: {_status(ros_node)}")
+
+
+def _dist_windows(bag_dir, markers):
+    from rosbags.highlevel import AnyReader
+    seq, val = [], []
+    with AnyReader([bag_dir]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/rig/disturbance_command"]
+        for conn, _ts, raw in reader.messages(connections=conns):
+            m = reader.deserialize(raw, conn.msgtype)
+            seq.append(m.sequence)
+            val.append(m.roll_moment_nm)
+    seq, val = np.array(seq), np.array(val)
+    out = []
+    for mk in markers:
+        sel = (seq >= mk["first_sequence"]) & (seq < mk["first_sequence"] + mk["sample_count"])
+        out.append((seq[sel], val[sel]))
+    return out
+
+
+def test_stepped_sweep_marks_one_whole_period_window_per_frequency(rig, ros_node):
+    freqs = [2.0, 3.3, 7.0]
+    resp = _start(ros_node, frequencies_hz=freqs, amplitude=40.0, settle_time_s=0.3, settle_cycles=1,
+                  record_periods=3, run_name="sweep1")
+    assert resp.accepted, resp.message
+    assert resp.step_count == 3 and resp.bag_path == str(rig["bags"] / "sweep1")
+    end = _wait_end(ros_node, "sweep1")
+    assert end.state == "done", end.message
+    bag_dir = rig["bags"] / "sweep1"
+
+    markers = bagcore.read_step_markers(bag_dir)
+    assert [m["step_index"] for m in markers] == [0, 1, 2]
+    for mk, f in zip(markers, freqs):
+        assert mk["kind"] == "stepped_sine" and mk["channel"] == "disturbance" and mk["periods"] == 3
+        assert abs(mk["frequency_hz"] - f) <= 0.01 * f                    # snapped by at most 1 %
+        assert mk["sample_count"] * mk["frequency_hz"] / FS == pytest.approx(3, abs=1e-9)  # exact whole periods
+        # window times are AdcFrame stamps (k·1 ms here): start = first sample, end exclusive
+        assert mk["window_start_ns"] == mk["first_sequence"] * 1_000_000
+        assert mk["window_end_ns"] - mk["window_start_ns"] == mk["sample_count"] * 1_000_000
+    for mk, (seq, val) in zip(markers, _dist_windows(bag_dir, markers)):
+        assert list(seq) == list(range(mk["first_sequence"], mk["first_sequence"] + mk["sample_count"]))
+        spec = np.abs(np.fft.rfft(val))
+        # the recorded excitation is a steady sine of the marker's frequency: all energy in bin `periods`
+        # (1e-6: float rounding of the sine; leakage of a wrong window would be ~1e-2)
+        assert np.argmax(spec) == mk["periods"]
+        assert np.delete(spec, mk["periods"]).max() < 1e-6 * spec[mk["periods"]]
+        assert spec[mk["periods"]] * 2 / mk["sample_count"] == pytest.approx(40.0, rel=1e-6)
+
+    from rosbags.rosbag2 import Reader
+    meta = bagcore.read_metadata(bag_dir)
+    with Reader(bag_dir) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    assert counts == {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    assert counts["/experiment/step_marker"] == 3
+
+
+def test_bad_requests_get_a_reason_and_the_manager_keeps_running(rig, ros_node):
+    bad = [
+        (dict(frequencies_hz=[1.0, 0.0]), "> 0"),
+        (dict(start_hz=4.0, stop_hz=2.0), "above start_hz"),
+        (dict(step_hz=-0.5), "step_hz"),
+        (dict(frequencies_hz=[300.0]), "sampling supports"),
+        (dict(amplitude=1e6), "limit"),
+        (dict(channel="motor_speed", amplitude=1e6), "limit"),
+        (dict(amplitude=float("nan")), "finite"),
+        (dict(frequencies_hz=[float("inf")]), "finite"),
+        (dict(channel="sideways"), "channel"),
+    ]
+    for fields, why in bad:
+        resp = _start(ros_node, **fields)
+        assert not resp.accepted and why in resp.message, (fields, resp.message)
+    assert _status(ros_node).state == "idle"
+    # motor-speed channel without a compensator: refused, names the missing service
+    resp = _start(ros_node, channel="motor_speed", frequencies_hz=[1.0])
+    assert not resp.accepted and "/compensator/set_excitation" in resp.message
+    drop = call_service(ros_node, "drop_test", service("drop_test")[1].Request(hold_moment_nm=-1e5), timeout_s=30)
+    assert not drop.accepted and "limit" in drop.message
+    ok = _start(ros_node, frequencies_hz=[5.0], settle_time_s=0.2, settle_cycles=1, record_periods=2, run_name="after_bad")
+    assert ok.accepted, ok.message
+    assert _wait_end(ros_node, "after_bad").state == "done"
+
+
+def test_stop_ends_the_run_cleanly_with_excitation_zero_and_a_finalised_bag(rig, ros_node):
+    resp = _start(ros_node, run_name="long", settle_time_s=5.0)   # default 100-step band
+    assert resp.accepted, resp.message
+    again = _start(ros_node, frequencies_hz=[1.0])
+    assert not again.accepted and "already running" in again.message
+    time.sleep(1.0)
+    stop = call_service(ros_node, "sweep_stop", service("sweep_stop")[1].Request(reason="operator"), timeout_s=60)
+    assert stop.success, stop.message
+    end = _wait_end(ros_node, "long")
+    assert end.state == "aborted" and "operator" in end.message
+    meta = bagcore.read_metadata(rig["bags"] / "long")      # finalised: metadata.yaml exists
+    assert meta["message_count"] > 0
+    assert "profile none" in rig["fake"].output().strip().splitlines()[-1]
+
+
+def test_lost_clock_source_aborts_the_run_and_the_bag_is_still_finalised(rig, ros_node):
+    resp = _start(ros_node, run_name="lost", settle_time_s=5.0)
+    assert resp.accepted, resp.message
+    time.sleep(1.0)
+    os.kill(rig["fake"].pid, signal.SIGKILL)
+    end = _wait_end(ros_node, "lost", timeout_s=60)
+    assert end.state == "aborted" and "lost node" in end.message
+    assert bagcore.read_metadata(rig["bags"] / "lost")["message_count"] > 0
+
+
+def test_safety_trip_aborts_the_run(rig, ros_node):
+    resp = _start(ros_node, run_name="trip", settle_time_s=5.0)
+    assert resp.accepted, resp.message
+    pub = publisher(ros_node, "safety_status")
+    msg = topic("safety_status").msg_class(tripped=True, level=2, trip_reason="differential_pressure 30 bar > 28 bar")
+    time.sleep(0.5)
+    pub.publish(msg)
+    end = _wait_end(ros_node, "trip", timeout_s=60)
+    assert end.state == "aborted" and "safety trip" in end.message and "differential_pressure" in end.message
+    ros_node.destroy_publisher(pub)
+
+
+def test_multisine_and_drop_test_runs_mark_their_windows(rig, ros_node):
+    resp = _start(ros_node, kind="multisine", start_hz=1.0, stop_hz=5.0, step_hz=1.0, record_periods=2,
+                  settle_time_s=0.5, run_name="ms")
+    assert resp.accepted, resp.message
+    assert _wait_end(ros_node, "ms").state == "done"
+    (mk,) = bagcore.read_step_markers(rig["bags"] / "ms")
+    assert mk["kind"] == "multisine" and mk["frequencies_hz"] == pytest.approx([1, 2, 3, 4, 5])
+    assert mk["sample_count"] == 2000
+    drop = call_service(ros_node, "drop_test", service("drop_test")[1].Request(
+        hold_moment_nm=30.0, hold_time_s=0.5, record_time_s=0.7, run_name="drop"), timeout_s=30)
+    assert drop.accepted, drop.message
+    assert _wait_end(ros_node, "drop").state == "done"
+    (dm,) = bagcore.read_step_markers(rig["bags"] / "drop")
+    assert dm["kind"] == "drop_test" and dm["sample_count"] == 700
+    (seq, val), = _dist_windows(rig["bags"] / "drop", [dm])
+    assert np.all(val == 0.0)                    # released for the whole recorded window
+    assert len(seq) == 700
