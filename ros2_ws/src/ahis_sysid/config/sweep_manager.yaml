@@ -1,9 +1,9 @@
 # Sweep manager (ahis_sysid.nodes.sweep_manager): forced-vibration experiments.
 sweep_manager:
   # Disturbance channel (roll moment w). RIG.md gives no limit for the roll-disturbance
-  # actuator; 500 N·m is defined here (at the passive resonance, eq 8.x model w -> y
-  # gives about 0.5 mrad per N·m, so 500 N·m is ~0.26 rad, far past any useful test).
-  # Keep it equal to the roll actuator's own limit (ahis_plant_sim roll_actuator.yaml).
+  # actuator; the roll actuator node defines one (ahis_plant_sim config/roll_actuator.yaml,
+  # max_roll_moment_nm). When that file is installed, the smaller of the two is used
+  # (a warning says so); this value is the limit on a graph without it.
   disturbance_max_nm: 500.0
   disturbance_default_nm: 50.0
   # Motor-speed channel: the limit is ahis_common.limits.MAX_MOTOR_SPEED_RAD_S (never above).

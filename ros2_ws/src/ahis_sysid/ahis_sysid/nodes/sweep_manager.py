@@ -63,6 +63,19 @@ STAMP_MEMORY = 60_000
 """AdcFrame stamps kept by sequence (60 s at 1 kHz): windows are marked with their exact frames."""
 
 
+def roll_actuator_limit_nm() -> float | None:
+    """``max_roll_moment_nm`` of the installed roll actuator's config (ahis_plant_sim), if there is one."""
+    import yaml
+    from ahis_bringup.procs import share_dir
+    try:
+        path = share_dir("ahis_plant_sim") / "config" / "roll_actuator.yaml"
+        data = yaml.safe_load(path.read_text())
+        value = float(data["max_roll_moment_nm"]) if isinstance(data, dict) and "max_roll_moment_nm" in data else None
+    except (OSError, ValueError, TypeError, yaml.YAMLError):
+        return None
+    return value if value is not None and math.isfinite(value) and value > 0 else None
+
+
 class RunAborted(Exception):
     """The running experiment must end now; the text is the reason."""
 
@@ -98,7 +111,16 @@ class SweepManager(Node):
             raise ValueError("parameter config_file is required (ahis_sysid share/config/sweep_manager.yaml)")
         cfg = load_parameters(path, SCHEMA, section="sweep_manager")
         self.cfg = cfg
-        self.limits = ChannelLimits(cfg["disturbance_max_nm"], cfg["disturbance_default_nm"],
+        dist_max = cfg["disturbance_max_nm"]
+        actuator_max = roll_actuator_limit_nm()
+        if actuator_max is not None and actuator_max < dist_max:
+            self.get_logger().warn(f"disturbance_max_nm {dist_max} N·m is above the roll actuator's own limit "
+                                   f"{actuator_max} N·m (roll_actuator.yaml); using {actuator_max}")
+            dist_max = actuator_max
+        if cfg["disturbance_default_nm"] > dist_max:
+            raise ValueError(f"{path}: disturbance_default_nm {cfg['disturbance_default_nm']} is above the "
+                             f"disturbance limit {dist_max} N·m")
+        self.limits = ChannelLimits(dist_max, cfg["disturbance_default_nm"],
                                     min(cfg["motor_speed_max_rad_s"], MAX_MOTOR_SPEED_RAD_S),
                                     cfg["motor_speed_default_rad_s"])
         self.rules = PlanRules(TICK_RATE_HZ, cfg["min_samples_per_period"], cfg["max_snap_error"], cfg["ramp_time_s"])
