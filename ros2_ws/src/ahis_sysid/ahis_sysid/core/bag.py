@@ -213,8 +213,6 @@ class BagWriter:
     def __init__(self, root: str | Path, name: str, topics: Iterable[BagTopic],
                  chunk_size: int = 256 * 1024, prefixes: Sequence[str | Path] | None = None,
                  compression: str = "none"):
-        from mcap.writer import CompressionType, Writer
-
         check_bag_name(name)
         self.root = Path(root)
         self.name = name
@@ -226,9 +224,17 @@ class BagWriter:
             raise BagExistsError(f"bag {self.path} already exists; bags are never overwritten, choose another name") from None
         self.file_path = self.path / bag_file_name(name)
         self._file = open(self.file_path, "wb")
-        comp = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}[compression]
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=comp)
-        self._writer.start(profile="ros2", library="ahis_sysid recorder (rosbag2-compatible)")
+        if compression == "none":
+            from ahis_sysid.core.mcap_fast import ChunkedMcapWriter
+            self._writer = ChunkedMcapWriter(self._file, chunk_size=chunk_size, profile="ros2",
+                                             library="ahis_sysid recorder (rosbag2-compatible)")
+            self._fast = True
+        else:
+            from mcap.writer import CompressionType, Writer
+            comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}[compression]
+            self._writer = Writer(self._file, chunk_size=chunk_size, compression=comp)
+            self._writer.start(profile="ros2", library="ahis_sysid recorder (rosbag2-compatible)")
+            self._fast = False
         self._topics: dict[str, _TopicState] = {}
         self._schemas: dict[str, int] = {}
         self._prefixes = prefixes
@@ -268,19 +274,23 @@ class BagWriter:
     def write(self, topic_name: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
         """Append one serialized (CDR) message."""
         state = self._topics[topic_name]
-        self._writer.add_message(state.channel_id, log_time=int(log_time_ns), data=bytes(data),
-                                 publish_time=int(publish_time_ns if publish_time_ns is not None else log_time_ns),
-                                 sequence=state.count)
+        log_time_ns = int(log_time_ns)
+        self._writer.add_message(state.channel_id, log_time_ns, data,
+                                 int(publish_time_ns) if publish_time_ns is not None else log_time_ns,
+                                 state.count)
         state.count += 1
         if self.start_ns is None or log_time_ns < self.start_ns:
-            self.start_ns = int(log_time_ns)
+            self.start_ns = log_time_ns
         if self.end_ns is None or log_time_ns > self.end_ns:
-            self.end_ns = int(log_time_ns)
+            self.end_ns = log_time_ns
 
     def flush(self) -> None:
         """Close the open chunk (if any) and push everything to the disk."""
-        self._writer._Writer__finalize_chunk()  # noqa: SLF001 - mcap has no public "close chunk now"
-        self._writer._Writer__flush()  # noqa: SLF001
+        if self._fast:
+            self._writer.close_chunk()
+        else:
+            self._writer._Writer__finalize_chunk()  # noqa: SLF001 - mcap has no public "close chunk now"
+            self._writer._Writer__flush()  # noqa: SLF001
         self._file.flush()
         os.fsync(self._file.fileno())
 

@@ -72,7 +72,9 @@ class Recorder(Node):
             qos = QoSProfile(history=qos.history, depth=max(qos.depth, cfg["queue_depth"]),
                              reliability=qos.reliability, durability=qos.durability)
             cb = self._callback(t.name, t.name in replay)
-            sub = self.create_subscription(t.msg_class, t.name, cb, qos, raw=True)
+            holder: list = []
+            sub = self.create_subscription(t.msg_class, t.name, self._batched(cb, holder), qos, raw=True)
+            holder.append(sub)
             self.subs.append((sub, cb))
         service_server(self, "record_start", self.on_start)
         service_server(self, "record_stop", self.on_stop)
@@ -88,6 +90,23 @@ class Recorder(Node):
             w = self.writer
             if w is not None and name in self.active_topics:
                 w.write(name, data, recv, sent)
+        return callback
+
+    def _batched(self, cb, holder: list, batch: int = 2000):
+        """Executor callback that also takes whatever else is queued on the same subscription.
+
+        One executor wake-up costs far more than one ``take_message``; draining
+        the queue per wake-up is what lets one Python thread keep up with the
+        1 kHz streams (benchmarks/recorder_throughput.py).
+        """
+        def callback(data: bytes, info) -> None:
+            cb(data, info)
+            sub = holder[0]
+            for _ in range(batch):
+                taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    break
+                cb(*taken)
         return callback
 
     def on_start(self, request, response):
