@@ -1,0 +1,84 @@
+"""End to end: a lockstep sweep on the emulated plant, recorded, opened by independent readers.
+
+Runs the real plant (lockstep; it waits only for the roll actuator's command,
+no compensator), sensors, roll actuator, recorder and sweep manager. Skipped
+until the plant's nodes are installed (branch plant).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from ahis_bringup.graph import available, graph
+from ahis_bringup.graphcheck import wait_for_nodes
+from ahis_common.ros import call_service
+from ahis_common.topics import service
+from ahis_sysid.core import bag as bagcore
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+NEED = ("plant", "lvdt_sensor", "pressure_sensor", "roll_actuator", "recorder", "sweep_manager")
+
+
+def _installed():
+    return {s.name for s in available(graph("emulated"))}
+
+
+@pytest.mark.skipif(not set(NEED) <= _installed(), reason="emulated plant nodes not installed yet (branch plant)")
+def test_lockstep_sweep_on_the_emulated_plant_is_recorded_and_marked(launcher, ros_node, tmp_path):
+    launcher.node("plant", clock_mode="lockstep", lockstep_wait_for="[disturbance_command]")
+    for name in ("lvdt_sensor", "pressure_sensor", "roll_actuator"):
+        launcher.node(name)
+    launcher.node("recorder", bag_root=str(tmp_path))
+    launcher.node("sweep_manager")
+    assert not wait_for_nodes(ros_node, NEED, timeout_s=120), launcher.logs()
+
+    freqs = [1.0, 2.1, 4.0]
+    req = service("sweep_start")[1].Request(frequencies_hz=freqs, amplitude=50.0, settle_time_s=1.0,
+                                            settle_cycles=2, record_periods=3, run_name="e2e")
+    deadline = time.monotonic() + 90
+    while True:
+        resp = call_service(ros_node, "sweep_start", req, timeout_s=30)
+        if resp.accepted or "AdcFrames" not in resp.message or time.monotonic() > deadline:
+            break
+        time.sleep(0.5)
+    assert resp.accepted, resp.message
+    deadline = time.monotonic() + 600
+    while True:
+        p = call_service(ros_node, "sweep_status", service("sweep_status")[1].Request(), timeout_s=30).progress
+        if p.state in ("done", "aborted", "failed"):
+            break
+        assert time.monotonic() < deadline, "sweep did not end"
+        time.sleep(0.5)
+    assert p.state == "done", p.message
+
+    bag_dir = tmp_path / "e2e"
+    meta = bagcore.read_metadata(bag_dir)
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import Reader
+    with Reader(bag_dir) as reader:
+        assert {c.topic: c.msgcount for c in reader.connections} == counts
+    seen: dict[str, int] = {}
+    roll: dict[int, float] = {}
+    with AnyReader([bag_dir]) as reader:
+        for conn, _ts, raw in reader.messages():
+            msg = reader.deserialize(raw, conn.msgtype)       # every message, from the embedded definitions
+            seen[conn.topic] = seen.get(conn.topic, 0) + 1
+            if conn.topic == "/sensors/lvdt":
+                roll[int(msg.sequence)] = msg.roll_angle_rad
+    assert seen == {k: v for k, v in counts.items() if v}
+    from mcap.reader import make_reader
+    with open(bag_dir / "e2e_0.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert sum(summary.statistics.channel_message_counts.values()) == meta["message_count"]
+
+    markers = bagcore.read_step_markers(bag_dir)
+    assert len(markers) == len(freqs)
+    for mk, f in zip(markers, freqs):
+        assert abs(mk["frequency_hz"] - f) <= 0.01 * f
+        seqs = range(mk["first_sequence"], mk["first_sequence"] + mk["sample_count"])
+        y = np.array([roll[k] for k in seqs])                 # lockstep: no sample lost
+        spec = np.abs(np.fft.rfft(y - y.mean()))
+        assert np.argmax(spec[1:]) + 1 == mk["periods"]       # the roll responds at the excitation line
