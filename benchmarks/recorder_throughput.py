@@ -70,11 +70,23 @@ def trial(node, launcher, root: Path, name: str, ticks: int, rate: float, publis
         for conn, _ts, raw in reader.messages():
             if conn.topic.startswith(("/rig/", "/sensors/")):
                 seqs.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype).sequence)
+    gaps = {}
     for t, s in seqs.items():
         count += len(s)
         drops += ticks - len(set(s))
+        missing = sorted(set(range(ticks)) - set(s))
+        if missing:   # first few missing ranges, to tell start-up loss from sustained overload
+            ranges, a = [], missing[0]
+            for prev, cur in zip(missing, missing[1:] + [None]):
+                if cur != prev + 1:
+                    ranges.append(f"{a}-{prev}")
+                    if cur is not None:
+                        a = cur
+            gaps[t] = f"{len(missing)} missing in {len(ranges)} gaps: {', '.join(ranges[:4])}{' ...' if len(ranges) > 4 else ''}"
     drops += (len(STREAMS) - len(seqs)) * ticks
     offered = ticks * len(STREAMS) / max(elapsed)
+    for t, g in gaps.items():
+        print(f"    {t}: {g}")
     return {"offered": offered, "recorded": count, "drops": drops, "expected": ticks * len(STREAMS)}
 
 
@@ -84,7 +96,14 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=3.0, help="length of each ladder trial [3]")
     ap.add_argument("--multiples", default="1,5,10,0", help="rates as multiples of the rig's (0 = flat out)")
     ap.add_argument("--publishers", type=int, default=3, help="publisher processes (streams split among them)")
+    ap.add_argument("--publisher-depth", type=int, default=0,
+                    help="publisher history depth of the helper publishers (0 = ahis_common.topics' STREAM_QOS)")
     args = ap.parse_args()
+    import os
+    if args.publisher_depth:
+        os.environ["RIG_STREAMS_DEPTH"] = str(args.publisher_depth)
+    print(f"publisher history depth: {args.publisher_depth or 'topics.STREAM_QOS'}; "
+          f"machine load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
 
     import rclpy
     from ahis_bringup.graphcheck import wait_for_subscribers

@@ -130,6 +130,10 @@ def test_bad_requests_get_a_reason_and_the_manager_keeps_running(rig, ros_node):
     # motor-speed channel without a compensator: refused, names the missing service
     resp = _start(ros_node, channel="motor_speed", frequencies_hz=[1.0])
     assert not resp.accepted and "/compensator/set_excitation" in resp.message
+    # a controller mode without a compensator: refused, names the missing service
+    resp = _start(ros_node, frequencies_hz=[1.0], controller_mode="lqg")
+    assert not resp.accepted and "/compensator/set_mode" in resp.message
+    assert not (rig["bags"] / resp.run_name).exists() if resp.run_name else True
     drop = call_service(ros_node, "drop_test", service("drop_test")[1].Request(hold_moment_nm=-1e5), timeout_s=30)
     assert not drop.accepted and "limit" in drop.message
     ok = _start(ros_node, frequencies_hz=[5.0], settle_time_s=0.2, settle_cycles=1, record_periods=2, run_name="after_bad")
@@ -191,3 +195,35 @@ def test_multisine_and_drop_test_runs_mark_their_windows(rig, ros_node):
     (seq, val), = _dist_windows(rig["bags"] / "drop", [dm])
     assert np.all(val == 0.0)                    # released for the whole recorded window
     assert len(seq) == 700
+
+
+def test_motor_speed_channel_sets_the_mode_and_excites_through_the_compensator(launcher, ros_node, tmp_path):
+    fake = launcher.python("fake_roll_rig", HELPERS / "fake_roll_rig.py", "500", "--compensator")
+    launcher.node("recorder", bag_root=str(tmp_path))
+    launcher.node("sweep_manager")
+    assert not wait_for_nodes(ros_node, ["fake_roll_rig", "recorder", "sweep_manager"], timeout_s=90)
+    name, cls = service("set_excitation")
+    c = ros_node.create_client(cls, name)
+    assert c.wait_for_service(timeout_sec=60)
+    ros_node.destroy_client(c)
+    first = _start(ros_node, channel="motor_speed", controller_mode="lqg", controller_preset="x",
+                 frequencies_hz=[4.0], amplitude=10.0, run_name="m0", settle_time_s=0.2)
+    assert first.accepted, first.message
+    assert _wait_end(ros_node, "m0").state == "done"
+    run = _start(ros_node, channel="motor_speed", controller_mode="integral", frequencies_hz=[4.0],
+                     amplitude=10.0, run_name="m1", settle_time_s=0.2, settle_cycles=1, record_periods=2)
+    assert run.accepted, run.message
+    assert _wait_end(ros_node, "m1").state == "done"
+    assert "mode integral" in fake.output()
+    (mk,) = bagcore.read_step_markers(tmp_path / "m1")
+    assert mk["channel"] == "motor_speed" and mk["controller_mode"] == "integral" and mk["amplitude"] == 10.0
+    from rosbags.highlevel import AnyReader
+    exc = {}
+    with AnyReader([tmp_path / "m1"]) as reader:
+        conns = [x for x in reader.connections if x.topic == "/rig/motor_speed_command"]
+        for conn, _ts, raw in reader.messages(connections=conns):
+            m = reader.deserialize(raw, conn.msgtype)
+            exc[m.sequence] = m.excitation_rad_s
+    x = np.array([exc[k] for k in range(mk["first_sequence"], mk["first_sequence"] + mk["sample_count"])])
+    spec = np.abs(np.fft.rfft(x))
+    assert np.argmax(spec) == 2 and spec[2] * 2 / len(x) == pytest.approx(10.0, rel=1e-6)

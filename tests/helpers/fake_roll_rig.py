@@ -6,7 +6,11 @@ actuator's DisturbanceCommand k for it; serves /roll_actuator/set_profile
 way SetProfile.srv describes it. Every accepted request is printed as one line
 ``profile <name> amplitude=<a> start_sequence=<k0>`` so tests can see them.
 
-    fake_roll_rig.py [LIMIT_NM]
+    fake_roll_rig.py [LIMIT_NM] [--compensator]
+
+With ``--compensator`` it also serves /compensator/set_excitation (motor-speed
+excitation, published as MotorSpeedCommand.excitation_rad_s) and
+/compensator/set_mode.
 """
 import math
 import sys
@@ -28,12 +32,35 @@ class FakeRollRig(Node):
         self.k = 0
         self.profile = None   # (request, k0)
         service_server(self, "set_disturbance", self.on_set_profile)
+        self.compensator = "--compensator" in sys.argv
+        self.excitation = None   # (request, k0) of /compensator/set_excitation
+        self.mode = "passive"
+        if self.compensator:   # also stand in for the compensator's excitation and mode services
+            self.motor = publisher(self, "motor_command")
+            service_server(self, "set_excitation", self.on_set_excitation)
+            service_server(self, "set_mode", self.on_set_mode)
         self.create_timer(1.0 / FS, self.tick)
 
-    def value(self, k):
-        if self.profile is None:
+    def on_set_excitation(self, req, resp):
+        saved, self.profile = self.profile, self.excitation
+        limit, self.limit = self.limit, 300.0
+        resp = self.on_set_profile(req, resp)
+        self.excitation, self.profile, self.limit = self.profile, saved, limit
+        return resp
+
+    def on_set_mode(self, req, resp):
+        resp.success = req.mode in ("passive", "lqg", "pid", "integral")
+        if resp.success:
+            self.mode = req.mode
+            print(f"mode {req.mode}", flush=True)
+        resp.message, resp.mode = ("ok" if resp.success else f"unknown mode {req.mode!r}"), self.mode
+        return resp
+
+    def value(self, k, which=None):
+        profile = self.profile if which is None else which
+        if profile is None:
             return 0.0, "none"
-        req, k0 = self.profile
+        req, k0 = profile
         if k < k0:
             return 0.0, req.profile
         t = (k - k0) / FS
@@ -75,6 +102,12 @@ class FakeRollRig(Node):
         d.header.stamp, d.sequence = stamp, k
         d.roll_moment_nm, d.profile = self.value(k)
         self.dist.publish(d)
+        if self.compensator:
+            c = topic("motor_command").msg_class()
+            c.header.stamp, c.sequence = stamp, k
+            c.excitation_rad_s = self.value(k, self.excitation)[0] if self.excitation else 0.0
+            c.motor_speed_rad_s = c.excitation_rad_s
+            self.motor.publish(c)
         self.k += 1
 
 

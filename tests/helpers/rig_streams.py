@@ -7,6 +7,7 @@ messages per topic paced at RATE_HZ (0 = as fast as possible), waits until
 every message is acknowledged (reliable QoS), prints one line
 ``published <key>=<count> ...`` and exits.
 """
+import os
 import sys
 import time
 
@@ -24,7 +25,17 @@ def main() -> int:
     keys = sys.argv[3].split(",") if len(sys.argv) > 3 else list(STREAMS)
     rclpy.init()
     node = rclpy.create_node("rig_streams")
-    pubs = {k: publisher(node, k) for k in keys}
+    depth = int(os.environ.get("RIG_STREAMS_DEPTH", "0"))   # 0 = the topic's own QoS (ahis_common.topics)
+    if depth:
+        from ahis_common.ros import qos_profile
+        from rclpy.qos import QoSProfile
+        def make(k):
+            q = qos_profile(topic(k).qos)
+            q = QoSProfile(history=q.history, depth=depth, reliability=q.reliability, durability=q.durability)
+            return node.create_publisher(topic(k).msg_class, topic(k).name, q)
+        pubs = {k: make(k) for k in keys}
+    else:
+        pubs = {k: publisher(node, k) for k in keys}
     msgs = {k: topic(k).msg_class() for k in keys}
     deadline = time.monotonic() + 60
     while any(p.get_subscription_count() < 1 for p in pubs.values()):
