@@ -158,3 +158,16 @@ def test_repair_of_a_complete_bag_keeps_every_message(tmp_path):
     report = bagcore.repair(tmp_path / "ok")
     assert report.was_complete and report.counts == {"/rig/adc": 42}
     assert report.backup is None
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4"])
+def test_compressed_chunks_open_with_both_readers(tmp_path, compression):
+    w = BagWriter(tmp_path, "c", _bag_topics(["adc"]), compression=compression)
+    for i in range(100):
+        w.write("/rig/adc", _serialize("adc", i), 10**9 + i)
+    w.close()
+    from rosbags.highlevel import AnyReader
+    with AnyReader([tmp_path / "c"]) as reader:
+        seqs = [reader.deserialize(raw, c.msgtype).sequence for c, _t, raw in reader.messages()]
+    assert seqs == list(range(100))
+    assert [m.sequence for _t, _l, m in bagcore.read_messages(tmp_path / "c")] == list(range(100))

@@ -81,6 +81,12 @@ def test_an_existing_bag_name_is_refused_and_the_recorder_keeps_running(launcher
     assert (tmp_path / "taken" / "keep.txt").read_text() == "x"
     bad = call_service(ros_node, "record_start", service("record_start")[1].Request(name="a/../b"), timeout_s=30)
     assert not bad.success and "bad bag name" in bad.message
+    clock = call_service(ros_node, "record_start", service("record_start")[1].Request(name="c", topics=["/clock"]),
+                         timeout_s=30)
+    assert not clock.success and "not a recorded topic" in clock.message
+    unknown = call_service(ros_node, "record_start", service("record_start")[1].Request(name="u", topics=["/nope"]),
+                           timeout_s=30)
+    assert not unknown.success and "unknown topic" in unknown.message
     ok = _record_start(ros_node, "fresh")
     stop = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=30)
     assert stop.success and stop.bag_path == ok.bag_path

@@ -120,6 +120,11 @@ class Recorder(Node):
         except KeyError as exc:
             response.message = str(exc.args[0])
             return response
+        not_recordable = [t.name for t in wanted if not t.recorded]
+        if not_recordable:
+            response.message = (f"not a recorded topic: {', '.join(not_recordable)} "
+                                f"(recordable: {', '.join(t.name for t in recorded_topics())})")
+            return response
         name = request.name or datetime.now(timezone.utc).strftime("run_%Y%m%d_%H%M%S")
         try:
             self.writer = BagWriter(self.bag_root, name, [BagTopic(t.name, t.type_name, t.qos) for t in wanted],
