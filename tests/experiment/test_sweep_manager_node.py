@@ -227,3 +227,20 @@ def test_motor_speed_channel_sets_the_mode_and_excites_through_the_compensator(l
     x = np.array([exc[k] for k in range(mk["first_sequence"], mk["first_sequence"] + mk["sample_count"])])
     spec = np.abs(np.fft.rfft(x))
     assert np.argmax(spec) == 2 and spec[2] * 2 / len(x) == pytest.approx(10.0, rel=1e-6)
+
+
+def test_shutting_the_manager_down_mid_run_zeroes_the_excitation_and_closes_the_bag(launcher, ros_node, tmp_path):
+    fake = launcher.python("fake_roll_rig", HELPERS / "fake_roll_rig.py")
+    launcher.node("recorder", bag_root=str(tmp_path))
+    mgr = launcher.node("sweep_manager")
+    assert not wait_for_nodes(ros_node, ["fake_roll_rig", "recorder", "sweep_manager"], timeout_s=90)
+    resp = _start(ros_node, run_name="shutdown", settle_time_s=5.0)
+    assert resp.accepted, resp.message
+    time.sleep(1.0)
+    os.kill(mgr.pid, signal.SIGINT)
+    deadline = time.monotonic() + 60
+    while mgr.popen.poll() is None:
+        assert time.monotonic() < deadline
+        time.sleep(0.1)
+    assert "profile none" in fake.output().strip().splitlines()[-1]
+    assert bagcore.read_metadata(tmp_path / "shutdown")["message_count"] > 0

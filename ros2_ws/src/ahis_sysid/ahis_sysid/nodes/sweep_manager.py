@@ -149,6 +149,9 @@ class SweepManager(Node):
         service_server(self, "sweep_status", self.on_status, callback_group=self.group)
         service_server(self, "drop_test", self.on_drop_test, callback_group=self.group)
         self.create_timer(1.0 / cfg["progress_rate_hz"], self.publish_progress, callback_group=self.group)
+        import signal
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._on_signal)
         self.get_logger().info("sweep manager ready")
 
     # ------------------------------------------------------------ inputs
@@ -389,7 +392,10 @@ class SweepManager(Node):
         with self.lock:
             run.state, run.message = final_state, message
             self.last_run, self.run = run, None
-        self.publish_progress(run)
+        try:
+            self.publish_progress(run)
+        except Exception:  # noqa: BLE001 - context gone at shutdown
+            pass
         self.get_logger().info(f"run {run.name} {final_state}: {message}")
 
     def _sweep(self, run: Run) -> None:
@@ -454,15 +460,36 @@ class SweepManager(Node):
             return
         self.progress_pub.publish(self._progress_msg(run))
 
+    def _on_signal(self, signum, _frame) -> None:
+        """SIGINT/SIGTERM: end a running experiment cleanly, then shut down.
+
+        Replaces rclpy's handlers (which would invalidate the context at once,
+        so the excitation could not be zeroed nor the bag closed): the run is
+        stopped while the executor still spins, then the context is shut down.
+        """
+        with self.lock:
+            run = self.run
+            if run is not None:
+                run.stop_reason = f"stopped: sweep manager shut down (signal {signum})"
+                self.lock.notify_all()
+        threading.Thread(target=self._shutdown_after_run, daemon=True).start()
+
+    def _shutdown_after_run(self) -> None:
+        thread = self.thread
+        if thread is not None:
+            thread.join(timeout=4 * self.cfg["service_timeout_s"])
+        import rclpy
+        rclpy.try_shutdown(context=self.context)
+
     def close(self) -> None:
-        """Shutdown: end a running experiment cleanly."""
+        """End of spin: a run still active here cannot call services any more; say so."""
         with self.lock:
             run = self.run
             if run is not None:
                 run.stop_reason = "stopped: sweep manager shut down"
                 self.lock.notify_all()
         if run is not None and self.thread is not None:
-            self.thread.join(timeout=5.0)
+            self.thread.join(timeout=2.0)
 
 
 def main(args=None) -> int:
