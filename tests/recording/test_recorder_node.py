@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 import time
 
 import pytest
@@ -55,7 +56,14 @@ def test_every_stream_at_1khz_is_recorded_without_a_gap(launcher, ros_node, tmp_
     _start_recorder(launcher, ros_node, tmp_path)
     resp = _record_start(ros_node, "streams")
     assert resp.bag_path == str(tmp_path / "streams")
-    pub = launcher.python("rig_streams", HELPERS / "rig_streams.py", str(ticks), "1000", ",".join(STREAMS))
+    # The helper publishes with a 5 s history: with topics.STREAM_QOS (depth 200 = 0.2 s) a sample the
+    # transport drops under heavy machine load cannot be resent before Fast DDS's next heartbeat (~3 s)
+    # and is lost at the publisher, not in the recorder; benchmarks/recorder_throughput.py shows both.
+    from ahis_bringup.procs import start_process
+    pub = start_process("rig_streams", [sys.executable, str(HELPERS / "rig_streams.py"), str(ticks), "1000",
+                                        ",".join(STREAMS)], launcher.log_dir,
+                        env=dict(launcher.env, RIG_STREAMS_DEPTH="5000"))
+    launcher.procs.append(pub)   # stopped with the others at teardown
     out = _wait_exit(pub, 180)
     assert f"adc={ticks}" in out, out
     stop = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=30)

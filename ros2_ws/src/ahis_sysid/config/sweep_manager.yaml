@@ -13,6 +13,6 @@ sweep_manager:
   ramp_time_s: 0.5             # cosine fade-in of each step (at most half the settle time)
   start_lead_s: 0.2            # a profile starts this long after it is requested (experiment time)
   post_roll_s: 0.2             # recorded after the excitation ends
-  adc_timeout_s: 2.0           # wall time without AdcFrames -> run aborted
+  adc_timeout_s: 3.0           # wall time without AdcFrames -> run aborted (the loaded test machines stall ~1 s)
   service_timeout_s: 5.0
   progress_rate_hz: 10.0

@@ -260,7 +260,7 @@ class SweepManager(Node):
         exc_key = "set_disturbance" if run.channel == "disturbance" else "set_excitation"
         needed = ["record_start", "record_stop", exc_key] + (["set_mode"] if run.controller_mode else [])
         for key in needed:
-            if not self.clients_[key].wait_for_service(timeout_sec=min(1.0, self.cfg["service_timeout_s"])):
+            if not self.clients_[key].wait_for_service(timeout_sec=self.cfg["service_timeout_s"]):
                 self.run = None
                 return f"service {service(key)[0]} is not available (node missing)"
         run.needed = [(k, self.clients_[k]) for k in needed]
