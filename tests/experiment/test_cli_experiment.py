@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from ahis_bringup.graphcheck import wait_for_nodes
+from ahis_bringup.graphcheck import wait_for_nodes, wait_for_subscribers
 from ahis_common.topics import service
 
 from conftest import HELPERS
@@ -26,6 +26,7 @@ def test_sweep_start_wait_shows_progress_then_the_bag_path(launcher, ros_node, r
     launcher.node("recorder", bag_root=str(tmp_path))
     launcher.node("sweep_manager")
     assert not wait_for_nodes(ros_node, ["fake_roll_rig", "recorder", "sweep_manager"], timeout_s=90)
+    assert wait_for_subscribers(ros_node, "/rig/adc", count=2, timeout_s=60)   # recorder + sweep manager
 
     idle_stop = run(env, "sweep", "stop")
     assert idle_stop.returncode == 1 and "no experiment is running" in idle_stop.stderr

@@ -41,7 +41,13 @@ def rig(launcher, ros_node, tmp_path):
 
 
 def _start(ros_node, **fields):
-    return call_service(ros_node, "sweep_start", service("sweep_start")[1].Request(**fields), timeout_s=30)
+    """StartSweep; retried while the manager has not yet seen the clock source's first frames (start-up)."""
+    deadline = time.monotonic() + 60
+    while True:
+        resp = call_service(ros_node, "sweep_start", service("sweep_start")[1].Request(**fields), timeout_s=30)
+        if resp.accepted or "no AdcFrames" not in resp.message or time.monotonic() > deadline:
+            return resp
+        time.sleep(0.2)
 
 
 def _status(ros_node):

@@ -339,16 +339,20 @@ class SweepManager(Node):
 
     def _set_profile(self, run: Run, **fields) -> int:
         """Ask for a profile starting ``start_lead_s`` from now; returns its start tick."""
-        k_now, ns_now = self._now()
-        lead = self._lead_samples()
-        k0 = k_now + lead
-        start_s = (ns_now + lead * 1_000_000_000 // int(self.fs)) / 1e9
         key = "set_disturbance" if run.channel == "disturbance" else "set_excitation"
-        req = service(key)[1].Request(start_time_s=start_s, **fields)
-        resp = self._call(key, req)
-        if not resp.success:
-            raise RunAborted(f"excitation refused by {service(key)[0]}: {resp.message}")
-        return int(resp.start_sequence) if resp.start_sequence else k0
+        lead = self._lead_samples()
+        for _attempt in range(4):
+            k_now, _ns_now = self._now()
+            k0 = k_now + lead
+            start_s = k0 / self.fs   # experiment time is k·Ts in both clock modes (the roll actuator's reading)
+            req = service(key)[1].Request(start_time_s=start_s, **fields)
+            resp = self._call(key, req)
+            if resp.success:
+                return int(resp.start_sequence) if resp.start_sequence else k0
+            if "past" not in resp.message:   # lockstep faster than the request: try a longer lead
+                break
+            lead *= 4
+        raise RunAborted(f"excitation refused by {service(key)[0]}: {resp.message}")
 
     def _marker(self, run: Run, index: int, f_hz: float, periods: int, freqs, ws, we, n) -> None:
         m = topic("step_marker").msg_class()
