@@ -62,12 +62,15 @@ def test_lockstep_sweep_on_the_emulated_plant_is_recorded_and_marked(launcher, r
         assert {c.topic: c.msgcount for c in reader.connections} == counts
     seen: dict[str, int] = {}
     roll: dict[int, float] = {}
+    dist: dict[int, float] = {}
     with AnyReader([bag_dir]) as reader:
         for conn, _ts, raw in reader.messages():
             msg = reader.deserialize(raw, conn.msgtype)       # every message, from the embedded definitions
             seen[conn.topic] = seen.get(conn.topic, 0) + 1
             if conn.topic == "/sensors/lvdt":
                 roll[int(msg.sequence)] = msg.roll_angle_rad
+            elif conn.topic == "/rig/disturbance_command":
+                dist[int(msg.sequence)] = msg.roll_moment_nm
     assert seen == {k: v for k, v in counts.items() if v}
     from mcap.reader import make_reader
     with open(bag_dir / "e2e_0.mcap", "rb") as f:
@@ -79,6 +82,15 @@ def test_lockstep_sweep_on_the_emulated_plant_is_recorded_and_marked(launcher, r
     for mk, f in zip(markers, freqs):
         assert abs(mk["frequency_hz"] - f) <= 0.01 * f
         seqs = range(mk["first_sequence"], mk["first_sequence"] + mk["sample_count"])
-        y = np.array([roll[k] for k in seqs])                 # lockstep: no sample lost
+        # the roll actuator's command over the window: a steady sine of exactly `periods` periods
+        # (the sweep manager's start ticks and the roll actuator's agree); 1e-6: float rounding
+        w = np.array([dist[k] for k in seqs])                 # lockstep: no sample lost
+        ws = np.abs(np.fft.rfft(w))
+        assert np.argmax(ws) == mk["periods"]
+        assert np.delete(ws, mk["periods"]).max() < 1e-6 * ws[mk["periods"]]
+        assert ws[mk["periods"]] * 2 / len(w) == pytest.approx(50.0, rel=1e-6)
+        # the measured roll responds at the excitation line, well above the noise floor (the 3-period
+        # windows also hold the slow transient in bins 1-2, so the line need not be the maximum)
+        y = np.array([roll[k] for k in seqs])
         spec = np.abs(np.fft.rfft(y - y.mean()))
-        assert np.argmax(spec[1:]) + 1 == mk["periods"]       # the roll responds at the excitation line
+        assert spec[mk["periods"]] > 5 * np.median(spec)
