@@ -91,6 +91,11 @@ def test_lockstep_sweep_on_the_emulated_plant_is_recorded_and_marked(launcher, r
         assert ws[mk["periods"]] * 2 / len(w) == pytest.approx(50.0, rel=1e-6)
         # the measured roll responds at the excitation line, well above the noise floor (the 3-period
         # windows also hold the slow transient in bins 1-2, so the line need not be the maximum)
-        y = np.array([roll[k] for k in seqs])
+        # The LVDT stream is not one the lockstep plant waits for: under heavy machine load a sample can be
+        # lost at its publisher (topics.STREAM_QOS keeps 0.2 s of history, see the report); at most 1 %
+        # missing is tolerated here and filled by linear interpolation for the spectrum.
+        have = [k for k in seqs if k in roll]
+        assert len(have) >= 0.99 * len(seqs), f"{len(seqs) - len(have)} LVDT samples missing"
+        y = np.interp(np.array(seqs), np.array(have), np.array([roll[k] for k in have]))
         spec = np.abs(np.fft.rfft(y - y.mean()))
         assert spec[mk["periods"]] > 5 * np.median(spec)
