@@ -1,0 +1,164 @@
+"""Outputs of an identification: MODEL.yaml, Bode plot (PNG), Markdown report.
+
+MODEL.yaml is what ``bin/ahis design lqg --model`` reads (ARCHITECTURE.md, Units):
+``tf: {num: [...], den: [...]}`` highest power first, s in rad/s, and
+``input_unit``/``output_unit`` named as in ``ahis_common.model_units.UNIT_TO_SI``.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import math
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+import yaml
+
+from ahis_sysid.core.frf import FrfTable
+from ahis_sysid.core.tf_fit import FitResult, OrderSelection
+
+
+def _poly_text(coeffs: Sequence[float]) -> str:
+    n = len(coeffs) - 1
+    terms = []
+    for i, c in enumerate(coeffs):
+        p = n - i
+        if c == 0 and len(coeffs) > 1:
+            continue
+        mag = f"{abs(c):.4g}"
+        var = "" if p == 0 else ("s" if p == 1 else f"s^{p}")
+        if var and mag == "1":
+            mag = ""
+        body = f"{mag} {var}".strip()
+        terms.append(("- " if c < 0 else "+ ") + body)
+    text = " ".join(terms) or "0"
+    return text[2:] if text.startswith("+ ") else "-" + text[2:]
+
+
+def tf_text(fit: FitResult) -> str:
+    return f"({_poly_text(fit.model.num)}) / ({_poly_text(fit.model.den)})"
+
+
+def write_model_yaml(path: str | Path, fit: FitResult, *, input_unit: str, output_unit: str,
+                     source: str = "", channel: str = "") -> Path:
+    """Write MODEL.yaml (tf highest power first, s in rad/s, units, statistics, provenance)."""
+    path = Path(path)
+    s = fit.statistics
+    doc = {
+        "tf": {"num": [float(v) for v in fit.model.num], "den": [float(v) for v in fit.model.den]},
+        "input_unit": input_unit,
+        "output_unit": output_unit,
+        "statistics": {"fit_percent": s.fit_percent, "mse": s.mse, "fpe": s.fpe, "aic": s.aic,
+                       "n_points": s.n_points, "n_parameters": s.n_parameters},
+        "uncertainty": {"num_std": [float(v) for v in fit.num_std],
+                        "den_std": [0.0] + [float(v) for v in fit.den_std]},
+        "stable": fit.stable, "marginally_stable": fit.marginal,
+        "provenance": {"tool": "ahis identify / ahis fit (ahis_sysid)", "source": source, "channel": channel,
+                       "poles": fit.n_poles, "zeros": fit.n_zeros, "stability_enforced": fit.enforce_stability,
+                       "weighted": fit.weighted,
+                       "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")},
+    }
+    path.write_text("# Identified model (RIG.md §10): G(s) = num(s)/den(s), s in rad/s, highest power first.\n"
+                    + yaml.safe_dump(doc, sort_keys=False, allow_unicode=True))
+    return path
+
+
+def bode_png(path: str | Path, table: FrfTable, fit: Optional[FitResult], *, input_unit: str = "",
+             output_unit: str = "", title: str = "") -> Path:
+    """Bode plot: measured points (with ±1σ error bars when known) and the fitted model."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    fig, (ax_m, ax_p) = plt.subplots(2, 1, sharex=True, figsize=(7.5, 6.5))
+    f = table.freq_hz
+    mag = table.magnitude_db
+    phase = table.phase_deg
+    unit = f" [dB re 1 {output_unit}/{input_unit}]" if input_unit or output_unit else " [dB]"
+    ax_m.errorbar(f, mag, yerr=table.std_magnitude_db, fmt="o", ms=4, capsize=2, label="measured (±1σ over periods)"
+                  if table.std_magnitude_db is not None else "measured")
+    ax_p.errorbar(f, phase, yerr=table.std_phase_deg, fmt="o", ms=4, capsize=2, label="measured")
+    if fit is not None:
+        fd = np.geomspace(f.min() / 1.5, f.max() * 1.5, 400)
+        G = fit.model.freqresp(2 * math.pi * fd)
+        model_phase = np.degrees(np.unwrap(np.angle(G)))
+        # both are unwrapped; put the model on the data's branch (they may differ by 360°)
+        model_phase += 360.0 * round((phase[0] - np.interp(f[0], fd, model_phase)) / 360.0)
+        label = f"fit: {fit.n_poles} poles, {fit.n_zeros} zeros, {fit.statistics.fit_percent:.1f} %"
+        ax_m.semilogx(fd, 20 * np.log10(np.abs(G)), "-", label=label)
+        ax_p.semilogx(fd, model_phase, "-", label="fit")
+    ax_m.set_xscale("log")
+    ax_m.set_ylabel("magnitude" + unit)
+    ax_p.set_ylabel("phase [deg]")
+    ax_p.set_xlabel("frequency [Hz]")
+    for ax in (ax_m, ax_p):
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    if title:
+        ax_m.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def markdown_report(path: str | Path, fit: Optional[FitResult], table: FrfTable, *, title: str,
+                    input_unit: str, output_unit: str, source: str = "",
+                    selection: Optional[OrderSelection] = None, extra: Sequence[str] = (),
+                    bode_name: str = "") -> Path:
+    """The statistics of a fit (RIG.md §10 definitions) and the FRF points, as Markdown."""
+    path = Path(path)
+    lines = [f"# {title}", ""]
+    if source:
+        lines += [f"Source: `{source}`", ""]
+    lines += [f"{len(table)} FRF points, {table.freq_hz.min():g}–{table.freq_hz.max():g} Hz; "
+              f"input in {input_unit}, output in {output_unit}.", ""]
+    if fit is not None:
+        s = fit.statistics
+        lines += ["## Model", "", f"G(s) = {tf_text(fit)}   (s in rad/s)", "",
+                  "| statistic | value |", "|---|---|",
+                  f"| poles / zeros | {fit.n_poles} / {fit.n_zeros} |",
+                  f"| fit to estimation data | {s.fit_percent:.2f} % |",
+                  f"| MSE | {s.mse:.4g} |", f"| FPE | {s.fpe:.4g} |", f"| AIC | {s.aic:.4g} |",
+                  f"| free coefficients d / N = 2·N_f | {s.n_parameters} / {2 * s.n_points} |",
+                  f"| stable | {'yes' + (' (marginally: pole on the imaginary axis)' if fit.marginal else '') if fit.stable else 'NO'} |",
+                  f"| weighting | {'1/σ²' if fit.weighted else 'none'} |", "",
+                  "Definitions (RIG.md §10): MSE = Σ|G − Ĝ|²/N_f; FPE = MSE·(1 + d/N)/(1 − d/N); "
+                  "fit = 100·(1 − ‖G − Ĝ‖/‖G‖).", "",
+                  "| coefficient | value | standard error |", "|---|---|---|"]
+        n = len(fit.model.num) - 1
+        for i, (v, e) in enumerate(zip(fit.model.num, fit.num_std)):
+            lines.append(f"| b{n - i} | {v:.6g} | {e:.3g} |")
+        m = len(fit.model.den) - 1
+        for i, (v, e) in enumerate(zip(fit.model.den[1:], fit.den_std)):
+            lines.append(f"| a{m - 1 - i} | {v:.6g} | {e:.3g} |")
+        lines += ["", "Poles [rad/s]: " + ", ".join(f"{p:.4g}" for p in fit.model.poles), ""]
+        if fit.unconstrained is not None:
+            u = fit.unconstrained
+            lines += ["Unconstrained optimum (stability not enforced): "
+                      f"G(s) = {tf_text(u)}, fit {u.statistics.fit_percent:.2f} %, MSE {u.statistics.mse:.4g}, "
+                      f"FPE {u.statistics.fpe:.4g}, poles " + ", ".join(f"{p:.4g}" for p in u.model.poles), ""]
+        for note in fit.notes:
+            lines.append(f"- {note}")
+        lines.append("")
+    if selection is not None:
+        lines += [f"## Order selection ({selection.criterion.upper()})", "",
+                  "| poles | zeros | fit % | MSE | FPE | AIC | stable |", "|---|---|---|---|---|---|---|"]
+        for c in selection.candidates:
+            mark = " **←**" if c is selection.best else ""
+            lines.append(f"| {c.n_poles} | {c.n_zeros} | {c.statistics.fit_percent:.2f} | {c.statistics.mse:.4g} | "
+                         f"{c.statistics.fpe:.4g} | {c.statistics.aic:.4g} | {c.stable}{mark} |")
+        lines.append("")
+    if bode_name:
+        lines += [f"![Bode plot]({bode_name})", ""]
+    lines += list(extra)
+    lines += ["## FRF points", "", "| f [Hz] | magnitude [dB] | phase [deg] | σ mag [dB] | σ phase [deg] | coherence |",
+              "|---|---|---|---|---|---|"]
+    opt = (lambda a, i, fmt: "" if a is None else format(a[i], fmt))
+    for i in range(len(table)):
+        lines.append(f"| {table.freq_hz[i]:g} | {table.magnitude_db[i]:.3f} | {table.phase_deg[i]:.2f} | "
+                     f"{opt(table.std_magnitude_db, i, '.3g')} | {opt(table.std_phase_deg, i, '.3g')} | "
+                     f"{opt(table.coherence, i, '.4f')} |")
+    path.write_text("\n".join(lines) + "\n")
+    return path

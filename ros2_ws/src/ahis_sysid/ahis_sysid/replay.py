@@ -1,0 +1,85 @@
+"""Replay of a bag on ROS: every message republished as its recorded CDR bytes, at its recorded time.
+
+The bag is read with :func:`ahis_sysid.core.bag_reader.iter_raw_messages`;
+each topic gets a publisher of its recorded type with the QoS of
+``ahis_common.topics`` (the topic's own definition; reliable, depth 200 for
+unknown topics), and ``Publisher.publish(bytes)`` sends the bytes unchanged
+(rclpy's raw publishing), so nothing is decoded or re-encoded. Message k is
+sent at wall time t₀ + (log_time_k − log_time_0)/rate.
+"""
+from __future__ import annotations
+
+import importlib
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Iterable, Optional
+
+from ahis_sysid.core.bag_reader import iter_raw_messages
+from ahis_sysid.core.errors import BagError
+
+
+def _msg_class(type_name: str):
+    pkg, _, name = type_name.replace("/msg/", "/").partition("/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.msg"), name)
+    except (ImportError, AttributeError):
+        raise BagError(f"message type {type_name} is not available in this environment "
+                       f"(is the package {pkg} built and sourced?)") from None
+
+
+def replay_bag(bag: str | Path, *, rate: float = 1.0, topics: Optional[Iterable[str]] = None,
+               wait_for_subscribers_s: float = 0.0, quiet: bool = False) -> int:
+    """Publish the bag's messages with their recorded timing; returns the number published."""
+    if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
+        raise BagError(f"--rate must be a positive number, not {rate!r}")
+    wanted = None if topics is None else list(topics)
+    messages = list(iter_raw_messages(bag, wanted))
+    present = {ch.topic for ch, _t, _d in messages}
+    if wanted:
+        absent = [t for t in wanted if t not in present]
+        if absent:
+            raise BagError(f"{bag}: no messages on {', '.join(absent)} (topics with messages: "
+                           f"{', '.join(sorted(present)) or 'none'})")
+    if not messages:
+        raise BagError(f"{bag}: no messages to replay")
+
+    import rclpy
+    from ahis_common import topics as topic_defs
+    from ahis_common.ros import qos_profile
+
+    rclpy.init(args=[])
+    node = rclpy.create_node("ahis_replay")
+    try:
+        pubs = {}
+        for ch, _t, _d in messages:
+            if ch.topic in pubs:
+                continue
+            try:
+                spec = topic_defs.by_name(ch.topic).qos
+            except KeyError:
+                spec = topic_defs.STREAM_QOS
+            pubs[ch.topic] = node.create_publisher(_msg_class(ch.type_name), ch.topic, qos_profile(spec))
+        if wait_for_subscribers_s > 0:
+            deadline = time.monotonic() + wait_for_subscribers_s
+            while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in pubs.values()):
+                time.sleep(0.02)
+        t_bag0 = messages[0][1]
+        t_wall0 = time.monotonic()
+        for ch, log_time, data in messages:
+            target = t_wall0 + (log_time - t_bag0) * 1e-9 / rate
+            delay = target - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            pubs[ch.topic].publish(data)
+        from rclpy.duration import Duration
+        for p in pubs.values():  # reliable streams: let the last messages be acknowledged
+            p.wait_for_all_acked(Duration(seconds=5.0))
+        if not quiet:
+            print(f"replayed {len(messages)} messages on {len(pubs)} topics in "
+                  f"{time.monotonic() - t_wall0:.2f} s (rate {rate:g})", file=sys.stderr)
+        return len(messages)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
