@@ -249,7 +249,8 @@ def identify_bag(bag_path: str | Path, input_channel: str, output_channel: str, 
         if ch is None:
             raise BagError(f"{path}: no topic {topic!r} in the bag (topics: {', '.join(sorted(probe.channels))})")
         names = _numeric_fields(ch, path)
-        wanted[topic] |= {"sequence"} if "sequence" in names else {"header.stamp.sec", "header.stamp.nanosec"}
+        wanted[topic] |= {"sequence"} if "sequence" in names else set()
+        wanted[topic] |= {"header.stamp.sec", "header.stamp.nanosec"} & names
     data = read_bag(path, {t: sorted(f) for t, f in wanted.items()})
 
     input_unit = model_unit_of(in_field, units)
@@ -319,10 +320,16 @@ def _numeric_fields(ch, path: Path) -> set[str]:
 
 
 def _sample_period(data: BagData, topic: str) -> float:
+    """Ts from the sample stamps (header.stamp = sample time, ARCHITECTURE.md) per tick of sequence;
+    the log times only when there are no stamps (they carry the recorder's or a replay's timing)."""
     series = data.series[topic]
     if "sequence" in series.fields and len(series) > 2:
         seq = series.fields["sequence"].astype(np.int64)
-        t = series.log_time_ns
+        if "header.stamp.sec" in series.fields:
+            t = series.fields["header.stamp.sec"].astype(np.int64) * 1_000_000_000 + \
+                series.fields["header.stamp.nanosec"].astype(np.int64)
+        else:
+            t = series.log_time_ns
         dseq = np.diff(seq)
         ok = dseq > 0
         if np.any(ok):

@@ -1,0 +1,71 @@
+"""``ahis replay``: a replayed bag, re-recorded by a subscriber, gives the same FRF table."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import pytest
+from numpy.testing import assert_array_equal
+
+from ahis_sysid.core.bag_reader import read_bag
+from ahis_sysid.core.identify import identify_bag
+from ahis_sysid.core.synthetic_bag import StepSpec, TopicSpec, simulate_stepped_sine, write_bag, write_run_bag
+
+pytestmark = pytest.mark.ros
+REPO = Path(__file__).resolve().parents[2]
+IN = "/rig/disturbance_command.roll_moment_nm"
+OUT = "/sensors/lvdt.roll_angle_rad"
+KEYS = ("/sensors/lvdt", "/rig/disturbance_command", "/experiment/step_marker", "/experiment/progress")
+
+
+def test_replayed_bag_rerecorded_gives_the_same_frf_table(ros_node, launcher, tmp_path):
+    import rclpy
+    from ahis_common.ros import qos_profile
+    from ahis_common.topics import by_name
+
+    run = simulate_stepped_sine([-97.64, 1.063e4], [1, 1.547, 176.7],
+                                [StepSpec(f, 2, 0.5, 800.0) for f in (2.0, 4.0, 5.0)],
+                                input_scale=1e-3, output_scale=1e3, noise_std=2e-5)
+    bag = write_run_bag(tmp_path / "original", run)
+    original = read_bag(bag, {}, count_topics=list(KEYS))
+    expected = {t: original.channels[t].count for t in KEYS}
+
+    received: dict[str, list[tuple[int, bytes]]] = {t: [] for t in KEYS}
+    # the topics' QoS, with a deep reader history: the DDS layer queues what this (slow, Python)
+    # test process has not taken yet, so a burst is not dropped by keep-last
+    subs = []
+    for t in KEYS:
+        q = qos_profile(by_name(t).qos)
+        q.depth = 20000
+        subs.append(ros_node.create_subscription(
+            by_name(t).msg_class, t, (lambda topic: lambda data: received[topic].append((time.time_ns(), data)))(t),
+            q, raw=True))
+    try:
+        proc = launcher.start("replay", [str(REPO / "bin" / "ahis"), "replay", str(bag), "--rate", "1",
+                                         "--wait-for-subscribers", "60"])
+        deadline = time.monotonic() + 180
+        last_change, last_total = time.monotonic(), -1
+        while time.monotonic() < deadline:
+            rclpy.spin_once(ros_node, timeout_sec=0.05)
+            total = sum(len(v) for v in received.values())
+            if total != last_total:
+                last_change, last_total = time.monotonic(), total
+            if all(len(received[t]) >= expected[t] for t in KEYS):
+                break
+            if not proc.alive and time.monotonic() - last_change > 10.0:
+                break   # replay finished and nothing more arrives
+        assert {t: len(v) for t, v in received.items()} == expected, launcher.logs()
+    finally:
+        for s in subs:
+            ros_node.destroy_subscription(s)
+
+    topics = list(KEYS)
+    specs = [TopicSpec(t, original.channels[t].type_name) for t in topics]
+    msgs = sorted(((topics.index(t), ts, data) for t in topics for ts, data in received[t]), key=lambda m: m[1])
+    rerecorded = write_bag(tmp_path / "rerecorded", specs, msgs)
+
+    a = identify_bag(bag, IN, OUT).table
+    b = identify_bag(rerecorded, IN, OUT).table
+    assert_array_equal(a.freq_hz, b.freq_hz)        # same bytes, same windows: identical numbers
+    assert_array_equal(a.response, b.response)
+    assert_array_equal(a.std_magnitude_db, b.std_magnitude_db)
