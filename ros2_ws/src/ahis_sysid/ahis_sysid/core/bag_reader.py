@@ -334,20 +334,20 @@ class _Scanner:
     def _chunk_records(self, data: bytes, on_chunk) -> None:
         size = len(data)
         pos = 0
-        unpack_rec = struct.Struct("<BQ").unpack_from
-        unpack_msg = struct.Struct("<HIQ").unpack_from
+        unpack_rec = struct.Struct("<BQH").unpack_from
+        unpack_time = struct.Struct("<Q").unpack_from
         msgs: list[tuple[int, int, int, int]] = []
         append = msgs.append
         wanted = self.wanted_ids
         count = 0
+        data = data + b"\0\0"   # so the 11-byte read at the last record never runs off the end
         while pos + 9 <= size:
-            op, length = unpack_rec(data, pos)
+            op, length, cid = unpack_rec(data, pos)
             body = pos + 9
             if op == _OP_MESSAGE:
                 count += 1
-                cid, _seq, log_time = unpack_msg(data, body)
                 if cid in wanted:
-                    append((cid, log_time, body + 22, length - 22))
+                    append((cid, unpack_time(data, body + 6)[0], body + 22, length - 22))
             elif op == _OP_SCHEMA:
                 self._schema(data, body)
             elif op == _OP_CHANNEL:
@@ -368,6 +368,70 @@ class _Gather:
     parts: list[tuple[Any, np.ndarray, np.ndarray]] = field(default_factory=list)  # (buffer, starts, lengths)
 
 
+class BagScan:
+    """One pass over a bag that kept the positions of the chosen topics' messages.
+
+    Fields are extracted (:meth:`series`) and messages decoded (:meth:`decoded`) afterwards,
+    so a caller can pick fields once it knows the topics' types — still one pass over the file.
+    """
+
+    def __init__(self, bag: str | Path, topics: Iterable[str]) -> None:
+        self.bag = Path(bag)
+        self.mcap_path = mcap_file_of(bag)
+        wanted = set(topics)
+        with open(self.mcap_path, "rb") as fh:
+            try:
+                self._buf = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+            except ValueError:
+                raise BagError(f"{self.mcap_path}: empty file") from None
+        scanner = _Scanner(self._buf, wanted)
+        gathers: dict[int, _Gather] = {}
+
+        def on_chunk(buffer, msgs) -> None:
+            if not msgs:
+                return
+            arr = np.array(msgs, dtype=np.int64)
+            for cid in np.unique(arr[:, 0]):
+                cid = int(cid)
+                rows = arr[arr[:, 0] == cid]
+                ch = scanner.channels[cid]
+                ch.count += rows.shape[0]
+                g = gathers.get(cid)
+                if g is None:
+                    g = gathers[cid] = _Gather(ch, [], False)
+                g.log_times.append(rows[:, 1])
+                g.parts.append((buffer, rows[:, 2], rows[:, 3]))
+
+        scanner.scan(on_chunk)
+        self.channels = {c.topic: c for c in scanner.channels.values()}
+        self.message_count = scanner.message_count
+        self.truncated = scanner.truncated
+        self.truncation_reason = scanner.reason
+        self._gathers = {g.channel.topic: g for g in gathers.values()}
+
+    def _channel(self, topic: str) -> ChannelInfo:
+        try:
+            return self.channels[topic]
+        except KeyError:
+            known = ", ".join(sorted(self.channels)) or "none"
+            raise BagError(f"{self.bag}: no topic {topic!r} in the bag (topics: {known})") from None
+
+    def series(self, topic: str, fields: Iterable[str]) -> TopicSeries:
+        """Numeric fields of a topic (BagError naming the topic or field when absent)."""
+        ch = self._channel(topic)
+        flds = list(dict.fromkeys(fields))
+        g = self._gathers.get(topic)
+        if g is None:
+            _check_fields(ch, flds, str(self.bag))
+            return TopicSeries(topic, ch.type_name, np.zeros(0, np.int64), {f: np.zeros(0) for f in flds})
+        return _extract(_Gather(ch, flds, False, g.log_times, g.parts), str(self.bag))
+
+    def decoded(self, topic: str) -> list[tuple[int, Any]]:
+        """(log time, message) of every message of a topic, fully decoded; [] if absent."""
+        g = self._gathers.get(topic)
+        return [] if g is None else _decode_all(g)
+
+
 def read_bag(bag: str | Path, fields: dict[str, Iterable[str]], decode: Iterable[str] = (),
              count_topics: Optional[Iterable[str]] = None) -> BagData:
     """Read the named numeric fields of the named topics (and fully decode the ``decode`` topics).
@@ -376,7 +440,8 @@ def read_bag(bag: str | Path, fields: dict[str, Iterable[str]], decode: Iterable
     ----------
     bag : bag directory or .mcap file
     fields : topic → field names (dotted for nested, e.g. ``header.stamp.sec``)
-    decode : topics whose messages are fully decoded with mcap_ros2 (few, e.g. step markers)
+    decode : topics whose messages are fully decoded with mcap_ros2 (few, e.g. step markers);
+        an absent one gives an empty list
     count_topics : further topics whose messages are counted (``ChannelInfo.count``); the
         counts of other topics stay 0 (not needed, so not walked)
 
@@ -384,60 +449,15 @@ def read_bag(bag: str | Path, fields: dict[str, Iterable[str]], decode: Iterable
     ------
     BagError naming the bag and the topic/field (with the ones that exist) when absent.
     """
-    mcap_path = mcap_file_of(bag)
-    want_fields = {t: list(dict.fromkeys(f)) for t, f in fields.items()}
-    want_decode = set(decode)
-    with open(mcap_path, "rb") as fh:
-        try:
-            buf = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
-        except ValueError:
-            raise BagError(f"{mcap_path}: empty file") from None
-    try:
-        scanner = _Scanner(buf, set(want_fields) | want_decode | set(count_topics or ()))
-        gathers: dict[int, _Gather] = {}
-
-        def on_chunk(buffer, msgs) -> None:
-            channels = scanner.channels
-            for cid in {m[0] for m in msgs}:
-                if cid not in gathers and cid in channels:
-                    ch = channels[cid]
-                    if ch.topic in want_fields or ch.topic in want_decode:
-                        gathers[cid] = _Gather(ch, want_fields.get(ch.topic, []), ch.topic in want_decode)
-            if not msgs:
-                return
-            arr = np.array(msgs, dtype=np.int64)
-            for cid in np.unique(arr[:, 0]):
-                rows = arr[arr[:, 0] == cid]
-                if int(cid) in channels:
-                    channels[int(cid)].count += rows.shape[0]
-                g = gathers.get(int(cid))
-                if g is not None:
-                    g.log_times.append(rows[:, 1])
-                    g.parts.append((buffer, rows[:, 2], rows[:, 3]))
-
-        scanner.scan(on_chunk)
-        result = BagData(Path(bag), mcap_path, {c.topic: c for c in scanner.channels.values()},
-                         scanner.message_count, scanner.truncated, {}, {}, scanner.reason)
-        for topic in want_fields:  # (a decode topic may be absent: its list stays empty)
-            if topic not in result.channels:
-                known = ", ".join(sorted(result.channels)) or "none"
-                raise BagError(f"{bag}: no topic {topic!r} in the bag (topics: {known})")
-        for g in gathers.values():
-            if g.fields:
-                result.series[g.channel.topic] = _extract(g, str(bag))
-            if g.decode:
-                result.decoded[g.channel.topic] = _decode_all(g)
-        for topic, flds in want_fields.items():
-            if topic not in result.series:  # a topic with no messages
-                ch = result.channels[topic]
-                _check_fields(ch, flds, str(bag))
-                result.series[topic] = TopicSeries(topic, ch.type_name, np.zeros(0, np.int64),
-                                                   {f: np.zeros(0) for f in flds})
-        for topic in want_decode:
-            result.decoded.setdefault(topic, [])
-        return result
-    finally:
-        buf.close()
+    decode = list(decode)
+    scan = BagScan(bag, set(fields) | set(decode) | set(count_topics or ()))
+    result = BagData(Path(bag), scan.mcap_path, scan.channels, scan.message_count, scan.truncated, {}, {},
+                     scan.truncation_reason)
+    for topic, flds in fields.items():
+        result.series[topic] = scan.series(topic, flds)
+    for topic in decode:
+        result.decoded[topic] = scan.decoded(topic)
+    return result
 
 
 def _leaves_of(ch: ChannelInfo, bag: str):
@@ -478,14 +498,24 @@ def _extract(g: _Gather, bag: str) -> TopicSeries:
             raise BagError(f"{bag}: a {ch.topic} message is shorter than its schema says") from None
         if offsets is not None:
             same = lengths == lengths[0]
-            for s in slots:
-                key = first[s:s + 4]
-                same &= np.all(view[starts[:, None] + s + np.arange(4)] == np.frombuffer(key, np.uint8), axis=1)
-            idx = np.flatnonzero(same)
-            for f, (off, code) in offsets.items():
-                size = struct.calcsize(code)
-                raw = view[starts[idx, None] + off + np.arange(size)]
-                out[f][base + idx] = raw.copy().view(np.dtype(code)).ravel()
+            width = int(lengths[0])
+            if np.all(same):
+                rows = view[starts[:, None] + np.arange(width)]   # one gather: (n, width) bytes
+                for s_ in slots:
+                    same &= np.all(rows[:, s_:s_ + 4] == np.frombuffer(first[s_:s_ + 4], np.uint8), axis=1)
+                idx = np.flatnonzero(same)
+                for f, (off, code) in offsets.items():
+                    size = struct.calcsize(code)
+                    out[f][base + idx] = np.ascontiguousarray(rows[idx, off:off + size]).view(np.dtype(code)).ravel()
+            else:
+                for s_ in slots:
+                    key = np.frombuffer(first[s_:s_ + 4], np.uint8)
+                    same &= np.all(view[starts[:, None] + s_ + np.arange(4)] == key, axis=1)
+                idx = np.flatnonzero(same)
+                for f, (off, code) in offsets.items():
+                    size = struct.calcsize(code)
+                    raw = view[starts[idx, None] + off + np.arange(size)]
+                    out[f][base + idx] = raw.view(np.dtype(code)).ravel()
             rest = np.flatnonzero(~same)
         else:
             rest = np.arange(n)

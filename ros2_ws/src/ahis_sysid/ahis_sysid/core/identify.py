@@ -26,7 +26,7 @@ from typing import Optional
 import numpy as np
 
 from ahis_common.model_units import RESEARCH_UNITS, UNIT_TO_SI
-from ahis_sysid.core.bag_reader import BagData, read_bag
+from ahis_sysid.core.bag_reader import BagData, BagScan
 from ahis_sysid.core.errors import BagError, StepDataError
 from ahis_sysid.core.frf import FrfTable, StepPoint, extract_step, table_from_steps
 
@@ -224,8 +224,13 @@ def identify_bag(bag_path: str | Path, input_channel: str, output_channel: str, 
         raise BagError(f"units must be auto, research or si, not {units!r}")
     in_topic, in_field = parse_channel(input_channel)
     out_topic, out_field = parse_channel(output_channel)
-    # first pass: markers and topic types (cheap: only markers/progress are decoded)
-    probe = read_bag(path, {}, decode=[STEP_MARKER_TOPIC, PROGRESS_TOPIC])
+    # one pass over the bag keeps the candidate topics; fields are picked once the types are known
+    candidates = {in_topic, out_topic, STEP_MARKER_TOPIC, PROGRESS_TOPIC}
+    candidates |= {parse_channel(reference_channel)[0]} if reference_channel else \
+        {parse_channel(r)[0] for r in REFERENCE_BY_CHANNEL.values()}
+    scan = BagScan(path, candidates)
+    probe = BagData(path, scan.mcap_path, scan.channels, scan.message_count, scan.truncated,
+                    {}, {t: scan.decoded(t) for t in (STEP_MARKER_TOPIC, PROGRESS_TOPIC)}, scan.truncation_reason)
     in_field = _field_or_default(probe, in_topic, in_field, path)
     out_field = _field_or_default(probe, out_topic, out_field, path)
     markers = _markers(probe, path)
@@ -251,7 +256,8 @@ def identify_bag(bag_path: str | Path, input_channel: str, output_channel: str, 
         names = _numeric_fields(ch, path)
         wanted[topic] |= {"sequence"} if "sequence" in names else set()
         wanted[topic] |= {"header.stamp.sec", "header.stamp.nanosec"} & names
-    data = read_bag(path, {t: sorted(f) for t, f in wanted.items()})
+    data = probe
+    data.series = {t: scan.series(t, sorted(f)) for t, f in wanted.items()}
 
     input_unit = model_unit_of(in_field, units)
     output_unit = model_unit_of(out_field, units)
