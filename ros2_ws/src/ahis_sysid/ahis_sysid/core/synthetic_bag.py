@@ -1,9 +1,9 @@
 """Synthetic rosbag2-compatible MCAP bags of stepped-sine runs (for tests and benchmarks).
 
-The layout is what the recorder writes (issue 5): a directory ``<name>/`` with
-``metadata.yaml`` (rosbag2 version 9) and ``<name>_0.mcap``: profile ``ros2``,
-schema encoding ``ros2msg`` (root ``.msg`` text, then each dependency once after
-a line of 80 ``=`` and ``MSG: pkg/Type``), message encoding ``cdr``. Messages
+The bags are written by the recorder's own writer (:mod:`ahis_sysid.core.bag`,
+issue 5): a directory ``<name>/`` with ``metadata.yaml`` (rosbag2 version 9) and
+``<name>_0.mcap``: profile ``ros2``, schema encoding ``ros2msg``, message
+encoding ``cdr``. Messages
 are encoded by ``mcap_ros2``'s own encoder for one template per topic, and the
 per-sample numeric fields are then written into copies of that template at the
 offsets the reader computes (:mod:`ahis_sysid.core.bag_reader`) — fast, and the
@@ -127,89 +127,37 @@ def encode_series(type_name: str, columns: dict[str, np.ndarray], constants: Opt
 def write_bag(directory: str | Path, topics: Sequence[TopicSpec],
               messages: Sequence[tuple[int, int, bytes]], *, truncate_at: Optional[float] = None,
               chunk_size: int = 256 * 1024) -> Path:
-    """Write a bag directory ``<name>/`` with ``<name>_0.mcap`` and ``metadata.yaml``.
+    """Write a bag directory ``<name>/`` with the recorder's writer (:class:`ahis_sysid.core.bag.BagWriter`).
 
     Parameters
     ----------
-    topics : the channels (index into this list in ``messages``)
+    topics : the channels (index into this list in ``messages``); QoS from ahis_common.topics
     messages : (topic index, log_time_ns, CDR bytes), in time order
     truncate_at : if given, cut the .mcap file to this fraction of its length and
-        leave no metadata.yaml (a recorder killed mid-run)
+        remove metadata.yaml (a recorder killed mid-run)
     """
-    import struct
-    import zstandard
+    from ahis_common import topics as topic_defs
+    from ahis_sysid.core.bag import BagTopic, BagWriter
 
     directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=False)
-    name = directory.name
-    mcap_path = directory / f"{name}_0.mcap"
-    counts = [0] * len(topics)
-
-    def sstr(v: str) -> bytes:
-        b = v.encode()
-        return struct.pack("<I", len(b)) + b
-
-    def record(op: int, body: bytes) -> bytes:
-        return struct.pack("<BQ", op, len(body)) + body
-
-    # a minimal valid MCAP (spec: magic, header, schemas, channels, chunks, data end, footer, magic)
-    out = [b"\x89MCAP0\r\n", record(0x01, sstr("ros2") + sstr("ahis_sysid synthetic_bag"))]
-    for i, t in enumerate(topics, start=1):
-        schema = ros2msg_schema(t.type_name).encode()
-        out.append(record(0x03, struct.pack("<H", i) + sstr(_norm(t.type_name).replace("/", "/msg/", 1))
-                          + sstr("ros2msg") + struct.pack("<I", len(schema)) + schema))
-        meta = sstr("offered_qos_profiles") + sstr(t.qos_yaml) + sstr("topic_type_hash") + sstr("")
-        out.append(record(0x04, struct.pack("<HH", i, i) + sstr(t.topic) + sstr("cdr")
-                          + struct.pack("<I", len(meta)) + meta))
-    pack_msg = struct.Struct("<BQHIQQ").pack
-    comp = zstandard.ZstdCompressor(level=1)
-    buf: list[bytes] = []
-    size = 0
-    t_first = t_last = None
-
-    def flush() -> None:
-        nonlocal buf, size, t_first, t_last
-        if not buf:
-            return
-        raw = b"".join(buf)
-        data = comp.compress(raw)
-        out.append(record(0x06, struct.pack("<QQQI", t_first, t_last, len(raw), 0) + sstr("zstd")
-                          + struct.pack("<Q", len(data)) + data))
-        buf, size, t_first, t_last = [], 0, None, None
-
+    bag_topics = []
+    for t in topics:
+        try:
+            qos = topic_defs.by_name(t.topic).qos
+        except KeyError:
+            qos = topic_defs.STREAM_QOS
+        bag_topics.append(BagTopic(t.topic, t.type_name, qos))
+    writer = BagWriter(directory.parent, directory.name, bag_topics, chunk_size=chunk_size)
+    names = [t.topic for t in topics]
     for ti, log_time, data in messages:
-        buf.append(pack_msg(0x05, 22 + len(data), ti + 1, counts[ti], log_time, log_time) + data)
-        counts[ti] += 1
-        size += 31 + len(data)
-        t_first = log_time if t_first is None else t_first
-        t_last = log_time
-        if size >= chunk_size:
-            flush()
-    flush()
-    out.append(record(0x0F, struct.pack("<I", 0)))
-    out.append(record(0x02, struct.pack("<QQI", 0, 0, 0)))
-    out.append(b"\x89MCAP0\r\n")
-    mcap_path.write_bytes(b"".join(out))
+        writer.write(names[ti], data, log_time)
+    writer.close()
     if truncate_at is not None:
+        mcap_path = writer.file_path
         size = mcap_path.stat().st_size
         with open(mcap_path, "r+b") as fh:
             fh.truncate(int(size * truncate_at))
-        return directory
-    t0 = messages[0][1] if messages else 0
-    t1 = messages[-1][1] if messages else 0
-    meta = {"rosbag2_bagfile_information": {
-        "version": 9, "storage_identifier": "mcap", "relative_file_paths": [mcap_path.name],
-        "duration": {"nanoseconds": t1 - t0}, "starting_time": {"nanoseconds_since_epoch": t0},
-        "message_count": len(messages),
-        "topics_with_message_count": [
-            {"topic_metadata": {"name": t.topic, "type": t.type_name, "serialization_format": "cdr",
-                                "offered_qos_profiles": t.qos_yaml, "type_description_hash": ""},
-             "message_count": c} for t, c in zip(topics, counts)],
-        "compression_format": "", "compression_mode": "",
-        "files": [{"path": mcap_path.name, "starting_time": {"nanoseconds_since_epoch": t0},
-                   "duration": {"nanoseconds": t1 - t0}, "message_count": len(messages)}],
-        "custom_data": {}, "ros_distro": "jazzy"}}
-    (directory / "metadata.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
+        (directory / "metadata.yaml").unlink()
     return directory
 
 
