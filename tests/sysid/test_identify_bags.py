@@ -108,13 +108,14 @@ class TestTwinSweep:
         switching transient of the 2.1 Hz roll mode, decayed by exp(−0.77·10 s) ≈ 0.05 % of its
         resonant size (≈ 60 mrad/kN·m·0.8 kN·m), leaks ≲ 0.03 mrad/kN·m into the other bins:
         rtol 0.5 % plus atol 0.05 mrad/kN·m."""
-        from scipy.signal import cont2discrete, dfreqresp, tf2ss
+        from scipy.signal import cont2discrete, tf2ss
         bag, _ = twin_bag
         table = identify_bag(bag, IN, OUT).table
         A, B, C, D = tf2ss(*W_TO_Y)
-        sysd = cont2discrete((A, B, C, D), 1e-3, method="zoh")
-        _, H = dfreqresp((sysd[0], sysd[1], sysd[2], sysd[3], 1e-3), w=2 * math.pi * table.freq_hz * 1e-3)
-        assert_allclose(table.response, np.ravel(H), rtol=5e-3, atol=0.05)
+        Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, D), 1e-3, method="zoh")
+        z = np.exp(2j * math.pi * table.freq_hz * 1e-3)
+        H = np.array([(Cd @ np.linalg.solve(zk * np.eye(Ad.shape[0]) - Ad, Bd) + Dd).item() for zk in z])
+        assert_allclose(table.response, H, rtol=5e-3, atol=0.05)
 
     def test_si_units_scale_the_frf_by_the_unit_factors(self, twin_bag):
         bag, _ = twin_bag
