@@ -346,7 +346,7 @@ def fit_transfer_function(table: FrfTable, n_poles: int, n_zeros: int, *,
     N = 2 * G.size
     if d >= N:
         raise FitError(f"{n} poles and {m} zeros need {d} coefficients but {G.size} FRF points give only "
-                       f"{N} real values (need more than {d}: add points or lower the orders)")
+                       f"{N} real values (need more than {d} real values: add points or lower the orders)")
     if not (np.all(np.isfinite(omega)) and np.all(np.isfinite(G))):
         raise FitError("the FRF table has non-finite frequencies or responses")
     if np.any(omega <= 0):
