@@ -340,9 +340,13 @@ class _Scanner:
         append = msgs.append
         wanted = self.wanted_ids
         count = 0
-        data = data + b"\0\0"   # so the 11-byte read at the last record never runs off the end
+        unpack_hdr = struct.Struct("<BQ").unpack_from
+        last = size - 11
         while pos + 9 <= size:
-            op, length, cid = unpack_rec(data, pos)
+            if pos <= last:
+                op, length, cid = unpack_rec(data, pos)
+            else:  # a record of < 2 body bytes at the very end
+                (op, length), cid = unpack_hdr(data, pos), -1
             body = pos + 9
             if op == _OP_MESSAGE:
                 count += 1
