@@ -1,0 +1,385 @@
+"""The safety monitor's core: RIG.md §5 quantities vs the §6 limits, latched trips, peaks.
+
+No rclpy here: the node feeds it plain numbers and the time, and publishes
+what :meth:`SafetyMonitor.snapshot` returns.
+
+What is measured, and why it is conservative
+--------------------------------------------
+The real rig has no actuator position sensor, so the actuator state comes from
+the motor-speed *command* u (the drive filters it with a first-order lag,
+RIG.md §1, before the ball screw turns it into actuator motion):
+
+- actuator speed ``v_cmd = u·lead/(2π)`` (RIG.md §5, Ω = Δẋ_a/lead). The drive's
+  first-order filter has unit DC gain and a non-negative impulse response, so
+  the true speed is a weighted mean of past commands: ``|v_true| ≤ max |v_cmd|``
+  over the past. Checking every command against a threshold below the limit
+  therefore bounds the true speed (and flow a3·v, and power F_a·v) below it.
+- actuator displacement ``x_cmd = Σ v_cmd·Ts`` (the integral of the command over
+  the ticks, reset at a run start or by the reset service). For a first-order
+  lag τ starting from rest, ``x_true(t) = x_cmd(t) − τ·v_true(t)``: the true
+  displacement trails the integral while moving outwards, and where it peaks
+  (v_true = 0) it equals it. A motor stopped through the drive filter coasts
+  ``τ·v_true`` further — exactly to ``x_cmd``. So the only travel the integral
+  does not already contain is what the commands still applied between the trip
+  and the plant's stop add: the prediction ``x_cmd + v_cmd·horizon`` with a
+  horizon covering that latency (a few ticks; default 20 ms) is the predictive
+  check.
+- differential pressure ΔP from /sensors/pressure, and from it the axial load
+  F_a = ΔP·a3 and the motor torque T = F_a·lead/(2πη) (eq 2.10, η assumed 0.9,
+  see ahis_common.limits). A measured quantity cannot be predicted exactly, so
+  it is extrapolated: ``|ΔP| + max(0, d|ΔP|/dt)·horizon``, the slope fitted by
+  least squares over a short window (the signal has ~30 dB SNR, RIG.md §9, and a
+  fitted slope over 20 samples keeps the noise in the prediction to a fraction of
+  a bar).
+
+Every quantity trips at ``trip_fraction`` (default 0.9) of its limit, warns at
+``ahis_common.limits.WARN_FRACTION`` (0.8): the margin covers what the
+prediction cannot (the body's own motion after the stop, sensor noise).
+
+Watchdogs: a stale pressure or LVDT stream (no reading for ``stale_timeout_s``
+while the system is armed or commanding), a motor-command stream that stops
+while the controller is armed and the rig is ticking, and any non-finite value
+trip too.
+
+Reset policy (decided here, documented in the node and the report)
+------------------------------------------------------------------
+The latch clears only through :meth:`SafetyMonitor.reset`. It is refused while
+a measured quantity (ΔP, F_a, T) is still at or above its trip threshold,
+while the last motor command is non-zero or non-finite (the compensator must be
+disarmed first, it disarms itself on a trip), or while a sensor stream is stale.
+An accepted reset zeroes the peaks and the displacement integral: on the real
+rig nothing measures the actuator position, so after a displacement trip the
+operator must re-centre the actuator before resetting (the integral cannot
+know it moved).
+While tripped the plant holds the motor at zero, so the integral integrates
+zero speed.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+from ahis_common import limits as L
+from ahis_common.topics import TICK_PERIOD_S
+
+LEVEL_OK, LEVEL_WARN, LEVEL_TRIP = 0, 1, 2
+"""As SafetyStatus.OK/WARN/TRIP."""
+
+MEASURED = ("axial_load", "motor_torque", "differential_pressure")
+"""Quantities that come from the pressure measurement (the rest from the command)."""
+
+
+class SafetyConfigError(ValueError):
+    """The safety monitor's configuration is inconsistent."""
+
+
+@dataclass(frozen=True)
+class SafetyConfig:
+    """Thresholds and watchdog times (config/safety.yaml)."""
+
+    trip_fraction: float = 0.9
+    """Trip at this fraction of each limit (above the 0.8 warning)."""
+    prediction_horizon_s: float = 0.02
+    """Look-ahead of the predictive check: the trip → plant-stop latency it covers."""
+    pressure_slope_window: int = 20
+    """Samples in the least-squares slope of |ΔP| used for its prediction (≥ 2)."""
+    stale_timeout_s: float = 0.1
+    """A sensor or (armed) command stream silent this long trips."""
+    command_deadband_rad_s: float = 1e-9
+    """|u| above this counts as 'commanding' for the stale-sensor watchdog."""
+
+    def __post_init__(self) -> None:
+        if not (L.WARN_FRACTION < self.trip_fraction <= 1.0):
+            raise SafetyConfigError(
+                f"trip_fraction must be in ({L.WARN_FRACTION}, 1] (above the warning level), got {self.trip_fraction}")
+        if not (0.0 <= self.prediction_horizon_s <= 1.0):
+            raise SafetyConfigError(f"prediction_horizon_s must be in [0, 1] s, got {self.prediction_horizon_s}")
+        if self.pressure_slope_window < 2:
+            raise SafetyConfigError(f"pressure_slope_window must be ≥ 2 samples, got {self.pressure_slope_window}")
+        if not (self.stale_timeout_s > 0.0):
+            raise SafetyConfigError(f"stale_timeout_s must be > 0, got {self.stale_timeout_s}")
+
+
+@dataclass
+class Trip:
+    """Why and when the monitor tripped."""
+
+    reason: str
+    stamp_ns: int
+    quantity: str = ""          # limit name, or "" for a watchdog / non-finite trip
+    value: float = math.nan
+    threshold: float = math.nan
+
+
+@dataclass
+class Snapshot:
+    """Everything SafetyStatus and /diagnostics carry (SI, limits order)."""
+
+    level: int
+    tripped: bool
+    trip: Trip | None
+    names: list[str]
+    units: list[str]
+    values: list[float]
+    predicted: list[float]
+    peaks: list[float]
+    warn_levels: list[float]
+    trip_levels: list[float]
+    limits: list[float]
+    warnings: list[str]
+    stale: list[str]
+    displacement_m: float
+    run_name: str
+
+
+@dataclass
+class ResetAnswer:
+    success: bool
+    message: str
+
+
+@dataclass
+class _Stream:
+    last_s: float | None = None
+    count: int = 0
+
+
+class SafetyMonitor:
+    """Latched limit monitor for the active-HIS actuator (RIG.md §5, §6).
+
+    Feed it :meth:`on_motor_command`, :meth:`on_pressure`, :meth:`on_lvdt`,
+    :meth:`on_controller` and :meth:`check_watchdogs` (times in seconds of a
+    monotonic clock, stamps in ns); each returns a :class:`Trip` the moment it
+    trips (None otherwise) so the caller can publish at once.
+    """
+
+    def __init__(self, config: SafetyConfig | None = None):
+        self.config = config or SafetyConfig()
+        self.names = [lim.name for lim in L.LIMITS]
+        self.limits = {lim.name: lim.limit for lim in L.LIMITS}
+        self.warn = {lim.name: lim.warn for lim in L.LIMITS}
+        self.trip_level = {lim.name: self.config.trip_fraction * lim.limit for lim in L.LIMITS}
+        self.trip: Trip | None = None
+        self.run_name = ""
+        self._displacement_m = 0.0
+        self._speed_m_s = 0.0
+        self._command_rad_s = 0.0
+        self._last_cmd_seq: int | None = None
+        self._dp_pa = 0.0
+        self._dp_history: deque[float] = deque(maxlen=self.config.pressure_slope_window)
+        self._values = dict.fromkeys(self.names, 0.0)
+        self._predicted = dict.fromkeys(self.names, 0.0)
+        self._peaks = dict.fromkeys(self.names, 0.0)
+        self._streams = {"pressure": _Stream(), "lvdt": _Stream(), "motor_command": _Stream()}
+        self._armed = False
+        self.trip_count = 0
+
+    # ------------------------------------------------------------------ inputs
+    @property
+    def tripped(self) -> bool:
+        return self.trip is not None
+
+    def on_motor_command(self, motor_speed_rad_s: float, sequence: int, now_s: float,
+                         stamp_ns: int = 0) -> Trip | None:
+        """One MotorSpeedCommand: integrate the displacement, check the command side.
+
+        The command k is applied by the plant over [t_k, t_k+1), so each command
+        adds ``v·Ts·(sequence − previous sequence)`` (a gap holds the last value,
+        as the plant does).
+        """
+        self._streams["motor_command"].last_s = now_s
+        self._streams["motor_command"].count += 1
+        if not math.isfinite(motor_speed_rad_s):
+            self._command_rad_s = motor_speed_rad_s
+            return self._latch(f"non-finite motor speed command ({motor_speed_rad_s}) at sequence {sequence}",
+                               stamp_ns)
+        ticks = 1 if self._last_cmd_seq is None or sequence <= self._last_cmd_seq else sequence - self._last_cmd_seq
+        self._last_cmd_seq = sequence
+        if self.tripped:
+            applied = 0.0  # the plant holds the motor at zero while tripped
+        else:
+            applied = self._speed_m_s
+        # latest-value-held: the previous command ran over the ticks up to this one
+        self._displacement_m += applied * TICK_PERIOD_S * (ticks - 1)
+        self._command_rad_s = motor_speed_rad_s
+        self._speed_m_s = 0.0 if self.tripped else L.actuator_speed_from_motor_speed(motor_speed_rad_s)
+        self._displacement_m += self._speed_m_s * TICK_PERIOD_S
+        self._update_command_quantities()
+        return self._check(stamp_ns, self.names)
+
+    def on_pressure(self, differential_pa: float, now_s: float, stamp_ns: int = 0,
+                    valid: bool = True) -> Trip | None:
+        """One PressureReading: ΔP and its derived quantities, with the slope prediction."""
+        self._streams["pressure"].last_s = now_s
+        self._streams["pressure"].count += 1
+        if not math.isfinite(differential_pa):
+            return self._latch(f"non-finite differential pressure ({differential_pa}) from /sensors/pressure",
+                               stamp_ns)
+        self._dp_pa = differential_pa
+        self._dp_history.append(abs(differential_pa))
+        self._update_measured_quantities()
+        return self._check(stamp_ns, MEASURED + ("mechanical_power",))
+
+    def on_lvdt(self, roll_angle_rad: float, left_m: float, right_m: float, now_s: float,
+                stamp_ns: int = 0) -> Trip | None:
+        """One LvdtReading: only the stream's liveness and finiteness matter here."""
+        self._streams["lvdt"].last_s = now_s
+        self._streams["lvdt"].count += 1
+        for name, value in (("roll angle", roll_angle_rad), ("left displacement", left_m),
+                            ("right displacement", right_m)):
+            if not math.isfinite(value):
+                return self._latch(f"non-finite LVDT {name} ({value}) from /sensors/lvdt", stamp_ns)
+        return None
+
+    def on_controller(self, armed: bool) -> None:
+        self._armed = bool(armed)
+
+    def check_watchdogs(self, now_s: float, stamp_ns: int = 0) -> Trip | None:
+        """Stale streams (call it periodically, e.g. at 100 Hz)."""
+        if self.tripped:
+            return None
+        stale = self.stale_streams(now_s)
+        if stale:
+            return self._latch(f"stale sensor stream: {stale[0]} (no message for more than "
+                               f"{self.config.stale_timeout_s * 1e3:.0f} ms while armed or commanding)", stamp_ns)
+        return None
+
+    def stale_streams(self, now_s: float) -> list[str]:
+        """Streams that count as stale now (only while the system is active)."""
+        timeout = self.config.stale_timeout_s
+        commanding = (not math.isfinite(self._command_rad_s)
+                      or abs(self._command_rad_s) > self.config.command_deadband_rad_s)
+        out = []
+        if self._armed or commanding:
+            for key, topic_name in (("pressure", "/sensors/pressure"), ("lvdt", "/sensors/lvdt")):
+                s = self._streams[key]
+                if s.last_s is None or now_s - s.last_s > timeout:
+                    out.append(topic_name)
+        cmd = self._streams["motor_command"]
+        sensors_alive = any(self._streams[k].last_s is not None and now_s - self._streams[k].last_s <= timeout
+                            for k in ("pressure", "lvdt"))
+        if self._armed and sensors_alive and cmd.last_s is not None and now_s - cmd.last_s > timeout:
+            out.append("/rig/motor_speed_command (controller armed, rig ticking)")
+        return out
+
+    # ------------------------------------------------------------- run / reset
+    def start_run(self, run_name: str) -> None:
+        """A new experiment: peaks and the displacement integral start from zero."""
+        self.run_name = run_name
+        self._peaks = dict.fromkeys(self.names, 0.0)
+        self._displacement_m = 0.0
+        self._update_command_quantities()
+
+    def reset(self, now_s: float) -> ResetAnswer:
+        """The reset service: clear the latch if it is safe (see the module's reset policy)."""
+        if not self.tripped:
+            self._peaks = dict.fromkeys(self.names, 0.0)
+            return ResetAnswer(True, "not tripped; peaks cleared")
+        blockers = []
+        for name in MEASURED:
+            if self._values[name] >= self.trip_level[name]:
+                blockers.append(f"{name} {self._values[name]:.4g} ≥ trip level {self.trip_level[name]:.4g} "
+                                f"{L.LIMIT_BY_NAME[name].unit}")
+        if not math.isfinite(self._command_rad_s) or abs(self._command_rad_s) > self.config.command_deadband_rad_s:
+            blockers.append(f"motor speed command is {self._command_rad_s} rad/s (disarm the compensator first)")
+        stale = self.stale_streams(now_s)
+        if stale:
+            blockers.append("stale: " + ", ".join(stale))
+        if self._dp_history and not math.isfinite(self._dp_pa):
+            blockers.append("differential pressure is non-finite")
+        if blockers:
+            return ResetAnswer(False, "reset refused: " + "; ".join(blockers))
+        old = self.trip
+        self.trip = None
+        self._peaks = dict.fromkeys(self.names, 0.0)
+        self._displacement_m = 0.0
+        self._update_command_quantities()
+        return ResetAnswer(True, f"trip cleared (was: {old.reason if old else ''}); peaks and actuator "
+                                 "displacement estimate zeroed - re-centre the actuator first on the real rig")
+
+    # ----------------------------------------------------------------- outputs
+    def snapshot(self, now_s: float | None = None) -> Snapshot:
+        level = LEVEL_TRIP if self.tripped else (LEVEL_WARN if self.warnings() else LEVEL_OK)
+        lims = L.LIMIT_BY_NAME
+        return Snapshot(
+            level=level, tripped=self.tripped, trip=self.trip,
+            names=list(self.names), units=[lims[n].unit for n in self.names],
+            values=[self._values[n] for n in self.names],
+            predicted=[self._predicted[n] for n in self.names],
+            peaks=[self._peaks[n] for n in self.names],
+            warn_levels=[self.warn[n] for n in self.names],
+            trip_levels=[self.trip_level[n] for n in self.names],
+            limits=[self.limits[n] for n in self.names],
+            warnings=self.warnings(),
+            stale=self.stale_streams(now_s) if now_s is not None else [],
+            displacement_m=self._displacement_m, run_name=self.run_name)
+
+    def warnings(self) -> list[str]:
+        return [n for n in self.names if self._values[n] >= self.warn[n]]
+
+    # ---------------------------------------------------------------- internal
+    def _update_command_quantities(self) -> None:
+        q = L.monitored_quantities(self._displacement_m, self._speed_m_s, self._dp_pa)
+        for name in ("actuator_displacement", "actuator_speed", "motor_speed", "volumetric_flow",
+                     "mechanical_power"):
+            self._values[name] = abs(q[name])
+        h = self.config.prediction_horizon_s
+        self._predicted["actuator_displacement"] = abs(self._displacement_m + self._speed_m_s * h)
+        for name in ("actuator_speed", "motor_speed", "volumetric_flow"):
+            self._predicted[name] = self._values[name]  # the command leads the true speed
+        self._predicted["mechanical_power"] = self._predicted_dp() * L.ACTUATOR_AREA_M2 * abs(self._speed_m_s)
+        self._track_peaks()
+
+    def _predicted_dp(self) -> float:
+        hist = self._dp_history
+        n = len(hist)
+        if n < 2:
+            return abs(self._dp_pa)
+        # least-squares slope of |ΔP| over the window, per tick
+        mean_i = (n - 1) / 2.0
+        mean_p = sum(hist) / n
+        num = sum((i - mean_i) * (p - mean_p) for i, p in enumerate(hist))
+        den = sum((i - mean_i) ** 2 for i in range(n))
+        slope_per_s = num / den / TICK_PERIOD_S
+        return abs(self._dp_pa) + max(0.0, slope_per_s) * self.config.prediction_horizon_s
+
+    def _update_measured_quantities(self) -> None:
+        dp_pred = self._predicted_dp()
+        for name, dp in (("values", abs(self._dp_pa)), ("predicted", dp_pred)):
+            target = self._values if name == "values" else self._predicted
+            q = L.monitored_quantities(0.0, 0.0, dp)
+            for m in MEASURED:
+                target[m] = abs(q[m])
+        self._values["mechanical_power"] = abs(self._dp_pa) * L.ACTUATOR_AREA_M2 * abs(self._speed_m_s)
+        self._predicted["mechanical_power"] = dp_pred * L.ACTUATOR_AREA_M2 * abs(self._speed_m_s)
+        self._track_peaks()
+
+    def _track_peaks(self) -> None:
+        for n in self.names:
+            if self._values[n] > self._peaks[n]:
+                self._peaks[n] = self._values[n]
+
+    def _check(self, stamp_ns: int, names) -> Trip | None:
+        """Latch on the quantity whose prediction is furthest past its trip level, if any."""
+        if self.tripped:
+            return None
+        over = [n for n in names if self._predicted[n] >= self.trip_level[n]]
+        if not over:
+            return None
+        n = max(over, key=lambda name: self._predicted[name] / self.trip_level[name])
+        lim = L.LIMIT_BY_NAME[n]
+        pred, now = self._predicted[n], self._values[n]
+        return self._latch(
+            f"{n} predicted {pred:.4g} {lim.unit} (now {now:.4g}) ≥ trip level "
+            f"{self.trip_level[n]:.4g} {lim.unit} ({self.config.trip_fraction:.0%} of the "
+            f"{lim.label} limit)", stamp_ns, n, pred, self.trip_level[n])
+
+    def _latch(self, reason: str, stamp_ns: int, quantity: str = "", value: float = math.nan,
+               threshold: float = math.nan) -> Trip | None:
+        if self.tripped:
+            return None
+        self.trip = Trip(reason, stamp_ns, quantity, value, threshold)
+        self.trip_count += 1
+        self._speed_m_s = 0.0  # the plant stops the motor from here on
+        return self.trip

@@ -1,0 +1,146 @@
+"""``safety_monitor``: RIG.md §5 quantities vs the §6 limits, latched trip, /diagnostics.
+
+Thin shell around :class:`ahis_safety.core.monitor.SafetyMonitor` (the design,
+why it is conservative, and the reset policy are documented there).
+
+Subscribes: /rig/motor_speed_command, /sensors/pressure, /sensors/lvdt,
+/compensator/status (armed), /experiment/progress (a new run zeroes peaks and
+the displacement integral).
+Publishes: /safety/status (SafetyStatus, transient-local: latched for late
+joiners, at ``status_rate_hz`` and at once on a trip or reset) and /diagnostics.
+Service: /safety/reset (std_srvs/Trigger) — the only way to clear a trip.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+
+from ahis_common.paramfile import Field, load_parameters
+from ahis_common.ros import publisher, run_node, service_server, stamp_from_ns, stamp_to_ns, subscription
+from ahis_common.topics import topic
+from ahis_safety.core.diagnostics import diagnostic_entries
+from ahis_safety.core.monitor import SafetyConfig, SafetyConfigError, SafetyMonitor, Trip
+
+SCHEMA = {
+    "trip_fraction": Field("float", check="positive", doc="trip at this fraction of each limit"),
+    "prediction_horizon_s": Field("float", check="nonnegative"),
+    "pressure_slope_window": Field("int", check="positive"),
+    "stale_timeout_s": Field("float", check="positive"),
+    "watchdog_rate_hz": Field("float", check="positive"),
+    "status_rate_hz": Field("float", check="positive"),
+    "diagnostics_rate_hz": Field("float", check="positive"),
+}
+
+RUNNING_STATES = ("starting", "settling", "recording")
+
+
+class SafetyMonitorNode(Node):
+    def __init__(self) -> None:
+        super().__init__("safety_monitor")
+        path = self.declare_parameter("config_file", "").value
+        if not path:
+            raise ValueError("parameter config_file is required (ahis_safety/config/safety.yaml)")
+        cfg = load_parameters(path, SCHEMA, section="safety_monitor")
+        try:
+            self.core = SafetyMonitor(SafetyConfig(
+                trip_fraction=cfg["trip_fraction"], prediction_horizon_s=cfg["prediction_horizon_s"],
+                pressure_slope_window=cfg["pressure_slope_window"], stale_timeout_s=cfg["stale_timeout_s"]))
+        except SafetyConfigError as exc:
+            raise ValueError(f"{path}: {exc}") from None
+        self.status_msg_class = topic("safety_status").msg_class
+        self.status_pub = publisher(self, "safety_status")
+        self.diag_pub = publisher(self, "diagnostics")
+        subscription(self, "motor_command", self.on_motor_command)
+        subscription(self, "pressure", self.on_pressure)
+        subscription(self, "lvdt", self.on_lvdt)
+        subscription(self, "controller_status", self.on_controller)
+        subscription(self, "sweep_progress", self.on_progress)
+        service_server(self, "safety_reset", self.on_reset)
+        self.create_timer(1.0 / cfg["watchdog_rate_hz"], self.on_watchdog)
+        self.create_timer(1.0 / cfg["status_rate_hz"], self.publish_status)
+        self.create_timer(1.0 / cfg["diagnostics_rate_hz"], self.publish_diagnostics)
+        self.publish_status()
+        self.get_logger().info(f"safety monitor up: trip at {cfg['trip_fraction']:.0%} of each limit, "
+                               f"horizon {cfg['prediction_horizon_s'] * 1e3:.0f} ms, "
+                               f"stale timeout {cfg['stale_timeout_s'] * 1e3:.0f} ms")
+
+    # callbacks: convert, call the core, publish at once on a trip
+    def on_motor_command(self, msg) -> None:
+        self._tripped_now(self.core.on_motor_command(
+            float(msg.motor_speed_rad_s), int(msg.sequence), time.monotonic(), stamp_to_ns(msg.header.stamp)))
+
+    def on_pressure(self, msg) -> None:
+        self._tripped_now(self.core.on_pressure(
+            float(msg.differential_pa), time.monotonic(), stamp_to_ns(msg.header.stamp), bool(msg.valid)))
+
+    def on_lvdt(self, msg) -> None:
+        self._tripped_now(self.core.on_lvdt(float(msg.roll_angle_rad), float(msg.left_displacement_m),
+                                            float(msg.right_displacement_m), time.monotonic(),
+                                            stamp_to_ns(msg.header.stamp)))
+
+    def on_controller(self, msg) -> None:
+        self.core.on_controller(bool(msg.armed))
+
+    def on_progress(self, msg) -> None:
+        if msg.state in RUNNING_STATES and msg.run_name and msg.run_name != self.core.run_name:
+            self.core.start_run(msg.run_name)
+            self.get_logger().info(f"run {msg.run_name!r} started: peaks and displacement estimate zeroed")
+
+    def on_watchdog(self) -> None:
+        self._tripped_now(self.core.check_watchdogs(time.monotonic(), self.get_clock().now().nanoseconds))
+
+    def on_reset(self, request, response):
+        answer = self.core.reset(time.monotonic())
+        response.success, response.message = answer.success, answer.message
+        if answer.success:   # rclpy forbids two severities at one call site
+            self.get_logger().info(answer.message)
+        else:
+            self.get_logger().warning(answer.message)
+        self.publish_status()
+        return response
+
+    def _tripped_now(self, trip: Trip | None) -> None:
+        if trip is None:
+            return
+        self.publish_status()
+        self.get_logger().error(f"TRIP: {trip.reason}")
+        self.publish_diagnostics()
+
+    # outputs
+    def publish_status(self) -> None:
+        snap = self.core.snapshot()
+        msg = self.status_msg_class()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.level = snap.level
+        msg.tripped = snap.tripped
+        if snap.trip is not None:
+            msg.trip_reason = snap.trip.reason
+            msg.trip_stamp = stamp_from_ns(snap.trip.stamp_ns)
+        msg.names = snap.names
+        msg.units = snap.units
+        msg.values = [float(v) if math.isfinite(v) else float("nan") for v in snap.values]
+        msg.peaks = [float(v) for v in snap.peaks]
+        msg.warn_levels = [float(v) for v in snap.warn_levels]
+        msg.limits = [float(v) for v in snap.limits]
+        self.status_pub.publish(msg)
+
+    def publish_diagnostics(self) -> None:
+        snap = self.core.snapshot(time.monotonic())
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        for e in diagnostic_entries(snap, self.get_name()):
+            arr.status.append(DiagnosticStatus(
+                level=bytes([e.level]), name=e.name, message=e.message, hardware_id=e.hardware_id,
+                values=[KeyValue(key=k, value=v) for k, v in e.values]))
+        self.diag_pub.publish(arr)
+
+
+def main(args=None) -> int:
+    return run_node(SafetyMonitorNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,236 @@
+"""Safety monitor core: thresholds, prediction, latch, reset policy, watchdogs (no ROS)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ahis_common import limits as L
+from ahis_common.topics import TICK_PERIOD_S
+from ahis_safety.core.monitor import (LEVEL_OK, LEVEL_TRIP, LEVEL_WARN, SafetyConfig, SafetyConfigError,
+                                      SafetyMonitor)
+
+TS = TICK_PERIOD_S
+FLOW_SPEED = L.LIMIT_BY_NAME["volumetric_flow"].limit / L.ACTUATOR_AREA_M2   # binding actuator speed, m/s
+FLOW_MOTOR = L.motor_speed_from_actuator_speed(FLOW_SPEED)                  # rad/s
+
+
+def feed(mon: SafetyMonitor, commands, dp=None, t0: float = 0.0, seq0: int = 0):
+    """Feed one command (and pressure) per tick; return the index of the first trip or None."""
+    first = None
+    for k, u in enumerate(commands):
+        now = t0 + k * TS
+        if dp is not None:
+            if mon.on_pressure(float(dp[k]), now) is not None and first is None:
+                first = k
+        mon.on_lvdt(0.0, 0.0, 0.0, now)
+        if mon.on_motor_command(float(u), seq0 + k, now) is not None and first is None:
+            first = k
+    return first
+
+
+class TestThresholds:
+    def test_command_below_warning_is_ok(self):
+        mon = SafetyMonitor()
+        assert feed(mon, [0.7 * FLOW_MOTOR] * 10) is None
+        assert mon.snapshot().level == LEVEL_OK
+
+    def test_command_between_warning_and_trip_warns_without_tripping(self):
+        mon = SafetyMonitor()
+        assert feed(mon, [0.85 * FLOW_MOTOR] * 10) is None
+        snap = mon.snapshot()
+        assert snap.level == LEVEL_WARN and "volumetric_flow" in snap.warnings
+
+    def test_command_above_trip_fraction_trips_on_the_flow_limit_at_once(self):
+        mon = SafetyMonitor()
+        assert feed(mon, [0.5 * FLOW_MOTOR] * 5 + [0.95 * FLOW_MOTOR]) == 5
+        assert mon.tripped and mon.trip.quantity == "volumetric_flow"
+        assert "volumetric flow" in mon.trip.reason and "90%" in mon.trip.reason
+
+    def test_negative_commands_are_checked_by_magnitude(self):
+        mon = SafetyMonitor()
+        assert feed(mon, [-0.95 * FLOW_MOTOR]) == 0
+
+    def test_pressure_above_trip_level_trips_on_differential_pressure(self):
+        mon = SafetyMonitor()
+        lim = L.LIMIT_BY_NAME["differential_pressure"].limit
+        dp = [-0.5 * lim] * 25 + [-0.92 * lim]
+        assert feed(mon, [0.0] * len(dp), dp=dp) == 25
+        assert mon.trip.quantity == "differential_pressure"
+
+
+class TestPrediction:
+    def test_pressure_ramp_trips_before_the_trip_level_is_reached(self):
+        lim = L.LIMIT_BY_NAME["differential_pressure"].limit
+        dp = np.linspace(0.0, lim, 1000)   # 28 bar in 1 s
+        mon = SafetyMonitor()
+        k = feed(mon, [0.0] * len(dp), dp=dp)
+        assert k is not None
+        assert dp[k] < 0.9 * lim, "the slope prediction should trip ahead of the measured crossing"
+
+    def test_displacement_trips_on_position_plus_speed_times_horizon(self):
+        cfg = SafetyConfig(prediction_horizon_s=0.05)
+        mon = SafetyMonitor(cfg)
+        v = 0.5 * FLOW_SPEED
+        u = L.motor_speed_from_actuator_speed(v)
+        k = feed(mon, [u] * 2000)
+        assert k is not None and mon.trip.quantity == "actuator_displacement"
+        x_at_trip = (k + 1) * v * TS
+        # the trip comes when x + v*h reaches 90 % of 100 mm: one tick of resolution
+        assert x_at_trip + v * cfg.prediction_horizon_s == pytest.approx(0.09, abs=v * TS * 1.01)
+
+
+def simulate_plant(commands, tau_s: float, mon: SafetyMonitor, latency_ticks: int):
+    """A first-order drive filter (the rig's drive, RIG.md §1) that stops the motor ``latency_ticks`` after a trip.
+
+    Returns the peak true |displacement| and |speed| and the trip tick.
+    """
+    alpha = math.exp(-TS / tau_s)
+    v_true = x_true = 0.0
+    trip_k = None
+    peak_x = peak_v = 0.0
+    for k in range(len(commands)):
+        u = commands[k]
+        if mon.on_motor_command(u, k, k * TS) is not None:
+            trip_k = k
+        mon.on_lvdt(0.0, 0.0, 0.0, k * TS)
+        v_cmd = 0.0 if (trip_k is not None and k >= trip_k + latency_ticks) else L.actuator_speed_from_motor_speed(u)
+        v_cmd = max(-FLOW_SPEED * 1.2, min(FLOW_SPEED * 1.2, v_cmd))
+        # exact zero-order-hold discretisation of the lag, x integrated with it
+        v_new = alpha * v_true + (1 - alpha) * v_cmd
+        x_true += v_cmd * TS + (v_true - v_cmd) * tau_s * (1 - alpha)
+        v_true = v_new
+        peak_x, peak_v = max(peak_x, abs(x_true)), max(peak_v, abs(v_true))
+    return peak_x, peak_v, trip_k
+
+
+class TestConservativeAgainstALaggingDrive:
+    @pytest.mark.parametrize("tau_s", [0.002, 0.01, 0.05])
+    @pytest.mark.parametrize("freq_hz", [0.2, 2.3, 8.0])
+    def test_growing_sine_command_trips_before_the_true_state_reaches_a_limit(self, tau_s, freq_hz):
+        t = np.arange(0, 20.0, TS)
+        amp = np.minimum(t / 20.0 * 3.0, 3.0) * FLOW_MOTOR      # grows past the limits
+        commands = amp * np.sin(2 * np.pi * freq_hz * t)
+        mon = SafetyMonitor()
+        peak_x, peak_v, trip_k = simulate_plant(commands, tau_s, mon, latency_ticks=5)
+        assert trip_k is not None
+        assert peak_x < L.LIMIT_BY_NAME["actuator_displacement"].limit
+        assert peak_v < FLOW_SPEED, "true speed must stay below the flow-binding speed"
+
+    def test_commanded_ramp_in_displacement_stops_short_of_the_travel_limit(self):
+        v = 0.8 * FLOW_SPEED
+        commands = [L.motor_speed_from_actuator_speed(v)] * 3000
+        mon = SafetyMonitor()
+        peak_x, _peak_v, trip_k = simulate_plant(commands, 0.05, mon, latency_ticks=10)
+        assert trip_k is not None
+        assert peak_x < L.LIMIT_BY_NAME["actuator_displacement"].limit
+
+
+class TestLatchAndReset:
+    def _tripped_by_pressure(self):
+        mon = SafetyMonitor()
+        lim = L.LIMIT_BY_NAME["differential_pressure"].limit
+        feed(mon, [0.0], dp=[0.95 * lim])
+        assert mon.tripped
+        return mon, lim
+
+    def test_trip_stays_latched_when_the_quantity_returns_to_normal(self):
+        mon, _lim = self._tripped_by_pressure()
+        feed(mon, [0.0] * 50, dp=[0.0] * 50, t0=0.01, seq0=1)
+        assert mon.tripped and mon.snapshot().level == LEVEL_TRIP
+
+    def test_reset_refused_while_the_pressure_is_still_beyond_its_trip_level(self):
+        mon, lim = self._tripped_by_pressure()
+        answer = mon.reset(now_s=0.0)
+        assert not answer.success and "differential_pressure" in answer.message and mon.tripped
+
+    def test_reset_refused_while_the_motor_is_commanded(self):
+        mon, _lim = self._tripped_by_pressure()
+        feed(mon, [100.0], dp=[0.0], t0=0.002, seq0=1)
+        answer = mon.reset(now_s=0.002)
+        assert not answer.success and "disarm" in answer.message
+
+    def test_reset_accepted_once_safe_and_peaks_and_displacement_zeroed(self):
+        mon, _lim = self._tripped_by_pressure()
+        feed(mon, [0.0] * 3, dp=[0.0] * 3, t0=0.002, seq0=1)
+        answer = mon.reset(now_s=0.004)
+        assert answer.success, answer.message
+        snap = mon.snapshot()
+        assert not snap.tripped and max(snap.peaks) == 0.0 and snap.displacement_m == 0.0
+
+    def test_displacement_does_not_integrate_while_tripped(self):
+        mon = SafetyMonitor()
+        feed(mon, [0.95 * FLOW_MOTOR])
+        x = mon.snapshot().displacement_m
+        feed(mon, [0.5 * FLOW_MOTOR] * 100, t0=0.001, seq0=1)
+        assert mon.snapshot().displacement_m == x
+
+    def test_peaks_track_the_largest_value_and_restart_with_a_run(self):
+        mon = SafetyMonitor()
+        feed(mon, [0.3 * FLOW_MOTOR, 0.6 * FLOW_MOTOR, 0.1 * FLOW_MOTOR])
+        snap = mon.snapshot()
+        i = snap.names.index("motor_speed")
+        assert snap.peaks[i] == pytest.approx(0.6 * FLOW_MOTOR) and snap.values[i] == pytest.approx(0.1 * FLOW_MOTOR)
+        mon.start_run("run2")
+        # the new run's peak starts from the value in force now
+        assert mon.snapshot().peaks[i] == pytest.approx(0.1 * FLOW_MOTOR) and mon.snapshot().displacement_m == 0.0
+
+
+class TestWatchdogsAndNonFinite:
+    def test_armed_without_pressure_readings_trips_as_stale(self):
+        mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1))
+        mon.on_controller(armed=True)
+        mon.on_pressure(0.0, 0.0)
+        mon.on_lvdt(0.0, 0.0, 0.0, 0.0)
+        assert mon.check_watchdogs(0.05) is None
+        mon.on_lvdt(0.0, 0.0, 0.0, 0.15)
+        trip = mon.check_watchdogs(0.15)
+        assert trip is not None and "/sensors/pressure" in trip.reason
+
+    def test_disarmed_and_idle_silence_is_not_a_trip(self):
+        mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1))
+        assert mon.check_watchdogs(10.0) is None
+
+    def test_commanding_without_lvdt_trips_even_when_disarmed(self):
+        mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1))
+        mon.on_pressure(0.0, 0.0)
+        mon.on_motor_command(10.0, 0, 0.0)
+        mon.on_pressure(0.0, 0.19)
+        trip = mon.check_watchdogs(0.2)
+        assert trip is not None and "/sensors/lvdt" in trip.reason
+
+    def test_command_stream_stopping_while_armed_and_ticking_trips(self):
+        mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1))
+        mon.on_controller(armed=True)
+        mon.on_motor_command(0.0, 0, 0.0)
+        for k in range(300):
+            mon.on_pressure(0.0, k * TS)
+            mon.on_lvdt(0.0, 0.0, 0.0, k * TS)
+        trip = mon.check_watchdogs(0.299)
+        assert trip is not None and "motor_speed_command" in trip.reason
+
+    @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+    def test_non_finite_command_trips(self, bad):
+        mon = SafetyMonitor()
+        assert mon.on_motor_command(bad, 0, 0.0) is not None and "non-finite" in mon.trip.reason
+
+    @pytest.mark.parametrize("bad", [math.nan, math.inf])
+    def test_non_finite_pressure_and_lvdt_trip(self, bad):
+        mon = SafetyMonitor()
+        assert mon.on_pressure(bad, 0.0) is not None
+        mon2 = SafetyMonitor()
+        assert mon2.on_lvdt(bad, 0.0, 0.0, 0.0) is not None and "LVDT" in mon2.trip.reason
+
+
+class TestConfig:
+    @pytest.mark.parametrize("kwargs,needle", [
+        ({"trip_fraction": 0.7}, "trip_fraction"),
+        ({"trip_fraction": 1.2}, "trip_fraction"),
+        ({"prediction_horizon_s": -1.0}, "prediction_horizon_s"),
+        ({"pressure_slope_window": 1}, "pressure_slope_window"),
+        ({"stale_timeout_s": 0.0}, "stale_timeout_s"),
+    ])
+    def test_inconsistent_config_is_refused_naming_the_key(self, kwargs, needle):
+        with pytest.raises(SafetyConfigError, match=needle):
+            SafetyConfig(**kwargs)
