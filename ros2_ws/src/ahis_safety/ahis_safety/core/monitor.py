@@ -26,11 +26,18 @@ RIG.md §1, before the ball screw turns it into actuator motion):
   check.
 - differential pressure ΔP from /sensors/pressure, and from it the axial load
   F_a = ΔP·a3 and the motor torque T = F_a·lead/(2πη) (eq 2.10, η assumed 0.9,
-  see ahis_common.limits). A measured quantity cannot be predicted exactly, so
-  it is extrapolated: ``|ΔP| + max(0, d|ΔP|/dt)·horizon``, the slope fitted by
-  least squares over a short window (the signal has ~30 dB SNR, RIG.md §9, and a
-  fitted slope over 20 samples keeps the noise in the prediction to a fraction of
-  a bar).
+  see ahis_common.limits). ΔP follows the actuator displacement (eq 4.27, S_h's
+  third column), and the true displacement still has ``τ·v_true`` to go when the
+  motor is stopped through the drive filter (plus the latency's worth of
+  command). So the prediction is
+  ``|ΔP| + k_p·(τ·|v̂_true| + |v_cmd|·horizon) + max(0, d|ΔP|/dt)·horizon``:
+  v̂_true is the drive filter (τ = 1/DRIVE_POLE_RAD_S = 91 ms, RIG.md §8) run on
+  the commands, k_p an upper bound of the quasi-static ΔP per actuator travel
+  (default 4e7 Pa/m: the identified u→Δp DC gain is 40.06/169.6 bar/mm =
+  2.4e7 Pa/m, the physical model's ≈ 3.5e7 Pa/m), and the slope (least squares
+  over a short window; ~30 dB SNR, RIG.md §9) covers fast measured dynamics
+  over the latency. Without the coasting term the emulated rig's true ΔP
+  overshoots the limit by ~6 % after a trip at 90 % (tests/safety/test_safety_vs_plant_truth.py).
 
 Every quantity trips at ``trip_fraction`` (default 0.9) of its limit, warns at
 ``ahis_common.limits.WARN_FRACTION`` (0.8): the margin covers what the
@@ -61,6 +68,7 @@ from collections import deque
 from dataclasses import dataclass, field
 
 from ahis_common import limits as L
+from ahis_common.model_units import DRIVE_POLE_RAD_S
 from ahis_common.topics import TICK_PERIOD_S
 
 LEVEL_OK, LEVEL_WARN, LEVEL_TRIP = 0, 1, 2
@@ -88,6 +96,10 @@ class SafetyConfig:
     """A sensor or (armed) command stream silent this long trips."""
     command_deadband_rad_s: float = 1e-9
     """|u| above this counts as 'commanding' for the stale-sensor watchdog."""
+    drive_time_constant_s: float = 1.0 / DRIVE_POLE_RAD_S
+    """τ of the drive's first-order speed filter (RIG.md §1, identified pole §8)."""
+    pressure_per_displacement_pa_per_m: float = 4.0e7
+    """k_p: upper bound of the quasi-static ΔP per actuator travel (module note)."""
 
     def __post_init__(self) -> None:
         if not (L.WARN_FRACTION < self.trip_fraction <= 1.0):
@@ -97,6 +109,11 @@ class SafetyConfig:
             raise SafetyConfigError(f"prediction_horizon_s must be in [0, 1] s, got {self.prediction_horizon_s}")
         if self.pressure_slope_window < 2:
             raise SafetyConfigError(f"pressure_slope_window must be ≥ 2 samples, got {self.pressure_slope_window}")
+        if not (self.drive_time_constant_s > 0.0):
+            raise SafetyConfigError(f"drive_time_constant_s must be > 0, got {self.drive_time_constant_s}")
+        if not (self.pressure_per_displacement_pa_per_m >= 0.0):
+            raise SafetyConfigError("pressure_per_displacement_pa_per_m must be >= 0, got "
+                                    f"{self.pressure_per_displacement_pa_per_m}")
         if not (self.stale_timeout_s > 0.0):
             raise SafetyConfigError(f"stale_timeout_s must be > 0, got {self.stale_timeout_s}")
 
@@ -164,6 +181,8 @@ class SafetyMonitor:
         self.run_name = ""
         self._displacement_m = 0.0
         self._speed_m_s = 0.0
+        self._true_speed_estimate_m_s = 0.0   # the drive filter run on the applied commands
+        self._drive_alpha = math.exp(-TICK_PERIOD_S / self.config.drive_time_constant_s)
         self._command_rad_s = 0.0
         self._last_cmd_seq: int | None = None
         self._dp_pa = 0.0
@@ -202,9 +221,12 @@ class SafetyMonitor:
             applied = self._speed_m_s
         # latest-value-held: the previous command ran over the ticks up to this one
         self._displacement_m += applied * TICK_PERIOD_S * (ticks - 1)
+        self._drive_filter(applied, ticks - 1)
         self._command_rad_s = motor_speed_rad_s
         self._speed_m_s = 0.0 if self.tripped else L.actuator_speed_from_motor_speed(motor_speed_rad_s)
         self._displacement_m += self._speed_m_s * TICK_PERIOD_S
+        self._drive_filter(self._speed_m_s, 1)
+        self._update_measured_quantities()
         self._update_command_quantities()
         return self._check(stamp_ns, self.names)
 
@@ -331,18 +353,29 @@ class SafetyMonitor:
         self._predicted["mechanical_power"] = self._predicted_dp() * L.ACTUATOR_AREA_M2 * abs(self._speed_m_s)
         self._track_peaks()
 
+    def _drive_filter(self, speed_m_s: float, ticks: int) -> None:
+        if ticks > 0:
+            a = self._drive_alpha ** ticks
+            self._true_speed_estimate_m_s = a * self._true_speed_estimate_m_s + (1.0 - a) * speed_m_s
+
+    def pending_travel_m(self) -> float:
+        """Actuator travel still to come if the motor is stopped now: τ·|v̂_true| + |v_cmd|·horizon."""
+        return (self.config.drive_time_constant_s * abs(self._true_speed_estimate_m_s)
+                + abs(self._speed_m_s) * self.config.prediction_horizon_s)
+
     def _predicted_dp(self) -> float:
         hist = self._dp_history
         n = len(hist)
+        coast = self.config.pressure_per_displacement_pa_per_m * self.pending_travel_m()
         if n < 2:
-            return abs(self._dp_pa)
+            return abs(self._dp_pa) + coast
         # least-squares slope of |ΔP| over the window, per tick
         mean_i = (n - 1) / 2.0
         mean_p = sum(hist) / n
         num = sum((i - mean_i) * (p - mean_p) for i, p in enumerate(hist))
         den = sum((i - mean_i) ** 2 for i in range(n))
         slope_per_s = num / den / TICK_PERIOD_S
-        return abs(self._dp_pa) + max(0.0, slope_per_s) * self.config.prediction_horizon_s
+        return abs(self._dp_pa) + coast + max(0.0, slope_per_s) * self.config.prediction_horizon_s
 
     def _update_measured_quantities(self) -> None:
         dp_pred = self._predicted_dp()

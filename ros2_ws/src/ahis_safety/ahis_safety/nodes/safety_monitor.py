@@ -29,6 +29,8 @@ SCHEMA = {
     "prediction_horizon_s": Field("float", check="nonnegative"),
     "pressure_slope_window": Field("int", check="positive"),
     "stale_timeout_s": Field("float", check="positive"),
+    "drive_time_constant_s": Field("float", check="positive", doc="drive speed-filter time constant"),
+    "pressure_per_displacement_pa_per_m": Field("float", check="nonnegative"),
     "watchdog_rate_hz": Field("float", check="positive"),
     "status_rate_hz": Field("float", check="positive"),
     "diagnostics_rate_hz": Field("float", check="positive"),
@@ -47,7 +49,9 @@ class SafetyMonitorNode(Node):
         try:
             self.core = SafetyMonitor(SafetyConfig(
                 trip_fraction=cfg["trip_fraction"], prediction_horizon_s=cfg["prediction_horizon_s"],
-                pressure_slope_window=cfg["pressure_slope_window"], stale_timeout_s=cfg["stale_timeout_s"]))
+                pressure_slope_window=cfg["pressure_slope_window"], stale_timeout_s=cfg["stale_timeout_s"],
+                drive_time_constant_s=cfg["drive_time_constant_s"],
+                pressure_per_displacement_pa_per_m=cfg["pressure_per_displacement_pa_per_m"]))
         except SafetyConfigError as exc:
             raise ValueError(f"{path}: {exc}") from None
         self.status_msg_class = topic("safety_status").msg_class
