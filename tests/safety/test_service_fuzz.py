@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import math
 import os
+import sys
+import time
 
 import pytest
 import rclpy
@@ -25,6 +27,7 @@ from ahis_bringup.graph import available, graph
 from ahis_bringup.graphcheck import wait_for_nodes
 from ahis_common.ros import call_service
 from ahis_common.topics import SERVICES, service as service_of
+from conftest import HELPERS
 
 pytestmark = pytest.mark.ros
 
@@ -33,6 +36,14 @@ NUMERIC = {"double": float, "float": float, "int8": int, "int16": int, "int32": 
 BAD_FLOATS = {"nan": math.nan, "+inf": math.inf, "-inf": -math.inf, "negative": -1.0, "zero": 0.0, "huge": 1e300}
 BAD_INTS = {"negative": -1, "zero": 0, "huge": None}   # huge: the type's maximum
 MUST_REFUSE = ("nan", "+inf", "-inf", "huge")
+BASE_REQUEST = {
+    # otherwise-valid requests, so the numeric field under test is what gets judged
+    "set_excitation": {"profile": "sine", "amplitude": 1.0, "frequency_hz": 1.0},
+    "set_disturbance": {"profile": "sine", "amplitude": 1.0, "frequency_hz": 1.0},
+    "set_mode": {"mode": "passive"},
+    "sweep_start": {"run_name": "fuzz"},
+    "drop_test": {"run_name": "fuzz_drop"},
+}
 INT_MAX = {"int8": 2**7 - 1, "int16": 2**15 - 1, "int32": 2**31 - 1, "int64": 2**63 - 1,
            "uint8": 2**8 - 1, "uint16": 2**16 - 1, "uint32": 2**32 - 1, "uint64": 2**64 - 1}
 
@@ -64,46 +75,82 @@ def answer_of(response) -> tuple[bool | None, str]:
     return None, str(getattr(response, "message", ""))
 
 
-def served(node, name: str) -> bool:
-    return any(n == name for n, _t in node.get_service_names_and_types())
+def served(node, key: str) -> bool:
+    """A server answers ``key`` (the graph also lists services that only have clients)."""
+    name, cls = service_of(key)
+    client = node.create_client(cls, name)
+    try:
+        return client.wait_for_service(timeout_sec=3.0)
+    finally:
+        node.destroy_client(client)
 
 
-def test_every_numeric_service_field_refuses_bad_values_and_nodes_stay_alive(launcher, ros_node):
+def test_every_numeric_service_field_refuses_bad_values_and_nodes_stay_alive(launcher, ros_node, tmp_path):
     specs = available(graph("emulated"))
-    procs = {s.name: launcher.node(s) for s in specs}
+    overrides = {"recorder": {"bag_root": str(tmp_path / "bags")}}
+    procs = {s.name: launcher.node(s, **overrides.get(s.name, {})) for s in specs}
+    stand_in = "plant" not in procs
+    if stand_in:   # a clock source for the sweep manager, so its requests are judged on their values
+        launcher.python("fake_roll_rig", HELPERS / "fake_roll_rig.py")
     assert not wait_for_nodes(ros_node, procs, timeout_s=90), launcher.logs()
     for _ in range(40):   # let service discovery settle
         rclpy.spin_once(ros_node, timeout_sec=0.05)
     rows, untested, failures = [], [], []
     for key, (srv_name, _type_name) in SERVICES.items():
-        if not served(ros_node, srv_name):
+        if stand_in and key == "set_disturbance":
+            untested.append(f"{key} ({srv_name}: only the test stand-in serves it until the plant's roll_actuator lands)")
+            continue
+        if not served(ros_node, key):
             untested.append(f"{key} ({srv_name})")
             continue
         _name, srv = service_of(key)
         request_cases = list(cases(srv.Request)) or [("(no numeric field)", "", False, "-", None)]
+        no_answer = 0
         for field, base, seq, label, value in request_cases:
-            req = srv.Request()
+            req = srv.Request(**BASE_REQUEST.get(key, {}))
+            if key in ("sweep_start", "drop_test", "record_start"):
+                attr = "name" if key == "record_start" else "run_name"
+                setattr(req, attr, f"fuzz_{key}_{field}_{label}".replace("+", "p").replace("-", "m").replace("(", "")
+                        .replace(")", "").replace(" ", "_"))
+            if base.startswith("uint") and label == "negative":
+                rows.append((srv_name, field, label, "not representable", f"{base}: no negative values on the wire"))
+                continue
             try:
                 if value is not None:
                     setattr(req, field, [value] if seq else value)
             except (AssertionError, ValueError, TypeError) as exc:
                 rows.append((srv_name, field, label, "not representable", f"message type rejects it: {exc}"[:80]))
                 continue
+            t_call = time.monotonic()
             try:
-                resp = call_service(ros_node, key, req, timeout_s=20)
+                resp = call_service(ros_node, key, req, timeout_s=8)
+            except (SystemError, OverflowError) as exc:
+                rows.append((srv_name, field, label, "not representable", f"serialisation refused it: {exc}"[:80]))
+                continue
             except TimeoutError as exc:
+                print(f"[fuzz] {srv_name} {field}={label}: NO ANSWER: {exc}", file=sys.stderr, flush=True)
                 rows.append((srv_name, field, label, "NO ANSWER", str(exc)))
                 failures.append(f"{srv_name} {field}={label}: no answer")
+                no_answer += 1
+                if no_answer >= 2:
+                    rows.append((srv_name, "(rest)", "-", "SKIPPED", "two calls without an answer"))
+                    break
                 continue
             ok, message = answer_of(resp)
+            print(f"[fuzz] {srv_name} {field}={label}: {ok} in {time.monotonic() - t_call:.2f} s: {message[:80]}",
+                  file=sys.stderr, flush=True)
             rows.append((srv_name, field, label, {True: "accepted", False: "refused", None: "answered"}[ok], message))
             if label in MUST_REFUSE and ok:
                 failures.append(f"{srv_name} {field}={label} was accepted")
             if ok is False and not message.strip():
                 failures.append(f"{srv_name} {field}={label} refused without a message")
-            if ok and key in ("sweep_start", "drop_test", "record_start"):
-                stop = {"sweep_start": "sweep_stop", "drop_test": "sweep_stop", "record_start": "record_stop"}[key]
-                call_service(ros_node, stop, service_of(stop)[1].Request(), timeout_s=20)
+            if key in ("sweep_start", "drop_test", "record_start"):
+                # end whatever the call started (also after a refusal: a refused start must not leave a recording)
+                for stop in ("sweep_stop", "record_stop"):
+                    if served(ros_node, stop):
+                        left = call_service(ros_node, stop, service_of(stop)[1].Request(), timeout_s=20)
+                        if ok is False and stop == "record_stop" and left.success:
+                            failures.append(f"{srv_name} {field}={label}: refused but left a recording running")
             dead = [n for n, p in procs.items() if not p.alive()]
             if dead:
                 failures.append(f"{srv_name} {field}={label}: node(s) died: {dead}")

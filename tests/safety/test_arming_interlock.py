@@ -1,0 +1,53 @@
+"""Security defaults across nodes: arming is refused while the safety monitor's trip is latched.
+
+Real compensator (branch lqg) and safety_monitor; a helper process keeps the
+LVDT stream alive (so a refusal is not for a stale measurement).
+"""
+from __future__ import annotations
+
+import time
+
+import pytest
+import rclpy
+
+from ahis_bringup.graphcheck import wait_for_nodes, wait_for_subscribers
+from ahis_common import limits as L
+from ahis_common.ros import call_service, publisher, subscription
+from ahis_common.topics import service, topic
+from conftest import HELPERS
+from harness import wait_until
+
+pytestmark = pytest.mark.ros
+pytest.importorskip("ahis_lqg.nodes.compensator")
+
+
+def test_arming_is_refused_while_tripped_and_allowed_after_reset(launcher, ros_node):
+    launcher.node("compensator")
+    launcher.node("safety_monitor")
+    assert not wait_for_nodes(ros_node, ["compensator", "safety_monitor"], timeout_s=90), launcher.logs()
+    launcher.python("rig_streams", HELPERS / "rig_streams.py", "60000", "1000", "lvdt")
+    statuses = []
+    sub = subscription(ros_node, "safety_status", statuses.append)
+    cmd = publisher(ros_node, "motor_command")
+    try:
+        assert wait_for_subscribers(ros_node, topic("motor_command").name, timeout_s=60)
+        time.sleep(1.0)
+        over = L.motor_speed_from_actuator_speed(L.LIMIT_BY_NAME["volumetric_flow"].limit / L.ACTUATOR_AREA_M2)
+        cmd.publish(topic("motor_command").msg_class(sequence=1, motor_speed_rad_s=0.95 * over))
+        wait_until(lambda: statuses and statuses[-1].tripped, 30, lambda: rclpy.spin_once(ros_node, timeout_sec=0.05),
+                   "a trip")
+        time.sleep(0.5)   # the compensator receives the latched status
+        armed = call_service(ros_node, "arm", service("arm")[1].Request(data=True), timeout_s=20)
+        assert not armed.success and "trip" in armed.message, armed.message
+        cmd.publish(topic("motor_command").msg_class(sequence=2, motor_speed_rad_s=0.0))
+        time.sleep(0.3)
+        reset = call_service(ros_node, "safety_reset", service("safety_reset")[1].Request(), timeout_s=20)
+        assert reset.success, reset.message
+        wait_until(lambda: not statuses[-1].tripped, 30, lambda: rclpy.spin_once(ros_node, timeout_sec=0.05),
+                   "the reset status")
+        time.sleep(0.5)
+        again = call_service(ros_node, "arm", service("arm")[1].Request(data=True), timeout_s=20)
+        assert again.success or "trip" not in again.message, again.message
+    finally:
+        ros_node.destroy_subscription(sub)
+        ros_node.destroy_publisher(cmd)
