@@ -43,18 +43,18 @@ def percentile(xs, q):
 def standin(node, trials: int) -> list[float]:
     pubs = {k: publisher(node, k) for k in ("motor_command", "pressure", "lvdt")}
     tripped_at: list[float] = []
-    state = {"tripped": None}
+    state = {"tripped": None, "trial": -1}
 
     def on_status(msg):
-        if msg.tripped and state["tripped"] is None:
+        # only the trip of this trial counts: its trip_stamp is the crossing command's stamp (sec = trial + 1)
+        if msg.tripped and state["tripped"] is None and msg.trip_stamp.sec == state["trial"] + 1:
             state["tripped"] = time.perf_counter()
-        if not msg.tripped:
-            state["tripped"] = None
     subscription(node, "safety_status", on_status)
     assert wait_for_subscribers(node, topic("motor_command").name, timeout_s=30), "safety_monitor not subscribed"
     seq = 0
     lat = []
-    for _trial in range(trials):
+    for trial in range(trials):
+        state["trial"], state["tripped"] = trial, None
         t_next = time.perf_counter()
         for k in range(300):   # 0.3 s of normal ticks
             seq += 1
@@ -62,7 +62,10 @@ def standin(node, trials: int) -> list[float]:
             pubs["lvdt"].publish(topic("lvdt").msg_class(sequence=seq, valid=True))
             pubs["pressure"].publish(topic("pressure").msg_class(sequence=seq, valid=True))
             t_cross = time.perf_counter()
-            pubs["motor_command"].publish(topic("motor_command").msg_class(sequence=seq, motor_speed_rad_s=u))
+            m = topic("motor_command").msg_class(sequence=seq, motor_speed_rad_s=u)
+            if k == 299:
+                m.header.stamp.sec = trial + 1
+            pubs["motor_command"].publish(m)
             t_next += 1e-3
             while time.perf_counter() < t_next:
                 rclpy.spin_once(node, timeout_sec=0)
@@ -71,14 +74,17 @@ def standin(node, trials: int) -> list[float]:
             rclpy.spin_once(node, timeout_sec=0.0005)
         if state["tripped"] is not None:
             lat.append(state["tripped"] - t_cross)
-        for _ in range(20):
-            seq += 1
-            pubs["lvdt"].publish(topic("lvdt").msg_class(sequence=seq, valid=True))
-            pubs["pressure"].publish(topic("pressure").msg_class(sequence=seq, valid=True))
-            pubs["motor_command"].publish(topic("motor_command").msg_class(sequence=seq))
-            rclpy.spin_once(node, timeout_sec=0.001)
-        ans = call_service(node, "safety_reset", service("safety_reset")[1].Request(), timeout_s=10)
-        if not ans.success:
+        for _attempt in range(50):   # zero commands until the monitor has seen them and accepts the reset
+            for _ in range(20):
+                seq += 1
+                pubs["lvdt"].publish(topic("lvdt").msg_class(sequence=seq, valid=True))
+                pubs["pressure"].publish(topic("pressure").msg_class(sequence=seq, valid=True))
+                pubs["motor_command"].publish(topic("motor_command").msg_class(sequence=seq))
+                rclpy.spin_once(node, timeout_sec=0.001)
+            ans = call_service(node, "safety_reset", service("safety_reset")[1].Request(), timeout_s=10)
+            if ans.success:
+                break
+        else:
             print("reset refused:", ans.message, file=sys.stderr)
         t_end = time.perf_counter() + 0.1
         while time.perf_counter() < t_end:
