@@ -166,6 +166,12 @@ class Compensator:
         if mode in ("lqg", "pid", "integral") and lqg is None and self.laws[mode] is None:
             raise CompensatorError(f"mode {mode!r} has no law configured")
         if lqg is not None:
+            old = self.laws["lqg"]
+            if old is not None and old.Ad.shape == lqg.Ad.shape and np.array_equal(old.Ad, lqg.Ad) \
+                    and np.array_equal(old.Bd, lqg.Bd) and np.array_equal(old.C, lqg.C):
+                # same model (e.g. moderate -> aggressive): the running estimate stays valid
+                lqg.x_prior[:] = old.x_prior
+                lqg.x_post[:] = old.x_post
             self.laws["lqg"] = lqg
         if mode != self.mode or lqg is not None:
             self._pending_transfer = True
@@ -255,7 +261,7 @@ def simulate(comp: Compensator, roll_angle_rad: np.ndarray, excitation_rad_s: np
 
 CONFIG_SCHEMA_DEFAULTS = {
     "mode": "passive", "preset": "moderate", "q33": 1.0, "noise": "sensor",
-    "pid_kp": 1.0, "pid_ki": 10.0, "pid_kd": 0.1, "integral_ki": 10.0, "plant_sign": -1.0,
+    "pid_kp": 1.0, "pid_ki": 10.0, "pid_kd": 0.1, "integral_ki": 1.0, "plant_sign": -1.0,
     "bumpless_s": 0.1, "max_motor_speed_rad_s": 0.0,
 }
 

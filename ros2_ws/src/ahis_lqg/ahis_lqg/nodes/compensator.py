@@ -32,7 +32,7 @@ SCHEMA = {
     "pid_kp": Field("float", required=False, default=1.0),
     "pid_ki": Field("float", required=False, default=10.0),
     "pid_kd": Field("float", required=False, default=0.1),
-    "integral_ki": Field("float", required=False, default=10.0),
+    "integral_ki": Field("float", required=False, default=1.0),
     "plant_sign": Field("float", required=False, default=-1.0, choices=(-1.0, 1.0)),
     "bumpless_s": Field("float", required=False, default=0.1, check="nonnegative"),
     "watchdog_s": Field("float", required=False, default=0.05, check="positive"),
@@ -87,6 +87,21 @@ class CompensatorNode(Node):
 
     # ------------------------------------------------------------- stream
     def on_reading(self, msg) -> None:
+        """Handle a reading, then drain readings already queued without a trip through the executor.
+
+        rclpy's executor costs far more per callback than the tick itself; when readings
+        queue up (loaded machine), taking them here keeps the node at the 1 kHz rate.
+        """
+        self._handle(msg)
+        handle = self.sub_lvdt.handle
+        for _ in range(100):
+            with handle:
+                taken = handle.take_message(self.sub_lvdt.msg_type, False)
+            if taken is None:
+                return
+            self._handle(taken[0])
+
+    def _handle(self, msg) -> None:
         rx_wall_ns = time.time_ns()
         seq = int(msg.sequence)
         if self.last_seq is not None and seq > self.last_seq + 1:
