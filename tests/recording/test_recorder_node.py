@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 import time
 
 import pytest
@@ -55,7 +56,14 @@ def test_every_stream_at_1khz_is_recorded_without_a_gap(launcher, ros_node, tmp_
     _start_recorder(launcher, ros_node, tmp_path)
     resp = _record_start(ros_node, "streams")
     assert resp.bag_path == str(tmp_path / "streams")
-    pub = launcher.python("rig_streams", HELPERS / "rig_streams.py", str(ticks), "1000", ",".join(STREAMS))
+    # The helper publishes with a 5 s history: with topics.STREAM_QOS (depth 200 = 0.2 s) a sample the
+    # transport drops under heavy machine load cannot be resent before Fast DDS's next heartbeat (~3 s)
+    # and is lost at the publisher, not in the recorder; benchmarks/recorder_throughput.py shows both.
+    from ahis_bringup.procs import start_process
+    pub = start_process("rig_streams", [sys.executable, str(HELPERS / "rig_streams.py"), str(ticks), "1000",
+                                        ",".join(STREAMS)], launcher.log_dir,
+                        env=dict(launcher.env, RIG_STREAMS_DEPTH="5000"))
+    launcher.procs.append(pub)   # stopped with the others at teardown
     out = _wait_exit(pub, 180)
     assert f"adc={ticks}" in out, out
     stop = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=30)
@@ -81,6 +89,12 @@ def test_an_existing_bag_name_is_refused_and_the_recorder_keeps_running(launcher
     assert (tmp_path / "taken" / "keep.txt").read_text() == "x"
     bad = call_service(ros_node, "record_start", service("record_start")[1].Request(name="a/../b"), timeout_s=30)
     assert not bad.success and "bad bag name" in bad.message
+    clock = call_service(ros_node, "record_start", service("record_start")[1].Request(name="c", topics=["/clock"]),
+                         timeout_s=30)
+    assert not clock.success and "not a recorded topic" in clock.message
+    unknown = call_service(ros_node, "record_start", service("record_start")[1].Request(name="u", topics=["/nope"]),
+                           timeout_s=30)
+    assert not unknown.success and "unknown topic" in unknown.message
     ok = _record_start(ros_node, "fresh")
     stop = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=30)
     assert stop.success and stop.bag_path == ok.bag_path

@@ -72,7 +72,9 @@ class Recorder(Node):
             qos = QoSProfile(history=qos.history, depth=max(qos.depth, cfg["queue_depth"]),
                              reliability=qos.reliability, durability=qos.durability)
             cb = self._callback(t.name, t.name in replay)
-            sub = self.create_subscription(t.msg_class, t.name, cb, qos, raw=True)
+            holder: list = []
+            sub = self.create_subscription(t.msg_class, t.name, self._batched(cb, holder), qos, raw=True)
+            holder.append(sub)
             self.subs.append((sub, cb))
         service_server(self, "record_start", self.on_start)
         service_server(self, "record_stop", self.on_stop)
@@ -90,6 +92,23 @@ class Recorder(Node):
                 w.write(name, data, recv, sent)
         return callback
 
+    def _batched(self, cb, holder: list, batch: int = 2000):
+        """Executor callback that also takes whatever else is queued on the same subscription.
+
+        One executor wake-up costs far more than one ``take_message``; draining
+        the queue per wake-up is what lets one Python thread keep up with the
+        1 kHz streams (benchmarks/recorder_throughput.py).
+        """
+        def callback(data: bytes, info) -> None:
+            cb(data, info)
+            sub = holder[0]
+            for _ in range(batch):
+                taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    break
+                cb(*taken)
+        return callback
+
     def on_start(self, request, response):
         response.success = False
         if self.writer is not None:
@@ -100,6 +119,11 @@ class Recorder(Node):
             wanted = [topic_by_any(n) for n in request.topics] if request.topics else recorded_topics()
         except KeyError as exc:
             response.message = str(exc.args[0])
+            return response
+        not_recordable = [t.name for t in wanted if not t.recorded]
+        if not_recordable:
+            response.message = (f"not a recorded topic: {', '.join(not_recordable)} "
+                                f"(recordable: {', '.join(t.name for t in recorded_topics())})")
             return response
         name = request.name or datetime.now(timezone.utc).strftime("run_%Y%m%d_%H%M%S")
         try:
