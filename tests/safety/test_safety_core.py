@@ -183,10 +183,22 @@ class TestWatchdogsAndNonFinite:
         mon.on_controller(armed=True)
         mon.on_pressure(0.0, 0.0)
         mon.on_lvdt(0.0, 0.0, 0.0, 0.0)
-        assert mon.check_watchdogs(0.05) is None
-        mon.on_lvdt(0.0, 0.0, 0.0, 0.15)
-        trip = mon.check_watchdogs(0.15)
+        trip = None
+        for k in range(1, 16):            # the watchdog runs every 10 ms
+            mon.on_lvdt(0.0, 0.0, 0.0, k * 0.01)
+            trip = trip or mon.check_watchdogs(k * 0.01)
+            if k * 0.01 <= 0.1:
+                assert trip is None
         assert trip is not None and "/sensors/pressure" in trip.reason
+
+    def test_a_late_check_after_the_monitor_itself_stalled_only_rearms(self):
+        mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1))
+        mon.on_controller(armed=True)
+        mon.on_pressure(0.0, 0.0)
+        mon.on_lvdt(0.0, 0.0, 0.0, 0.0)
+        assert mon.check_watchdogs(0.01) is None
+        assert mon.check_watchdogs(0.3) is None, "a 290 ms gap between checks is the monitor's own stall"
+        assert mon.check_watchdogs(0.31) is not None, "still silent at the next regular check: stale"
 
     def test_disarmed_and_idle_silence_is_not_a_trip(self):
         mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1))
@@ -197,17 +209,19 @@ class TestWatchdogsAndNonFinite:
         mon.on_pressure(0.0, 0.0)
         mon.on_motor_command(10.0, 0, 0.0)
         mon.on_pressure(0.0, 0.19)
-        trip = mon.check_watchdogs(0.2)
+        trip = mon.check_watchdogs(0.195) or mon.check_watchdogs(0.2)
         assert trip is not None and "/sensors/lvdt" in trip.reason
 
     def test_command_stream_stopping_while_armed_and_ticking_trips(self):
         mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1))
         mon.on_controller(armed=True)
         mon.on_motor_command(0.0, 0, 0.0)
+        trip = None
         for k in range(300):
             mon.on_pressure(0.0, k * TS)
             mon.on_lvdt(0.0, 0.0, 0.0, k * TS)
-        trip = mon.check_watchdogs(0.299)
+            if k % 10 == 0:
+                trip = trip or mon.check_watchdogs(k * TS)
         assert trip is not None and "motor_speed_command" in trip.reason
 
     @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])

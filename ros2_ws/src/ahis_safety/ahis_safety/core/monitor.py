@@ -192,6 +192,7 @@ class SafetyMonitor:
         self._peaks = dict.fromkeys(self.names, 0.0)
         self._streams = {"pressure": _Stream(), "lvdt": _Stream(), "motor_command": _Stream()}
         self._armed = False
+        self._last_watchdog_s: float | None = None
         self.trip_count = 0
 
     # ------------------------------------------------------------------ inputs
@@ -258,8 +259,17 @@ class SafetyMonitor:
         self._armed = bool(armed)
 
     def check_watchdogs(self, now_s: float, stamp_ns: int = 0) -> Trip | None:
-        """Stale streams (call it periodically, e.g. at 100 Hz)."""
+        """Stale streams (call it periodically, at least every stale_timeout_s/2, e.g. at 100 Hz).
+
+        A check that comes late (more than half the timeout after the previous one) only
+        re-arms: the monitor was stalled itself, and the streams' messages may be waiting unread.
+        """
         if self.tripped:
+            return None
+        last, self._last_watchdog_s = self._last_watchdog_s, now_s
+        if last is not None and now_s - last > 0.5 * self.config.stale_timeout_s:
+            # the monitor itself was not running (descheduled on a loaded machine): messages may be
+            # queued unread, so silence cannot be judged now; the next check, after they are read, can
             return None
         stale = self.stale_streams(now_s)
         if stale:

@@ -1,0 +1,111 @@
+"""Faults on the emulated rig graph (real plant, sensors, compensator, safety monitor; real time).
+
+- Killing the compensator mid-run: the plant's command watchdog stops the motor
+  within its watchdog time, PlantTruth says why, and the safety monitor trips on
+  the lost command stream.
+- An aggressive controller pushed into saturation at the roll resonance: the
+  monitor trips, and no PlantTruth message ever shows a quantity at or past its
+  RIG.md §6 limit.
+"""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import time
+
+import pytest
+import rclpy
+
+from ahis_bringup.graphcheck import wait_for_nodes
+from ahis_common import limits as L
+from ahis_common.ros import call_service, subscription
+from ahis_common.topics import service, topic
+from harness import wait_until
+
+pytestmark = pytest.mark.ros
+pytest.importorskip("ahis_plant_sim.nodes.plant")
+pytest.importorskip("ahis_lqg.nodes.compensator")
+
+NODES = ("plant", "lvdt_sensor", "pressure_sensor", "roll_actuator", "compensator", "safety_monitor")
+WATCHDOG_S = 0.1   # plant.yaml command_watchdog_s
+ROLL_RESONANCE_HZ = 14.411 / (2 * math.pi)
+
+
+@pytest.fixture
+def graph_up(launcher, ros_node):
+    procs = {n: launcher.node(n) for n in NODES}
+    assert not wait_for_nodes(ros_node, NODES, timeout_s=120), launcher.logs()
+    truths, statuses = [], []
+    subs = [subscription(ros_node, "truth", truths.append), subscription(ros_node, "safety_status", statuses.append)]
+    spin = lambda: rclpy.spin_once(ros_node, timeout_sec=0.02)  # noqa: E731
+    wait_until(lambda: len(truths) > 200 and statuses, 90, spin, "plant truth and safety status")
+    yield procs, truths, statuses, spin
+    for s in subs:
+        ros_node.destroy_subscription(s)
+
+
+def _arm(ros_node, mode="passive", preset=""):
+    if mode != "passive":
+        r = call_service(ros_node, "set_mode", service("set_mode")[1].Request(mode=mode, preset=preset), timeout_s=150)
+        assert r.success, r.message
+    r = call_service(ros_node, "arm", service("arm")[1].Request(data=True), timeout_s=30)
+    assert r.success, r.message
+
+
+def test_killing_the_compensator_stops_the_motor_within_the_watchdog_time(graph_up, ros_node):
+    procs, truths, statuses, spin = graph_up
+    _arm(ros_node)
+    r = call_service(ros_node, "set_excitation", service("set_excitation")[1].Request(
+        profile="sine", amplitude=50.0, frequency_hz=1.0), timeout_s=30)
+    assert r.success, r.message
+    wait_until(lambda: abs(truths[-1].motor_speed_command_rad_s) > 1.0, 60, spin, "the compensator commanding")
+    assert not statuses[-1].tripped, statuses[-1].trip_reason
+    os.kill(procs["compensator"].pid, signal.SIGKILL)
+    n_before = len(truths)
+    wait_until(lambda: any(t.safety_stop for t in truths[n_before:]), 30, spin, "the plant's stop")
+    i_stop = n_before + next(i for i, t in enumerate(truths[n_before:]) if t.safety_stop)
+    stop = truths[i_stop]
+    # the compensator's last command: the last tick whose received command differs from the one before
+    # (the 1 Hz sine excitation changes it every tick; after the kill the plant holds the last value)
+    i_last = max(i for i in range(1, i_stop + 1)
+                 if truths[i].motor_speed_command_rad_s != truths[i - 1].motor_speed_command_rad_s)
+    stop_after_ticks = stop.sequence - truths[i_last].sequence
+    assert "watchdog" in stop.stop_reason or "safety" in stop.stop_reason, stop.stop_reason
+    # emulated ticks from the last command to the stop: the watchdog time + 20 ticks (the plant checks each tick)
+    assert stop_after_ticks <= WATCHDOG_S * 1000 + 20, (stop_after_ticks, stop.stop_reason)
+    wait_until(lambda: statuses[-1].tripped, 30, spin, "the safety trip")
+    print(f"\ncompensator SIGKILL -> plant stop after {stop_after_ticks} ticks: {stop.stop_reason!r}; "
+          f"safety: {statuses[-1].trip_reason!r}")
+    wait_until(lambda: abs(truths[-1].motor_speed_rad_s) < 1e-3 * L.MAX_MOTOR_SPEED_RAD_S, 30, spin,
+               "the motor at rest")
+
+
+def test_aggressive_controller_at_the_roll_resonance_trips_before_any_limit_in_plant_truth(graph_up, ros_node):
+    procs, truths, statuses, spin = graph_up
+    _arm(ros_node, "lqg", "aggressive")
+    r = call_service(ros_node, "set_excitation", service("set_excitation")[1].Request(
+        profile="sine", amplitude=L.MAX_MOTOR_SPEED_RAD_S, frequency_hz=ROLL_RESONANCE_HZ, ramp_s=3.0), timeout_s=30)
+    assert r.success, r.message
+    n0 = len(truths)
+    wait_until(lambda: statuses[-1].tripped, 90, spin, "a safety trip")
+    reason = statuses[-1].trip_reason
+    assert any(lim.name in reason for lim in L.LIMITS), f"tripped, but not on a limit: {reason}"
+    t_end = time.monotonic() + 2.0        # the aftermath: drive coasting, body ringing
+    while time.monotonic() < t_end:
+        spin()
+    run = truths[n0:]
+    assert run, "no truth during the run"
+    flagged = [t for t in run if t.limit_flags]
+    assert not flagged, f"limit flags {flagged[0].limit_flags:#x} at tick {flagged[0].sequence}; " \
+                        f"trip: {statuses[-1].trip_reason}"
+    worst = {}
+    for t in run:
+        q = L.monitored_quantities(t.actuator_displacement_m, t.actuator_speed_m_s, t.differential_pressure_pa)
+        q["motor_speed"] = t.motor_speed_rad_s
+        for name, v in q.items():
+            worst[name] = max(worst.get(name, 0.0), abs(v) / L.limit_value(name))
+    print(f"\ntrip: {statuses[-1].trip_reason}\npeak true fraction of each limit: "
+          + ", ".join(f"{k} {v:.2f}" for k, v in worst.items()))
+    assert max(worst.values()) < 1.0, worst
+    assert any(t.safety_stop for t in run)
