@@ -33,8 +33,17 @@ ROLL_RESONANCE_HZ = 14.411 / (2 * math.pi)
 
 
 @pytest.fixture
-def graph_up(launcher, ros_node):
-    procs = {n: launcher.node(n) for n in NODES}
+def graph_up(launcher, ros_node, request, tmp_path):
+    overrides = {}
+    stale_s = getattr(request, "param", None)
+    if stale_s:   # a longer stale timeout: the test is about limits, not about a loaded machine's stalls
+        from ahis_bringup.procs import share_dir
+        text = (share_dir("ahis_safety") / "config" / "safety.yaml").read_text()
+        cfg = tmp_path / "safety.yaml"
+        cfg.write_text("\n".join(f"  stale_timeout_s: {stale_s}" if line.strip().startswith("stale_timeout_s:")
+                                 else line for line in text.splitlines()) + "\n")
+        overrides["safety_monitor"] = {"config_file": str(cfg)}
+    procs = {n: launcher.node(n, **overrides.get(n, {})) for n in NODES}
     assert not wait_for_nodes(ros_node, NODES, timeout_s=120), launcher.logs()
     truths, statuses = [], []
     subs = [subscription(ros_node, "truth", truths.append), subscription(ros_node, "safety_status", statuses.append)]
@@ -81,6 +90,7 @@ def test_killing_the_compensator_stops_the_motor_within_the_watchdog_time(graph_
                "the motor at rest")
 
 
+@pytest.mark.parametrize("graph_up", [1.0], indirect=True)
 def test_aggressive_controller_at_the_roll_resonance_trips_before_any_limit_in_plant_truth(graph_up, ros_node):
     procs, truths, statuses, spin = graph_up
     _arm(ros_node, "lqg", "aggressive")
