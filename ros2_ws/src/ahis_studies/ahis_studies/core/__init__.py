@@ -1,0 +1,1 @@
+"""Pure-Python core of the simulation studies (no rclpy import)."""
