@@ -83,7 +83,7 @@ def plot_run(result: SimulationResult, path: str | Path) -> Path:
     ax[3].set_ylabel("pressure rel. to P [bar]")
     ax[3].set_title(f"HIS pressures: peak |Δp| {1e-5 * np.max(np.abs(dp)):.3g} bar "
                     f"({100 * np.max(np.abs(dp)) / lim_dp:.0f} % of 28 bar)", fontsize=9)
-    ax[3].legend(loc="upper right", fontsize=7, ncol=2)
+    ax[3].legend(loc="best", fontsize=7, ncol=2, framealpha=0.9)
     _limited(ax[4], t, m["motor_speed"], "motor_speed", "motor speed")
     _limited(ax[5], t, m["motor_torque"], "motor_torque", "motor torque")
     _limited(ax[6], t, m["mechanical_power"], "mechanical_power", "mechanical power")
@@ -118,7 +118,7 @@ def plot_comparison(results: list[SimulationResult], path: str | Path) -> Path:
     ax[3].set_ylabel("actuator displacement [mm]")
     ax[3].set_title("actuator displacement (zero for the passive HIS)", fontsize=9)
     for a in ax[1:]:
-        a.legend(loc="upper right", fontsize=8)
+        a.legend(loc="best", fontsize=8, framealpha=0.9)
     for a in ax:
         a.grid(True, alpha=0.3)
     for a in axes[-1]:

@@ -29,6 +29,7 @@ class SimulationResult:
     lateral_acceleration: np.ndarray  # a_l [m/s²]
     road_left: np.ndarray             # w1 [m]
     road_right: np.ndarray            # w2 [m]
+    roll_rate: np.ndarray | None = None  # φ̇_s [rad/s], from the state (not differentiated)
     has_hydraulics: bool = True
     notes: list[str] = field(default_factory=list)
 

@@ -1,0 +1,105 @@
+"""A study: one scenario on one plant with one controller (and optionally the comparison), written to files."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ahis_plant_sim.core.parameters import RigParameters
+
+from ahis_studies.core import peaks, plots, runner, systems
+from ahis_studies.core.results import SimulationResult
+from ahis_studies.core.scenarios import Scenario, ScenarioSettings, build_scenario
+
+CONTROLLER_PRESETS = ("passive", "physical_lqr", "moderate", "aggressive")
+LQG_PRESETS = ("moderate", "aggressive")
+
+
+class StudyConfigError(ValueError):
+    """An impossible combination of plant, controller and scenario."""
+
+
+@dataclass
+class StudyOutput:
+    scenario: Scenario
+    main: SimulationResult
+    peak_rows: list[peaks.PeakRow]
+    comparison: list[SimulationResult] = field(default_factory=list)
+    files: list[Path] = field(default_factory=list)
+    resonance_rad_s: float = float("nan")
+
+
+def lqg_compensator(preset: str) -> runner.DiscreteCompensator:
+    """The per-tick LQG of ahis_lqg (preset), wrapped to SI at its boundary (ahis_common.model_units)."""
+    from ahis_common.model_units import UNIT_TO_SI
+    from ahis_lqg.core.presets import preset_design
+    d = preset_design(preset)
+    Ac, Bc, Cc, Dc = d.compensator_ss()
+    return runner.DiscreteCompensator(Ac, Bc, Cc, Dc, 1.0 / UNIT_TO_SI[d.output_unit], UNIT_TO_SI[d.input_unit])
+
+
+def run_system(kind: str, p: RigParameters, scenario: Scenario) -> SimulationResult:
+    """``kind``: 'conventional', 'passive', 'physical_lqr', 'moderate', 'aggressive'."""
+    if kind == "conventional":
+        return runner.simulate_open(systems.conventional(p), scenario)
+    if kind == "passive":
+        return runner.simulate_open(systems.passive_his(p), scenario)
+    if kind == "physical_lqr":
+        return runner.simulate_open(systems.active_his_physical_lqr(p), scenario)
+    if kind in LQG_PRESETS:
+        return runner.simulate_closed(systems.active_his_with_actuator_chain(p, f"active HIS ({kind})"),
+                                      scenario, lqg_compensator(kind))
+    raise StudyConfigError(f"unknown controller {kind!r}; use one of {', '.join(CONTROLLER_PRESETS)}")
+
+
+def run_study(scenario_name: str, p: RigParameters, controller: str = "physical_lqr", plant: str = "physical",
+              compare: bool = False, seed: int = 0, settings: ScenarioSettings | None = None,
+              out_dir: Path | None = None) -> StudyOutput:
+    if plant != "physical":
+        raise StudyConfigError(
+            "--plant identified is not available in the studies yet: the identified twin has no road or "
+            "bounce channels and its disturbance→roll channel needs the roll moment (use --plant physical)")
+    resonance = systems.passive_roll_resonance(p)
+    sc = build_scenario(scenario_name, body_mass=p.m_s, cg_height=p.h, half_track=p.b,
+                        resonance_rad_s=resonance, settings=settings, seed=seed)
+    main = run_system(controller, p, sc)
+    out = StudyOutput(sc, main, peaks.peak_table(main), resonance_rad_s=resonance)
+    if compare:
+        active = main if controller not in ("passive",) else run_system("physical_lqr", p, sc)
+        others = [run_system("conventional", p, sc), main if controller == "passive" else run_system("passive", p, sc)]
+        out.comparison = [*others, active]
+    if out_dir is not None:
+        write_outputs(out, Path(out_dir), p, settings or ScenarioSettings(), seed, controller)
+    return out
+
+
+def _slug(text: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in text).strip("_").replace("__", "_")
+
+
+def write_outputs(out: StudyOutput, out_dir: Path, p: RigParameters, settings: ScenarioSettings, seed: int,
+                  controller: str) -> None:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stem = f"{out.scenario.name}_{_slug(out.main.system)}"
+    title = f"{out.scenario.name} — {out.main.system}"
+    out.files.append(plots.plot_run(out.main, out_dir / f"{stem}.png"))
+    md = [f"## {title}", "", f"Scenario: {out.scenario.description}.", "",
+          f"Plant: physical model (RIG.md §3–5), parameters m_s = {p.m_s} kg, h = {p.h} m, b = {p.b} m; "
+          f"passive roll resonance from the model: {out.resonance_rad_s:.2f} rad/s "
+          f"(source: 17.5 rad/s). Seed {seed}. Tick 1 ms, exact ZOH.", ""]
+    md += [f"Note: {n}." for n in out.main.notes]
+    md += ["", peaks.peak_table_markdown(out.peak_rows, "Peak values vs rig limits (RIG.md §5, §6)")]
+    md += [f"Peak roll angle: {1e3 * np.max(np.abs(out.main.roll_angle)):.3f} mrad."]
+    (out_dir / f"{stem}_peaks.md").write_text("\n".join(md) + "\n")
+    (out_dir / f"{stem}_peaks.csv").write_text(
+        peaks.peak_table_csv(out.peak_rows, {"scenario": out.scenario.name, "system": out.main.system}))
+    out.files += [out_dir / f"{stem}_peaks.md", out_dir / f"{stem}_peaks.csv"]
+    if out.comparison:
+        summaries = [peaks.roll_summary(r) for r in out.comparison]
+        out.files.append(plots.plot_comparison(out.comparison, out_dir / f"{out.scenario.name}_compare.png"))
+        (out_dir / f"{out.scenario.name}_compare.md").write_text(
+            f"## {out.scenario.name}: comparison\n\nScenario: {out.scenario.description}.\n\n"
+            + peaks.comparison_markdown(summaries))
+        (out_dir / f"{out.scenario.name}_compare.csv").write_text(peaks.comparison_csv(summaries, out.scenario.name))
+        out.files += [out_dir / f"{out.scenario.name}_compare.md", out_dir / f"{out.scenario.name}_compare.csv"]
