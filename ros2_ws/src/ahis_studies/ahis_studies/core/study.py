@@ -39,8 +39,25 @@ def lqg_compensator(preset: str) -> runner.DiscreteCompensator:
     return runner.DiscreteCompensator(Ac, Bc, Cc, Dc, 1.0 / UNIT_TO_SI[d.output_unit], UNIT_TO_SI[d.input_unit])
 
 
-def run_system(kind: str, p: RigParameters, scenario: Scenario) -> SimulationResult:
+class _LockedActuator:
+    """Zero motor-speed command: the passive HIS (actuator held) on a plant with an actuator chain."""
+
+    def step(self, roll_angle: float) -> float:
+        return 0.0
+
+
+def run_system(kind: str, p: RigParameters, scenario: Scenario, plant: str = "physical") -> SimulationResult:
     """``kind``: 'conventional', 'passive', 'physical_lqr', 'moderate', 'aggressive'."""
+    if plant == "identified":
+        if kind == "passive":
+            return runner.simulate_closed(systems.identified_twin(p, "passive HIS (twin)"), scenario,
+                                          _LockedActuator())
+        if kind in LQG_PRESETS:
+            return runner.simulate_closed(systems.identified_twin(p, f"active HIS ({kind}, twin)"), scenario,
+                                          lqg_compensator(kind))
+        raise StudyConfigError(f"controller {kind!r} cannot run on the identified twin: it has no "
+                               "conventional suspension, and physical_lqr commands actuator displacement on "
+                               "the physical model (use passive, moderate or aggressive)")
     if kind == "conventional":
         return runner.simulate_open(systems.conventional(p), scenario)
     if kind == "passive":
@@ -56,14 +73,15 @@ def run_system(kind: str, p: RigParameters, scenario: Scenario) -> SimulationRes
 def run_study(scenario_name: str, p: RigParameters, controller: str = "physical_lqr", plant: str = "physical",
               compare: bool = False, seed: int = 0, settings: ScenarioSettings | None = None,
               out_dir: Path | None = None) -> StudyOutput:
-    if plant != "physical":
-        raise StudyConfigError(
-            "--plant identified is not available in the studies yet: the identified twin has no road or "
-            "bounce channels and its disturbance→roll channel needs the roll moment (use --plant physical)")
+    if plant not in ("physical", "identified"):
+        raise StudyConfigError(f"unknown plant {plant!r}; use physical or identified")
+    if plant == "identified" and (scenario_name == "road" or compare):
+        raise StudyConfigError("the identified twin has no road input and no conventional/passive physical "
+                               "counterpart: road and --compare need --plant physical")
     resonance = systems.passive_roll_resonance(p)
     sc = build_scenario(scenario_name, body_mass=p.m_s, cg_height=p.h, half_track=p.b,
                         resonance_rad_s=resonance, settings=settings, seed=seed)
-    main = run_system(controller, p, sc)
+    main = run_system(controller, p, sc, plant)
     out = StudyOutput(sc, main, peaks.peak_table(main), resonance_rad_s=resonance)
     if compare:
         active = main if controller not in ("passive",) else run_system("physical_lqr", p, sc)
@@ -85,7 +103,7 @@ def write_outputs(out: StudyOutput, out_dir: Path, p: RigParameters, settings: S
     title = f"{out.scenario.name} — {out.main.system}"
     out.files.append(plots.plot_run(out.main, out_dir / f"{stem}.png"))
     md = [f"## {title}", "", f"Scenario: {out.scenario.description}.", "",
-          f"Plant: physical model (RIG.md §3–5), parameters m_s = {p.m_s} kg, h = {p.h} m, b = {p.b} m; "
+          f"Plant: {'identified twin (RIG.md §8)' if 'twin' in out.main.system else 'physical model (RIG.md §3–5)'}, parameters m_s = {p.m_s} kg, h = {p.h} m, b = {p.b} m; "
           f"passive roll resonance from the model: {out.resonance_rad_s:.2f} rad/s "
           f"(source: 17.5 rad/s). Seed {seed}. Tick 1 ms, exact ZOH.", ""]
     md += [f"Note: {n}." for n in out.main.notes]

@@ -174,3 +174,32 @@ def passive_roll_resonance(p: RigParameters) -> float:
     # refine on a fine grid around the coarse peak
     wf = np.linspace(w[max(k - 1, 0)], w[min(k + 1, w.size - 1)], 401)
     return float(wf[np.argmax(np.abs(m.response(1j * wf)[:, 0, 0]))])
+
+
+def identified_twin(p: RigParameters, name: str) -> StudySystem:
+    """The emulator's identified twin (ahis_plant_sim.core.rig.identified_model) as a study system.
+
+    The twin's inputs are the motor-speed command and the *commanded* roll moment M,
+    which passes the roll-disturbance servo (as on the rig); the study's f_r enters as
+    M = 2b·f_r (the plant core's convention f_r = M/(2b)). The twin has no road, bounce
+    or lower-chamber pressures: road inputs are ignored, bounce and p3, p4 read 0, and
+    p1 − p2 is the identified Δp split symmetrically (as the emulator does).
+    """
+    from ahis_plant_sim.core import rig
+    m = rig.identified_model(sensor_half_spacing_m=p.b)
+    n_z = m.A.shape[0]
+    E = np.zeros((n_z, N_DISTURBANCES + 1))
+    E[:, 2] = m.B[:, 1] * 2.0 * p.b
+    E[:, 3] = m.B[:, 0]
+    n_u = E.shape[1]
+    row = lambda out: (m.C[m.output_index(out)].copy(), np.zeros(n_u))  # noqa: E731
+    zero = (np.zeros(n_z), np.zeros(n_u))
+    s = StudySystem(name, m.A, E, {
+        "roll_angle": row("roll_angle"), "bounce": zero,
+        "actuator_displacement": row("actuator_displacement"), "actuator_speed": row("actuator_speed"),
+        "p1": row("pressure_left"), "p2": row("pressure_right"), "p3": zero, "p4": zero,
+    }, has_hydraulics=True, has_command_input=True,
+        actuator_state_index=(m.states.index("motor_speed"), m.states.index("actuator_displacement")))
+    s.notes.append("identified twin (RIG.md §8): roll force enters as a commanded roll moment 2b·f_r through "
+                   "the roll-actuator servo; no road/bounce channels; p3, p4 not modelled")
+    return s
