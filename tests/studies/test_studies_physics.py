@@ -144,3 +144,14 @@ class TestCli:
         from ahis_bringup.cli.main import main
         assert main(["simulate", "step", "--controller", "fuzzy", "--out", str(tmp_path)]) == 2
         assert "fuzzy" in capsys.readouterr().err
+
+    def test_compensator_file_runs_like_its_preset(self, tmp_path):
+        from ahis_lqg.core import compfile
+        from ahis_lqg.core.presets import preset_design
+        from ahis_studies.core.study import run_system
+        path = compfile.write(preset_design("moderate"), tmp_path / "moderate.yaml")
+        sc = _scenario("step")
+        from_file = run_system(str(path), P, sc)
+        from_preset = run_system("moderate", P, sc)
+        # the file stores the matrices as YAML floats: identical runs up to print precision
+        assert_allclose(from_file.roll_angle, from_preset.roll_angle, rtol=1e-6, atol=1e-9)

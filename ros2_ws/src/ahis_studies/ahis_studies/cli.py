@@ -43,9 +43,9 @@ def cmd_simulate(args) -> int:
 
     from ahis_studies.core import peaks, scenarios, study
 
-    if args.controller not in study.CONTROLLER_PRESETS:
-        raise UsageError(f"--controller {args.controller!r}: compensator files are not supported by the studies "
-                         f"yet; use one of {', '.join(study.CONTROLLER_PRESETS)}")
+    if args.controller not in study.CONTROLLER_PRESETS and not Path(args.controller).is_file():
+        raise UsageError(f"--controller {args.controller!r}: neither a preset "
+                         f"({', '.join(study.CONTROLLER_PRESETS)}) nor a compensator file")
     try:
         params = load_rig_parameters(args.params) if args.params else RigParameters()
     except ParameterFileError as exc:
@@ -62,6 +62,9 @@ def cmd_simulate(args) -> int:
                                   compare=args.compare, seed=args.seed, settings=settings, out_dir=args.out)
         except study.StudyConfigError as exc:
             raise UsageError(str(exc)) from None
+        except ParameterFileError as exc:
+            print(f"ahis simulate: {exc}", file=sys.stderr)
+            return 2
         print(peaks.peak_table_markdown(out.peak_rows, f"{name} — {out.main.system}"))
         if out.comparison:
             print(peaks.comparison_markdown([peaks.roll_summary(r) for r in out.comparison]))

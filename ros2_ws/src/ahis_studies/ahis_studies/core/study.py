@@ -10,7 +10,7 @@ from ahis_plant_sim.core.parameters import RigParameters
 
 from ahis_studies.core import peaks, plots, runner, systems
 from ahis_studies.core.results import SimulationResult
-from ahis_studies.core.scenarios import Scenario, ScenarioSettings, build_scenario
+from ahis_studies.core.scenarios import TICK_SECONDS, Scenario, ScenarioSettings, build_scenario
 
 CONTROLLER_PRESETS = ("passive", "physical_lqr", "moderate", "aggressive")
 LQG_PRESETS = ("moderate", "aggressive")
@@ -30,13 +30,46 @@ class StudyOutput:
     resonance_rad_s: float = float("nan")
 
 
-def lqg_compensator(preset: str) -> runner.DiscreteCompensator:
-    """The per-tick LQG of ahis_lqg (preset), wrapped to SI at its boundary (ahis_common.model_units)."""
-    from ahis_common.model_units import UNIT_TO_SI
-    from ahis_lqg.core.presets import preset_design
-    d = preset_design(preset)
-    Ac, Bc, Cc, Dc = d.compensator_ss()
-    return runner.DiscreteCompensator(Ac, Bc, Cc, Dc, 1.0 / UNIT_TO_SI[d.output_unit], UNIT_TO_SI[d.input_unit])
+class LqgTickCompensator:
+    """The per-tick LQG law of ahis_lqg (compensator core ``LqgLaw``), SI at its boundary.
+
+    Each tick: roll [rad] → model output unit, ``update`` → command in model units,
+    saturate at the rig limit in SI (the plant core's rule), ``advance`` with the command
+    actually applied (so the estimator knows about saturation, as on the rig).
+    """
+
+    def __init__(self, law, input_unit: str, output_unit: str):
+        from ahis_common.model_units import UNIT_TO_SI
+        self.law = law
+        self._roll_to_model = 1.0 / UNIT_TO_SI[output_unit]
+        self._model_to_motor = UNIT_TO_SI[input_unit]
+
+    def step(self, roll_angle: float) -> float:
+        from ahis_plant_sim.core.actuator import saturate_motor_command
+        command, _sat = saturate_motor_command(self.law.update(roll_angle * self._roll_to_model)
+                                               * self._model_to_motor)
+        self.law.advance(command / self._model_to_motor)
+        return command
+
+
+def lqg_compensator(preset_or_file: str) -> LqgTickCompensator:
+    """A preset (``moderate``, ``aggressive``) or a compensator file written by ``ahis design lqg``."""
+    from ahis_lqg.core.compensator import LqgLaw
+    if preset_or_file in LQG_PRESETS:
+        from ahis_lqg.core.presets import preset_design
+        d = preset_design(preset_or_file)
+        return LqgTickCompensator(LqgLaw(d.Ad, d.Bd, d.C, d.K, d.M, d.Lw), d.input_unit, d.output_unit)
+    from ahis_lqg.core import compfile
+    f = compfile.load(preset_or_file)
+    if abs(f["ts"] - TICK_SECONDS) > 1e-12:
+        raise StudyConfigError(f"{preset_or_file}: compensator ts = {f['ts']} s, the studies run at the "
+                               f"{TICK_SECONDS} s tick; redesign at ts = 0.001")
+    return LqgTickCompensator(LqgLaw(f["Ad"], f["Bd"], f["C"], f["K"], f["M"], f["Lw"]),
+                              f["input_unit"], f["output_unit"])
+
+
+def _is_file(kind: str) -> bool:
+    return kind not in CONTROLLER_PRESETS and kind not in ("conventional",)
 
 
 class _LockedActuator:
@@ -52,8 +85,9 @@ def run_system(kind: str, p: RigParameters, scenario: Scenario, plant: str = "ph
         if kind == "passive":
             return runner.simulate_closed(systems.identified_twin(p, "passive HIS (twin)"), scenario,
                                           _LockedActuator())
-        if kind in LQG_PRESETS:
-            return runner.simulate_closed(systems.identified_twin(p, f"active HIS ({kind}, twin)"), scenario,
+        if kind in LQG_PRESETS or _is_file(kind):
+            label = kind if kind in LQG_PRESETS else Path(kind).name
+            return runner.simulate_closed(systems.identified_twin(p, f"active HIS ({label}, twin)"), scenario,
                                           lqg_compensator(kind))
         raise StudyConfigError(f"controller {kind!r} cannot run on the identified twin: it has no "
                                "conventional suspension, and physical_lqr commands actuator displacement on "
@@ -64,8 +98,9 @@ def run_system(kind: str, p: RigParameters, scenario: Scenario, plant: str = "ph
         return runner.simulate_open(systems.passive_his(p), scenario)
     if kind == "physical_lqr":
         return runner.simulate_open(systems.active_his_physical_lqr(p), scenario)
-    if kind in LQG_PRESETS:
-        return runner.simulate_closed(systems.active_his_with_actuator_chain(p, f"active HIS ({kind})"),
+    if kind in LQG_PRESETS or _is_file(kind):
+        label = kind if kind in LQG_PRESETS else Path(kind).name
+        return runner.simulate_closed(systems.active_his_with_actuator_chain(p, f"active HIS ({label})"),
                                       scenario, lqg_compensator(kind))
     raise StudyConfigError(f"unknown controller {kind!r}; use one of {', '.join(CONTROLLER_PRESETS)}")
 
