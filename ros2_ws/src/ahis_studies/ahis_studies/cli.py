@@ -33,6 +33,8 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the random road profile [0]")
     p.add_argument("--lateral-acceleration", type=float, default=None, metavar="M_S2",
                    help="a_l of the step and the sines [m/s², default 0.3 g]")
+    p.add_argument("--rise-time", type=float, default=0.0, metavar="S",
+                   help="rise time of the step (raised cosine) [0 = ideal step]")
     p.set_defaults(func=cmd_simulate)
 
 
@@ -51,11 +53,13 @@ def cmd_simulate(args) -> int:
     except ParameterFileError as exc:
         print(f"ahis simulate: {exc}", file=sys.stderr)
         return 2
-    settings = scenarios.ScenarioSettings()
+    overrides = {"step_rise_time": args.rise_time}
     if args.lateral_acceleration is not None:
-        settings = scenarios.ScenarioSettings(lateral_acceleration=args.lateral_acceleration)
+        overrides["lateral_acceleration"] = args.lateral_acceleration
+    settings = scenarios.ScenarioSettings(**overrides)
     names = {"default": scenarios.DEFAULT_SCENARIOS, "all": scenarios.SCENARIOS}.get(args.scenario, (args.scenario,))
     exceeded_any = False
+    outputs = []
     for name in names:
         try:
             out = study.run_study(name, params, controller=args.controller, plant=args.plant,
@@ -65,6 +69,7 @@ def cmd_simulate(args) -> int:
         except ParameterFileError as exc:
             print(f"ahis simulate: {exc}", file=sys.stderr)
             return 2
+        outputs.append(out)
         print(peaks.peak_table_markdown(out.peak_rows, f"{name} — {out.main.system}"))
         if out.comparison:
             print(peaks.comparison_markdown([peaks.roll_summary(r) for r in out.comparison]))
@@ -72,5 +77,9 @@ def cmd_simulate(args) -> int:
         if bad:
             exceeded_any = True
             print(f"LIMIT EXCEEDED in {name}: {', '.join(bad)}")
+    if any(o.scenario.name in study.RESEARCH_PEAKS for o in outputs):
+        text = "## Peaks vs the source's reported peaks\n\n" + study.research_comparison_markdown(outputs, settings)
+        (args.out / "research_comparison.md").write_text(text)
+        print(text)
     print(f"wrote {args.out}/")
     return 1 if exceeded_any else 0

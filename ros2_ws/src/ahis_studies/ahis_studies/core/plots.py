@@ -111,6 +111,10 @@ def plot_comparison(results: list[SimulationResult], path: str | Path) -> Path:
         if r.has_hydraulics:
             ax[2].plot(r.time, 1e-5 * r.differential_pressure, lw=1.0, label=r.system, **st)
             ax[3].plot(r.time, 1e3 * r.actuator_displacement, lw=1.0, label=r.system, **st)
+    lim_dp = LIMIT_BY_NAME["differential_pressure"].limit
+    for sign in (1, -1):
+        ax[2].axhline(sign * 1e-5 * lim_dp, color="red", ls="--", lw=0.8,
+                      label="limit ±28 bar" if sign > 0 else None)
     ax[1].set_ylabel("roll angle φ_s [mrad]")
     ax[1].set_title("roll angle", fontsize=9)
     ax[2].set_ylabel("differential pressure Δp [bar]")

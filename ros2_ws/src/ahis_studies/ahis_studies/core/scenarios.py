@@ -13,7 +13,7 @@ The source does not give its scenario amplitudes. Ours (all in
 - ``sine-resonant``: the same at the passive HIS's roll resonance ω_r (computed
   from the model by the runner; the source states 17.5 rad/s).
 - ``road``: ISO 8608 class C road at 60 km/h, independent left/right tracks
-  (see :mod:`ahis_studies.core.road`), no roll force.
+  (see :mod:`ahis_studies.core.road`), faded in over the first second, no roll force.
 - ``single-lane-change`` / ``double-lane-change``: ISO 3888-1 course at 50 km/h,
   cycloid path → sine-shaped a_l (see :mod:`ahis_studies.core.lane_change`).
 
@@ -54,12 +54,18 @@ class ScenarioSettings:
     lateral_acceleration: float = 0.3 * GRAVITY
     """a_l of the step and the sines [m/s²]."""
     step_time: float = 0.5
+    step_rise_time: float = 0.0
+    """0: an ideal step (the source's case); > 0: a raised-cosine ramp over this time [s]
+    (a driver's steering input takes a few tenths of a second)."""
     sine_frequency_hz: float = 1.0
     road_class: str = "C"
     road_speed: float = 60.0 * KMH
     track_correlation: float = 0.0
     lane_change_speed: float = 50.0 * KMH
     lane_change_start: float = 0.5
+    road_fade_in: float = 1.0
+    """The road profile is faded in with a raised cosine over this time [s], so the run starts
+    from rest on a level road instead of with a step onto the profile."""
     durations: dict[str, float] = field(default_factory=lambda: {
         "step": 3.0, "sine-1hz": 5.0, "sine-resonant": 5.0, "road": 10.0,
         "single-lane-change": 5.0, "double-lane-change": 10.0,
@@ -115,22 +121,36 @@ def build_scenario(name: str, *, body_mass: float, cg_height: float, half_track:
     a_l, w1, w2 = zeros, zeros, zeros
     a_g = s.lateral_acceleration / GRAVITY
     if name == "step":
-        a_l = np.where(t >= s.step_time, s.lateral_acceleration, 0.0)
-        text = f"step of lateral acceleration 0 → {a_g:.2f} g at t = {s.step_time} s"
+        if s.step_rise_time > 0:
+            ramp = np.clip((t - s.step_time) / s.step_rise_time, 0.0, 1.0)
+            a_l = s.lateral_acceleration * 0.5 * (1.0 - np.cos(np.pi * ramp))
+            shape = f", raised-cosine rise over {s.step_rise_time:g} s"
+        elif s.step_rise_time == 0:
+            a_l = np.where(t >= s.step_time, s.lateral_acceleration, 0.0)
+            shape = " (ideal step)"
+        else:
+            raise ScenarioError(f"step_rise_time must be >= 0 s, got {s.step_rise_time!r}")
+        text = f"step of lateral acceleration 0 → {a_g:.2f} g ({s.lateral_acceleration:.3g} m/s²) at t = {s.step_time} s{shape}"
     elif name == "sine-1hz":
         a_l = s.lateral_acceleration * np.sin(2 * np.pi * s.sine_frequency_hz * t)
-        text = f"sine of lateral acceleration, {a_g:.2f} g amplitude, {s.sine_frequency_hz:g} Hz, from t = 0"
+        text = (f"sine of lateral acceleration, {a_g:.2f} g ({s.lateral_acceleration:.3g} m/s²) amplitude, "
+                f"{s.sine_frequency_hz:g} Hz, from t = 0")
     elif name == "sine-resonant":
         if not (resonance_rad_s > 0 and math.isfinite(resonance_rad_s)):
             raise ScenarioError(f"resonance must be a positive frequency in rad/s, got {resonance_rad_s!r}")
         a_l = s.lateral_acceleration * np.sin(resonance_rad_s * t)
-        text = (f"sine of lateral acceleration, {a_g:.2f} g amplitude, at the passive roll resonance "
+        text = (f"sine of lateral acceleration, {a_g:.2f} g ({s.lateral_acceleration:.3g} m/s²) amplitude, "
+                f"at the passive roll resonance "
                 f"{resonance_rad_s:.2f} rad/s ({resonance_rad_s / (2 * np.pi):.2f} Hz), from t = 0")
     elif name == "road":
         w1, w2 = road.iso8608_tracks(n, sample_time, s.road_speed, s.road_class, s.track_correlation, seed)
+        if s.road_fade_in > 0:
+            fade = 0.5 * (1.0 - np.cos(np.pi * np.clip(t / s.road_fade_in, 0.0, 1.0)))
+            w1, w2 = w1 * fade, w2 * fade
         text = (f"ISO 8608 class {s.road_class} road at {s.road_speed / KMH:.0f} km/h, "
                 f"left/right track correlation ρ = {s.track_correlation:g} "
-                f"({'independent' if s.track_correlation == 0 else 'partially correlated'}), seed {seed}")
+                f"({'independent' if s.track_correlation == 0 else 'partially correlated'}), "
+                f"faded in over {s.road_fade_in:g} s, seed {seed}")
     else:
         kind = "single" if name == "single-lane-change" else "double"
         fn = lane_change.single_lane_change if kind == "single" else lane_change.double_lane_change

@@ -156,3 +156,43 @@ def write_outputs(out: StudyOutput, out_dir: Path, p: RigParameters, settings: S
             + peaks.comparison_markdown(summaries))
         (out_dir / f"{out.scenario.name}_compare.csv").write_text(peaks.comparison_csv(summaries, out.scenario.name))
         out.files += [out_dir / f"{out.scenario.name}_compare.md", out_dir / f"{out.scenario.name}_compare.csv"]
+
+
+RESEARCH_PEAKS = {
+    # scenario: (actuator displacement [m], differential pressure [Pa], motor speed [rpm]) — source, chapter 5
+    "step": (28e-3, 21e5, 340.0),
+    "sine-1hz": (25e-3, 22e5, 300.0),
+    "sine-resonant": (34e-3, 26e5, 400.0),
+}
+"""Peak values the source reports for its three default scenarios (amplitudes not given there)."""
+
+
+def research_comparison_markdown(outputs: list[StudyOutput], settings: ScenarioSettings) -> str:
+    """Our peaks next to the source's, and the lateral acceleration that would match each of them.
+
+    The model is linear, so displacement, pressure and speed peaks scale with a_l (power with a_l²);
+    a_match = a_l·(source peak / our peak). The last column is 60·Δx_a/lead, the actuator
+    displacement expressed in motor revolutions ×60: the source's "motor speed" figures equal it
+    (28/25/34 mm → 336/300/408), which suggests they divided the displacement, not the speed,
+    by the lead.
+    """
+    from ahis_common.limits import BALL_SCREW_LEAD_M, RPM_TO_RAD_S
+    a = settings.lateral_acceleration
+    g = 9.80665
+    lines = [f"Lateral-acceleration amplitude of our runs: {a:.3g} m/s² ({a / g:.2f} g). Peaks of displacement, "
+             "pressure and speed scale linearly with it (power with its square); 'a_l match' is the amplitude "
+             "at which our peak would equal the source's.", "",
+             "| scenario | system | actuator disp. ours / source [mm] | a_l match [g] | Δp ours / source [bar] | "
+             "a_l match [g] | motor speed ours / source [rpm] | a_l match [g] | ours 60·Δx_a/lead |",
+             "|---|---|---|---:|---|---:|---|---:|---:|"]
+    for out in outputs:
+        ref = RESEARCH_PEAKS.get(out.scenario.name)
+        if ref is None:
+            continue
+        by = {r.name: r.peak for r in out.peak_rows}
+        disp, dp, rpm = by["actuator_displacement"], by["differential_pressure"], by["motor_speed"] / RPM_TO_RAD_S
+        match = lambda ours, src: f"{a * src / ours / g:.3g}" if ours > 0 else "—"  # noqa: E731
+        lines.append(f"| {out.scenario.name} | {out.main.system} | {1e3 * disp:.1f} / {1e3 * ref[0]:.0f} | "
+                     f"{match(disp, ref[0])} | {1e-5 * dp:.1f} / {1e-5 * ref[1]:.0f} | {match(dp, ref[1])} | "
+                     f"{rpm:.0f} / {ref[2]:.0f} | {match(rpm, ref[2])} | {60 * disp / BALL_SCREW_LEAD_M:.0f} |")
+    return "\n".join(lines) + "\n"
