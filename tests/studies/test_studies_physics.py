@@ -80,6 +80,18 @@ class TestActiveStep:
         assert np.max(np.abs(res.actuator_displacement)) <= 0.1  # never past the ±100 mm end stop
 
 
+    def test_per_tick_lqg_never_drives_the_motor_past_the_rig_limit(self):
+        from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S
+        from ahis_studies.core.study import run_system
+        # 1 g step: far more than the actuator can counter, so the command saturates
+        res = run_system("moderate", P, _scenario("step", lateral_acceleration=9.81))
+        assert any("saturated" in n for n in res.notes)
+        motor = res.monitored()["motor_speed"]
+        # first-order drive filter of a clipped command: bounded by the clip (1e-9 relative rounding)
+        assert np.max(np.abs(motor)) <= MAX_MOTOR_SPEED_RAD_S * (1 + 1e-9)
+        assert np.max(np.abs(res.actuator_displacement)) <= 0.1 + 1e-12
+
+
 class TestEnergy:
     @pytest.mark.parametrize("factory", [systems.conventional, systems.passive_his], ids=["conventional", "passive"])
     def test_passive_systems_never_return_more_energy_than_the_roll_force_put_in(self, factory):

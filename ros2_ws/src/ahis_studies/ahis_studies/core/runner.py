@@ -31,7 +31,10 @@ DISPLACEMENT_LIMIT_M = limit_value("actuator_displacement")
 
 
 class Compensator(Protocol):
-    """Per-tick controller: roll angle [rad] in, motor-speed command [rad/s] out (SI at this boundary)."""
+    """Per-tick controller: roll angle [rad] in, motor-speed command [rad/s] out (SI at this boundary).
+
+    An optional ``applied(command)`` method is called with the command after saturation.
+    """
 
     def step(self, roll_angle: float) -> float: ...
 
@@ -97,10 +100,13 @@ def simulate_closed(system: StudySystem, scenario: Scenario, compensator: Compen
     g_d, g_c = Gamma[:, :-1], Gamma[:, -1]
     GD = D @ g_d.T
     z = np.zeros(nz)
+    applied = getattr(compensator, "applied", None)
     saturated = end_stop = 0
     for k in range(n):
         Z[k] = z
         command, sat = saturate_motor_command(float(compensator.step(float(roll_row @ z))))
+        if applied is not None:
+            applied(command)
         saturated += sat
         U[k, -1] = command
         if k == n - 1:

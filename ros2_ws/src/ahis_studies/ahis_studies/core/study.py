@@ -33,9 +33,9 @@ class StudyOutput:
 class LqgTickCompensator:
     """The per-tick LQG law of ahis_lqg (compensator core ``LqgLaw``), SI at its boundary.
 
-    Each tick: roll [rad] → model output unit, ``update`` → command in model units,
-    saturate at the rig limit in SI (the plant core's rule), ``advance`` with the command
-    actually applied (so the estimator knows about saturation, as on the rig).
+    Each tick: roll [rad] → model output unit, ``update`` → command in model units → SI;
+    the runner saturates it at the rig limit (the plant core's rule) and calls ``applied``,
+    which advances the estimator (``LqgLaw.advance``) with the command actually applied (as on the rig).
     """
 
     def __init__(self, law, input_unit: str, output_unit: str):
@@ -45,11 +45,12 @@ class LqgTickCompensator:
         self._model_to_motor = UNIT_TO_SI[input_unit]
 
     def step(self, roll_angle: float) -> float:
-        from ahis_plant_sim.core.actuator import saturate_motor_command
-        command, _sat = saturate_motor_command(self.law.update(roll_angle * self._roll_to_model)
-                                               * self._model_to_motor)
-        self.law.advance(command / self._model_to_motor)
-        return command
+        """Requested motor speed [rad/s] (the runner saturates it and reports back via ``applied``)."""
+        return self.law.update(roll_angle * self._roll_to_model) * self._model_to_motor
+
+    def applied(self, motor_speed_command: float) -> None:
+        """Advance the estimator with the command actually applied (after saturation)."""
+        self.law.advance(motor_speed_command / self._model_to_motor)
 
 
 def lqg_compensator(preset_or_file: str) -> LqgTickCompensator:
