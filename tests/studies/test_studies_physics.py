@@ -167,3 +167,13 @@ class TestCli:
         from_preset = run_system("moderate", P, sc)
         # the file stores the matrices as YAML floats: identical runs up to print precision
         assert_allclose(from_file.roll_angle, from_preset.roll_angle, rtol=1e-6, atol=1e-9)
+
+    def test_identified_twin_runs_the_lqg_and_refuses_the_road(self, tmp_path, capsys):
+        from ahis_bringup.cli.main import main
+        rc = main(["simulate", "sine-1hz", "--plant", "identified", "--controller", "moderate",
+                   "--out", str(tmp_path)])
+        assert rc in (0, 1)
+        assert "twin" in (tmp_path / "sine-1hz_active_HIS_moderate_twin_peaks.md").read_text()
+        assert main(["simulate", "road", "--plant", "identified", "--controller", "moderate",
+                     "--out", str(tmp_path)]) == 2
+        assert "road" in capsys.readouterr().err
