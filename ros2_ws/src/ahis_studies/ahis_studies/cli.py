@@ -17,7 +17,8 @@ def register(sub) -> None:
     p = sub.add_parser("simulate", help="time-domain simulation studies with peak-value tables",
                        description="Simulate a scenario (RIG.md §10) on the physical model and write plots and "
                                    "peak-value tables (RIG.md §5 quantities vs §6 limits). 'default' runs step, "
-                                   "sine-1hz and sine-resonant; 'all' runs every scenario.")
+                                   "sine-1hz and sine-resonant; 'all' runs every scenario. Exit status 1 when a "
+                                   "peak exceeds a rig limit, 2 on bad input.")
     p.add_argument("scenario", choices=SCENARIO_CHOICES, metavar="SCENARIO",
                    help="one of: " + ", ".join(SCENARIO_CHOICES))
     p.add_argument("--plant", choices=("physical", "identified"), default="physical",
