@@ -177,3 +177,11 @@ class TestCli:
         assert main(["simulate", "road", "--plant", "identified", "--controller", "moderate",
                      "--out", str(tmp_path)]) == 2
         assert "road" in capsys.readouterr().err
+
+
+def test_physical_lqr_is_designed_for_the_parameter_file_in_use(self):
+    stiff = dataclasses.replace(P, k_s=30e3)
+    d_default, d_stiff = systems.physical_lqr_for(P), systems.physical_lqr_for(stiff)
+    assert not np.allclose(d_default.K, d_stiff.K)
+    res = runner.simulate_open(systems.active_his_physical_lqr(stiff), _scenario("step", duration=10.0))
+    assert np.max(res.roll_angle) <= res.roll_angle[-1] * 1.001  # still no overshoot

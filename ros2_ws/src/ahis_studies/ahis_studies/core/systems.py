@@ -26,6 +26,7 @@ Pressures p1..p4 follow eq 4.27, p = S_h Δx + R_h Δẋ + I_h Δẍ with
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -109,11 +110,32 @@ def passive_his(p: RigParameters) -> StudySystem:
     return s
 
 
+@functools.lru_cache(maxsize=8)
+def physical_lqr_for(p: RigParameters):
+    """The chapter-4 physical_lqr design (ahis_lqg.core.presets) for the parameter set ``p``.
+
+    ahis_lqg's ``physical_lqr_design()`` designs on the default RIG.md §2 parameters only;
+    for another parameter file this adapter repeats its steps (same functions, same
+    weights: balanced truncation to order 2, Q = diag(1, 10), R = 0.01, observer −200, −201)
+    on that file's model, so the controller is designed for the plant it runs on.
+    """
+    from ahis_lqg.core import design as dz
+    from ahis_lqg.core import presets
+    from ahis_plant_sim.core.parameters import default_rig_parameters
+    if p == default_rig_parameters():
+        return presets.physical_lqr_design()
+    m = physical.his_state_space(p, active=True)
+    full = dz.as_state_space(m.A, m.B[:, 3:4], m.C[3:4, :], m.D[3:4, 3:4])
+    red, hsv = dz.balanced_truncation(full, 2)
+    res = dz.lqr(red, np.diag([1.0, 10.0]), [[0.01]])
+    L = dz.luenberger(red, (-200.0, -201.0))
+    return presets.ObserverDesign(red, hsv, res.K, L, res.residual, res.poles, np.linalg.eigvals(red.A - L @ red.C))
+
+
 def active_his_physical_lqr(p: RigParameters, design=None) -> StudySystem:
     """Closed loop of the active HIS with the chapter-4 observer-based LQR (ideal displacement actuator)."""
     if design is None:
-        from ahis_lqg.core.presets import physical_lqr_design
-        design = physical_lqr_design()
+        design = physical_lqr_for(p)
     m = physical.his_state_space(p, active=True)
     A, Bd, Ba = m.A, m.B[:, :N_DISTURBANCES], m.B[:, [3]]
     c_phi = m.C[[3], :]
