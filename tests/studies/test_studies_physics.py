@@ -179,7 +179,7 @@ class TestCli:
         assert "road" in capsys.readouterr().err
 
 
-def test_physical_lqr_is_designed_for_the_parameter_file_in_use(self):
+def test_physical_lqr_is_designed_for_the_parameter_file_in_use():
     stiff = dataclasses.replace(P, k_s=30e3)
     d_default, d_stiff = systems.physical_lqr_for(P), systems.physical_lqr_for(stiff)
     assert not np.allclose(d_default.K, d_stiff.K)
