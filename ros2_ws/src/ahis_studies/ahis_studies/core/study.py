@@ -1,0 +1,199 @@
+"""A study: one scenario on one plant with one controller (and optionally the comparison), written to files."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ahis_plant_sim.core.parameters import RigParameters
+
+from ahis_studies.core import peaks, plots, runner, systems
+from ahis_studies.core.results import SimulationResult
+from ahis_studies.core.scenarios import TICK_SECONDS, Scenario, ScenarioSettings, build_scenario
+
+CONTROLLER_PRESETS = ("passive", "physical_lqr", "moderate", "aggressive")
+LQG_PRESETS = ("moderate", "aggressive")
+
+
+class StudyConfigError(ValueError):
+    """An impossible combination of plant, controller and scenario."""
+
+
+@dataclass
+class StudyOutput:
+    scenario: Scenario
+    main: SimulationResult
+    peak_rows: list[peaks.PeakRow]
+    comparison: list[SimulationResult] = field(default_factory=list)
+    files: list[Path] = field(default_factory=list)
+    resonance_rad_s: float = float("nan")
+
+
+class LqgTickCompensator:
+    """The per-tick LQG law of ahis_lqg (compensator core ``LqgLaw``), SI at its boundary.
+
+    Each tick: roll [rad] → model output unit, ``update`` → command in model units → SI;
+    the runner saturates it at the rig limit (the plant core's rule) and calls ``applied``,
+    which advances the estimator (``LqgLaw.advance``) with the command actually applied (as on the rig).
+    """
+
+    def __init__(self, law, input_unit: str, output_unit: str):
+        from ahis_common.model_units import UNIT_TO_SI
+        self.law = law
+        self._roll_to_model = 1.0 / UNIT_TO_SI[output_unit]
+        self._model_to_motor = UNIT_TO_SI[input_unit]
+
+    def step(self, roll_angle: float) -> float:
+        """Requested motor speed [rad/s] (the runner saturates it and reports back via ``applied``)."""
+        return self.law.update(roll_angle * self._roll_to_model) * self._model_to_motor
+
+    def applied(self, motor_speed_command: float) -> None:
+        """Advance the estimator with the command actually applied (after saturation)."""
+        self.law.advance(motor_speed_command / self._model_to_motor)
+
+
+def lqg_compensator(preset_or_file: str) -> LqgTickCompensator:
+    """A preset (``moderate``, ``aggressive``) or a compensator file written by ``ahis design lqg``."""
+    from ahis_lqg.core.compensator import LqgLaw
+    if preset_or_file in LQG_PRESETS:
+        from ahis_lqg.core.presets import preset_design
+        d = preset_design(preset_or_file)
+        return LqgTickCompensator(LqgLaw(d.Ad, d.Bd, d.C, d.K, d.M, d.Lw), d.input_unit, d.output_unit)
+    from ahis_lqg.core import compfile
+    f = compfile.load(preset_or_file)
+    if abs(f["ts"] - TICK_SECONDS) > 1e-12:
+        raise StudyConfigError(f"{preset_or_file}: compensator ts = {f['ts']} s, the studies run at the "
+                               f"{TICK_SECONDS} s tick; redesign at ts = 0.001")
+    return LqgTickCompensator(LqgLaw(f["Ad"], f["Bd"], f["C"], f["K"], f["M"], f["Lw"]),
+                              f["input_unit"], f["output_unit"])
+
+
+def _is_file(kind: str) -> bool:
+    return kind not in CONTROLLER_PRESETS and kind not in ("conventional",)
+
+
+class _LockedActuator:
+    """Zero motor-speed command: the passive HIS (actuator held) on a plant with an actuator chain."""
+
+    def step(self, roll_angle: float) -> float:
+        return 0.0
+
+
+def run_system(kind: str, p: RigParameters, scenario: Scenario, plant: str = "physical") -> SimulationResult:
+    """``kind``: 'conventional', 'passive', 'physical_lqr', 'moderate', 'aggressive'."""
+    if plant == "identified":
+        if kind == "passive":
+            return runner.simulate_closed(systems.identified_twin(p, "passive HIS (twin)"), scenario,
+                                          _LockedActuator())
+        if kind in LQG_PRESETS or _is_file(kind):
+            label = kind if kind in LQG_PRESETS else Path(kind).name
+            return runner.simulate_closed(systems.identified_twin(p, f"active HIS ({label}, twin)"), scenario,
+                                          lqg_compensator(kind))
+        raise StudyConfigError(f"controller {kind!r} cannot run on the identified twin: it has no "
+                               "conventional suspension, and physical_lqr commands actuator displacement on "
+                               "the physical model (use passive, moderate or aggressive)")
+    if kind == "conventional":
+        return runner.simulate_open(systems.conventional(p), scenario)
+    if kind == "passive":
+        return runner.simulate_open(systems.passive_his(p), scenario)
+    if kind == "physical_lqr":
+        return runner.simulate_open(systems.active_his_physical_lqr(p), scenario)
+    if kind in LQG_PRESETS or _is_file(kind):
+        label = kind if kind in LQG_PRESETS else Path(kind).name
+        return runner.simulate_closed(systems.active_his_with_actuator_chain(p, f"active HIS ({label})"),
+                                      scenario, lqg_compensator(kind))
+    raise StudyConfigError(f"unknown controller {kind!r}; use one of {', '.join(CONTROLLER_PRESETS)}")
+
+
+def run_study(scenario_name: str, p: RigParameters, controller: str = "physical_lqr", plant: str = "physical",
+              compare: bool = False, seed: int = 0, settings: ScenarioSettings | None = None,
+              out_dir: Path | None = None) -> StudyOutput:
+    if plant not in ("physical", "identified"):
+        raise StudyConfigError(f"unknown plant {plant!r}; use physical or identified")
+    if plant == "identified" and (scenario_name == "road" or compare):
+        raise StudyConfigError("the identified twin has no road input and no conventional/passive physical "
+                               "counterpart: road and --compare need --plant physical")
+    resonance = systems.passive_roll_resonance(p)
+    sc = build_scenario(scenario_name, body_mass=p.m_s, cg_height=p.h, half_track=p.b,
+                        resonance_rad_s=resonance, settings=settings, seed=seed)
+    main = run_system(controller, p, sc, plant)
+    out = StudyOutput(sc, main, peaks.peak_table(main), resonance_rad_s=resonance)
+    if compare:
+        active = main if controller not in ("passive",) else run_system("physical_lqr", p, sc)
+        others = [run_system("conventional", p, sc), main if controller == "passive" else run_system("passive", p, sc)]
+        out.comparison = [*others, active]
+    if out_dir is not None:
+        write_outputs(out, Path(out_dir), p, settings or ScenarioSettings(), seed, controller)
+    return out
+
+
+def _slug(text: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in text).strip("_").replace("__", "_")
+
+
+def write_outputs(out: StudyOutput, out_dir: Path, p: RigParameters, settings: ScenarioSettings, seed: int,
+                  controller: str) -> None:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stem = f"{out.scenario.name}_{_slug(out.main.system)}"
+    title = f"{out.scenario.name} — {out.main.system}"
+    out.files.append(plots.plot_run(out.main, out_dir / f"{stem}.png"))
+    md = [f"## {title}", "", f"Scenario: {out.scenario.description}.", "",
+          f"Plant: {'identified twin (RIG.md §8)' if 'twin' in out.main.system else 'physical model (RIG.md §3–5)'}, parameters m_s = {p.m_s} kg, h = {p.h} m, b = {p.b} m; "
+          f"passive roll resonance from the model: {out.resonance_rad_s:.2f} rad/s "
+          f"(source: 17.5 rad/s). Seed {seed}. Tick 1 ms, exact ZOH.", ""]
+    md += [f"Note: {n}." for n in out.main.notes]
+    md += ["", peaks.peak_table_markdown(out.peak_rows, "Peak values vs rig limits (RIG.md §5, §6)")]
+    md += [f"Peak roll angle: {1e3 * np.max(np.abs(out.main.roll_angle)):.3f} mrad."]
+    (out_dir / f"{stem}_peaks.md").write_text("\n".join(md) + "\n")
+    (out_dir / f"{stem}_peaks.csv").write_text(
+        peaks.peak_table_csv(out.peak_rows, {"scenario": out.scenario.name, "system": out.main.system}))
+    out.files += [out_dir / f"{stem}_peaks.md", out_dir / f"{stem}_peaks.csv"]
+    if out.comparison:
+        summaries = [peaks.roll_summary(r) for r in out.comparison]
+        out.files.append(plots.plot_comparison(out.comparison, out_dir / f"{out.scenario.name}_compare.png"))
+        (out_dir / f"{out.scenario.name}_compare.md").write_text(
+            f"## {out.scenario.name}: comparison\n\nScenario: {out.scenario.description}.\n\n"
+            + peaks.comparison_markdown(summaries))
+        (out_dir / f"{out.scenario.name}_compare.csv").write_text(peaks.comparison_csv(summaries, out.scenario.name))
+        out.files += [out_dir / f"{out.scenario.name}_compare.md", out_dir / f"{out.scenario.name}_compare.csv"]
+
+
+RESEARCH_PEAKS = {
+    # scenario: (actuator displacement [m], differential pressure [Pa], motor speed [rpm]) — source, chapter 5
+    "step": (28e-3, 21e5, 340.0),
+    "sine-1hz": (25e-3, 22e5, 300.0),
+    "sine-resonant": (34e-3, 26e5, 400.0),
+}
+"""Peak values the source reports for its three default scenarios (amplitudes not given there)."""
+
+
+def research_comparison_markdown(outputs: list[StudyOutput], settings: ScenarioSettings) -> str:
+    """Our peaks next to the source's, and the lateral acceleration that would match each of them.
+
+    The model is linear, so displacement, pressure and speed peaks scale with a_l (power with a_l²);
+    a_match = a_l·(source peak / our peak). The last column is 60·Δx_a/lead, the actuator
+    displacement expressed in motor revolutions ×60: the source's "motor speed" figures equal it
+    (28/25/34 mm → 336/300/408), which suggests they divided the displacement, not the speed,
+    by the lead.
+    """
+    from ahis_common.limits import BALL_SCREW_LEAD_M, RPM_TO_RAD_S
+    a = settings.lateral_acceleration
+    g = 9.80665
+    lines = [f"Lateral-acceleration amplitude of our runs: {a:.3g} m/s² ({a / g:.2f} g). Peaks of displacement, "
+             "pressure and speed scale linearly with it (power with its square); 'a_l match' is the amplitude "
+             "at which our peak would equal the source's.", "",
+             "| scenario | system | actuator disp. ours / source [mm] | a_l match [g] | Δp ours / source [bar] | "
+             "a_l match [g] | motor speed ours / source [rpm] | a_l match [g] | ours 60·Δx_a/lead |",
+             "|---|---|---|---:|---|---:|---|---:|---:|"]
+    for out in outputs:
+        ref = RESEARCH_PEAKS.get(out.scenario.name)
+        if ref is None:
+            continue
+        by = {r.name: r.peak for r in out.peak_rows}
+        disp, dp, rpm = by["actuator_displacement"], by["differential_pressure"], by["motor_speed"] / RPM_TO_RAD_S
+        match = lambda ours, src: f"{a * src / ours / g:.3g}" if ours > 0 else "—"  # noqa: E731
+        lines.append(f"| {out.scenario.name} | {out.main.system} | {1e3 * disp:.1f} / {1e3 * ref[0]:.0f} | "
+                     f"{match(disp, ref[0])} | {1e-5 * dp:.1f} / {1e-5 * ref[1]:.0f} | {match(dp, ref[1])} | "
+                     f"{rpm:.0f} / {ref[2]:.0f} | {match(rpm, ref[2])} | {60 * disp / BALL_SCREW_LEAD_M:.0f} |")
+    return "\n".join(lines) + "\n"
