@@ -49,7 +49,11 @@ EMULATED = (
 )
 """The emulated rig: the plant node stands in for the hardware."""
 
-GRAPHS: dict[str, tuple[NodeSpec, ...]] = {"emulated": EMULATED}
+REAL = (NodeSpec("rig_bridge", "ahis_rig_bridge", "rig_bridge", "rig_bridge.yaml"),) + tuple(
+    s for s in EMULATED if s.name != "plant")
+"""The physical rig: the rig bridge (serial link to the microcontroller) replaces the plant node."""
+
+GRAPHS: dict[str, tuple[NodeSpec, ...]] = {"emulated": EMULATED, "real": REAL}
 
 
 def graph(name: str) -> tuple[NodeSpec, ...]:

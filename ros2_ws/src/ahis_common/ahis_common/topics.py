@@ -145,6 +145,7 @@ SERVICES: dict[str, tuple[str, str]] = {
     "safety_reset": ("/safety/reset", "std_srvs/srv/Trigger"),
     "record_start": ("/recorder/start", "ahis_msgs/srv/StartRecording"),
     "record_stop": ("/recorder/stop", "ahis_msgs/srv/StopRecording"),
+    "bridge_reset": ("/rig_bridge/reset_link_stop", "std_srvs/srv/Trigger"),
 }
 
 

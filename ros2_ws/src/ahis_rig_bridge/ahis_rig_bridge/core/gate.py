@@ -1,0 +1,134 @@
+"""The bridge's command gate: what the DACs get, given commands, safety, watchdog and link.
+
+Rules (ARCHITECTURE.md "Safety"; issue 9):
+
+- a tripped SafetyStatus → zero motor speed (latched by the safety monitor);
+- the motor-speed command stream stops for longer than ``command_timeout_s`` →
+  zero motor speed (command watchdog); the same for the disturbance stream;
+- link loss → zero motor speed and zero disturbance, **latched**: when the link
+  comes back, data flows again but the outputs stay at zero until a deliberate
+  reset (the bridge's reset service, or an operator's safety reset, seen as the
+  SafetyStatus going from tripped to not tripped after the loss). The bridge
+  never re-arms anything itself;
+- every motor command is clamped to ±MAX_MOTOR_SPEED_RAD_S (ahis_common.limits);
+  non-finite values are rejected (counted, the previous value is not renewed, so
+  the watchdog zeros the output if only bad values arrive).
+
+Pure: times are passed in (seconds, any monotonic clock).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S
+
+
+@dataclass(frozen=True)
+class GateOutput:
+    motor_speed_rad_s: float
+    roll_moment_nm: float
+    motor_enabled: bool
+    stop: bool
+    reasons: tuple[str, ...]       # why the motor is held at zero (empty: following commands)
+    sequence: int                  # sequence of the motor command applied (or last seen)
+
+
+@dataclass
+class CommandGate:
+    command_timeout_s: float
+    max_motor_speed_rad_s: float = MAX_MOTOR_SPEED_RAD_S
+    motor_rad_s: float = 0.0
+    moment_nm: float = 0.0
+    motor_seq: int = 0
+    motor_time: float | None = None
+    moment_time: float | None = None
+    tripped: bool = False
+    trip_reason: str = ""
+    link_up: bool = False
+    link_stop_latched: bool = False
+    link_stop_reason: str = ""
+    rejected_commands: int = 0
+    clamped_commands: int = 0
+    _trip_seen_since_loss: bool = field(default=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not (self.command_timeout_s > 0):
+            raise ValueError(f"command_timeout_s must be > 0, got {self.command_timeout_s}")
+
+    # --- inputs -------------------------------------------------------------
+    def motor_command(self, speed_rad_s: float, sequence: int, now: float) -> str | None:
+        """Take a motor-speed command; returns an error text when it is rejected."""
+        if not math.isfinite(speed_rad_s):
+            self.rejected_commands += 1
+            return f"motor speed command {speed_rad_s!r} rad/s is not finite; ignored"
+        lim = self.max_motor_speed_rad_s
+        if abs(speed_rad_s) > lim:
+            self.clamped_commands += 1
+            speed_rad_s = math.copysign(lim, speed_rad_s)
+        self.motor_rad_s, self.motor_seq, self.motor_time = speed_rad_s, int(sequence), now
+        return None
+
+    def disturbance_command(self, moment_nm: float, now: float) -> str | None:
+        if not math.isfinite(moment_nm):
+            self.rejected_commands += 1
+            return f"roll moment command {moment_nm!r} N·m is not finite; ignored"
+        self.moment_nm, self.moment_time = moment_nm, now
+        return None
+
+    def safety_status(self, tripped: bool, reason: str = "") -> bool:
+        """Take a SafetyStatus; returns True when it cleared the link-stop latch."""
+        was = self.tripped
+        self.tripped, self.trip_reason = bool(tripped), reason
+        if self.link_stop_latched and tripped:
+            self._trip_seen_since_loss = True
+        if self.link_stop_latched and was and not tripped and self._trip_seen_since_loss and self.link_up:
+            self._clear_latch()
+            return True
+        return False
+
+    def link_lost(self, reason: str) -> None:
+        self.link_up = False
+        self.link_stop_latched = True
+        self.link_stop_reason = reason
+        self._trip_seen_since_loss = self.tripped
+
+    def link_restored(self) -> None:
+        self.link_up = True
+
+    def reset_link_stop(self) -> tuple[bool, str]:
+        """The deliberate reset of the link-loss latch (operator's act)."""
+        if not self.link_stop_latched:
+            return True, "no link stop latched"
+        if not self.link_up:
+            return False, f"link is still down ({self.link_stop_reason}); reconnect the device first"
+        reason = self.link_stop_reason
+        self._clear_latch()
+        return True, f"link stop cleared (was: {reason})"
+
+    def _clear_latch(self) -> None:
+        self.link_stop_latched = False
+        self.link_stop_reason = ""
+        self._trip_seen_since_loss = False
+
+    # --- output -------------------------------------------------------------
+    def output(self, now: float) -> GateOutput:
+        reasons = []
+        if not self.link_up:
+            reasons.append("link down")
+        if self.link_stop_latched:
+            reasons.append(f"link stop latched ({self.link_stop_reason})")
+        if self.tripped:
+            reasons.append(f"safety tripped ({self.trip_reason})" if self.trip_reason else "safety tripped")
+        if self.motor_time is None:
+            reasons.append("no motor command yet")
+        elif now - self.motor_time > self.command_timeout_s:
+            reasons.append(f"command watchdog: no motor command for {now - self.motor_time:.3f} s")
+        moment = self.moment_nm
+        moment_stale = self.moment_time is None or now - self.moment_time > self.command_timeout_s
+        if moment_stale or self.link_stop_latched or not self.link_up:
+            moment = 0.0
+        enabled = not reasons
+        return GateOutput(motor_speed_rad_s=self.motor_rad_s if enabled else 0.0, roll_moment_nm=moment,
+                          motor_enabled=enabled, stop=bool(reasons) and reasons != ["no motor command yet"],
+                          reasons=tuple(reasons), sequence=self.motor_seq)

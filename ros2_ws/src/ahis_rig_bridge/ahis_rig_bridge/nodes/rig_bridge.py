@@ -1,0 +1,315 @@
+"""rig_bridge: the physical rig's stand-in for the plant node, over the microcontroller's serial link.
+
+Topic contract = the plant's (ARCHITECTURE.md): publishes ``adc`` (AdcFrame,
+one per device frame, ``sequence`` = the device's sample counter, stamp = the
+device's sample time on the host clock); consumes ``motor_command`` and
+``disturbance_command`` and writes command frames; obeys a tripped
+``safety_status`` and a command watchdog by writing zero motor speed.
+
+Link loss (no valid frame for ``link_timeout_s``, EOF/EIO, or the tty node
+disappears) → zero outputs, latched, an ERROR on ``/diagnostics`` and in the
+log with the reason. The bridge keeps trying to reopen the tty; when frames
+come back, AdcFrames flow again, but the motor stays at zero until a deliberate
+reset: ``/rig_bridge/reset_link_stop`` (std_srvs/Trigger) or the operator's
+safety reset (SafetyStatus tripped → not tripped after the loss). The bridge
+never re-arms anything.
+
+Parameters: ``config_file`` (rig_bridge.yaml), ``device`` (overrides the file's).
+"""
+from __future__ import annotations
+
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+
+from ahis_common.paramfile import ParameterFileError
+from ahis_common.ros import publisher, run_node, service_server, stamp_from_ns, subscription
+from ahis_common.topics import TICK_PERIOD_S, topic
+
+from ahis_rig_bridge.config import load_bridge_config
+from ahis_rig_bridge.core import framing as fr
+from ahis_rig_bridge.core.gate import CommandGate
+from ahis_rig_bridge.core.link import LinkLost, SerialLink
+
+READ_TIMEOUT_S = 0.005
+PRESENCE_CHECK_S = 0.05
+
+
+class DeviceClock:
+    """Device sample time (µs counter, wraps at 2³²) → host wall-clock nanoseconds.
+
+    stamp = anchor + t_device; re-anchored to the host clock when they drift
+    apart by more than ``resync_s`` (or the device time runs ahead of the host).
+    """
+
+    def __init__(self, resync_s: float):
+        self.resync_ns = int(resync_s * 1e9)
+        self.anchor_ns: int | None = None
+        self._last_us: int | None = None
+        self._epoch = 0
+        self.resyncs = 0
+
+    def reset(self) -> None:
+        self.anchor_ns, self._last_us, self._epoch = None, None, 0
+
+    def stamp_ns(self, device_us: int, host_ns: int) -> int:
+        if self._last_us is not None and device_us < self._last_us and self._last_us - device_us > (1 << 31):
+            self._epoch += 1
+        self._last_us = device_us
+        t_ns = (self._epoch * fr.SEQUENCE_MODULUS + device_us) * 1000
+        if self.anchor_ns is None:
+            self.anchor_ns = host_ns - t_ns
+        stamp = self.anchor_ns + t_ns
+        if stamp > host_ns or host_ns - stamp > self.resync_ns:
+            if self.anchor_ns is not None and self._last_us is not None:
+                self.resyncs += 1
+            self.anchor_ns = host_ns - t_ns
+            stamp = host_ns
+        return stamp
+
+
+class RigBridge(Node):
+    def __init__(self) -> None:
+        super().__init__("rig_bridge")
+        self.declare_parameter("config_file", "")
+        self.declare_parameter("device", "")
+        path = self.get_parameter("config_file").value
+        if not path:
+            raise ParameterFileError("<parameter config_file>", None, "no config_file given (rig_bridge.yaml)")
+        self.cfg = load_bridge_config(path)
+        self.device = self.get_parameter("device").value or self.cfg.device
+        self.scaling = self.cfg.scaling
+        self.gate = CommandGate(self.cfg.command_timeout_s)
+        self.decoder = fr.StreamDecoder(expect=fr.ADC_FRAME)
+        self.link = SerialLink(self.device, self.cfg.baud)
+        self.clock = DeviceClock(self.cfg.stamp_resync_s)
+        self._lock = threading.RLock()
+        self.state = "disconnected"            # disconnected | connecting | up | lost
+        self.state_reason = "not opened yet"
+        self.link_losses = 0
+        self.reconnects = 0
+        self.commands_written = 0
+        self.command_write_drops = 0
+        self._last_write = 0.0
+        self._last_frame_mono = 0.0
+        self._seq_epoch = 0
+        self._last_dev_seq: int | None = None
+        self._last_open_error = ""
+        self._adc_msg = topic("adc").msg_class
+        self._pub_adc = publisher(self, "adc")
+        self._pub_diag = publisher(self, "diagnostics")
+        subscription(self, "motor_command", self._on_motor)
+        subscription(self, "disturbance_command", self._on_disturbance)
+        subscription(self, "safety_status", self._on_safety)
+        service_server(self, "bridge_reset", self._on_reset)
+        self.create_timer(self.cfg.status_period_s, self._publish_status)
+        self._running = True
+        self._thread = threading.Thread(target=self._io_loop, name="rig_bridge_io", daemon=True)
+        self._thread.start()
+        self.get_logger().info(f"rig bridge on {self.device} ({self.cfg.baud} baud), config {path}")
+
+    # --- command side ---------------------------------------------------------
+    def _on_motor(self, msg) -> None:
+        with self._lock:
+            err = self.gate.motor_command(float(msg.motor_speed_rad_s), int(msg.sequence), time.monotonic())
+            if err is None:
+                self._write_command()
+        if err:
+            self.get_logger().error(err, throttle_duration_sec=1.0)
+
+    def _on_disturbance(self, msg) -> None:
+        with self._lock:
+            err = self.gate.disturbance_command(float(msg.roll_moment_nm), time.monotonic())
+        if err:
+            self.get_logger().error(err, throttle_duration_sec=1.0)
+
+    def _on_safety(self, msg) -> None:
+        with self._lock:
+            was = self.gate.tripped
+            cleared = self.gate.safety_status(bool(msg.tripped), str(msg.trip_reason))
+            self._write_command()
+        if msg.tripped and not was:
+            self.get_logger().warn(f"safety tripped ({msg.trip_reason}): motor speed held at zero")
+        if cleared:
+            self.get_logger().warn("safety reset after the link loss: link stop cleared (motor follows commands again)")
+            self._publish_status()
+
+    def _on_reset(self, request, response):
+        with self._lock:
+            ok, text = self.gate.reset_link_stop()
+        response.success, response.message = ok, text
+        (self.get_logger().warn if ok else self.get_logger().error)(f"reset_link_stop: {text}")
+        self._publish_status()
+        return response
+
+    def _write_command(self) -> None:
+        """Write the gate's output as a command frame (caller holds the lock)."""
+        if not self.link.is_open:
+            return
+        now = time.monotonic()
+        out = self.gate.output(now)
+        md, _ = self.scaling.motor_drive.to_counts(out.motor_speed_rad_s)
+        dd, _ = self.scaling.disturbance.to_counts(out.roll_moment_nm)
+        flags = (fr.CMD_FLAG_MOTOR_ENABLE if out.motor_enabled else 0) | (fr.CMD_FLAG_STOP if out.stop else 0)
+        data = fr.encode_command_frame(fr.CommandFrameData(sequence=out.sequence, motor_speed_dac=md,
+                                                           disturbance_dac=dd, flags=flags))
+        try:
+            if self.link.write(data):
+                self.commands_written += 1
+            else:
+                self.command_write_drops += 1
+        except LinkLost:
+            pass  # the I/O loop sees it on its next read
+        self._last_write = now
+
+    # --- link side --------------------------------------------------------------
+    def _io_loop(self) -> None:
+        last_presence = 0.0
+        while self._running:
+            if not self.link.is_open:
+                if not self._try_open():
+                    self._sleep(self.cfg.reconnect_period_s)
+                    continue
+            try:
+                data = self.link.read(READ_TIMEOUT_S)
+                now = time.monotonic()
+                if data:
+                    frames = self.decoder.feed(data)
+                    if frames:
+                        self._on_frames(frames, now)
+                if now - last_presence > PRESENCE_CHECK_S:
+                    last_presence = now
+                    self.link.check_present()
+                if self.state == "up" and now - self._last_frame_mono > self.cfg.link_timeout_s:
+                    raise LinkLost(f"no valid frame from {self.device} for "
+                                   f"{now - self._last_frame_mono:.3f} s (timeout {self.cfg.link_timeout_s} s)")
+                with self._lock:
+                    # keep the device's watchdog fed (and apply watchdog/trip decisions) every tick
+                    if now - self._last_write > TICK_PERIOD_S:
+                        self._write_command()
+            except LinkLost as exc:
+                self._on_link_lost(str(exc))
+
+    def _try_open(self) -> bool:
+        try:
+            with self._lock:
+                self.link.open()
+        except LinkLost as exc:
+            text = str(exc)
+            if text != self._last_open_error:
+                self._last_open_error = text
+                self.get_logger().error(f"link down: {text}; retrying every {self.cfg.reconnect_period_s} s")
+                self.state_reason = text
+                self._publish_status()
+            return False
+        self._last_open_error = ""
+        self.decoder.flush()
+        self.decoder.restart_sequence()
+        self.clock.reset()
+        self._last_dev_seq = None
+        self.state = "connecting"
+        self.state_reason = f"{self.device} opened, waiting for frames"
+        self.get_logger().info(self.state_reason)
+        self._last_frame_mono = time.monotonic()
+        return True
+
+    def _on_frames(self, frames, now: float) -> None:
+        host_ns = time.time_ns()
+        for f in frames:
+            msg = self._adc_msg()
+            msg.header.stamp = stamp_from_ns(self.clock.stamp_ns(f.timestamp_us, host_ns))
+            msg.header.frame_id = "rig"
+            msg.sequence = self._unwrap_sequence(f.sequence)
+            volts, sat = self.scaling.inputs.to_volts(f.counts)
+            msg.lvdt_left_v, msg.lvdt_right_v, msg.pressure_left_v, msg.pressure_right_v = volts
+            msg.saturated_channels = sat
+            self._pub_adc.publish(msg)
+        self._last_frame_mono = now
+        if self.state != "up":
+            with self._lock:
+                self.gate.link_restored()
+                latched = self.gate.link_stop_latched
+            was = self.state
+            self.state = "up"
+            if was in ("lost", "connecting") and latched:
+                self.reconnects += 1
+                self.state_reason = ("link restored; outputs held at zero until a deliberate reset "
+                                     "(/rig_bridge/reset_link_stop or a safety reset)")
+                self.get_logger().warn(f"{self.device}: {self.state_reason}")
+            else:
+                self.state_reason = "frames flowing"
+                self.get_logger().info(f"{self.device}: link up, frames flowing")
+            self._publish_status()
+
+    def _unwrap_sequence(self, seq: int) -> int:
+        last = self._last_dev_seq
+        if last is not None and seq < last and last - seq > (1 << 31):
+            self._seq_epoch += 1
+        self._last_dev_seq = seq
+        return self._seq_epoch * fr.SEQUENCE_MODULUS + seq
+
+    def _on_link_lost(self, reason: str) -> None:
+        with self._lock:
+            was_up = self.state in ("up", "connecting")
+            self.gate.link_lost(reason)
+            self._write_command()          # best effort: zero speed + STOP (the device's own watchdog backs it)
+            self.link.close()
+        self.decoder.flush()
+        self.link_losses += 1
+        self.state = "lost"
+        self.state_reason = f"LINK LOST: {reason}; motor speed and disturbance zeroed (safety stop)"
+        if was_up:
+            self.get_logger().error(self.state_reason)
+        self._publish_status()
+
+    def _sleep(self, s: float) -> None:
+        end = time.monotonic() + s
+        while self._running and time.monotonic() < end:
+            time.sleep(0.02)
+
+    # --- status -------------------------------------------------------------------
+    def status(self) -> DiagnosticStatus:
+        with self._lock:
+            out = self.gate.output(time.monotonic())
+            latched, gate = self.gate.link_stop_latched, self.gate
+        st = DiagnosticStatus()
+        st.name = "rig_bridge: link"
+        st.hardware_id = self.device
+        if self.state != "up" or latched:
+            st.level = DiagnosticStatus.ERROR
+        elif out.reasons:
+            st.level = DiagnosticStatus.WARN
+        else:
+            st.level = DiagnosticStatus.OK
+        st.message = self.state_reason if self.state != "up" or latched else (
+            "frames flowing; motor held at zero: " + "; ".join(out.reasons) if out.reasons else "frames flowing")
+        values = {"state": self.state, "link_stop_latched": str(latched).lower(),
+                  "link_stop_reason": gate.link_stop_reason, "motor_enabled": str(out.motor_enabled).lower(),
+                  "hold_reasons": "; ".join(out.reasons), "link_losses": self.link_losses,
+                  "reconnects": self.reconnects, "commands_written": self.commands_written,
+                  "command_write_drops": self.command_write_drops, "rejected_commands": gate.rejected_commands,
+                  "clamped_commands": gate.clamped_commands, "stamp_resyncs": self.clock.resyncs,
+                  **{f"decoder_{k}": v for k, v in self.decoder.stats.as_dict().items()}}
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        return st
+
+    def _publish_status(self) -> None:
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [self.status()]
+        self._pub_diag.publish(arr)
+
+    def close(self) -> None:
+        """Zero the outputs (STOP), stop the I/O thread, close the tty."""
+        with self._lock:
+            self.gate.link_lost("bridge shutting down")
+            self._write_command()
+        self._running = False
+        self._thread.join(timeout=2.0)
+        self.link.close()
+
+
+def main(args=None) -> int:
+    return run_node(RigBridge, args=args)
