@@ -15,8 +15,11 @@ Console script::
 
     fake_device --link /tmp/ahis_rig_tty [--config rig_bridge.yaml] [--rate 1000]
 
-then type (or pipe) commands on stdin: ``corrupt N``, ``partial N``, ``gap N``,
-``unplug``, ``mute``, ``replug``, ``stats``, ``quit``.
+then type (or pipe) commands on stdin, or write them to the ``--control``
+named pipe: ``corrupt N``, ``partial N``, ``gap N``, ``unplug`` (close the
+pty, remove the link), ``mute`` (stop streaming, keep the pty), ``replug``,
+``stats``, ``quit``. ``--stats FILE`` keeps a JSON copy of the device's
+statistics (frames sent, commands applied, the motor speed it applies).
 """
 from __future__ import annotations
 
@@ -280,58 +283,70 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--channels", type=int, default=4, help="ADC channels per frame, 4..8 [4]")
     p.add_argument("--watchdog", type=float, default=0.05, help="device command watchdog [s] [0.05]")
     p.add_argument("--noise", type=float, default=0.0, help="transducer noise, volts rms [0]")
+    p.add_argument("--control", default=None,
+                   help="also take commands from this named pipe (created), e.g. echo unplug > PATH")
+    p.add_argument("--stats", default=None, help="write the device statistics as JSON to this file every 0.1 s")
     args = p.parse_args(argv)
     try:
         cfg = load_bridge_config(args.config or default_config_path())
     except ParameterFileError as exc:
         print(f"fake_device: configuration error: {exc}", file=sys.stderr)
         return 2
+    import json
+    import signal
+
     from ahis_rig_bridge.core.model import SyntheticRig
     dev = FakeDevice(args.link, cfg.scaling, SyntheticRig(1.0 / args.rate, noise_v=args.noise),
                      rate_hz=args.rate, n_channels=args.channels, watchdog_s=args.watchdog)
-    import signal
+    done = threading.Event()
 
     def _term(_sig, _frm):
-        raise KeyboardInterrupt
+        done.set()
 
     signal.signal(signal.SIGTERM, _term)
+    signal.signal(signal.SIGINT, _term)
+
+    def handle(line: str) -> None:
+        words = line.split()
+        if not words:
+            return
+        cmd, n = words[0], int(words[1]) if len(words) > 1 and words[1].isdigit() else 1
+        actions = {"corrupt": lambda: dev.inject_corrupt(n), "partial": lambda: dev.inject_partial(n),
+                   "gap": lambda: dev.inject_gap(n), "unplug": lambda: dev.unplug(close=True),
+                   "mute": lambda: dev.unplug(close=False), "replug": dev.replug, "stats": lambda: None,
+                   "quit": done.set}
+        if cmd not in actions:
+            print(f"unknown command {cmd!r} ({', '.join(actions)})", flush=True)
+            return
+        actions[cmd]()
+        print(f"ok {line.strip()}: {json.dumps(dev.stats.as_dict())}", flush=True)
+
+    def read_lines(stream) -> None:
+        for line in stream:
+            handle(line)
+            if done.is_set():
+                return
+
+    if args.control:
+        ctl = Path(args.control)
+        ctl.unlink(missing_ok=True)
+        os.mkfifo(ctl)
+        fd = os.open(ctl, os.O_RDWR)      # RDWR: no EOF when a writer closes
+        threading.Thread(target=read_lines, args=(os.fdopen(fd, "r"),), daemon=True).start()
+    threading.Thread(target=read_lines, args=(sys.stdin,), daemon=True).start()  # ends at once on /dev/null
     dev.start()
     print(f"fake_device: streaming {args.rate:g} frames/s on {dev.slave_path} via {args.link}", flush=True)
     try:
-        for line in sys.stdin:
-            words = line.split()
-            if not words:
-                continue
-            cmd, n = words[0], int(words[1]) if len(words) > 1 and words[1].isdigit() else 1
-            if cmd == "corrupt":
-                dev.inject_corrupt(n)
-            elif cmd == "partial":
-                dev.inject_partial(n)
-            elif cmd == "gap":
-                dev.inject_gap(n)
-            elif cmd == "unplug":
-                dev.unplug(close=True)
-            elif cmd == "mute":
-                dev.unplug(close=False)
-            elif cmd == "replug":
-                dev.replug()
-            elif cmd == "stats":
-                pass
-            elif cmd == "quit":
-                break
-            else:
-                print(f"unknown command {cmd!r} (corrupt N, partial N, gap N, unplug, mute, replug, stats, quit)", flush=True)
-                continue
-            print(f"ok {cmd}: {dev.stats.as_dict()}", flush=True)
-        else:
-            while True:          # stdin closed (e.g. started in the background): run until signalled
-                time.sleep(3600)
-    except KeyboardInterrupt:
-        pass
+        while not done.wait(0.1):
+            if args.stats:
+                tmp = Path(args.stats + ".tmp")
+                tmp.write_text(json.dumps(dev.stats.as_dict()))
+                os.replace(tmp, args.stats)
     finally:
         dev.stop()
+        if args.control:
+            Path(args.control).unlink(missing_ok=True)
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())
