@@ -88,12 +88,16 @@ def test_bridge_publishes_the_device_frames_with_the_device_sequence(rig):
     wait_until(lambda: len(probe.frames) > n0 + 200, TIMEOUT_S, probe.spin, what="200 more frames")
     seqs = [f.sequence for f in probe.frames]
     assert all(b > a for a, b in zip(seqs, seqs[1:])), "sequence must increase"
-    last = probe.frames[-1]
-    # at rest the synthetic rig's pressure transducers read 14 bar: V = 14/25 + 1.036 (RIG.md §9);
-    # tolerance: one 12-bit count (1.2 mV) plus the ±Δp/2 of a resting rig (none)
-    assert last.pressure_left_v == pytest.approx(14 / 25 + 1.036, abs=2e-3)
-    assert abs(last.lvdt_left_v) < 0.01 and last.saturated_channels == 0
-    assert last.header.stamp.sec > 0
+    import numpy as np
+    recent = probe.frames[-200:]
+    # At rest the emulated rig's pressure transducers read the 14 bar working pressure:
+    # V = 14/25 + 1.036 (RIG.md §2, §9), the LVDTs 0 V. Tolerance: the mean of 200 samples with
+    # the plant's 30 dB sensor noise (σ 6.3 mV pressure, 32 mV LVDT) is within ~4.5 σ/√200
+    # (2 mV, 10 mV), plus half a 12-bit count.
+    assert np.mean([f.pressure_left_v for f in recent]) == pytest.approx(14 / 25 + 1.036, abs=2e-3)
+    assert abs(np.mean([f.lvdt_left_v for f in recent])) < 0.01
+    assert all(f.saturated_channels == 0 for f in recent)
+    assert recent[-1].header.stamp.sec > 0
 
 
 def test_corrupted_partial_and_missing_frames_are_rejected_and_counted(rig):

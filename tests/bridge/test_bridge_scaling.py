@@ -50,7 +50,7 @@ def test_non_finite_values_are_refused_with_a_clear_error():
 
 def test_installed_config_file_is_valid():
     cfg = load_bridge_config(CONFIG)
-    assert cfg.scaling.inputs.lvdt_left.gain == 0.25
+    assert cfg.scaling.inputs.lvdt_left.gain == pytest.approx(5 / 12)  # ±6 V → 0–5 V (RIG.md §1)
     assert cfg.command_timeout_s > 0
 
 
@@ -63,7 +63,7 @@ def test_a_misspelt_key_is_rejected_with_file_and_line(tmp_path):
 
 
 def test_a_zero_gain_is_rejected(tmp_path):
-    text = CONFIG.read_text().replace("lvdt_right:     {gain: 0.25", "lvdt_right:     {gain: 0")
+    text = CONFIG.read_text().replace("lvdt_right:     {gain: 0.4166666666666667", "lvdt_right:     {gain: 0")
     bad = tmp_path / "rig_bridge.yaml"
     bad.write_text(text)
     with pytest.raises(ParameterFileError, match="channels.lvdt_right.gain"):

@@ -66,8 +66,8 @@ class FakeDevice:
     def __init__(self, link_path: str | Path, scaling: RigScaling, model=None, rate_hz: float = 1000.0,
                  n_channels: int = 4, watchdog_s: float = 0.05):
         if model is None:
-            from ahis_rig_bridge.core.model import SyntheticRig
-            model = SyntheticRig(dt=1.0 / rate_hz)
+            from ahis_rig_bridge.core.model import make_model
+            model = make_model("identified", dt=1.0 / rate_hz)
         if not fr.MIN_CHANNELS <= n_channels <= fr.MAX_CHANNELS:
             raise ValueError(f"n_channels must be {fr.MIN_CHANNELS}..{fr.MAX_CHANNELS}, got {n_channels}")
         self.link_path = Path(link_path)
@@ -272,6 +272,15 @@ def default_config_path() -> Path:
         return Path(__file__).resolve().parents[1] / "config" / "rig_bridge.yaml"
 
 
+def _plant_sensors_file() -> str | None:
+    try:
+        from ahis_bringup.procs import share_dir
+        path = share_dir("ahis_plant_sim") / "config" / "sensors.yaml"
+    except Exception:  # noqa: BLE001 - plant package not installed
+        return None
+    return str(path) if path.is_file() else None
+
+
 def main(argv: list[str] | None = None) -> int:
     from ahis_common.paramfile import ParameterFileError
     from ahis_rig_bridge.config import load_bridge_config
@@ -282,7 +291,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rate", type=float, default=1000.0, help="frames per second [1000]")
     p.add_argument("--channels", type=int, default=4, help="ADC channels per frame, 4..8 [4]")
     p.add_argument("--watchdog", type=float, default=0.05, help="device command watchdog [s] [0.05]")
-    p.add_argument("--noise", type=float, default=0.0, help="transducer noise, volts rms [0]")
+    p.add_argument("--model", choices=("identified", "physical", "synthetic"), default="identified",
+                   help="emulated rig: the plant core's identified twin or physical model, or the "
+                        "bridge's own synthetic stand-in [identified]")
+    p.add_argument("--seed", type=int, default=0, help="noise seed [0]")
+    p.add_argument("--no-noise", action="store_true", help="switch the sensor noise off")
+    p.add_argument("--sensors", default=None, help="the plant's sensors.yaml [the plant's installed one, if any]")
     p.add_argument("--control", default=None,
                    help="also take commands from this named pipe (created), e.g. echo unplug > PATH")
     p.add_argument("--stats", default=None, help="write the device statistics as JSON to this file every 0.1 s")
@@ -295,8 +309,15 @@ def main(argv: list[str] | None = None) -> int:
     import json
     import signal
 
-    from ahis_rig_bridge.core.model import SyntheticRig
-    dev = FakeDevice(args.link, cfg.scaling, SyntheticRig(1.0 / args.rate, noise_v=args.noise),
+    from ahis_rig_bridge.core.model import make_model
+    sensors = args.sensors or _plant_sensors_file()
+    try:
+        model = make_model(args.model, dt=1.0 / args.rate, seed=args.seed,
+                           noise=False if args.no_noise else None, sensors_file=sensors)
+    except (ParameterFileError, ValueError, ImportError) as exc:
+        print(f"fake_device: cannot build the {args.model} model: {exc}", file=sys.stderr)
+        return 2
+    dev = FakeDevice(args.link, cfg.scaling, model,
                      rate_hz=args.rate, n_channels=args.channels, watchdog_s=args.watchdog)
     done = threading.Event()
 

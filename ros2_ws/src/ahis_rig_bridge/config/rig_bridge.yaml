@@ -13,8 +13,8 @@ rig_bridge:
   dac_vref_v: 5.0
   # inputs: pin_V = offset_V + gain * transducer_V
   channels:
-    lvdt_left:      {gain: 0.25, offset_v: 2.5}   # +-10 V LVDT -> 0-5 V (see docs: RIG.md §1 says +-6 V, §9 calibration reaches -10.7 V)
-    lvdt_right:     {gain: 0.25, offset_v: 2.5}
+    lvdt_left:      {gain: 0.4166666666666667, offset_v: 2.5}   # +-6 V LVDT -> 0-5 V (RIG.md §1; gain 5/12)
+    lvdt_right:     {gain: 0.4166666666666667, offset_v: 2.5}
     pressure_left:  {gain: 1.0,  offset_v: 0.0}   # AST4100 1-5 V straight to the ADC
     pressure_right: {gain: 1.0,  offset_v: 0.0}
   # outputs: DAC pin_V = offset_V + gain * command_V, command +-10 V

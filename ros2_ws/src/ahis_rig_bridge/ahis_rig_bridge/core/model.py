@@ -74,3 +74,41 @@ class SyntheticRig:
         if self.noise_v > 0:
             volts = list(np.asarray(volts) + self.rng.normal(0.0, self.noise_v, 4))
         return tuple(float(v) for v in volts)
+
+
+class EmulatedRig:
+    """The plant engineer's emulated rig (ahis_plant_sim.core.rig.RigEmulator) behind the fake device.
+
+    Same model, sensor chain (noise, 12-bit quantisation over the amplifier
+    ranges, RIG.md §9) and limits as the emulated graph's plant node; per tick
+    the ADC voltages of the state at t_k are sampled, then the commands held
+    over [t_k, t_k+1) (ARCHITECTURE.md "The tick and the clock").
+    """
+
+    def __init__(self, plant_model: str = "identified", seed: int = 0, dt: float = 1e-3,
+                 sensors_file: str | None = None, noise: bool | None = None):
+        from dataclasses import replace
+
+        from ahis_plant_sim.core.parameters import default_rig_parameters
+        from ahis_plant_sim.core.rig import RigEmulator
+        from ahis_plant_sim.core.sensors import SensorConfig, load_sensor_config
+        sensors = load_sensor_config(sensors_file) if sensors_file else SensorConfig()
+        if noise is not None:
+            sensors = replace(sensors, noise_enabled=noise)
+        self.emulator = RigEmulator(plant_model, default_rig_parameters(), sensors, seed=seed, Ts=dt)
+
+    def step(self, motor_speed_rad_s: float, roll_moment_nm: float) -> tuple[float, float, float, float]:
+        em = self.emulator
+        volts = tuple(em.sample())
+        em.set_motor_speed_command(motor_speed_rad_s)
+        em.set_roll_moment_command(roll_moment_nm)
+        em.step()
+        return volts
+
+
+def make_model(name: str, dt: float = 1e-3, seed: int = 0, noise: bool | None = None,
+               sensors_file: str | None = None):
+    """``identified`` / ``physical``: the plant core's emulated rig; ``synthetic``: :class:`SyntheticRig`."""
+    if name == "synthetic":
+        return SyntheticRig(dt=dt)
+    return EmulatedRig(name, seed=seed, dt=dt, sensors_file=sensors_file, noise=noise)

@@ -3,7 +3,7 @@
 The microcontroller's converters are 12-bit over 0..Vref (0–5 V, RIG.md §1, §9).
 Analog amplifiers sit between them and the rig:
 
-- inputs:  pin_V = offset_V + gain · signal_V   (LVDT ±10 V → 0–5 V: gain 0.25, offset 2.5;
+- inputs:  pin_V = offset_V + gain · signal_V   (LVDT ±6 V → 0–5 V: gain 5/12, offset 2.5;
   pressure transducers 1–5 V straight through: gain 1, offset 0)
 - outputs: the same relation read backwards by the output amplifier
   (DAC pin 0–5 V → drive ±10 V speed command: gain 0.25, offset 2.5)
