@@ -94,6 +94,8 @@ class FakeDevice:
         self._motor_dac = scaling.motor_drive.zero_counts()
         self._dist_dac = scaling.disturbance.zero_counts()
         self._enable = False
+        self.on_sent = None        # optional hooks for benchmarks: on_sent(sequence, time_ns)
+        self.on_command = None     # on_command(CommandFrameData, time_ns)
 
     # --- the pty ------------------------------------------------------------
     def plug(self) -> str:
@@ -239,6 +241,8 @@ class FakeDevice:
                 self._tx_overflow = False
                 if n == len(data):
                     self.stats.frames_sent += 1
+                    if self.on_sent is not None:
+                        self.on_sent(seq, time.time_ns())
             except BlockingIOError:
                 self.stats.frames_dropped_tx += 1
                 self._tx_overflow = True
@@ -262,6 +266,8 @@ class FakeDevice:
             self.stats.last_disturbance_dac = cmd.disturbance_dac
             self.stats.last_command_flags = cmd.flags
             self.stats.last_command_sequence = cmd.sequence
+            if self.on_command is not None:
+                self.on_command(cmd, time.time_ns())
 
 
 def default_config_path() -> Path:
@@ -300,6 +306,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--control", default=None,
                    help="also take commands from this named pipe (created), e.g. echo unplug > PATH")
     p.add_argument("--stats", default=None, help="write the device statistics as JSON to this file every 0.1 s")
+    p.add_argument("--timing", default=None,
+                   help="record (sequence, wall ns) of every frame sent and command decoded; "
+                        "written as .npz at exit (benchmarks)")
     args = p.parse_args(argv)
     try:
         cfg = load_bridge_config(args.config or default_config_path())
@@ -355,6 +364,11 @@ def main(argv: list[str] | None = None) -> int:
         fd = os.open(ctl, os.O_RDWR)      # RDWR: no EOF when a writer closes
         threading.Thread(target=read_lines, args=(os.fdopen(fd, "r"),), daemon=True).start()
     threading.Thread(target=read_lines, args=(sys.stdin,), daemon=True).start()  # ends at once on /dev/null
+    sent: list[tuple[int, int]] = []
+    cmds: list[tuple[int, int]] = []
+    if args.timing:
+        dev.on_sent = lambda seq, t: sent.append((seq, t))
+        dev.on_command = lambda cmd, t: cmds.append((cmd.sequence, t))
     dev.start()
     print(f"fake_device: streaming {args.rate:g} frames/s on {dev.slave_path} via {args.link}", flush=True)
     try:
@@ -367,6 +381,10 @@ def main(argv: list[str] | None = None) -> int:
         dev.stop()
         if args.control:
             Path(args.control).unlink(missing_ok=True)
+        if args.timing:
+            import numpy as np
+            np.savez(args.timing, sent=np.array(sent, dtype=np.int64).reshape(-1, 2),
+                     commands=np.array(cmds, dtype=np.int64).reshape(-1, 2))
     return 0
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ Parameters: ``config_file`` (rig_bridge.yaml), ``device`` (overrides the file's)
 """
 from __future__ import annotations
 
+import sys
 import threading
 import time
 
@@ -26,7 +27,7 @@ from rclpy.node import Node
 
 from ahis_common.paramfile import ParameterFileError
 from ahis_common.ros import publisher, run_node, service_server, stamp_from_ns, subscription
-from ahis_common.topics import TICK_PERIOD_S, topic
+from ahis_common.topics import topic
 
 from ahis_rig_bridge.config import load_bridge_config
 from ahis_rig_bridge.core import framing as fr
@@ -35,6 +36,12 @@ from ahis_rig_bridge.core.link import LinkLost, SerialLink
 
 READ_TIMEOUT_S = 0.005
 PRESENCE_CHECK_S = 0.05
+KEEPALIVE_S = 0.01
+"""Without new commands, the gate's output is rewritten this often: keeps the device's 50 ms
+watchdog fed and carries the host's own watchdog/trip/latch decisions to the device."""
+GIL_SWITCH_INTERVAL_S = 0.0005
+"""The I/O thread and the executor share the GIL; Python's default 5 ms hand-over would
+delay a command callback by up to five ticks."""
 
 
 class DeviceClock:
@@ -73,6 +80,7 @@ class DeviceClock:
 class RigBridge(Node):
     def __init__(self) -> None:
         super().__init__("rig_bridge")
+        sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
         self.declare_parameter("config_file", "")
         self.declare_parameter("device", "")
         path = self.get_parameter("config_file").value
@@ -186,8 +194,8 @@ class RigBridge(Node):
                     raise LinkLost(f"no valid frame from {self.device} for "
                                    f"{now - self._last_frame_mono:.3f} s (timeout {self.cfg.link_timeout_s} s)")
                 with self._lock:
-                    # keep the device's watchdog fed (and apply watchdog/trip decisions) every tick
-                    if now - self._last_write > TICK_PERIOD_S:
+                    # keep the device's watchdog fed and apply the host's watchdog/trip decisions
+                    if now - self._last_write > KEEPALIVE_S:
                         self._write_command()
             except LinkLost as exc:
                 self._on_link_lost(str(exc))
