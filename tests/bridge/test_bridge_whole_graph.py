@@ -1,0 +1,94 @@
+"""The whole rig graph, unchanged, against the rig bridge and the fake device — and the same sweep
+identifies the same model as on the emulated graph (issue 9, "Done when").
+
+Both graphs come from ahis_bringup.graph (``real`` = ``emulated`` with rig_bridge in place of the
+plant). Skipped, naming the missing executables, until every node of both graphs is installed
+(sensor nodes and roll actuator: branch plant).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from ahis_bringup.graph import available, graph
+from ahis_bringup.graphcheck import wait_for_nodes
+from ahis_bringup.procs import executable_path
+from harness import wait_until
+
+pytestmark = pytest.mark.ros
+
+TIMEOUT_S = 120.0
+FREQUENCIES_HZ = [1.0, 2.2, 4.0]      # below, at and above the identified roll resonance (RIG.md §8, ~2.1 Hz)
+AMPLITUDE_NM = 400.0                   # well inside the rig limits; 400 N·m = 408 DAC counts of the servo command
+SEED = 5
+
+
+def _missing() -> list[str]:
+    specs = graph("real") + graph("emulated")
+    ok = available(specs)
+    return sorted({s.name for s in specs if s not in ok})
+
+
+def _run_sweep(launcher, ros_node, graph_name: str, bag_root, extra: dict[str, dict]) -> str:
+    """Start a graph, run the disturbance sweep passive, return the bag path; stop the graph."""
+    from ahis_common.ros import call_service
+    from ahis_msgs.srv import GetSweepStatus, StartSweep
+    specs = graph(graph_name)
+    procs = []
+    for spec in specs:
+        params = dict(extra.get(spec.name, {}))
+        if spec.name == "recorder":
+            params["bag_root"] = str(bag_root)
+        procs.append(launcher.node(spec, **params))
+    missing = wait_for_nodes(ros_node, [s.name for s in specs], timeout_s=TIMEOUT_S)
+    assert not missing, f"{graph_name}: nodes missing {missing}"
+    req = StartSweep.Request(kind="stepped_sine", channel="disturbance", frequencies_hz=FREQUENCIES_HZ,
+                             amplitude=AMPLITUDE_NM, settle_time_s=2.0, settle_cycles=3, record_periods=4,
+                             controller_mode="passive", run_name=f"bridge_{graph_name}")
+    resp = call_service(ros_node, "sweep_start", req, timeout_s=TIMEOUT_S)
+    assert resp.accepted, resp.message
+    state = {"progress": None}
+
+    def done() -> bool:
+        st = call_service(ros_node, "sweep_status", GetSweepStatus.Request(), timeout_s=TIMEOUT_S)
+        state["progress"] = st.progress
+        return st.progress.state in ("done", "aborted", "failed")
+
+    deadline = time.monotonic() + 10 * resp.expected_duration_s + TIMEOUT_S
+    while not done():
+        assert time.monotonic() < deadline, f"{graph_name}: sweep did not finish: {state['progress']}"
+        time.sleep(1.0)
+    assert state["progress"].state == "done", f"{graph_name}: {state['progress'].state}: {state['progress'].message}"
+    for p in procs:
+        assert p.alive(), f"{graph_name}: {p.name} exited during the sweep"
+    launcher.stop_all()
+    launcher.procs.clear()
+    return resp.bag_path or state["progress"].bag_path
+
+
+def test_sweep_through_the_bridge_identifies_the_same_model_as_the_emulated_plant(launcher, ros_node, tmp_path):
+    missing = _missing()
+    if missing:
+        pytest.skip(f"graph nodes not installed yet: {', '.join(missing)}")
+    from ahis_sysid.core.identify import identify_bag
+
+    link = tmp_path / "rig_tty"
+    launcher.start("fake_device", [str(executable_path("ahis_rig_bridge", "fake_device")), "--link", str(link),
+                                   "--model", "identified", "--seed", str(SEED)])
+    wait_until(link.exists, TIMEOUT_S, what="fake device's pty link")
+    real_bag = _run_sweep(launcher, ros_node, "real", tmp_path / "bags_real", {"rig_bridge": {"device": str(link)}})
+    emu_bag = _run_sweep(launcher, ros_node, "emulated", tmp_path / "bags_emulated", {"plant": {"seed": SEED}})
+
+    channels = ("/rig/disturbance_command.roll_moment_nm", "/sensors/lvdt.roll_angle_rad")
+    real = identify_bag(real_bag, *channels).table
+    emu = identify_bag(emu_bag, *channels).table
+    assert list(real.freq_hz) == pytest.approx(list(emu.freq_hz))
+    # Tolerances: the 30 dB sensor noise over 4 recorded periods (the emulated run's own scatter is
+    # ~1-2 %), the 1 N·m DAC step on a 400 N·m excitation (0.25 %), and the bridge's extra 1-3 ms of
+    # command transport, at most 4 Hz · 3 ms · 360° ≈ 4.3° of phase. So: 10 % in magnitude, 8° in phase.
+    ratio = np.abs(real.response) / np.abs(emu.response)
+    dphase = np.degrees(np.angle(real.response / emu.response))
+    assert np.all(np.abs(ratio - 1.0) < 0.10), f"magnitude ratio real/emulated {ratio}"
+    assert np.all(np.abs(dphase) < 8.0), f"phase difference real - emulated {dphase} deg"
