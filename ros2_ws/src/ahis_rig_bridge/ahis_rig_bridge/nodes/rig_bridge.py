@@ -130,6 +130,8 @@ class RigBridge(Node):
     def _on_disturbance(self, msg) -> None:
         with self._lock:
             err = self.gate.disturbance_command(float(msg.roll_moment_nm), time.monotonic())
+            if err is None:
+                self._write_command()   # the roll moment reaches the device at its next tick too
         if err:
             self.get_logger().error(err, throttle_duration_sec=1.0)
 
