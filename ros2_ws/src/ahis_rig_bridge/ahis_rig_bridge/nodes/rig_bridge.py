@@ -31,6 +31,7 @@ from ahis_common.topics import topic
 
 from ahis_rig_bridge.config import load_bridge_config
 from ahis_rig_bridge.core import framing as fr
+from ahis_rig_bridge.core.clock import DeviceClock
 from ahis_rig_bridge.core.gate import CommandGate
 from ahis_rig_bridge.core.link import LinkLost, SerialLink
 
@@ -42,39 +43,6 @@ watchdog fed and carries the host's own watchdog/trip/latch decisions to the dev
 GIL_SWITCH_INTERVAL_S = 0.0005
 """The I/O thread and the executor share the GIL; Python's default 5 ms hand-over would
 delay a command callback by up to five ticks."""
-
-
-class DeviceClock:
-    """Device sample time (µs counter, wraps at 2³²) → host wall-clock nanoseconds.
-
-    stamp = anchor + t_device; re-anchored to the host clock when they drift
-    apart by more than ``resync_s`` (or the device time runs ahead of the host).
-    """
-
-    def __init__(self, resync_s: float):
-        self.resync_ns = int(resync_s * 1e9)
-        self.anchor_ns: int | None = None
-        self._last_us: int | None = None
-        self._epoch = 0
-        self.resyncs = 0
-
-    def reset(self) -> None:
-        self.anchor_ns, self._last_us, self._epoch = None, None, 0
-
-    def stamp_ns(self, device_us: int, host_ns: int) -> int:
-        if self._last_us is not None and device_us < self._last_us and self._last_us - device_us > (1 << 31):
-            self._epoch += 1
-        self._last_us = device_us
-        t_ns = (self._epoch * fr.SEQUENCE_MODULUS + device_us) * 1000
-        if self.anchor_ns is None:
-            self.anchor_ns = host_ns - t_ns
-        stamp = self.anchor_ns + t_ns
-        if stamp > host_ns or host_ns - stamp > self.resync_ns:
-            if self.anchor_ns is not None and self._last_us is not None:
-                self.resyncs += 1
-            self.anchor_ns = host_ns - t_ns
-            stamp = host_ns
-        return stamp
 
 
 class RigBridge(Node):

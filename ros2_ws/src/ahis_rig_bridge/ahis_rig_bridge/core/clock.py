@@ -1,0 +1,43 @@
+"""Device sample time → host clock, for AdcFrame.header.stamp (ARCHITECTURE.md: stamp = sample time)."""
+from __future__ import annotations
+
+from ahis_rig_bridge.core import framing as fr
+
+
+class DeviceClock:
+    """Device sample time (µs counter, wraps at 2³²) → host wall-clock nanoseconds.
+
+    stamp = anchor + t_device, anchored at the first frame; re-anchored to the
+    host clock when the device time runs ahead of the host (the first frame
+    came late: the anchor settles on the fastest delivery) or falls behind by
+    more than ``resync_s`` (crystal drift, ~50 ppm). Stamps stay strictly
+    increasing across a re-anchoring, so consumers may rely on their order.
+    """
+
+    def __init__(self, resync_s: float):
+        self.resync_ns = int(resync_s * 1e9)
+        self.anchor_ns: int | None = None
+        self._last_us: int | None = None
+        self._epoch = 0
+        self._last_stamp = -1
+        self.resyncs = 0
+
+    def reset(self) -> None:
+        self.anchor_ns, self._last_us, self._epoch, self._last_stamp = None, None, 0, -1
+
+    def stamp_ns(self, device_us: int, host_ns: int) -> int:
+        if self._last_us is not None and device_us < self._last_us and self._last_us - device_us > (1 << 31):
+            self._epoch += 1
+        self._last_us = device_us
+        t_ns = (self._epoch * fr.SEQUENCE_MODULUS + device_us) * 1000
+        if self.anchor_ns is None:
+            self.anchor_ns = host_ns - t_ns
+        stamp = self.anchor_ns + t_ns
+        if stamp > host_ns or host_ns - stamp > self.resync_ns:
+            self.resyncs += 1
+            self.anchor_ns = host_ns - t_ns
+            stamp = host_ns
+        if stamp <= self._last_stamp:
+            stamp = self._last_stamp + 1
+        self._last_stamp = stamp
+        return stamp

@@ -1,0 +1,35 @@
+"""Pure tests of the device-time → host-time stamping."""
+from __future__ import annotations
+
+from ahis_rig_bridge.core.clock import DeviceClock
+
+MS = 1_000_000
+
+
+def test_stamps_follow_the_device_clock_not_the_arrival_jitter():
+    clk = DeviceClock(resync_s=0.05)
+    host0 = 10_000 * MS
+    arrivals = [0, 3, 1, 2, 5, 1, 1]          # ms of delivery jitter per frame
+    stamps = [clk.stamp_ns(k * 1000, host0 + k * MS + j * MS) for k, j in enumerate(arrivals)]
+    steps = [b - a for a, b in zip(stamps, stamps[1:])]
+    assert steps == [MS] * len(steps)
+
+
+def test_a_late_first_frame_is_corrected_by_a_faster_one_and_order_is_kept():
+    clk = DeviceClock(resync_s=0.05)
+    stamps = [clk.stamp_ns(0, 100 * MS + 20 * MS)]       # first frame 20 ms late
+    for k in range(1, 40):                               # then every frame on time
+        stamps.append(clk.stamp_ns(k * 1000, 100 * MS + k * MS))
+    assert clk.resyncs == 1                              # the anchor moved once, to the on-time delivery
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))  # never backwards, even across the move
+    assert stamps[-1] == 100 * MS + 39 * MS              # and then it is the sample time again
+
+
+def test_drift_beyond_the_resync_limit_reanchors_and_wraparound_is_continuous():
+    clk = DeviceClock(resync_s=0.05)
+    top = (1 << 32) - 1000
+    a = clk.stamp_ns(top, 5_000 * MS)
+    b = clk.stamp_ns(0, 5_000 * MS + MS + 296)       # device µs counter wrapped (2^32 µs)
+    assert 0 < b - a <= MS
+    c = clk.stamp_ns(1000, 5_000 * MS + 80 * MS)    # 78 ms behind the host: re-anchor
+    assert c == 5_000 * MS + 80 * MS and clk.resyncs == 1
