@@ -63,6 +63,19 @@ STAMP_MEMORY = 60_000
 """AdcFrame stamps kept by sequence (60 s at 1 kHz): windows are marked with their exact frames."""
 
 
+def roll_actuator_limit_nm() -> float | None:
+    """``max_roll_moment_nm`` of the installed roll actuator's config (ahis_plant_sim), if there is one."""
+    import yaml
+    from ahis_bringup.procs import share_dir
+    try:
+        path = share_dir("ahis_plant_sim") / "config" / "roll_actuator.yaml"
+        data = yaml.safe_load(path.read_text())
+        value = float(data["max_roll_moment_nm"]) if isinstance(data, dict) and "max_roll_moment_nm" in data else None
+    except (OSError, ValueError, TypeError, yaml.YAMLError):
+        return None
+    return value if value is not None and math.isfinite(value) and value > 0 else None
+
+
 class RunAborted(Exception):
     """The running experiment must end now; the text is the reason."""
 
@@ -98,7 +111,16 @@ class SweepManager(Node):
             raise ValueError("parameter config_file is required (ahis_sysid share/config/sweep_manager.yaml)")
         cfg = load_parameters(path, SCHEMA, section="sweep_manager")
         self.cfg = cfg
-        self.limits = ChannelLimits(cfg["disturbance_max_nm"], cfg["disturbance_default_nm"],
+        dist_max = cfg["disturbance_max_nm"]
+        actuator_max = roll_actuator_limit_nm()
+        if actuator_max is not None and actuator_max < dist_max:
+            self.get_logger().warn(f"disturbance_max_nm {dist_max} N·m is above the roll actuator's own limit "
+                                   f"{actuator_max} N·m (roll_actuator.yaml); using {actuator_max}")
+            dist_max = actuator_max
+        if cfg["disturbance_default_nm"] > dist_max:
+            raise ValueError(f"{path}: disturbance_default_nm {cfg['disturbance_default_nm']} is above the "
+                             f"disturbance limit {dist_max} N·m")
+        self.limits = ChannelLimits(dist_max, cfg["disturbance_default_nm"],
                                     min(cfg["motor_speed_max_rad_s"], MAX_MOTOR_SPEED_RAD_S),
                                     cfg["motor_speed_default_rad_s"])
         self.rules = PlanRules(TICK_RATE_HZ, cfg["min_samples_per_period"], cfg["max_snap_error"], cfg["ramp_time_s"])
@@ -127,6 +149,9 @@ class SweepManager(Node):
         service_server(self, "sweep_status", self.on_status, callback_group=self.group)
         service_server(self, "drop_test", self.on_drop_test, callback_group=self.group)
         self.create_timer(1.0 / cfg["progress_rate_hz"], self.publish_progress, callback_group=self.group)
+        import signal
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._on_signal)
         self.get_logger().info("sweep manager ready")
 
     # ------------------------------------------------------------ inputs
@@ -367,7 +392,10 @@ class SweepManager(Node):
         with self.lock:
             run.state, run.message = final_state, message
             self.last_run, self.run = run, None
-        self.publish_progress(run)
+        try:
+            self.publish_progress(run)
+        except Exception:  # noqa: BLE001 - context gone at shutdown
+            pass
         self.get_logger().info(f"run {run.name} {final_state}: {message}")
 
     def _sweep(self, run: Run) -> None:
@@ -432,15 +460,36 @@ class SweepManager(Node):
             return
         self.progress_pub.publish(self._progress_msg(run))
 
+    def _on_signal(self, signum, _frame) -> None:
+        """SIGINT/SIGTERM: end a running experiment cleanly, then shut down.
+
+        Replaces rclpy's handlers (which would invalidate the context at once,
+        so the excitation could not be zeroed nor the bag closed): the run is
+        stopped while the executor still spins, then the context is shut down.
+        """
+        with self.lock:
+            run = self.run
+            if run is not None:
+                run.stop_reason = f"stopped: sweep manager shut down (signal {signum})"
+                self.lock.notify_all()
+        threading.Thread(target=self._shutdown_after_run, daemon=True).start()
+
+    def _shutdown_after_run(self) -> None:
+        thread = self.thread
+        if thread is not None:
+            thread.join(timeout=4 * self.cfg["service_timeout_s"])
+        import rclpy
+        rclpy.try_shutdown(context=self.context)
+
     def close(self) -> None:
-        """Shutdown: end a running experiment cleanly."""
+        """End of spin: a run still active here cannot call services any more; say so."""
         with self.lock:
             run = self.run
             if run is not None:
                 run.stop_reason = "stopped: sweep manager shut down"
                 self.lock.notify_all()
         if run is not None and self.thread is not None:
-            self.thread.join(timeout=5.0)
+            self.thread.join(timeout=2.0)
 
 
 def main(args=None) -> int:
