@@ -164,3 +164,30 @@ def test_tripped_safety_status_and_a_silent_device_both_zero_the_motor(rig):
                what="link loss detected by the frame timeout")
     wait_until(lambda: device().get("motor_speed_rad_s") == 0.0, TIMEOUT_S, probe.spin,
                what="zero motor speed after the link loss")
+
+
+def test_non_finite_commands_are_refused_and_the_bridge_keeps_running(rig):
+    probe, _control, device, bridge, _dev = rig
+    probe.motor_speed = 10.0
+    wait_until(lambda: abs(device().get("motor_speed_rad_s", 0.0) - 10.0) < 0.5, TIMEOUT_S, probe.spin,
+               what="the device applying the commanded motor speed")
+    probe.motor_speed = float("nan")
+    wait_until(lambda: int(probe.diag.get("rejected_commands", 0)) > 10, TIMEOUT_S, probe.spin,
+               what="NaN commands counted as rejected")
+    # only NaN arrives: the last good value is not renewed, the command watchdog zeros the motor
+    wait_until(lambda: device().get("motor_speed_rad_s") == 0.0, TIMEOUT_S, probe.spin,
+               what="zero motor speed when only bad commands arrive")
+    assert bridge.alive()
+    probe.motor_speed = 10.0
+    wait_until(lambda: abs(device().get("motor_speed_rad_s", 0.0) - 10.0) < 0.5, TIMEOUT_S, probe.spin,
+               what="valid commands followed again")
+
+
+def test_a_bad_config_file_is_refused_at_start_naming_file_and_line(launcher, tmp_path):
+    spec = next(s for s in graph("real") if s.name == "rig_bridge")
+    bad = tmp_path / "rig_bridge.yaml"
+    bad.write_text(spec.config_path().read_text().replace("command_timeout_s: 0.05", "command_timeout_s: -1"))
+    proc = launcher.node(spec, config_file=str(bad))
+    wait_until(lambda: not proc.alive(), TIMEOUT_S, what="the bridge to exit on a bad config")
+    assert proc.popen.returncode == 2
+    assert f"{bad}:" in proc.output() and "command_timeout_s" in proc.output() and "must be > 0" in proc.output()
