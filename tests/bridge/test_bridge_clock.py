@@ -33,3 +33,8 @@ def test_drift_beyond_the_resync_limit_reanchors_and_wraparound_is_continuous():
     assert 0 < b - a <= MS
     c = clk.stamp_ns(1000, 5_000 * MS + 80 * MS)    # 78 ms behind the host: re-anchor
     assert c == 5_000 * MS + 80 * MS and clk.resyncs == 1
+
+
+def test_device_time_stamps_are_the_device_clock_itself():
+    clk = DeviceClock(resync_s=0.05)
+    assert [clk.device_ns(k * 1000) for k in range(3)] == [0, MS, 2 * MS]

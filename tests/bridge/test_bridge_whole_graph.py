@@ -47,7 +47,13 @@ def _run_sweep(launcher, ros_node, graph_name: str, bag_root, extra: dict[str, d
     req = StartSweep.Request(kind="stepped_sine", channel="disturbance", frequencies_hz=FREQUENCIES_HZ,
                              amplitude=AMPLITUDE_NM, settle_time_s=2.0, settle_cycles=3, record_periods=4,
                              controller_mode="passive", run_name=f"bridge_{graph_name}")
-    resp = call_service(ros_node, "sweep_start", req, timeout_s=TIMEOUT_S)
+    deadline = time.monotonic() + TIMEOUT_S
+    while True:   # refused until the sweep manager has discovered its services and the first AdcFrames
+        resp = call_service(ros_node, "sweep_start", req, timeout_s=TIMEOUT_S)
+        waiting = "not available" in resp.message or "no AdcFrames" in resp.message
+        if resp.accepted or not waiting or time.monotonic() > deadline:
+            break
+        time.sleep(1.0)
     assert resp.accepted, resp.message
     state = {"progress": None}
 
@@ -63,8 +69,9 @@ def _run_sweep(launcher, ros_node, graph_name: str, bag_root, extra: dict[str, d
     assert state["progress"].state == "done", f"{graph_name}: {state['progress'].state}: {state['progress'].message}"
     for p in procs:
         assert p.alive(), f"{graph_name}: {p.name} exited during the sweep"
-    launcher.stop_all()
-    launcher.procs.clear()
+    for p in procs:
+        p.stop(grace_s=5.0)
+    launcher.procs[:] = [p for p in launcher.procs if p not in procs]
     return resp.bag_path or state["progress"].bag_path
 
 
@@ -75,11 +82,17 @@ def test_sweep_through_the_bridge_identifies_the_same_model_as_the_emulated_plan
     from ahis_sysid.core.identify import identify_bag
 
     link = tmp_path / "rig_tty"
+    # Both graphs in emulated time (lockstep), so the comparison survives a loaded machine: the fake
+    # device waits for the command answering frame k like the plant's lockstep mode does; the bridge
+    # stamps device time (k·Ts) and gets link/command timeouts long enough for a slow graph.
     launcher.start("fake_device", [str(executable_path("ahis_rig_bridge", "fake_device")), "--link", str(link),
-                                   "--model", "identified", "--seed", str(SEED)])
+                                   "--model", "identified", "--seed", str(SEED), "--lockstep", "0.5",
+                                   "--watchdog", "5"])
     wait_until(link.exists, TIMEOUT_S, what="fake device's pty link")
-    real_bag = _run_sweep(launcher, ros_node, "real", tmp_path / "bags_real", {"rig_bridge": {"device": str(link)}})
-    emu_bag = _run_sweep(launcher, ros_node, "emulated", tmp_path / "bags_emulated", {"plant": {"seed": SEED}})
+    bridge = {"device": str(link), "stamp_source": "device", "link_timeout_s": 5.0, "command_timeout_s": 5.0}
+    real_bag = _run_sweep(launcher, ros_node, "real", tmp_path / "bags_real", {"rig_bridge": bridge})
+    emu_bag = _run_sweep(launcher, ros_node, "emulated", tmp_path / "bags_emulated",
+                         {"plant": {"seed": SEED, "clock_mode": "lockstep"}})
 
     channels = ("/rig/disturbance_command.roll_moment_nm", "/sensors/lvdt.roll_angle_rad")
     real = identify_bag(real_bag, *channels).table
@@ -90,5 +103,7 @@ def test_sweep_through_the_bridge_identifies_the_same_model_as_the_emulated_plan
     # command transport, at most 4 Hz · 3 ms · 360° ≈ 4.3° of phase. So: 10 % in magnitude, 8° in phase.
     ratio = np.abs(real.response) / np.abs(emu.response)
     dphase = np.degrees(np.angle(real.response / emu.response))
+    for f, r, e, q, d in zip(real.freq_hz, np.abs(real.response), np.abs(emu.response), ratio, dphase):
+        print(f"w->roll at {f:.2f} Hz: |H| bridge {r:.5g}, emulated {e:.5g}, ratio {q:.4f}, phase diff {d:+.2f} deg")
     assert np.all(np.abs(ratio - 1.0) < 0.10), f"magnitude ratio real/emulated {ratio}"
     assert np.all(np.abs(dphase) < 8.0), f"phase difference real - emulated {dphase} deg"

@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import select
 import sys
 import threading
 import time
@@ -49,6 +50,7 @@ class DeviceStats:
     watchdog_zeroed_ticks: int = 0
     plugs: int = 0
     late_ticks: int = 0
+    lockstep_timeouts: int = 0
     last_motor_dac: int | None = None
     last_disturbance_dac: int | None = None
     last_command_flags: int = 0
@@ -64,7 +66,7 @@ class FakeDevice:
     """The fake microcontroller. ``start()`` runs it in a thread; the inject/unplug methods are thread-safe."""
 
     def __init__(self, link_path: str | Path, scaling: RigScaling, model=None, rate_hz: float = 1000.0,
-                 n_channels: int = 4, watchdog_s: float = 0.05):
+                 n_channels: int = 4, watchdog_s: float = 0.05, lockstep_timeout_s: float = 0.0):
         if model is None:
             from ahis_rig_bridge.core.model import make_model
             model = make_model("identified", dt=1.0 / rate_hz)
@@ -76,6 +78,8 @@ class FakeDevice:
         self.period_s = 1.0 / rate_hz
         self.n_channels = n_channels
         self.watchdog_s = watchdog_s
+        self.lockstep_timeout_s = lockstep_timeout_s
+        """> 0: lockstep (emulated time): after frame k, wait this long for the command answering k."""
         self.stats = DeviceStats()
         self.decoder = fr.StreamDecoder(expect=fr.COMMAND_FRAME)
         self._lock = threading.Lock()
@@ -180,6 +184,10 @@ class FakeDevice:
         self.stop()
 
     def _run(self) -> None:
+        if self.lockstep_timeout_s > 0:
+            while not self._stop.is_set():
+                self.tick_lockstep()
+            return
         t0 = time.monotonic()
         k = 0
         while not self._stop.is_set():
@@ -195,59 +203,107 @@ class FakeDevice:
             k += 1
 
     def tick(self, now: float | None = None) -> None:
-        """One timer interrupt: read commands, apply DACs, sample, send a frame."""
+        """One timer interrupt: read commands, apply DACs, sample, send a frame (realtime)."""
         now = time.monotonic() if now is None else now
         with self._lock:
+            self._read_commands(self._master, now)
+            motor, moment, watchdog = self._applied(now)
+            volts = self.model.step(motor, moment)     # sample at t_k, then advance over [t_k, t_k+1)
+            self._send(volts, watchdog)
+
+    def tick_lockstep(self) -> bool:
+        """Lockstep tick: sample and send frame k, wait for the command answering k, advance.
+
+        Emulated time, like the plant's lockstep mode (ARCHITECTURE.md): the
+        commands with sequence k are applied over [t_k, t_k+1). Returns False
+        when the wait timed out (counted in ``lockstep_timeouts``; last value held).
+        """
+        with self._lock:
+            k = self._seq
+            volts = self.model.sample()
+            self._send(volts, self._last_cmd_time is None)
             master = self._master
-            self._read_commands(master, now)
-            watchdog = self._last_cmd_time is None or now - self._last_cmd_time > self.watchdog_s
-            if watchdog:
-                self._motor_dac = self.scaling.motor_drive.zero_counts()
-                self._dist_dac = self.scaling.disturbance.zero_counts()
-                self.stats.watchdog_zeroed_ticks += 1
-            motor = self.scaling.motor_drive.to_si(self._motor_dac) if (self._enable and not watchdog) else 0.0
-            moment = self.scaling.disturbance.to_si(self._dist_dac)
-            if abs(motor) < self.scaling.motor_drive.si_per_count / 2:
-                motor = 0.0
-            if abs(moment) < self.scaling.disturbance.si_per_count / 2:
-                moment = 0.0
-            self.stats.motor_speed_rad_s, self.stats.roll_moment_nm = motor, moment
-            volts = self.model.step(motor, moment)
-            counts, _sat = self.scaling.inputs.to_counts(volts)
-            counts += [2048] * (self.n_channels - len(counts))
-            seq = self._seq
-            self._seq += 1
-            if self._gap:
-                self._gap -= 1
-                self.stats.sequences_skipped += 1
-                if self._gap == 0:
-                    self.stats.gaps_made += 1
-                return
-            if master is None or self._muted:
-                return
-            flags = (fr.DEV_FLAG_COMMAND_WATCHDOG if watchdog else 0) | (fr.DEV_FLAG_TX_OVERFLOW if self._tx_overflow else 0)
-            data = bytearray(fr.encode_adc_frame(fr.AdcFrameData(sequence=seq, timestamp_us=int(seq * self.period_s * 1e6),
-                                                                   counts=tuple(counts), flags=flags)))
-            if self._corrupt:
-                self._corrupt -= 1
-                data[fr.HEADER_SIZE + 6] ^= 0x5A   # a payload byte (timestamp): CRC must fail
-                self.stats.corrupted_sent += 1
-            elif self._partial:
-                self._partial -= 1
-                data = data[: len(data) // 2]
-                self.stats.partial_sent += 1
+        got = False
+        deadline = time.monotonic() + self.lockstep_timeout_s
+        while not self._stop.is_set() and master is not None and not self._muted:
+            with self._lock:
+                self._read_commands(self._master, time.monotonic())
+                seq = self.stats.last_command_sequence
+            if seq is not None and seq >= k:
+                got = True
+                break
+            if time.monotonic() > deadline:
+                break
             try:
-                n = os.write(master, bytes(data))
-                self._tx_overflow = False
-                if n == len(data):
-                    self.stats.frames_sent += 1
-                    if self.on_sent is not None:
-                        self.on_sent(seq, time.time_ns())
-            except BlockingIOError:
-                self.stats.frames_dropped_tx += 1
-                self._tx_overflow = True
-            except OSError:
-                pass
+                select.select([master], [], [], 0.002)
+            except (OSError, ValueError):
+                break
+        if not got:
+            self.stats.lockstep_timeouts += 1
+            if master is None or self._muted:
+                time.sleep(self.period_s)
+        with self._lock:
+            now = time.monotonic()
+            if got:
+                self._last_cmd_time = now
+            motor, moment, _ = self._applied(now)
+            self.model.advance(motor, moment)
+        return got
+
+    def _applied(self, now: float) -> tuple[float, float, bool]:
+        """(motor speed, roll moment, watchdog) the DACs give now (device watchdog applied)."""
+        watchdog = self._last_cmd_time is None or now - self._last_cmd_time > self.watchdog_s
+        if watchdog:
+            self._motor_dac = self.scaling.motor_drive.zero_counts()
+            self._dist_dac = self.scaling.disturbance.zero_counts()
+            self.stats.watchdog_zeroed_ticks += 1
+        motor = self.scaling.motor_drive.to_si(self._motor_dac) if (self._enable and not watchdog) else 0.0
+        moment = self.scaling.disturbance.to_si(self._dist_dac)
+        if abs(motor) < self.scaling.motor_drive.si_per_count / 2:
+            motor = 0.0
+        if abs(moment) < self.scaling.disturbance.si_per_count / 2:
+            moment = 0.0
+        self.stats.motor_speed_rad_s, self.stats.roll_moment_nm = motor, moment
+        return motor, moment, watchdog
+
+    def _send(self, volts, watchdog: bool) -> None:
+        """Frame the sample as sequence k (k always advances; faults applied here)."""
+        master = self._master
+        counts, _sat = self.scaling.inputs.to_counts(volts)
+        counts += [2048] * (self.n_channels - len(counts))
+        seq = self._seq
+        self._seq += 1
+        if self._gap:
+            self._gap -= 1
+            self.stats.sequences_skipped += 1
+            if self._gap == 0:
+                self.stats.gaps_made += 1
+            return
+        if master is None or self._muted:
+            return
+        flags = (fr.DEV_FLAG_COMMAND_WATCHDOG if watchdog else 0) | (fr.DEV_FLAG_TX_OVERFLOW if self._tx_overflow else 0)
+        data = bytearray(fr.encode_adc_frame(fr.AdcFrameData(sequence=seq, timestamp_us=int(seq * self.period_s * 1e6),
+                                                               counts=tuple(counts), flags=flags)))
+        if self._corrupt:
+            self._corrupt -= 1
+            data[fr.HEADER_SIZE + 6] ^= 0x5A   # a payload byte (timestamp): CRC must fail
+            self.stats.corrupted_sent += 1
+        elif self._partial:
+            self._partial -= 1
+            data = data[: len(data) // 2]
+            self.stats.partial_sent += 1
+        try:
+            n = os.write(master, bytes(data))
+            self._tx_overflow = False
+            if n == len(data):
+                self.stats.frames_sent += 1
+                if self.on_sent is not None:
+                    self.on_sent(seq, time.time_ns())
+        except BlockingIOError:
+            self.stats.frames_dropped_tx += 1
+            self._tx_overflow = True
+        except OSError:
+            pass
 
     def _read_commands(self, master: int | None, now: float) -> None:
         if master is None:
@@ -306,6 +362,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--control", default=None,
                    help="also take commands from this named pipe (created), e.g. echo unplug > PATH")
     p.add_argument("--stats", default=None, help="write the device statistics as JSON to this file every 0.1 s")
+    p.add_argument("--lockstep", type=float, default=0.0, metavar="TIMEOUT_S",
+                   help="emulated time: after frame k wait up to TIMEOUT_S for the command answering k "
+                        "(like the plant's lockstep mode; for tests on a loaded machine) [0 = realtime]")
     p.add_argument("--timing", default=None,
                    help="record (sequence, wall ns) of every frame sent and command decoded; "
                         "written as .npz at exit (benchmarks)")
@@ -327,7 +386,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"fake_device: cannot build the {args.model} model: {exc}", file=sys.stderr)
         return 2
     dev = FakeDevice(args.link, cfg.scaling, model,
-                     rate_hz=args.rate, n_channels=args.channels, watchdog_s=args.watchdog)
+                     rate_hz=args.rate, n_channels=args.channels, watchdog_s=args.watchdog,
+                     lockstep_timeout_s=args.lockstep)
     done = threading.Event()
 
     def _term(_sig, _frm):

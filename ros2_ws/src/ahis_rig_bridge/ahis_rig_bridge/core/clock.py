@@ -25,10 +25,22 @@ class DeviceClock:
     def reset(self) -> None:
         self.anchor_ns, self._last_us, self._epoch, self._last_stamp = None, None, 0, -1
 
-    def stamp_ns(self, device_us: int, host_ns: int) -> int:
+    def device_ns(self, device_us: int) -> int:
+        """The device's own time (unwrapped µs counter) in ns, strictly increasing."""
+        self._unwrap(device_us)
+        stamp = (self._epoch * fr.SEQUENCE_MODULUS + device_us) * 1000
+        if stamp <= self._last_stamp:
+            stamp = self._last_stamp + 1
+        self._last_stamp = stamp
+        return stamp
+
+    def _unwrap(self, device_us: int) -> None:
         if self._last_us is not None and device_us < self._last_us and self._last_us - device_us > (1 << 31):
             self._epoch += 1
         self._last_us = device_us
+
+    def stamp_ns(self, device_us: int, host_ns: int) -> int:
+        self._unwrap(device_us)
         t_ns = (self._epoch * fr.SEQUENCE_MODULUS + device_us) * 1000
         if self.anchor_ns is None:
             self.anchor_ns = host_ns - t_ns

@@ -60,6 +60,14 @@ class SyntheticRig:
         self.roll_mrad = 0.0
         self.dp_bar = 0.0
 
+    def sample(self) -> tuple[float, float, float, float]:
+        """The last sample's voltages (lockstep; one tick behind :meth:`step`'s)."""
+        return getattr(self, "_last", (0.0, 0.0) + tuple(
+            WORKING_PRESSURE_BAR / PRESSURE_BAR_PER_V + o for o in PRESSURE_OFFSET_V))
+
+    def advance(self, motor_speed_rad_s: float, roll_moment_nm: float) -> None:
+        self._last = self.step(motor_speed_rad_s, roll_moment_nm)
+
     def step(self, motor_speed_rad_s: float, roll_moment_nm: float) -> tuple[float, float, float, float]:
         """Advance one sample; return (lvdt_left, lvdt_right, pressure_left, pressure_right) volts."""
         u = self.u_cmd_to_u.step(command_units_from_motor_speed(motor_speed_rad_s))
@@ -96,6 +104,17 @@ class EmulatedRig:
         if noise is not None:
             sensors = replace(sensors, noise_enabled=noise)
         self.emulator = RigEmulator(plant_model, default_rig_parameters(), sensors, seed=seed, Ts=dt)
+
+    def sample(self) -> tuple[float, float, float, float]:
+        """ADC voltages of the state at t_k."""
+        return tuple(self.emulator.sample())
+
+    def advance(self, motor_speed_rad_s: float, roll_moment_nm: float) -> None:
+        """Hold the commands over [t_k, t_k+1) and step."""
+        em = self.emulator
+        em.set_motor_speed_command(motor_speed_rad_s)
+        em.set_roll_moment_command(roll_moment_nm)
+        em.step()
 
     def step(self, motor_speed_rad_s: float, roll_moment_nm: float) -> tuple[float, float, float, float]:
         em = self.emulator

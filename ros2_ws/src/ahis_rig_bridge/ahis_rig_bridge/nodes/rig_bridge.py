@@ -14,13 +14,17 @@ reset: ``/rig_bridge/reset_link_stop`` (std_srvs/Trigger) or the operator's
 safety reset (SafetyStatus tripped → not tripped after the loss). The bridge
 never re-arms anything.
 
-Parameters: ``config_file`` (rig_bridge.yaml), ``device`` (overrides the file's).
+Parameters: ``config_file`` (rig_bridge.yaml), ``device`` (overrides the file's),
+``link_timeout_s`` / ``command_timeout_s`` (> 0 overrides the file's), ``stamp_source``:
+``host`` (default: device sample time on the host clock) or ``device`` (the device's
+own time since its start, e.g. a lockstep fake device's emulated k·Ts).
 """
 from __future__ import annotations
 
 import sys
 import threading
 import time
+from dataclasses import replace
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
@@ -51,10 +55,21 @@ class RigBridge(Node):
         sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
         self.declare_parameter("config_file", "")
         self.declare_parameter("device", "")
+        self.declare_parameter("link_timeout_s", 0.0)
+        self.declare_parameter("command_timeout_s", 0.0)
+        self.declare_parameter("stamp_source", "host")
         path = self.get_parameter("config_file").value
         if not path:
             raise ParameterFileError("<parameter config_file>", None, "no config_file given (rig_bridge.yaml)")
         self.cfg = load_bridge_config(path)
+        overrides = {k: float(self.get_parameter(k).value) for k in ("link_timeout_s", "command_timeout_s")}
+        for key, value in overrides.items():
+            if value < 0 or value != value:
+                raise ValueError(f"parameter {key} must be > 0 (or 0 = the config file's), got {value}")
+        self.cfg = replace(self.cfg, **{k: v for k, v in overrides.items() if v > 0})
+        self.stamp_source = str(self.get_parameter("stamp_source").value)
+        if self.stamp_source not in ("host", "device"):
+            raise ValueError(f"parameter stamp_source must be 'host' or 'device', got {self.stamp_source!r}")
         self.device = self.get_parameter("device").value or self.cfg.device
         self.scaling = self.cfg.scaling
         self.gate = CommandGate(self.cfg.command_timeout_s)
@@ -201,7 +216,10 @@ class RigBridge(Node):
         host_ns = time.time_ns()
         for f in frames:
             msg = self._adc_msg()
-            msg.header.stamp = stamp_from_ns(self.clock.stamp_ns(f.timestamp_us, host_ns))
+            if self.stamp_source == "device":
+                msg.header.stamp = stamp_from_ns(self.clock.device_ns(f.timestamp_us))
+            else:
+                msg.header.stamp = stamp_from_ns(self.clock.stamp_ns(f.timestamp_us, host_ns))
             msg.header.frame_id = "rig"
             msg.sequence = self._unwrap_sequence(f.sequence)
             volts, sat = self.scaling.inputs.to_volts(f.counts)
