@@ -101,3 +101,31 @@ def test_device_applies_received_commands_and_zeros_them_after_its_watchdog(devi
         assert time.monotonic() < deadline, "device watchdog did not zero the motor"
         link.read(0.01)
     link.close()
+
+
+def test_lockstep_device_waits_for_the_command_answering_each_frame(tmp_path):
+    cfg = load_bridge_config(CONFIG)
+    dev = FakeDevice(tmp_path / "rig_tty", cfg.scaling, lockstep_timeout_s=0.3).start()
+    try:
+        link = SerialLink(str(dev.link_path), cfg.baud)
+        link.open()
+        dec = fr.StreamDecoder()
+        zero_m, zero_d = cfg.scaling.motor_drive.zero_counts(), cfg.scaling.disturbance.zero_counts()
+        answered = []
+        t0 = time.monotonic()
+        while len(answered) < 50:
+            assert time.monotonic() - t0 < 20, "lockstep device did not advance on answered frames"
+            for f in dec.feed(link.read(0.01)):
+                link.write(fr.encode_command_frame(fr.CommandFrameData(f.sequence, zero_m, zero_d,
+                                                                       fr.CMD_FLAG_MOTOR_ENABLE)))
+                answered.append(f.sequence)
+        seqs = answered[-40:]
+        assert seqs == list(range(seqs[0], seqs[0] + 40))
+        # unanswered, it only advances on its timeout (0.3 s per frame): far fewer than 1 kHz
+        n0 = dev.stats.frames_sent
+        time.sleep(0.9)
+        assert dev.stats.frames_sent - n0 <= 5
+        assert dev.stats.lockstep_timeouts >= 1
+        link.close()
+    finally:
+        dev.stop()
