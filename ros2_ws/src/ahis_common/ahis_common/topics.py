@@ -50,8 +50,13 @@ class QosSpec:
         }
 
 
-STREAM_QOS = QosSpec(depth=200)
-"""1 kHz rig streams: reliable, 200 samples (0.2 s) of queue."""
+STREAM_QOS = QosSpec(depth=5000)
+"""1 kHz rig streams: reliable, 5000 samples (5 s) of history.
+
+Deep enough that a reader descheduled for a few seconds on a loaded machine
+(or a lost datagram awaiting resend) gets every sample: with 200 the recorder
+lost runs of ~23 samples over 60 s runs, and sensor nodes lagging a lockstep
+plant skipped frames."""
 STATUS_QOS = QosSpec(depth=20)
 """Status and progress topics (a few Hz to 100 Hz)."""
 LATCHED_QOS = QosSpec(depth=1, durability="transient_local")
