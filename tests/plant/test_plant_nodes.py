@@ -70,8 +70,12 @@ def _run_lockstep(launcher, ros_node, seconds: float, seed: int, profile: dict) 
                               lockstep_wait_for="[disturbance_command]", lockstep_min_subscribers=3,
                               lockstep_timeout_s=2.0)
         n = round(seconds * 1000)
-        _spin_until(ros_node, lambda: all(len(v) >= n for v in got.values()), 100 * seconds + 120,
-                    f"{n} messages of each recorded stream")
+        try:
+            _spin_until(ros_node, lambda: all(len(v) >= n for v in got.values()), 20 * seconds + 60,
+                        f"{n} messages of each recorded stream")
+        except TimeoutError as exc:
+            counts = {k: len(v) for k, v in got.items()}
+            raise TimeoutError(f"{exc}; received {counts}") from None
         _spin_until(ros_node, lambda: plant.popen.poll() is not None, 60, "the plant to exit")
         assert plant.popen.returncode == 0, plant.output()
     finally:

@@ -68,6 +68,8 @@ START_WAIT_LIMIT_S = 10.0
 """Lockstep: start anyway (with a warning) when the awaited publishers are missing this long."""
 FINISH_LINGER_S = 0.5
 """After the last tick of a ``duration_s`` run: let reliable transport deliver, then exit."""
+FINISH_ACK_TIMEOUT_S = 30.0
+"""...and wait at most this long per publisher for readers' acknowledgements."""
 
 
 class PlantNode(Node):
@@ -310,6 +312,12 @@ class PlantNode(Node):
 
     def _shutdown(self) -> None:
         self._finish_timer.cancel()
+        # reliable streams: exit only once every matched reader acknowledged every sample
+        # (a loaded reader can be seconds behind; leaving earlier loses the tail of the run)
+        from rclpy.duration import Duration
+        for pub in self.publishers:
+            if not pub.wait_for_all_acked(Duration(seconds=FINISH_ACK_TIMEOUT_S)):
+                self.get_logger().warning(f"{pub.topic_name}: not every reader acknowledged the last samples")
         stats = self.timing_statistics()
         extra = (f" in {stats['wall_s']:.2f} s wall ({stats['realtime_factor']:.2f}x real time)"
                  if self.lockstep and stats.get("realtime_factor") else "")
