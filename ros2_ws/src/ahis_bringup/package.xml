@@ -12,6 +12,8 @@
   <exec_depend>ahis_lqg</exec_depend>
   <exec_depend>ahis_sysid</exec_depend>
   <exec_depend>ahis_safety</exec_depend>
+  <exec_depend>ahis_rig_bridge</exec_depend>
+  <exec_depend>ahis_studies</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <test_depend>python3-pytest</test_depend>

@@ -353,9 +353,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rate", type=float, default=1000.0, help="frames per second [1000]")
     p.add_argument("--channels", type=int, default=4, help="ADC channels per frame, 4..8 [4]")
     p.add_argument("--watchdog", type=float, default=0.05, help="device command watchdog [s] [0.05]")
-    p.add_argument("--model", choices=("identified", "physical", "synthetic"), default="identified",
-                   help="emulated rig: the plant core's identified twin or physical model, or the "
-                        "bridge's own synthetic stand-in [identified]")
+    p.add_argument("--model", choices=("identified", "physical"), default="identified",
+                   help="emulated rig: the plant core's identified twin or physical model [identified]")
     p.add_argument("--seed", type=int, default=0, help="noise seed [0]")
     p.add_argument("--no-noise", action="store_true", help="switch the sensor noise off")
     p.add_argument("--sensors", default=None, help="the plant's sensors.yaml [the plant's installed one, if any]")

@@ -9,22 +9,10 @@ import numpy as np
 
 from ahis_lqg.core.design import StateSpace, as_state_space, from_tf
 from ahis_lqg.core.predict import PlantChannels
+from ahis_plant_sim.core import twin
 
-EQ_8_2_A = [[-14.46, -12.33, -9.11, -5.21e-11],
-            [16.0, 0.0, 0.0, 0.0],
-            [0.0, 16.0, 0.0, 0.0],
-            [0.0, 0.0, 1.0, 0.0]]
-EQ_8_2_B = [4.0, 0.0, 0.0, 0.0]
-EQ_8_2_C = [[0.0, 0.0, -0.07, -5.70]]
-
-IDENTIFIED_H_NUM = [100.5, 6330.0]
-IDENTIFIED_H_DEN = [1.0, 14.58, 190.3, 2280.0, 24.69]
-"""eq 8.1 with the s² term of identification report 7.5 (RIG.md §7). Positive sign as printed."""
-
-# RIG.md §8 identified sub-models (the digital twin)
-COMMAND_TO_DISPLACEMENT = ([-5.95], [1.0, 10.96, 5.859e-11])
-DISPLACEMENT_TO_ROLL = ([12.55, 565.8], [1.0, 1.336, 165.8])
-DISTURBANCE_TO_ROLL = ([-97.64, 1.063e4], [1.0, 1.547, 176.7])
+# The research's models are defined once, in the plant core (RIG.md §7, §8).
+_EQ_8_2 = twin.CONTROLLER_MODEL_EQ_8_2
 
 
 def eq_8_2() -> StateSpace:
@@ -33,12 +21,12 @@ def eq_8_2() -> StateSpace:
     Its transfer function is −(73.42 s + 5842)/(s⁴ + 14.46 s³ + 197.3 s² + 2332 s)
     (RIG.md §7 note): negative sign, like the twin chain below.
     """
-    return as_state_space(EQ_8_2_A, EQ_8_2_B, EQ_8_2_C)
+    return as_state_space(_EQ_8_2["A"], _EQ_8_2["B"], _EQ_8_2["C"])
 
 
 def identified_h() -> StateSpace:
     """eq 8.1 H(s) as printed (positive sign: opposite to eq 8.2 and the twin)."""
-    return from_tf(IDENTIFIED_H_NUM, IDENTIFIED_H_DEN)
+    return from_tf(twin.COMMAND_TO_ROLL_DIRECT.num, twin.COMMAND_TO_ROLL_DIRECT.den)
 
 
 def _series(first: StateSpace, second: StateSpace) -> StateSpace:
@@ -55,8 +43,9 @@ def twin_channels() -> PlantChannels:
     The same chain the plant engineer emulates (issue notes): negative command sign
     in research units, like eq 8.2.
     """
-    cmd = _series(from_tf(*COMMAND_TO_DISPLACEMENT), from_tf(*DISPLACEMENT_TO_ROLL))
-    dist = from_tf(*DISTURBANCE_TO_ROLL)
+    cmd = _series(from_tf(twin.COMMAND_TO_DISPLACEMENT.num, twin.COMMAND_TO_DISPLACEMENT.den),
+                  from_tf(twin.DISPLACEMENT_TO_ROLL.num, twin.DISPLACEMENT_TO_ROLL.den))
+    dist = from_tf(twin.MOMENT_TO_ROLL.num, twin.MOMENT_TO_ROLL.den)
     n1, n2 = cmd.n_states, dist.n_states
     A = np.block([[cmd.A, np.zeros((n1, n2))], [np.zeros((n2, n1)), dist.A]])
     B = np.block([[cmd.B, np.zeros((n1, 1))], [np.zeros((n2, 1)), dist.B]])

@@ -33,6 +33,7 @@ import numpy as np
 
 from ahis_common.limits import BALL_SCREW_LEAD_M, LIMIT_BY_NAME, MAX_MOTOR_SPEED_RAD_S
 from ahis_common.topics import TICK_RATE_HZ
+from ahis_plant_sim.core.profiles import schroeder_phases  # one definition, shared with the excitation profiles
 
 KINDS = ("stepped_sine", "multisine")
 CHANNELS = ("disturbance", "motor_speed")
@@ -174,12 +175,6 @@ def frequency_list(req: SweepRequest) -> list[float]:
         raise SweepRequestError(f"stop_hz = {stop} Hz must be above start_hz = {start} Hz")
     n = int(math.floor((stop - start) / step + 1e-9)) + 1
     return [round(start + i * step, 12) for i in range(n)]
-
-
-def schroeder_phases(k_count: int) -> np.ndarray:
-    """Eq (2): φ_k = −π k (k − 1) / K for k = 1..K."""
-    k = np.arange(1, k_count + 1)
-    return -np.pi * k * (k - 1) / k_count
 
 
 def multisine(t_s: np.ndarray, frequencies_hz: Sequence[float], peak: float,
