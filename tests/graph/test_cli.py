@@ -12,6 +12,16 @@ REPO = Path(__file__).resolve().parents[2]
 AHIS = REPO / "bin" / "ahis"
 
 
+def _kill_leftovers(env) -> None:
+    state = Path(env["AHIS_RUN_DIR"]) / "graph.json"
+    if state.exists():
+        for p in json.loads(state.read_text())["processes"]:
+            try:
+                os.killpg(p["pid"], 9)
+            except (ProcessLookupError, PermissionError):
+                pass
+
+
 def run(args, env=None, timeout=120):
     return subprocess.run([str(AHIS), *args], capture_output=True, text=True, env=env, timeout=timeout)
 
@@ -43,6 +53,7 @@ def test_up_status_down(ros_env, tmp_path):
         assert started <= set(status["nodes"])
     finally:
         down = run(["down"], env=env)
+        _kill_leftovers(env)  # never leave a graph in the session's domain, whatever 'down' did
     assert down.returncode == 0 and "stopped" in down.stdout
     for p in status["processes"]:
         assert not Path(f"/proc/{p['pid']}").exists() or "Z" in Path(f"/proc/{p['pid']}/stat").read_text().split()[2]

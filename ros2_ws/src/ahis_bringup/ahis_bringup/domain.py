@@ -1,8 +1,10 @@
 """Pick a ROS domain id no other run on this machine holds (tests, parallel CI).
 
 A lock file per id under the temp directory, held with ``flock`` for as long
-as the returned handle lives; ids 1-100 (Fast DDS port arithmetic allows
-0-232; 0 and the project's default 42 are left to interactive use).
+as the returned handle lives; ids 120-230 (Fast DDS port arithmetic allows
+0-232). Interactive use keeps to the low ids (0, the project's default 42, the
+ones people pick by hand), so a test never shares a domain with a graph someone
+started manually.
 """
 from __future__ import annotations
 
@@ -25,7 +27,7 @@ class DomainLease:
             self._handle = None
 
 
-def lease_domain(low: int = 1, high: int = 100, exclude: tuple[int, ...] = (42,)) -> DomainLease:
+def lease_domain(low: int = 120, high: int = 230, exclude: tuple[int, ...] = ()) -> DomainLease:
     ids = [i for i in range(low, high + 1) if i not in exclude]
     random.Random(os.getpid()).shuffle(ids)
     lock_dir = Path(tempfile.gettempdir()) / "ahis-domains"
