@@ -20,7 +20,7 @@ from ahis_common.paramfile import Field, ParameterFileError, load_parameters
 from ahis_common.ros import publisher, service_server, stamp_from_ns, stamp_to_ns, subscription, run_node
 from ahis_common.topics import TICK_PERIOD_S
 from ahis_lqg.core import compensator as core
-from ahis_plant_sim.core.profiles import ProfileError, ProfileSpec, make_profile
+from ahis_plant_sim.core.profiles import ProfileError, ProfileSpec, make_profile, start_tick
 from ahis_msgs.msg import ControllerStatus, MotorSpeedCommand
 from rclpy.node import Node
 
@@ -195,6 +195,8 @@ class CompensatorNode(Node):
             else:
                 next_seq = (self.last_seq + 1) if self.last_seq is not None else 0
                 if request.start_time_s > 0:
+                    # the shared bounds (finite, not beyond MAX_START_LEAD_S ahead); a past start plays now
+                    start_tick(request.start_time_s, int(round(self.last_stamp_s / self.ts)) + 1, self.ts, past="clamp")
                     self.profile_start_s = request.start_time_s
                     self.profile_start_seq = next_seq + max(0, int(round((request.start_time_s - self.last_stamp_s) / self.ts)) - 1)
                 else:

@@ -23,7 +23,12 @@ Every profile gets ``offset`` added, and a cosine ramp-in over ``ramp_s``
 (0.5·(1 − cos(π t/ramp_s))) multiplying the excitation part (not the offset).
 Before t = 0 the value is the offset. A request is validated with a clear
 :class:`ProfileError`: unknown profile, non-finite fields, frequencies outside
-(0, Nyquist), and |offset| + peak beyond the channel's amplitude limit.
+(0, MAX_FREQUENCY_HZ] (at least MIN_SAMPLES_PER_PERIOD samples per period of the
+1 kHz tick), durations and ramps beyond MAX_DURATION_S, a multisine period beyond
+MAX_MULTISINE_PERIOD_S or with more than MAX_MULTISINE_LINES lines, and
+|offset| + peak beyond the channel's amplitude limit. :func:`start_tick` turns a
+requested start time into the tick it starts at (refusing one in the past or more
+than MAX_START_LEAD_S ahead), for both nodes that play profiles.
 """
 from __future__ import annotations
 
@@ -37,6 +42,14 @@ import numpy as np
 PROFILE_KINDS = ("none", "sine", "step", "drop", "chirp", "multisine", "file")
 DEFAULT_DURATION_S = {"drop": 2.0, "chirp": 20.0, "multisine": 10.0}
 NYQUIST_HZ = 500.0  # 1 kHz tick (ahis_common.topics.TICK_RATE_HZ)
+TICK_RATE_HZ = 2 * NYQUIST_HZ
+MIN_SAMPLES_PER_PERIOD = 20
+MAX_FREQUENCY_HZ = TICK_RATE_HZ / MIN_SAMPLES_PER_PERIOD   # 50 Hz: ≥ 20 samples per period
+MAX_DURATION_S = 24 * 3600.0         # duration_s, ramp_s
+MAX_MULTISINE_PERIOD_S = 20.0        # multisine period (its peak is computed over one period)
+MAX_MULTISINE_LINES = 100
+MAX_START_TIME_S = 1e9               # absolute experiment time (~31 years; ticks fit uint64)
+MAX_START_LEAD_S = 24 * 3600.0       # how far ahead of the current tick a start may be scheduled
 
 
 class ProfileError(ValueError):
@@ -128,9 +141,38 @@ def _finite(name: str, value: float) -> float:
 
 
 def _frequency(name: str, value: float) -> float:
-    if not 0 < value < NYQUIST_HZ:
-        raise ProfileError(f"{name} must be in (0, {NYQUIST_HZ:g}) Hz, got {value:g}")
+    if not 0 < value <= MAX_FREQUENCY_HZ:
+        raise ProfileError(f"{name} must be in (0, {MAX_FREQUENCY_HZ:g}] Hz (at least {MIN_SAMPLES_PER_PERIOD} "
+                           f"samples per period at {TICK_RATE_HZ:g} Hz), got {value:g}")
     return value
+
+
+def start_tick(start_time_s: float, next_tick: int, tick_period_s: float, past: str = "refuse") -> int:
+    """The tick at which a profile requested for experiment time ``start_time_s`` starts.
+
+    ``start_time_s = 0`` means ``next_tick``. A start before ``next_tick`` is refused
+    (``past="refuse"``) or moved to ``next_tick`` (``past="clamp"``); one more than
+    MAX_START_LEAD_S after it is refused, so the tick is always a sane uint64.
+
+    Raises
+    ------
+    ProfileError
+        Non-finite, negative, past (when refused) or too-far start time.
+    """
+    t = _finite("start_time_s", start_time_s)
+    if t < 0 or t > MAX_START_TIME_S:
+        raise ProfileError(f"start_time_s must be in [0, {MAX_START_TIME_S:g}] s (0 = the next tick), got {t:g}")
+    if t == 0.0:
+        return int(next_tick)
+    k = int(round(t / tick_period_s))
+    if k < next_tick:
+        if past == "clamp":
+            return int(next_tick)
+        raise ProfileError(f"start_time_s {t:g} s is in the past (next tick is at {next_tick * tick_period_s:g} s)")
+    if (k - next_tick) * tick_period_s > MAX_START_LEAD_S:
+        raise ProfileError(f"start_time_s {t:.9g} s is more than {MAX_START_LEAD_S:g} s after the next tick "
+                           f"({next_tick * tick_period_s:g} s)")
+    return k
 
 
 def read_profile_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
@@ -170,6 +212,19 @@ def schroeder_phases(n_lines: int) -> np.ndarray:
     return -np.pi * k * (k - 1) / n_lines
 
 
+def _unit_peak(lines: np.ndarray, phases: np.ndarray, period_s: float) -> float:
+    """Peak of Σ sin(2π f_k t + φ_k) over one period, on a grid of 0.1 ms (coarser, down to
+    the 1 ms tick the profile is played at, when lines × samples would exceed 2e6), in chunks."""
+    step = min(1.0 / TICK_RATE_HZ, max(1e-4, period_s * lines.size / 2e6))
+    grid = np.arange(0.0, period_s, step)
+    chunk = max(1, int(2e6 // max(1, lines.size)))
+    peak = 0.0
+    for i in range(0, grid.size, chunk):
+        g = grid[i:i + chunk]
+        peak = max(peak, float(np.abs(np.sin(2 * np.pi * np.multiply.outer(g, lines) + phases).sum(axis=-1)).max()))
+    return peak if peak > 0 else float("inf")
+
+
 def make_profile(spec: ProfileSpec, amplitude_limit: float, unit: str = "") -> Profile:
     """Validate ``spec`` against the channel's amplitude limit and build the profile.
 
@@ -188,6 +243,19 @@ def make_profile(spec: ProfileSpec, amplitude_limit: float, unit: str = "") -> P
     freqs = tuple(_finite("frequencies_hz", f) for f in spec.frequencies_hz)
     if spec.duration_s < 0 or spec.ramp_s < 0 or spec.start_time_s < 0:
         raise ProfileError("duration_s, ramp_s and start_time_s must be >= 0")
+    for name in ("duration_s", "ramp_s"):
+        if getattr(spec, name) > MAX_DURATION_S:
+            raise ProfileError(f"{name} must be at most {MAX_DURATION_S:g} s (24 h), got {getattr(spec, name):g}")
+    if spec.start_time_s > MAX_START_TIME_S:
+        raise ProfileError(f"start_time_s must be at most {MAX_START_TIME_S:g} s, got {spec.start_time_s:g}")
+    if len(freqs) > MAX_MULTISINE_LINES:
+        raise ProfileError(f"frequencies_hz has {len(freqs)} lines; at most {MAX_MULTISINE_LINES}")
+    # a field that is set must be valid even where this profile does not use it (0 = unset)
+    for name in ("frequency_hz", "start_hz", "stop_hz"):
+        if getattr(spec, name) != 0:
+            _frequency(name, float(getattr(spec, name)))
+    for f in freqs:
+        _frequency("frequencies_hz", f)
     spec = ProfileSpec(kind, float(spec.amplitude), float(spec.offset), float(spec.frequency_hz),
                        float(spec.start_hz), float(spec.stop_hz), float(spec.duration_s), freqs,
                        spec.file_path, float(spec.ramp_s), float(spec.start_time_s))
@@ -203,6 +271,9 @@ def make_profile(spec: ProfileSpec, amplitude_limit: float, unit: str = "") -> P
         _frequency("start_hz", spec.start_hz)
         _frequency("stop_hz", spec.stop_hz)
     elif kind == "multisine":
+        if duration > MAX_MULTISINE_PERIOD_S:
+            raise ProfileError(f"multisine period duration_s must be at most {MAX_MULTISINE_PERIOD_S:g} s, "
+                               f"got {duration:g}")
         if freqs:
             lines = np.array([_frequency("frequencies_hz", f) for f in freqs])
         else:
@@ -214,11 +285,13 @@ def make_profile(spec: ProfileSpec, amplitude_limit: float, unit: str = "") -> P
             lines = k[k > 0] / duration
             if lines.size == 0:
                 raise ProfileError(f"no multiple of 1/{duration:g} s inside [{spec.start_hz:g}, {spec.stop_hz:g}] Hz")
+            if lines.size > MAX_MULTISINE_LINES:
+                raise ProfileError(f"the band [{spec.start_hz:g}, {spec.stop_hz:g}] Hz at 1/{duration:g} s spacing "
+                                   f"has {lines.size} lines; at most {MAX_MULTISINE_LINES} (narrow the band or "
+                                   f"shorten duration_s)")
         prof._lines_hz = lines
         prof._phases = schroeder_phases(lines.size)
-        grid = np.arange(0.0, duration, 1e-4 if lines.max() < 50 else 1e-5)
-        unit_peak = np.abs(np.sin(2 * np.pi * np.multiply.outer(grid, lines) + prof._phases).sum(axis=-1)).max()
-        prof._scale = spec.amplitude / unit_peak if unit_peak > 0 else 0.0
+        prof._scale = spec.amplitude / _unit_peak(lines, prof._phases, duration)
     elif kind == "file":
         if not spec.file_path:
             raise ProfileError("profile 'file' needs file_path (a CSV with header time_s,value)")

@@ -12,7 +12,7 @@ from rclpy.node import Node
 from ahis_common.paramfile import Field
 from ahis_common.ros import publisher, run_node, service_server, subscription
 from ahis_common.topics import TICK_PERIOD_S
-from ahis_plant_sim.core.profiles import NO_PROFILE, Profile, ProfileError, ProfileSpec, make_profile
+from ahis_plant_sim.core.profiles import NO_PROFILE, Profile, ProfileError, ProfileSpec, make_profile, start_tick
 from ahis_plant_sim.nodes._params import load_node_config
 
 SCHEMA = {"max_roll_moment_nm": Field("float", check="positive",
@@ -59,14 +59,7 @@ class RollActuatorNode(Node):
     def _on_set_profile(self, req, res):
         try:
             profile = make_profile(spec_from_request(req), self.limit_nm, "N·m")
-            next_k = self._last_k + 1
-            if req.start_time_s == 0.0:
-                start_k = next_k
-            else:
-                start_k = round(req.start_time_s / TICK_PERIOD_S)
-                if start_k < next_k:
-                    raise ProfileError(f"start_time_s {req.start_time_s:g} s is in the past "
-                                       f"(next tick is at {next_k * TICK_PERIOD_S:g} s)")
+            start_k = start_tick(req.start_time_s, self._last_k + 1, TICK_PERIOD_S)
         except ProfileError as exc:
             res.success = False
             res.message = str(exc)

@@ -78,6 +78,11 @@ class PlanRules:
     max_snap_error: float = 0.01
     ramp_time_s: float = 0.5
     max_steps: int = 2000
+    max_settle_time_s: float = 3600.0      # per step
+    max_settle_cycles: int = 10000         # per step
+    max_record_periods: int = 10000        # per step
+    max_duration_s: float = 24 * 3600.0    # whole planned experiment (drop test: hold + record)
+    min_frequency_hz: float = 1e-3         # a period of at most 1000 s
 
 
 @dataclass(frozen=True)
@@ -155,13 +160,22 @@ def snap_frequency(f_hz: float, periods: int, fs: float) -> tuple[float, int]:
     return periods * fs / n, n
 
 
-def frequency_list(req: SweepRequest) -> list[float]:
-    """The requested frequencies: the explicit list, or start..stop in step (inclusive)."""
+def frequency_list(req: SweepRequest, rules: PlanRules = PlanRules()) -> list[float]:
+    """The requested frequencies: the explicit list, or start..stop in step (inclusive).
+
+    At most ``rules.max_steps`` frequencies, each in (0, fs/min_samples_per_period]
+    (checked before the list is built, so a huge band cannot stall the caller).
+    """
+    f_max = rules.sample_rate_hz / rules.min_samples_per_period
     if req.frequencies_hz:
+        if len(req.frequencies_hz) > rules.max_steps:
+            raise SweepRequestError(f"{len(req.frequencies_hz)} frequencies: at most {rules.max_steps} per run")
         freqs = [_finite("frequencies_hz[%d]" % i, f) for i, f in enumerate(req.frequencies_hz)]
         for i, f in enumerate(freqs):
             if f <= 0:
                 raise SweepRequestError(f"frequencies_hz[{i}] = {f} Hz: frequencies must be > 0")
+            if f < rules.min_frequency_hz:
+                raise SweepRequestError(f"frequencies_hz[{i}] = {f:g} Hz: at least {rules.min_frequency_hz:g} Hz")
         return freqs
     start = _finite("start_hz", req.start_hz) or DEFAULT_START_HZ
     stop = _finite("stop_hz", req.stop_hz) or DEFAULT_STOP_HZ
@@ -172,7 +186,18 @@ def frequency_list(req: SweepRequest) -> list[float]:
         raise SweepRequestError(f"step_hz = {step} Hz: must be > 0 (0 = default {DEFAULT_STEP_HZ})")
     if stop <= start:
         raise SweepRequestError(f"stop_hz = {stop} Hz must be above start_hz = {start} Hz")
+    if start < rules.min_frequency_hz:
+        raise SweepRequestError(f"start_hz = {start:g} Hz: at least {rules.min_frequency_hz:g} Hz")
+    for name, f in (("start_hz", start), ("stop_hz", stop)):
+        if f > f_max:
+            raise SweepRequestError(f"{name} = {f:g} Hz is beyond what {rules.sample_rate_hz:g} Hz sampling supports "
+                                    f"(at most {f_max:g} Hz: {rules.min_samples_per_period} samples per period)")
+    if req.step_hz and step > stop - start:
+        raise SweepRequestError(f"step_hz = {step:g} Hz is wider than the band {start:g}..{stop:g} Hz")
     n = int(math.floor((stop - start) / step + 1e-9)) + 1
+    if n > rules.max_steps:
+        raise SweepRequestError(f"{start:g}..{stop:g} Hz in steps of {step:g} Hz is {n} frequencies: at most "
+                                f"{rules.max_steps} per run (raise step_hz or narrow the band)")
     return [round(start + i * step, 12) for i in range(n)]
 
 
@@ -218,10 +243,16 @@ def plan_sweep(req: SweepRequest, limits: ChannelLimits, rules: PlanRules = Plan
     settle_time = _finite("settle_time_s", req.settle_time_s)
     if settle_time < 0:
         raise SweepRequestError(f"settle_time_s = {settle_time}: must be >= 0")
+    if settle_time > rules.max_settle_time_s:
+        raise SweepRequestError(f"settle_time_s = {settle_time:g} s: at most {rules.max_settle_time_s:g} s per step")
     settle_time = settle_time or DEFAULT_SETTLE_TIME_S
+    for name, value, top in (("settle_cycles", req.settle_cycles, rules.max_settle_cycles),
+                             ("record_periods", req.record_periods, rules.max_record_periods)):
+        if not isinstance(value, (int, np.integer)) or value < 0 or value > top:
+            raise SweepRequestError(f"{name} = {value!r}: must be a whole number in 0..{top} (0 = default)")
     settle_cycles = int(req.settle_cycles) or DEFAULT_SETTLE_CYCLES
     periods = int(req.record_periods) or DEFAULT_RECORD_PERIODS
-    freqs = frequency_list(req)
+    freqs = frequency_list(req, rules)
     if not freqs:
         raise SweepRequestError("the frequency list is empty")
     f_max = fs / rules.min_samples_per_period
@@ -268,8 +299,13 @@ def plan_sweep(req: SweepRequest, limits: ChannelLimits, rules: PlanRules = Plan
         settle_periods = max(1, int(math.ceil(settle_time * f0 - 1e-9)))
         steps.append(Step(0, f0_req, f0, periods, settle_periods * n0, periods * n0, line_f,
                           min(rules.ramp_time_s, settle_periods / f0 / 2)))
-    return SweepPlan(kind, channel, amplitude, req.controller_mode, req.controller_preset, req.run_name,
+    plan = SweepPlan(kind, channel, amplitude, req.controller_mode, req.controller_preset, req.run_name,
                      tuple(steps), fs, phases)
+    if plan.duration_s > rules.max_duration_s:
+        raise SweepRequestError(f"the planned experiment takes {plan.duration_s:.4g} s, beyond the limit of "
+                                f"{rules.max_duration_s:g} s (24 h); use fewer frequencies, record_periods, "
+                                f"settle_time_s or settle_cycles, or higher frequencies")
+    return plan
 
 
 @dataclass(frozen=True)
@@ -312,6 +348,9 @@ def plan_drop_test(req: DropTestRequest, limits: ChannelLimits, rules: PlanRules
     rec = _finite("record_time_s", req.record_time_s)
     if hold < 0 or rec < 0:
         raise SweepRequestError("hold_time_s and record_time_s must be >= 0 (0 = default)")
+    if hold + rec > rules.max_duration_s:
+        raise SweepRequestError(f"hold_time_s + record_time_s = {hold + rec:.4g} s, beyond the limit of "
+                                f"{rules.max_duration_s:g} s (24 h)")
     if req.controller_mode not in CONTROLLER_MODES:
         raise SweepRequestError(f"controller_mode {req.controller_mode!r} unknown")
     hold = hold or 3.0

@@ -265,9 +265,12 @@ class SweepManager(Node):
                 return f"service {service(key)[0]} is not available (node missing)"
         run.needed = [(k, self.clients_[k]) for k in needed]
         run.name = requested_name or datetime.now(timezone.utc).strftime(f"{run.kind}_{run.channel}_%Y%m%d_%H%M%S")
+        record_asked = False
         try:
             req = service("record_start")[1].Request(name=run.name)
+            record_asked = True
             resp = self._call("record_start", req)
+            record_asked = False   # answered: bag_path says whether a recording exists
             if not resp.success:
                 raise RunAborted(f"recorder refused: {resp.message}")
             run.bag_path = resp.bag_path
@@ -277,8 +280,12 @@ class SweepManager(Node):
                 if not r.success:
                     raise RunAborted(f"controller refused mode {run.controller_mode!r}: {r.message}")
         except (RunAborted, TimeoutError) as exc:
-            if run.bag_path:
-                self._try_call("record_stop", service("record_stop")[1].Request())
+            if run.bag_path or record_asked:
+                # a start the recorder did not answer in time may still have begun: a refused start
+                # leaves nothing running
+                stopped = self._try_call("record_stop", service("record_stop")[1].Request())
+                if record_asked and stopped is not None and stopped.success:
+                    self.get_logger().warning(f"stopped the recording {stopped.bag_path} of a start that timed out")
             self.run = None
             return str(exc)
         self.thread = threading.Thread(target=self._run_thread, args=(run,), daemon=True, name=f"run-{run.name}")
