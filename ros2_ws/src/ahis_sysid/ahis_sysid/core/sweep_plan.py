@@ -22,6 +22,12 @@ Schroeder phases (flat spectrum, low crest factor)
 with ``f0`` snapped so one period is a whole number of samples
 (``N0 = round(fs/f0)``, ``f0 = fs/N0``); the record holds ``P`` whole
 periods, so every line falls on a DFT bin.
+
+Bounds (:class:`PlanRules`, checked before anything large is built, each refusal
+naming the field and the bound): frequencies in [min_frequency_hz, fs/min_samples_per_period]
+(0.001..50 Hz at 1 kHz), at most ``max_steps`` (2000) frequencies, settle_time_s
+≤ 3600 s, settle_cycles and record_periods ≤ 10000, and the whole plan (a drop
+test: hold + record) ≤ ``max_duration_s`` (24 h) of experiment time.
 """
 from __future__ import annotations
 
