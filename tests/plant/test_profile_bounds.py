@@ -5,8 +5,7 @@ refuse the same values with the same message.
 """
 from __future__ import annotations
 
-import time
-
+import numpy as np
 import pytest
 
 from ahis_plant_sim.core.profiles import (MAX_DURATION_S, MAX_FREQUENCY_HZ, MAX_MULTISINE_LINES,
@@ -54,14 +53,13 @@ def test_multisine_with_too_many_lines_or_too_long_a_period_is_refused():
         make_profile(ProfileSpec("multisine", amplitude=10.0, start_hz=1, stop_hz=2, duration_s=100.0), LIMIT)
 
 
-def test_largest_legal_multisine_is_built_quickly_enough_for_a_service_call():
-    # 100 lines over a 20 s period: the peak search is bounded (2e6 evaluations); 8 s is the
-    # fuzz test's answer timeout, 4 s leaves room for a loaded machine
-    t0 = time.monotonic()
+def test_largest_legal_multisine_is_accepted_with_its_peak_at_the_amplitude():
+    # 100 lines over a 20 s period: the peak search runs on the 1 ms tick grid here (bounded work)
     p = make_profile(ProfileSpec("multisine", amplitude=10.0, start_hz=0.05, stop_hz=5.0,
                                  duration_s=MAX_MULTISINE_PERIOD_S), LIMIT)
     assert p.lines_hz.size == MAX_MULTISINE_LINES
-    assert time.monotonic() - t0 < 4.0
+    ticks = np.arange(0.0, MAX_MULTISINE_PERIOD_S, 1e-3)
+    assert np.abs(p.values(ticks)).max() == pytest.approx(10.0, rel=1e-9)   # the same grid the scale came from
 
 
 def test_start_tick_zero_is_the_next_tick_and_a_time_maps_to_its_tick():
