@@ -184,6 +184,10 @@ def _window(series, marker, label: str, what: str) -> tuple[Optional[np.ndarray]
             order = np.argsort(seq, kind="stable")
             seq = seq[order]
             values = values[order]
+            if np.any(np.diff(seq.astype(np.int64)) == 0):
+                # a tick published twice (e.g. a command re-sent for one reading): keep its last sample
+                last = np.r_[np.diff(seq.astype(np.int64)) != 0, True]
+                seq, values = seq[last], values[last]
         lo = int(np.searchsorted(seq, first, side="left"))
         hi = int(np.searchsorted(seq, first + n, side="left"))
         got = hi - lo

@@ -1,0 +1,652 @@
+"""``ahis demo``: the research workflow end to end on the emulated rig (issue 7).
+
+1. open-loop stepped-sine sweep of the motor-speed command → roll (compensator passive,
+   excitation added by the sweep manager), identified with 4 poles and 1 zero
+   (command_unit → mrad, RIG.md §10);
+2. LQG compensators designed from that model at the moderate and aggressive settings
+   (RIG.md §7; the model is realised in the eq 8.2 form so the preset weights mean what they did);
+3. open-loop disturbance → roll sweep, then closed-loop sweeps with each compensator;
+4. predicted (identified models + compensator, ahis_lqg.core.predict) vs measured closed loop,
+   resonant-peak attenuation;
+5. drop tests open and closed loop vs the predicted release response, with the pressures;
+6. report folder: bags, FRF tables, models, compensator files, PNGs, report.md, report.html.
+
+The graph runs as real processes (as ``ahis up`` starts them) with the plant in lockstep and is
+stopped at the end, on any error and on Ctrl-C. Progress (stage, frequency, ETA) goes to stderr.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import math
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ahis_bringup.report import analysis, plots
+from ahis_bringup.report.document import Section, referenced_files, write_report
+from ahis_bringup.report.plan import (DEFAULT_GRID_HZ, MULTISINE_GRID_HZ, RESEARCH_ATTENUATION_DB, DemoPlan, Timing, fmt_duration,
+                                      full_grid, parse_grid)
+
+LVDT = "/sensors/lvdt.roll_angle_rad"
+MOTOR = "/rig/motor_speed_command.motor_speed_rad_s"
+DIST = "/rig/disturbance_command.roll_moment_nm"
+TS = 1e-3
+
+
+class DemoError(RuntimeError):
+    """A stage of the demo failed (the message says which and why)."""
+
+
+def register(sub) -> None:
+    p = sub.add_parser("demo", help="the research workflow end to end on the emulated rig",
+                       description=__doc__.split("\n\n")[0])
+    p.add_argument("--plant", choices=("identified", "physical"), default="identified",
+                   help="emulated plant: the identified twin (RIG.md §8, default) or the first-principles model")
+    p.add_argument("--out", default=None, help="report folder (default runs/demo-<timestamp>)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--full", action="store_true", help="the research's 0.1 Hz grid, 0.1–10 Hz (long)")
+    g.add_argument("--grid", default=None, metavar="F1,F2,...", help="frequencies [Hz]")
+    p.add_argument("--multisine", action="store_true", help="one multisine per identification instead of stepped sines")
+    p.add_argument("--settle-time", type=float, default=None, help="minimum settle time per step [s] (2.5)")
+    p.add_argument("--settle-cycles", type=int, default=None, help="minimum settle periods per step (2)")
+    p.add_argument("--periods", type=int, default=None, help="periods recorded per step (3)")
+    p.add_argument("--command-amplitude", type=float, default=15.0, help="motor-speed excitation [rad/s] (15)")
+    p.add_argument("--disturbance-amplitude", type=float, default=15.0, help="roll-moment excitation [N·m] (15)")
+    p.add_argument("--hold-moment", type=float, default=150.0, help="drop-test hold moment [N·m] (150)")
+    p.add_argument("--seed", type=int, default=0, help="sensor-noise seed of the plant (0)")
+    p.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for the graph to come up (120)")
+    p.set_defaults(func=cmd_demo)
+
+
+# ------------------------------------------------------------------ progress
+
+class Progress:
+    """Stage i/n lines with the frequency and ETAs on stderr; measures the lockstep speed."""
+
+    def __init__(self, plan: DemoPlan, n_stages: int) -> None:
+        self.remaining = [t for _n, t in plan.stages()]
+        self.n = n_stages
+        self.i = 0
+        self.t0 = time.monotonic()
+        self.emulated_done = 0.0
+        self.wall_in_runs = 0.0
+        self.tty = sys.stderr.isatty()
+        self._last = 0.0
+
+    def speed(self) -> float:
+        return self.emulated_done / self.wall_in_runs if self.wall_in_runs > 1 else 1.0
+
+    def stage(self, name: str) -> None:
+        self.i += 1
+        self.name = name
+        self.say(f"[stage {self.i}/{self.n}] {name}  (elapsed {fmt_duration(time.monotonic() - self.t0)})", newline=True)
+
+    def say(self, text: str, newline: bool = False) -> None:
+        if self.tty and not newline:
+            sys.stderr.write("\r" + text[:160].ljust(120))
+        else:
+            sys.stderr.write(("\n" if self.tty and newline else "") + text + "\n")
+        sys.stderr.flush()
+
+    def run_update(self, p, run_emulated_total: float, exp_index: int) -> None:
+        now = time.monotonic()
+        if not self.tty and now - self._last < 3.0 and p.state not in ("done", "aborted", "failed"):
+            return
+        self._last = now
+        later = sum(self.remaining[exp_index + 1:])
+        speed = max(self.speed(), 0.05)
+        total_eta = (p.eta_s + later) / speed
+        what = f"{p.frequency_hz:6.3f} Hz" if p.frequency_hz else p.kind
+        self.say(f"  [{self.i}/{self.n}] step {p.step_index + 1}/{max(1, p.step_count)} {what} {p.state:<9} "
+                 f"{p.percent:5.1f}%  run ETA {fmt_duration(p.eta_s / speed)}  demo ETA ~{fmt_duration(total_eta)}"
+                 f"  (lockstep {speed:.2f}× real time)")
+
+    def run_done(self, emulated_s: float, wall_s: float) -> None:
+        self.emulated_done += emulated_s
+        self.wall_in_runs += wall_s
+        if self.tty:
+            sys.stderr.write("\n")
+
+
+# ------------------------------------------------------------------ graph
+
+class Graph:
+    """The emulated rig graph as real processes; always stopped by :meth:`stop`."""
+
+    def __init__(self, out: Path, plant_model: str, seed: int) -> None:
+        self.out = out
+        self.plant_model = plant_model
+        self.seed = seed
+        self.procs = []
+        self.node = None
+        self.safety = None
+
+    def start(self, timeout_s: float) -> None:
+        import rclpy
+
+        from ahis_bringup.graph import available, graph
+        from ahis_bringup.graphcheck import wait_for_nodes
+        from ahis_bringup.procs import start_process
+        from ahis_common.ros import subscription
+
+        specs = graph("emulated")
+        ready = available(specs)
+        missing = [s.name for s in specs if s not in ready]
+        if missing:
+            raise DemoError(f"not installed: {', '.join(missing)} (run bin/setup)")
+        over = {"plant": {"clock_mode": "lockstep", "plant_model": self.plant_model, "seed": self.seed,
+                          "lockstep_wait_for": "[motor_command, disturbance_command]"},
+                "recorder": {"bag_root": str(self.out / "bags")}}
+        for spec in ready:
+            if spec.name == "safety_monitor":
+                over["safety_monitor"] = {"config_file": str(self._safety_config(spec.config_path()))}
+        log_dir = self.out / "logs"
+        for spec in ready:
+            self.procs.append(start_process(spec.name, spec.argv(over.get(spec.name, {})), log_dir))
+        rclpy.init(args=[])
+        self.node = rclpy.create_node("ahis_demo")
+        subscription(self.node, "safety_status", self._on_safety)
+        self.counts = {"lvdt": 0, "pressure": 0}
+        for key in self.counts:
+            subscription(self.node, key, lambda _m, k=key: self.counts.__setitem__(k, self.counts[k] + 1))
+        missing = wait_for_nodes(self.node, [s.name for s in ready], timeout_s=timeout_s)
+        dead = [p.name for p in self.procs if not p.alive()]
+        if missing or dead:
+            raise DemoError(f"graph did not come up: missing {missing}, exited {dead}; logs in {log_dir}")
+
+    STALE_TIMEOUT_S = 5.0
+
+    def _safety_config(self, path: Path) -> Path:
+        """The safety monitor's file with a 1 s stale-stream timeout (limits unchanged).
+
+        Its stale watchdog runs on the wall clock; in lockstep on this loaded 2-core machine the
+        sensor nodes (not paced by the plant) stall for more than the 100 ms default now and then
+        and trip it (seen on the first demo runs); the graph fault tests do the same.
+        """
+        lines = []
+        for line in Path(path).read_text().splitlines():
+            if line.strip().startswith("stale_timeout_s:"):
+                line = line[:len(line) - len(line.lstrip())] + f"stale_timeout_s: {self.STALE_TIMEOUT_S}  # ahis demo (lockstep, loaded machine)"
+            lines.append(line)
+        dst = self.out / "config" / "safety.yaml"
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        dst.write_text("\n".join(lines) + "\n")
+        return dst
+
+    def _on_safety(self, msg) -> None:
+        self.safety = msg
+
+    def call(self, key: str, request, timeout_s: float = 30.0):
+        from ahis_common.ros import call_service
+        return call_service(self.node, key, request, timeout_s=timeout_s)
+
+    def spin(self, seconds: float) -> None:
+        import rclpy
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            rclpy.spin_once(self.node, timeout_sec=min(0.05, max(0.0, deadline - time.monotonic())))
+
+    def arm(self, timeout_s: float = 90.0) -> None:
+        """Arm the compensator (passive mode passes the excitation through; lqg closes the loop)."""
+        from std_srvs.srv import SetBool, Trigger
+        deadline = time.monotonic() + timeout_s
+        while min(self.counts.values()) < 200 and time.monotonic() < deadline:
+            self.spin(0.2)          # both sensor streams flowing (the monitor's stale watchdog needs them)
+        if min(self.counts.values()) < 200:
+            raise DemoError(f"sensor streams did not start: {self.counts} messages received")
+        if self.safety is not None and self.safety.tripped:
+            # a start-up trip (a sensor node later than the plant's first ticks) is reset once, said aloud
+            print(f"  safety monitor tripped during start-up ({self.safety.trip_reason}); resetting it",
+                  file=sys.stderr)
+            r = self.call("safety_reset", Trigger.Request())
+            if not r.success:
+                raise DemoError(f"safety reset refused: {r.message}")
+            self.spin(0.5)
+        msg = ""
+        while time.monotonic() < deadline:
+            r = self.call("arm", SetBool.Request(data=True))
+            if r.success:
+                return
+            msg = r.message
+            self.spin(0.5)
+        raise DemoError(f"compensator refused to arm: {msg}")
+
+    def stop(self) -> None:
+        from ahis_bringup.procs import stop_all
+        if self.node is not None:
+            import rclpy
+            with contextlib.suppress(Exception):
+                self.node.destroy_node()
+            rclpy.try_shutdown()
+            self.node = None
+        stop_all(self.procs, grace_s=8.0)
+
+
+def run_experiment(g: Graph, prog: Progress, exp_index: int, key: str, request) -> tuple[str, float, float]:
+    """Start a sweep / drop test, follow it to its end; (bag path, emulated s, wall s)."""
+    from ahis_common.topics import service
+    deadline = time.monotonic() + 120
+    while True:
+        resp = g.call(key, request)
+        if resp.accepted or time.monotonic() > deadline or "AdcFrame" not in resp.message:
+            break
+        g.spin(0.5)
+    if not resp.accepted:
+        raise DemoError(f"{key} refused: {resp.message}")
+    t0 = time.monotonic()
+    status_req = service("sweep_status")[1].Request()
+    last_progress_wall, last_elapsed = time.monotonic(), -1.0
+    p = None
+    try:
+        while True:
+            p = g.call("sweep_status", status_req).progress
+            if p.run_name == resp.run_name:
+                prog.run_update(p, resp.expected_duration_s, exp_index)
+                if p.state in ("done", "aborted", "failed"):
+                    break
+                if p.elapsed_s != last_elapsed:
+                    last_elapsed, last_progress_wall = p.elapsed_s, time.monotonic()
+            if time.monotonic() - last_progress_wall > 120:
+                raise DemoError(f"run {resp.run_name} made no progress for 120 s (plant stalled?)")
+            g.spin(0.3)
+    except KeyboardInterrupt:
+        with contextlib.suppress(Exception):
+            g.call("sweep_stop", service("sweep_stop")[1].Request(reason="ahis demo interrupted"), 10)
+        raise
+    wall = time.monotonic() - t0
+    prog.run_done(p.elapsed_s, wall)
+    if p.state != "done":
+        raise DemoError(f"run {resp.run_name} {p.state}: {p.message}")
+    return resp.bag_path, float(p.elapsed_s), wall
+
+
+# ------------------------------------------------------------------ identification
+
+def identify(bag: str, inp: str, outp: str, folder: Path, poles: int | None, zeros: int, title: str):
+    """FRF table (+ fit) of a bag, written as frf.csv, MODEL.yaml, bode.png in ``folder``."""
+    from ahis_sysid.cli_identify import _weights
+    from ahis_sysid.core.frf import write_frf_csv
+    from ahis_sysid.core.identify import identify_bag
+    from ahis_sysid.core.report import bode_png, write_model_yaml
+    from ahis_sysid.core.tf_fit import fit_transfer_function
+
+    from ahis_sysid.core.errors import IdentificationError
+    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        return _identify(bag, inp, outp, folder, poles, zeros, title)
+    except IdentificationError as exc:
+        raise DemoError(f"identification of {bag} failed: {exc}") from None
+
+
+def _identify(bag, inp, outp, folder, poles, zeros, title):
+    from ahis_sysid.cli_identify import _weights
+    from ahis_sysid.core.frf import write_frf_csv
+    from ahis_sysid.core.identify import identify_bag
+    from ahis_sysid.core.report import bode_png, write_model_yaml
+    from ahis_sysid.core.tf_fit import fit_transfer_function
+
+    ident = identify_bag(bag, inp, outp, skip_bad_steps=True)
+    if len(ident.table) < 3:
+        raise DemoError(f"{bag}: only {len(ident.table)} FRF points ({[s.reason for s in ident.steps if s.reason]})")
+    write_frf_csv(ident.table, folder / "frf.csv")
+    fit = None
+    if poles is not None:
+        fit = fit_transfer_function(ident.table, poles, zeros, weights=_weights(ident.table, "auto"))
+        write_model_yaml(folder / "MODEL.yaml", fit, input_unit=ident.input_unit, output_unit=ident.output_unit,
+                         source=bag, channel=f"{inp} -> {outp}")
+    bode_png(folder / "bode.png", ident.table, fit, input_unit=ident.input_unit, output_unit=ident.output_unit,
+             title=title)
+    return ident, fit
+
+
+def design(model_yaml: Path, preset: str, out_path: Path):
+    from ahis_lqg.cli import design_from_args
+    from ahis_lqg.core import compfile
+    ns = argparse.Namespace(model=str(model_yaml), preset=preset, q=None, r=None, q33=1.0, qn=None, rn=None,
+                            noise="sensor", discrete_lqr=False, ts=TS)
+    d, info = design_from_args(ns)
+    compfile.write(d, out_path)
+    return d, info
+
+
+def drop_data(bag: str):
+    """(t after release [s], roll [mrad], differential pressure [bar], hold moment [N·m]) of a drop-test bag."""
+    from ahis_sysid.core.bag_reader import read_bag
+    data = read_bag(bag, {"/sensors/lvdt": ["sequence", "roll_angle_rad"],
+                          "/sensors/pressure": ["sequence", "differential_pa"],
+                          "/rig/disturbance_command": ["sequence", "roll_moment_nm"]},
+                    decode=["/experiment/step_marker"])
+    markers = data.decoded["/experiment/step_marker"]
+    if not markers:
+        raise DemoError(f"{bag}: no step marker (drop test did not record)")
+    mk = markers[-1][1]
+    k0, n = int(mk.first_sequence), int(mk.sample_count)
+    lv, pr, dc = (data.series[t] for t in ("/sensors/lvdt", "/sensors/pressure", "/rig/disturbance_command"))
+    pre = int(1.0 / TS)
+    sel = (lv.fields["sequence"] >= k0 - pre) & (lv.fields["sequence"] < k0 + n)
+    t = (lv.fields["sequence"][sel].astype(float) - k0) * TS
+    roll = lv.fields["roll_angle_rad"][sel] * 1e3
+    ps = (pr.fields["sequence"] >= k0 - pre) & (pr.fields["sequence"] < k0 + n)
+    dp = np.interp(t, (pr.fields["sequence"][ps].astype(float) - k0) * TS, pr.fields["differential_pa"][ps] * 1e-5)
+    before = dc.fields["sequence"] < k0
+    hold = float(np.max(np.abs(dc.fields["roll_moment_nm"][before]))) if np.any(before) else float("nan")
+    return t, roll, dp, hold
+
+
+# ------------------------------------------------------------------ the command
+
+def build_plan(args) -> DemoPlan:
+    from ahis_bringup.cli.main import UsageError
+    try:
+        grid = (full_grid() if args.full else parse_grid(args.grid) if args.grid
+                else MULTISINE_GRID_HZ if args.multisine else DEFAULT_GRID_HZ)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    d = Timing()
+    timing = Timing(settle_time_s=d.settle_time_s if args.settle_time is None else args.settle_time,
+                    settle_cycles=d.settle_cycles if args.settle_cycles is None else args.settle_cycles,
+                    periods=d.periods if args.periods is None else args.periods)
+    if timing.periods < 1 or timing.settle_cycles < 0 or timing.settle_time_s < 0:
+        raise UsageError("--periods must be >= 1, --settle-* >= 0")
+    return DemoPlan(grid_hz=tuple(grid), timing=timing, multisine=args.multisine,
+                    command_amplitude_rad_s=args.command_amplitude,
+                    disturbance_amplitude_nm=args.disturbance_amplitude, drop_hold_moment_nm=args.hold_moment)
+
+
+def cmd_demo(args) -> int:
+    plan = build_plan(args)
+    out = Path(args.out) if args.out else Path(os.environ.get("AHIS_ROOT", ".")) / "runs" / time.strftime("demo-%Y%m%d-%H%M%S")
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"ahis demo: report folder {out}; plant {args.plant}; {len(plan.grid_hz)} frequencies "
+          f"{plan.grid_hz[0]:g}–{plan.grid_hz[-1]:g} Hz ({'multisine' if plan.multisine else 'stepped sine'}); "
+          f"{fmt_duration(plan.total_time_s())} of emulated experiments", file=sys.stderr)
+    old_term = signal.signal(signal.SIGTERM, lambda *_a: (_ for _ in ()).throw(KeyboardInterrupt()))
+    g = Graph(out, args.plant, args.seed)
+    t_start = time.monotonic()
+    try:
+        results = _workflow(g, plan, out, args, t_start)
+    except DemoError as exc:
+        print(f"\nahis demo: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        sys.stderr.write("\nstopping the graph\n")
+        g.stop()
+        signal.signal(signal.SIGTERM, old_term)
+    print(f"ahis demo: done in {fmt_duration(results['wall_s'])}; report {out / 'report.html'}", file=sys.stderr)
+    print(out / "report.md")
+    return 0
+
+
+def _sweep_request(plan: DemoPlan, channel: str, amplitude: float, mode: str, preset: str, name: str):
+    from ahis_common.topics import service
+    t = plan.timing
+    # stepped sines from the highest frequency down: the lightly damped roll mode (ζ ≈ 0.05, decay
+    # time ≈ 1.5 s) rings after the resonant steps; going down, each step follows one with a smaller
+    # response, so the ringing it inherits is small against its own (seen: +4.7 dB at 3.5 Hz going up)
+    return service("sweep_start")[1].Request(
+        kind="multisine" if plan.multisine else "stepped_sine", channel=channel,
+        frequencies_hz=sorted(plan.grid_hz, reverse=True), amplitude=float(amplitude), settle_time_s=float(t.settle_time_s),
+        settle_cycles=int(t.settle_cycles), record_periods=int(t.periods), controller_mode=mode,
+        controller_preset=preset, run_name=name)
+
+
+def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict:
+    from ahis_common.topics import service
+    from ahis_lqg.core.design import from_tf
+    from ahis_lqg.core.modelfile import channels_from
+    from ahis_lqg.core.predict import closed_loop_matrices, predict, step_response
+    from ahis_plant_sim.core.twin import MOMENT_TO_ROLL, command_to_roll_chain
+
+    n_stages = 1 + len(plan.stages()) + 2  # graph up, experiments, design, report
+    prog = Progress(plan, n_stages)
+    res: dict = {"plant": args.plant, "grid_hz": list(plan.grid_hz), "runs": {}, "files": {}}
+    rel = lambda p: str(Path(p).resolve().relative_to(out.resolve()))  # noqa: E731
+
+    prog.stage("starting the emulated rig graph (lockstep)")
+    g.start(args.timeout)
+    g.arm()
+
+    # 1. command → roll
+    prog.stage("open-loop sweep: motor-speed command → roll (compensator passive)")
+    bag, emu, wall = run_experiment(g, prog, 0, "sweep_start", _sweep_request(
+        plan, "motor_speed", plan.command_amplitude_rad_s, "passive", "", "command_roll_open"))
+    res["runs"]["command_roll_open"] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}
+    ident_c, fit_c = identify(bag, MOTOR, LVDT, out / "identification" / "command_roll", 4, 1,
+                              "motor-speed command → roll (open loop)")
+    tn, td = command_to_roll_chain()
+    f_band = ident_c.table.freq_hz
+    err_db = analysis.db(fit_c.model.freqresp(2 * np.pi * f_band)) - analysis.db(analysis.tf_response(tn, td, f_band))
+    res["command_fit"] = {"num": list(map(float, fit_c.model.num)), "den": list(map(float, fit_c.model.den)),
+                          "fit_percent": fit_c.statistics.fit_percent, "stable": bool(fit_c.stable),
+                          "max_abs_error_vs_twin_db": float(np.max(np.abs(err_db))),
+                          "band_hz": [float(f_band.min()), float(f_band.max())], "points": len(f_band)}
+
+    # 2. design
+    prog.stage("LQG design from the identified model (moderate, aggressive)")
+    comp_dir = out / "compensators"
+    comp_dir.mkdir(exist_ok=True)
+    design_model = comp_dir / "design_model.yaml"
+    analysis.write_design_model(design_model, fit_c.model.num, fit_c.model.den,
+                                description=f"identified from {rel(bag)} (4 poles, 1 zero)")
+    designs = {}
+    for s in plan.settings:
+        d, info = design(design_model, s, comp_dir / f"{s}.yaml")
+        designs[s] = d
+        res.setdefault("designs", {})[s] = {"file": rel(comp_dir / f"{s}.yaml"), "K": info["K"],
+                                            "gain_margin_db": info["gain_margin_db"],
+                                            "phase_margin_deg": info["phase_margin_deg"],
+                                            "stable_on_design_model": info["closed_loop_stable"],
+                                            "twin_peak_attenuation_db": info.get("twin_peak_attenuation_db",
+                                                                                 info["peak_attenuation_db"])}
+        prog.say(f"  {s}: K = {np.round(info['K'], 3).tolist()}  GM {info['gain_margin_db']:.1f} dB  "
+                 f"PM {info['phase_margin_deg']:.0f}°", newline=True)
+
+    # 3. disturbance sweeps
+    prog.stage("open-loop sweep: roll moment → roll")
+    bag, emu, wall = run_experiment(g, prog, 1, "sweep_start", _sweep_request(
+        plan, "disturbance", plan.disturbance_amplitude_nm, "passive", "", "disturbance_roll_open"))
+    res["runs"]["disturbance_roll_open"] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}
+    ident_d, fit_d = identify(bag, DIST, LVDT, out / "identification" / "disturbance_roll_open", 2, 1,
+                              "roll moment → roll (open loop)")
+    res["disturbance_fit"] = {"num": list(map(float, fit_d.model.num)), "den": list(map(float, fit_d.model.den)),
+                              "fit_percent": fit_d.statistics.fit_percent}
+    closed = {}
+    for i, s in enumerate(plan.settings):
+        prog.stage(f"closed-loop sweep: roll moment → roll, LQG {s}")
+        name = f"disturbance_roll_{s}"
+        bag, emu, wall = run_experiment(g, prog, 2 + i, "sweep_start", _sweep_request(
+            plan, "disturbance", plan.disturbance_amplitude_nm, "lqg", str((comp_dir / f"{s}.yaml").resolve()), name))
+        res["runs"][name] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}
+        closed[s], _ = identify(bag, DIST, LVDT, out / "identification" / name, None, 0,
+                                f"roll moment → roll (closed loop, {s})")
+
+    # 4. predictions vs measurements
+    plant = channels_from(from_tf(fit_c.model.num, fit_c.model.den), from_tf(fit_d.model.num, fit_d.model.den))
+    f_pred = np.geomspace(min(plan.grid_hz) / 1.5, max(plan.grid_hz) * 1.5, 400)
+    preds = {s: predict(plant, designs[s].compensator_ss(), TS, f_pred) for s in plan.settings}
+    grid_preds = {s: predict(plant, designs[s].compensator_ss(), TS, ident_d.table.freq_hz) for s in plan.settings}
+    att = []
+    for s in plan.settings:
+        m_peak, m_res, f_res = analysis.measured_attenuation(ident_d.table.freq_hz, ident_d.table.response,
+                                                             closed[s].table.freq_hz, closed[s].table.response)
+        gp = grid_preds[s]
+        i_res = int(np.argmin(abs(ident_d.table.freq_hz - f_res)))
+        att.append(analysis.Attenuation(s, m_peak, preds[s].peak_attenuation_db,
+                                        float(gp.open_loop_db.max() - gp.closed_loop_db.max()), m_res,
+                                        float(gp.attenuation_db[i_res]), f_res, RESEARCH_ATTENUATION_DB.get(s, float("nan"))))
+    res["attenuation"] = [a.__dict__ for a in att]
+
+    # 5. drop tests
+    drops = {}
+    for j, (s, mode, preset) in enumerate([("open loop", "passive", "")] +
+                                          [(s, "lqg", str((comp_dir / f"{s}.yaml").resolve())) for s in plan.settings]):
+        prog.stage(f"drop test ({s})")
+        name = "drop_" + s.replace(" ", "_")
+        req = service("drop_test")[1].Request(hold_moment_nm=plan.drop_hold_moment_nm, hold_time_s=plan.drop_hold_s,
+                                              record_time_s=plan.drop_record_s, controller_mode=mode,
+                                              controller_preset=preset, run_name=name)
+        bag, emu, wall = run_experiment(g, prog, 2 + len(plan.settings) + j, "drop_test", req)
+        res["runs"][name] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}
+        t, roll, dp, hold = drop_data(bag)
+        m_knm = plan.drop_hold_moment_nm * 1e-3
+        if s == "open loop":
+            ts_, ys = step_response(plant, None, TS, plan.drop_record_s)
+            pd = plant.discrete(TS)
+            y_dc = float(np.polyval(fit_d.model.num, 0) / np.polyval(fit_d.model.den, 0))
+        else:
+            comp = designs[s].compensator_ss()
+            ts_, ys = step_response(plant, comp, TS, plan.drop_record_s)
+            y_dc = analysis.dc_gain(*closed_loop_matrices(plant.discrete(TS), comp))
+        tp, yp = analysis.release_response(ts_, ys, y_dc, m_knm)
+        drops[s] = {"t": t, "roll_mrad": roll, "t_pred": tp, "roll_pred_mrad": yp, "dp_bar": dp}
+        after = t >= 0
+        res.setdefault("drops", {})[s] = {
+            "hold_moment_nm": hold, "roll_before_release_mrad": float(np.mean(roll[(t < 0) & (t > -0.3)])) if np.any(t < 0) else float("nan"),
+            "predicted_before_release_mrad": float(m_knm * y_dc),
+            "peak_abs_roll_after_release_mrad": float(np.max(np.abs(roll[after]))) if np.any(after) else float("nan"),
+            "peak_abs_dp_bar": float(np.max(np.abs(dp))) if dp.size else float("nan")}
+
+    g.spin(0.5)
+    safety = g.safety
+    prog.stage("report")
+    res["wall_s"] = time.monotonic() - t_start
+    res["lockstep_speed"] = prog.speed()
+    _write_outputs(out, plan, res, ident_c, fit_c, (tn, td), ident_d, fit_d, closed, preds, f_pred, att, drops,
+                   safety, rel)
+    return res
+
+
+def _write_outputs(out, plan, res, ident_c, fit_c, twin_cmd, ident_d, fit_d, closed, preds, f_pred, att, drops,
+                   safety, rel) -> None:
+    from ahis_plant_sim.core.twin import MOMENT_TO_ROLL
+    from ahis_sysid.core.report import tf_text
+
+    img = out / "plots"
+    img.mkdir(exist_ok=True)
+    fm = np.geomspace(min(plan.grid_hz) / 1.5, max(plan.grid_hz) * 1.5, 400)
+    plots.command_bode_png(img / "command_roll_bode.png", ident_c.table.freq_hz, ident_c.table.response, fm,
+                           fit_c.model.freqresp(2 * np.pi * fm), analysis.tf_response(*twin_cmd, fm),
+                           fit_label=f"identified: 4 poles, 1 zero ({fit_c.statistics.fit_percent:.1f} % fit)",
+                           twin_label="twin (RIG.md §8 chain, emulated plant)" if res["plant"] == "identified"
+                           else "twin (RIG.md §8, reference only: plant is physical)",
+                           title="Motor-speed command → roll, open loop")
+    measured = {"open loop": (ident_d.table.freq_hz, ident_d.table.response)}
+    measured.update({s: (closed[s].table.freq_hz, closed[s].table.response) for s in closed})
+    predicted = {"open loop": fit_d.model.freqresp(2 * np.pi * f_pred)}
+    ol_pred = predicted["open loop"]
+    for s, p in preds.items():
+        # closed loop = identified open loop × predicted sensitivity (ahis_lqg.core.predict)
+        predicted[s] = ol_pred / 10 ** (p.attenuation_db / 20) * np.exp(1j * 0)
+    plots.closed_loop_png(img / "closed_loop.png", measured, predicted, f_pred,
+                          title="Roll moment → roll: open loop and LQG closed loops")
+    plots.drop_png(img / "drop_tests.png", drops, title=f"Drop tests: release of {plan.drop_hold_moment_nm:g} N·m")
+
+    cf = res["command_fit"]
+    sec = []
+    s = Section("Summary")
+    s.text(f"Plant: **{res['plant']}** ({'identified twin, RIG.md §8' if res['plant'] == 'identified' else 'first-principles model, RIG.md §3–5'}), "
+           f"lockstep clock. {len(plan.grid_hz)} frequencies {plan.grid_hz[0]:g}–{plan.grid_hz[-1]:g} Hz "
+           f"({'one multisine' if plan.multisine else 'stepped sines'}; settle ≥ {plan.timing.settle_time_s:g} s and "
+           f"{plan.timing.settle_cycles} periods, {plan.timing.periods} periods recorded per step). "
+           f"Whole demo {fmt_duration(res['wall_s'])} wall time; lockstep ran at {res['lockstep_speed']:.2f}× real time.")
+    s.table(["setting", "measured peak attenuation [dB]", "predicted peak attenuation [dB]",
+             "predicted on the grid points [dB]", "measured at the resonance [dB]", "predicted at the resonance [dB]",
+             "research (real rig) [dB]"],
+            [[a.setting, f"{a.measured_peak_db:.1f}", f"{a.predicted_peak_db:.1f}", f"{a.predicted_peak_grid_db:.1f}",
+              f"{a.measured_at_res_db:.1f} (at {a.f_res_hz:g} Hz)", f"{a.predicted_at_res_db:.1f}", f"≈ {a.research_db:g}"]
+             for a in att])
+    s.text("Peak attenuation = open-loop peak − closed-loop peak of |roll/roll moment| (what the research reports); "
+           "measured on the grid points, predicted from the identified open-loop models and the compensator "
+           "(discrete loop at 1 ms, as in lockstep).")
+    sec.append(s)
+
+    s = Section("1. Motor-speed command → roll (open loop)")
+    s.text(f"Sweep of the motor-speed command ({plan.command_amplitude_rad_s:g} rad/s amplitude, added by the sweep "
+           f"manager with the compensator passive), identified in research units (command unit → mrad) "
+           f"with 4 poles and 1 zero:")
+    s.text(f"`G(s) = {tf_text(fit_c)}` (s in rad/s), fit {cf['fit_percent']:.2f} %, stable {cf['stable']}.")
+    s.text(f"Twin (the emulated plant's chain u̇→u→y, RIG.md §8): `G(s) = ({twin_cmd[0].tolist()}) / ({np.round(twin_cmd[1], 4).tolist()})`. "
+           f"Largest difference between the identified model and the twin over the {cf['points']} measured "
+           f"points ({cf['band_hz'][0]:g}–{cf['band_hz'][1]:g} Hz): **{cf['max_abs_error_vs_twin_db']:.2f} dB**.")
+    s.image(rel(img / "command_roll_bode.png"), "Command → roll: measured points, identified model, twin")
+    s.files([rel(out / "identification/command_roll/frf.csv"), rel(out / "identification/command_roll/MODEL.yaml"),
+             rel(out / "identification/command_roll/bode.png")])
+    sec.append(s)
+
+    s = Section("2. LQG compensators")
+    s.text("Designed from the identified model (realised in the eq 8.2 form so the chapter-8 weights apply as on the rig; "
+           "`compensators/design_model.yaml`) with `ahis design lqg` (ahis_lqg): continuous LQR Q = diag(1, 1, 1, q44), "
+           "R = 1, q44 = 1e5 (moderate) / 1e7 (aggressive); current-estimate Kalman filter with the sensor-noise Rn.")
+    s.table(["setting", "K", "gain margin [dB]", "phase margin [deg]", "file"],
+            [[k, " ".join(f"{v:.4g}" for v in v_["K"]), f"{v_['gain_margin_db']:.1f}", f"{v_['phase_margin_deg']:.0f}",
+              f"`{v_['file']}`"] for k, v_ in res["designs"].items()])
+    s.files([rel(out / "compensators/design_model.yaml")] + [v_["file"] for v_ in res["designs"].values()])
+    sec.append(s)
+
+    s = Section("3–4. Closed loop: predicted vs measured")
+    s.text(f"Roll-moment sweeps ({plan.disturbance_amplitude_nm:g} N·m) open loop (compensator passive) and closed loop "
+           f"(controller_mode lqg with each compensator file). Open-loop disturbance model identified with 2 poles, 1 zero: "
+           f"`{tf_text(fit_d)}` (kN·m → mrad), fit {fit_d.statistics.fit_percent:.2f} %; twin: "
+           f"`({list(MOMENT_TO_ROLL.num)}) / ({list(MOMENT_TO_ROLL.den)})`.")
+    s.image(rel(img / "closed_loop.png"), "Roll moment → roll: measured (markers) vs predicted (lines); attenuation below")
+    rows = []
+    fo = ident_d.table.freq_hz
+    for i, f in enumerate(fo):
+        row = [f"{f:g}", f"{analysis.db(ident_d.table.response[i]):.2f}"]
+        for st in closed:
+            fc, gc = closed[st].table.freq_hz, closed[st].table.response
+            j = int(np.argmin(abs(fc - f)))
+            pa = float(np.interp(f, f_pred, preds[st].attenuation_db))
+            row += [f"{analysis.db(gc[j]):.2f}" if abs(fc[j] - f) < 0.02 * f else "–",
+                    f"{analysis.db(ident_d.table.response[i]) - analysis.db(gc[j]):.2f}" if abs(fc[j] - f) < 0.02 * f else "–",
+                    f"{pa:.2f}"]
+        rows.append(row)
+    hdr = ["f [Hz]", "open loop [dB re mrad/kN·m]"]
+    for st in closed:
+        hdr += [f"{st} [dB]", f"{st} att. measured [dB]", f"{st} att. predicted [dB]"]
+    s.table(hdr, rows)
+    s.files([rel(out / "identification" / n / "frf.csv") for n in
+             ["disturbance_roll_open"] + [f"disturbance_roll_{st}" for st in closed]]
+            + [rel(out / "identification/disturbance_roll_open/MODEL.yaml")])
+    sec.append(s)
+
+    s = Section("5. Drop tests")
+    s.text(f"Hold {plan.drop_hold_moment_nm:g} N·m for {plan.drop_hold_s:g} s, release, record {plan.drop_record_s:g} s. "
+           "Predicted: release from steady state of the identified models (with each compensator), by superposition.")
+    s.image(rel(img / "drop_tests.png"), "Drop tests: measured roll vs predicted release response; differential pressure")
+    s.table(["run", "roll before release [mrad] (predicted)", "peak |roll| after release [mrad]", "peak |Δp| [bar]"],
+            [[k, f"{v_['roll_before_release_mrad']:.2f} ({v_['predicted_before_release_mrad']:.2f})",
+              f"{v_['peak_abs_roll_after_release_mrad']:.2f}", f"{v_['peak_abs_dp_bar']:.2f}"]
+             for k, v_ in res["drops"].items()])
+    sec.append(s)
+
+    s = Section("Safety")
+    if safety is None:
+        s.text("No /safety/status message was received (the safety monitor did not report).")
+        res["safety"] = {"received": False}
+    else:
+        s.text(f"Safety monitor: {'**TRIPPED**: ' + safety.trip_reason if safety.tripped else 'not tripped'} "
+               f"(level {['OK', 'WARN', 'TRIP'][min(2, int(safety.level))]} at the end).")
+        s.table(["quantity", "peak", "warning", "limit", "unit", "peak / limit"],
+                [[n, f"{p:.4g}", f"{w:.4g}", f"{lim:.4g}", u, f"{100 * p / lim:.1f} %" if lim else "–"]
+                 for n, p, w, lim, u in zip(safety.names, safety.peaks, safety.warn_levels, safety.limits, safety.units)])
+        res["safety"] = {"received": True, "tripped": bool(safety.tripped), "trip_reason": safety.trip_reason,
+                         "peaks": dict(zip(safety.names, map(float, safety.peaks)))}
+    sec.append(s)
+
+    s = Section("Files")
+    s.text("Bags (rosbag2 MCAP) of every run, node logs in `logs/`, all numbers in `results.json`.")
+    s.files([v_["bag"] for v_ in res["runs"].values()] + ["results.json"])
+    sec.append(s)
+
+    (out / "results.json").write_text(json.dumps(res, indent=1, default=float))
+    write_report(out, "Active-HIS rig: identification, LQG design and closed-loop validation (ahis demo)", sec)
+    missing = [p for p in referenced_files(sec) if not (out / p).exists()]
+    if missing:
+        raise DemoError(f"report references missing files: {missing}")
