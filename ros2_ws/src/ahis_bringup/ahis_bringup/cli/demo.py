@@ -79,8 +79,10 @@ class Progress:
         self.tty = sys.stderr.isatty()
         self._last = 0.0
 
+    live_speed = 1.0
+
     def speed(self) -> float:
-        return self.emulated_done / self.wall_in_runs if self.wall_in_runs > 1 else 1.0
+        return self.emulated_done / self.wall_in_runs if self.wall_in_runs > 5 else self.live_speed
 
     def stage(self, name: str) -> None:
         self.i += 1
@@ -94,13 +96,15 @@ class Progress:
             sys.stderr.write(("\n" if self.tty and newline else "") + text + "\n")
         sys.stderr.flush()
 
-    def run_update(self, p, run_emulated_total: float, exp_index: int) -> None:
+    def run_update(self, p, run_wall_s: float, exp_index: int) -> None:
         now = time.monotonic()
+        if self.wall_in_runs + run_wall_s > 5:
+            self.live_speed = (self.emulated_done + p.elapsed_s) / (self.wall_in_runs + run_wall_s)
         if not self.tty and now - self._last < 3.0 and p.state not in ("done", "aborted", "failed"):
             return
         self._last = now
         later = sum(self.remaining[exp_index + 1:])
-        speed = max(self.speed(), 0.05)
+        speed = max(self.live_speed, 0.02)
         total_eta = (p.eta_s + later) / speed
         what = f"{p.frequency_hz:6.3f} Hz" if p.frequency_hz else p.kind
         self.say(f"  [{self.i}/{self.n}] step {p.step_index + 1}/{max(1, p.step_count)} {what} {p.state:<9} "
@@ -247,7 +251,7 @@ def run_experiment(g: Graph, prog: Progress, exp_index: int, key: str, request) 
         while True:
             p = g.call("sweep_status", status_req).progress
             if p.run_name == resp.run_name:
-                prog.run_update(p, resp.expected_duration_s, exp_index)
+                prog.run_update(p, time.monotonic() - t0, exp_index)
                 if p.state in ("done", "aborted", "failed"):
                     break
                 if p.elapsed_s != last_elapsed:

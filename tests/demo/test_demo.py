@@ -1,0 +1,75 @@
+"""``ahis demo`` end to end on a very coarse grid: the report is complete and the numbers make sense.
+
+Real processes (the whole emulated graph in lockstep, started and stopped by the demo itself).
+"""
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+GRID = "0.8,1.6,2.05,2.3,3.5"
+SECTIONS = ("Summary", "1. Motor-speed command → roll", "2. LQG compensators", "3–4. Closed loop",
+            "5. Drop tests", "Safety", "Files")
+
+
+@pytest.fixture(scope="module")
+def demo_report(tmp_path_factory, ros_env):
+    out = tmp_path_factory.mktemp("demo") / "report"
+    proc = subprocess.run([sys.executable, "-m", "ahis_bringup.cli.main", "demo", "--grid", GRID,
+                           "--settle-time", "2.5", "--settle-cycles", "2", "--periods", "3", "--out", str(out)],
+                          env=ros_env, capture_output=True, text=True, timeout=3600)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    return out, proc
+
+
+def test_demo_shows_its_progress_on_stderr(demo_report):
+    _out, proc = demo_report
+    assert re.search(r"\[stage \d+/\d+\]", proc.stderr)
+    assert re.search(r"\d+\.\d+ Hz .*ETA", proc.stderr)
+
+
+def test_report_has_every_section_and_every_referenced_file_exists(demo_report):
+    out, _ = demo_report
+    md = (out / "report.md").read_text()
+    for title in SECTIONS:
+        assert f"## {title}" in md, title
+    refs = re.findall(r"\]\(([^)]+)\)", md)
+    assert refs
+    for ref in refs:
+        assert (out / ref).exists(), ref
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == 3     # command Bode, closed loop, drop tests
+    assert "src='plots/" not in html                      # self-contained
+    for name in ("command_roll_open", "disturbance_roll_open", "disturbance_roll_moderate",
+                 "disturbance_roll_aggressive", "drop_open_loop", "drop_moderate", "drop_aggressive"):
+        assert (out / "bags" / name / "metadata.yaml").exists(), name
+
+
+def test_identified_command_to_roll_model_matches_the_twin_within_1_db(demo_report):
+    from ahis_plant_sim.core.twin import command_to_roll_chain
+    out, _ = demo_report
+    res = json.loads((out / "results.json").read_text())
+    fit = res["command_fit"]
+    num, den = command_to_roll_chain()
+    f = np.array([float(x) for x in GRID.split(",")])
+    s = 2j * np.pi * f
+    err = 20 * np.log10(np.abs(np.polyval(fit["num"], s) / np.polyval(fit["den"], s))
+                        / np.abs(np.polyval(num, s) / np.polyval(den, s)))
+    # 1 dB: the issue's figure over the band the grid covers
+    assert np.max(np.abs(err)) < 1.0, err
+
+
+def test_closed_loop_attenuates_the_resonance_aggressive_more_than_moderate(demo_report):
+    out, _ = demo_report
+    res = json.loads((out / "results.json").read_text())
+    att = {a["setting"]: a["measured_peak_db"] for a in res["attenuation"]}
+    assert att["aggressive"] > att["moderate"] > 0, att
+    assert res["safety"]["received"] and not res["safety"]["tripped"], res["safety"]
