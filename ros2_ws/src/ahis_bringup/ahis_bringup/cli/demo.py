@@ -37,6 +37,7 @@ LVDT = "/sensors/lvdt.roll_angle_rad"
 MOTOR = "/rig/motor_speed_command.motor_speed_rad_s"
 DIST = "/rig/disturbance_command.roll_moment_nm"
 TS = 1e-3
+COMMAND_CLAMP_FRACTION = 0.72
 
 
 class DemoError(RuntimeError):
@@ -316,6 +317,14 @@ def design(model_yaml: Path, preset: str, out_path: Path):
                             noise="sensor", discrete_lqr=False, ts=TS)
     d, info = design_from_args(ns)
     compfile.write(d, out_path)
+    # command clamp at 72 % of the motor-speed limit: the limit itself (349 rad/s) is exactly the
+    # 20 L/min flow limit, so a saturated command (transient at a mode change) trips the safety
+    # monitor's 90 % flow level (seen on the demo's closed-loop sweeps)
+    import yaml
+    doc = yaml.safe_load(out_path.read_text())
+    doc["compensator"]["max_motor_speed_rad_s"] = COMMAND_CLAMP_FRACTION * float(doc["compensator"]["max_motor_speed_rad_s"])
+    out_path.write_text(out_path.read_text().splitlines()[0] + "\n" + yaml.safe_dump(doc, sort_keys=False, width=120))
+    compfile.load(out_path)   # still a valid compensator file
     return d, info
 
 
@@ -575,7 +584,7 @@ def _write_outputs(out, plan, res, ident_c, fit_c, twin_cmd, ident_d, fit_d, clo
            f"manager with the compensator passive), identified in research units (command unit → mrad) "
            f"with 4 poles and 1 zero:")
     s.text(f"`G(s) = {tf_text(fit_c)}` (s in rad/s), fit {cf['fit_percent']:.2f} %, stable {cf['stable']}.")
-    s.text(f"Twin (the emulated plant's chain u̇→u→y, RIG.md §8): `G(s) = ({twin_cmd[0].tolist()}) / ({np.round(twin_cmd[1], 4).tolist()})`. "
+    s.text(f"Twin (the emulated plant's chain u̇→u→y, RIG.md §8): `G(s) = ({np.round(twin_cmd[0], 3).tolist()}) / ({np.round(twin_cmd[1], 3).tolist()})`. "
            f"Largest difference between the identified model and the twin over the {cf['points']} measured "
            f"points ({cf['band_hz'][0]:g}–{cf['band_hz'][1]:g} Hz): **{cf['max_abs_error_vs_twin_db']:.2f} dB**.")
     s.image(rel(img / "command_roll_bode.png"), "Command → roll: measured points, identified model, twin")

@@ -34,7 +34,7 @@ def command_bode_png(path, f_meas, g_meas, f_model, g_fit, g_twin, *, fit_label:
     ap.semilogx(f_model, pt, "--", color=COLORS["twin"], lw=2, label="twin")
     ap.semilogx(f_model, pf, "-", color="tab:red", lw=1.5, label="fit")
     ap.semilogx(f_meas, pm, "o", color="k", ms=5, label="measured")
-    am.set_ylabel("|roll / command| [dB re 1 mrad/command unit]")
+    am.set_ylabel("|roll/command| [dB re 1 mrad/cmd unit]")
     ap.set_ylabel("phase [deg]")
     ap.set_xlabel("frequency [Hz]")
     am.set_title(title)
