@@ -7,7 +7,9 @@ import pytest
 from ahis_bringup.report import analysis
 from ahis_bringup.report.document import Section, referenced_files, to_html, to_markdown
 from ahis_bringup.report.plan import DEFAULT_GRID_HZ, DemoPlan, parse_grid
-from ahis_lqg.core.models import EQ_8_2_A, EQ_8_2_C
+from ahis_plant_sim.core.twin import CONTROLLER_MODEL_EQ_8_2
+
+EQ_8_2_A, EQ_8_2_C = CONTROLLER_MODEL_EQ_8_2["A"], CONTROLLER_MODEL_EQ_8_2["C"]
 
 
 def test_eq_8_2_form_of_the_eq_8_2_transfer_function_gives_back_its_realisation():
