@@ -157,18 +157,22 @@ def cmd_status(args) -> int:
 
     from ahis_bringup.graphcheck import snapshot
 
-    rclpy.init(args=[])
-    node = rclpy.create_node("ahis_cli_status")
-    try:
-        snap = snapshot(node, settle_s=args.settle)
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    from ahis_bringup.graphcheck import wait_for_nodes
+
     state = _read_state()
     procs = []
     if state:
         procs = [{"name": p["name"], "pid": p["pid"], "alive": _alive(p["pid"]), "log": p["log"]}
                  for p in state["processes"]]
+    rclpy.init(args=[])
+    node = rclpy.create_node("ahis_cli_status")
+    try:
+        # discovery takes a moment: give the nodes 'up' started (and still running) up to 15 s to appear
+        wait_for_nodes(node, [p["name"] for p in procs if p["alive"]], timeout_s=max(args.settle, 15.0))
+        snap = snapshot(node, settle_s=args.settle)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
     if args.json:
         print(json.dumps({"domain_id": int(os.environ.get("ROS_DOMAIN_ID", "0")), "processes": procs, **snap}, indent=2))
         return 0
