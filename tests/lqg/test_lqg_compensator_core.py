@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S
+from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S, MAX_MOTOR_SPEED_RAD_S
 from ahis_common.model_units import MOTOR_RAD_S_PER_COMMAND_UNIT
 from ahis_common.paramfile import ParameterFileError
 from ahis_lqg.core import compfile, presets
@@ -58,11 +58,15 @@ class TestTick:
         u_model, *_ = ref.tick(2.0)
         assert r.motor_speed_rad_s == pytest.approx(u_model * MOTOR_RAD_S_PER_COMMAND_UNIT, rel=1e-12)
 
-    def test_command_never_exceeds_the_rig_limit_and_saturation_is_counted(self):
+    def test_command_never_exceeds_the_controller_limit_and_saturation_is_counted(self):
         comp = lqg_comp(bumpless_s=0.0)
+        peak = 0.0
         for _ in range(50):
             r = comp.tick_si(1.0)   # 1 rad: absurd roll drives the law far past the limit
-            assert abs(r.motor_speed_rad_s) <= MAX_MOTOR_SPEED_RAD_S * (1 + 1e-12)
+            peak = max(peak, abs(r.motor_speed_rad_s))
+        # the clamp is the controller's (below the safety trip level), not the rig's flow limit
+        assert peak == pytest.approx(MAX_CONTROLLER_MOTOR_SPEED_RAD_S, rel=1e-12)
+        assert peak < MAX_MOTOR_SPEED_RAD_S
         assert comp.saturation_count > 0
 
     def test_estimator_is_fed_the_applied_command(self):
@@ -125,9 +129,33 @@ class TestTick:
         with pytest.raises(core.CompensatorError, match="displacement"):
             core.lqg_law_for("physical_lqr", TS)
 
-    def test_limit_above_the_rig_limit_is_rejected(self):
-        with pytest.raises(core.CompensatorError):
-            core.build({"max_motor_speed_rad_s": MAX_MOTOR_SPEED_RAD_S * 1.01}, TS, None)
+    def test_limit_above_the_controller_limit_is_rejected(self):
+        with pytest.raises(core.CompensatorError, match="MAX_CONTROLLER_MOTOR_SPEED_RAD_S"):
+            core.Compensator(None, None, None, TS, max_motor_speed_rad_s=MAX_CONTROLLER_MOTOR_SPEED_RAD_S * 1.01)
+
+    def test_the_smallest_of_rig_node_config_and_compensator_file_limits_is_in_force(self, tmp_path):
+        d = presets.preset_design("moderate", ts=TS)
+        path = compfile.write(d, tmp_path / "c.yaml")
+        text = path.read_text().replace(f"max_motor_speed_rad_s: {MAX_CONTROLLER_MOTOR_SPEED_RAD_S!r}",
+                                        "max_motor_speed_rad_s: 100.0")
+        assert "max_motor_speed_rad_s: 100.0" in text
+        path.write_text(text)
+        law, info = core.lqg_law_for(str(path), TS)
+        assert core.build({}, TS, law, info).max_motor_speed_rad_s == 100.0           # the file's
+        assert core.build({"max_motor_speed_rad_s": 50.0}, TS, law, info).max_motor_speed_rad_s == 50.0
+        assert core.build({}, TS, law).max_motor_speed_rad_s == MAX_CONTROLLER_MOTOR_SPEED_RAD_S
+        comp = core.build({}, TS, law, info)
+        comp.set_mode("lqg")
+        comp.arm(True)
+        assert max(abs(comp.tick_si(1.0).motor_speed_rad_s) for _ in range(50)) == pytest.approx(100.0)
+
+    def test_a_file_limit_above_the_controller_limit_is_refused_on_load(self, tmp_path):
+        d = presets.preset_design("moderate", ts=TS)
+        path = compfile.write(d, tmp_path / "c.yaml")
+        path.write_text(path.read_text().replace(f"max_motor_speed_rad_s: {MAX_CONTROLLER_MOTOR_SPEED_RAD_S!r}",
+                                                 f"max_motor_speed_rad_s: {MAX_MOTOR_SPEED_RAD_S!r}"))
+        with pytest.raises(ParameterFileError, match="max_motor_speed_rad_s"):
+            compfile.load(path)
 
 
 class TestClosedLoopOnTheTwin:

@@ -9,7 +9,6 @@
 """
 from __future__ import annotations
 
-import math
 import os
 import signal
 import time
@@ -29,7 +28,6 @@ pytest.importorskip("ahis_lqg.nodes.compensator")
 
 NODES = ("plant", "lvdt_sensor", "pressure_sensor", "roll_actuator", "compensator", "safety_monitor")
 WATCHDOG_S = 0.1   # plant.yaml command_watchdog_s
-ROLL_RESONANCE_HZ = 14.411 / (2 * math.pi)
 
 
 @pytest.fixture
@@ -91,11 +89,17 @@ def test_killing_the_compensator_stops_the_motor_within_the_watchdog_time(graph_
 
 
 @pytest.mark.parametrize("graph_up", [1.0], indirect=True)
-def test_aggressive_controller_at_the_roll_resonance_trips_before_any_limit_in_plant_truth(graph_up, ros_node):
+def test_armed_controller_driven_toward_the_end_stop_trips_before_any_limit_in_plant_truth(graph_up, ros_node):
+    """The largest excitation the compensator accepts, slow enough to run the actuator past its travel.
+
+    (A saturated command alone no longer trips: the compensator clamps below the flow trip
+    level, tests/safety/test_safety_core.py. At 0.3 Hz the clamp speed integrates to
+    ±125 mm, beyond the ±100 mm end stop, so the displacement prediction must trip.)
+    """
     procs, truths, statuses, spin = graph_up
     _arm(ros_node, "lqg", "aggressive")
     r = call_service(ros_node, "set_excitation", service("set_excitation")[1].Request(
-        profile="sine", amplitude=L.MAX_MOTOR_SPEED_RAD_S, frequency_hz=ROLL_RESONANCE_HZ, ramp_s=3.0), timeout_s=30)
+        profile="sine", amplitude=L.MAX_CONTROLLER_MOTOR_SPEED_RAD_S, frequency_hz=0.3, ramp_s=1.0), timeout_s=30)
     assert r.success, r.message
     n0 = len(truths)
     wait_until(lambda: statuses[-1].tripped, 90, spin, "a safety trip")

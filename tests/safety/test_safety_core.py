@@ -42,6 +42,18 @@ class TestThresholds:
         snap = mon.snapshot()
         assert snap.level == LEVEL_WARN and "volumetric_flow" in snap.warnings
 
+    def test_a_saturated_compensator_warns_and_does_not_trip(self):
+        """The compensator core's clamp sits between the warning and the trip level."""
+        from ahis_lqg.core import compensator as comp_core
+        comp = comp_core.build({"bumpless_s": 0.0}, TS, comp_core.lqg_law_for("aggressive", TS)[0])
+        comp.set_mode("lqg")
+        comp.arm(True)
+        commands = [comp.tick_si(sign * 0.5).motor_speed_rad_s for sign in (1, -1) for _ in range(40)]
+        assert comp.saturation_count > 0
+        mon = SafetyMonitor()
+        assert feed(mon, commands) is None, mon.trip
+        assert mon.snapshot().level == LEVEL_WARN and "volumetric_flow" in mon.snapshot().warnings
+
     def test_command_above_trip_fraction_trips_on_the_flow_limit_at_once(self):
         mon = SafetyMonitor()
         assert feed(mon, [0.5 * FLOW_MOTOR] * 5 + [0.95 * FLOW_MOTOR]) == 5
@@ -240,6 +252,7 @@ class TestWatchdogsAndNonFinite:
 class TestConfig:
     @pytest.mark.parametrize("kwargs,needle", [
         ({"trip_fraction": 0.7}, "trip_fraction"),
+        ({"trip_fraction": L.CONTROLLER_COMMAND_FRACTION}, "command clamp"),
         ({"trip_fraction": 1.2}, "trip_fraction"),
         ({"prediction_horizon_s": -1.0}, "prediction_horizon_s"),
         ({"pressure_slope_window": 1}, "pressure_slope_window"),

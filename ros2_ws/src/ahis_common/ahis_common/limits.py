@@ -76,7 +76,19 @@ MAX_MOTOR_SPEED_RAD_S = min(
 """The largest motor speed that respects the speed, actuator-speed and flow limits [rad/s].
 
 Flow a3·Δẋ_a ≤ 20 L/min gives Δẋ_a ≤ 0.278 m/s, the binding one (≈ 3333 rpm).
+The plant's drive (and the real-rig bridge) clip at this value.
 """
+
+CONTROLLER_COMMAND_FRACTION = 0.85
+"""The compensator's command clamp as a fraction of MAX_MOTOR_SPEED_RAD_S.
+
+Above the warning level (WARN_FRACTION, so a saturated controller shows as a
+warning) and below the safety monitor's trip level (``trip_fraction``, default
+0.9, which must exceed this), so a saturated command is saturation, not a trip.
+"""
+
+MAX_CONTROLLER_MOTOR_SPEED_RAD_S = CONTROLLER_COMMAND_FRACTION * MAX_MOTOR_SPEED_RAD_S
+"""The largest motor speed the compensator (law + excitation) commands [rad/s] (≈ 2833 rpm)."""
 
 
 def monitored_quantities(actuator_displacement_m: float, actuator_speed_m_s: float,

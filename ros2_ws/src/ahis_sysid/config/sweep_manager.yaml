@@ -6,7 +6,7 @@ sweep_manager:
   # (a warning says so); this value is the limit on a graph without it.
   disturbance_max_nm: 500.0
   disturbance_default_nm: 50.0
-  # Motor-speed channel: the limit is ahis_common.limits.MAX_MOTOR_SPEED_RAD_S (never above).
+  # Motor-speed channel: the limit is ahis_common.limits.MAX_CONTROLLER_MOTOR_SPEED_RAD_S (the compensator's clamp; never above).
   motor_speed_default_rad_s: 20.0
   min_samples_per_period: 20   # highest frequency = 1000 Hz / 20 = 50 Hz
   max_snap_error: 0.01         # a frequency may move at most 1 % to fit whole periods in whole samples

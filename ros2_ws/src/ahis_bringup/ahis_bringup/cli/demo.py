@@ -37,7 +37,6 @@ LVDT = "/sensors/lvdt.roll_angle_rad"
 MOTOR = "/rig/motor_speed_command.motor_speed_rad_s"
 DIST = "/rig/disturbance_command.roll_moment_nm"
 TS = 1e-3
-COMMAND_CLAMP_FRACTION = 0.72
 
 
 class DemoError(RuntimeError):
@@ -316,15 +315,7 @@ def design(model_yaml: Path, preset: str, out_path: Path):
     ns = argparse.Namespace(model=str(model_yaml), preset=preset, q=None, r=None, q33=1.0, qn=None, rn=None,
                             noise="sensor", discrete_lqr=False, ts=TS)
     d, info = design_from_args(ns)
-    compfile.write(d, out_path)
-    # command clamp at 72 % of the motor-speed limit: the limit itself (349 rad/s) is exactly the
-    # 20 L/min flow limit, so a saturated command (transient at a mode change) trips the safety
-    # monitor's 90 % flow level (seen on the demo's closed-loop sweeps)
-    import yaml
-    doc = yaml.safe_load(out_path.read_text())
-    doc["compensator"]["max_motor_speed_rad_s"] = COMMAND_CLAMP_FRACTION * float(doc["compensator"]["max_motor_speed_rad_s"])
-    out_path.write_text(out_path.read_text().splitlines()[0] + "\n" + yaml.safe_dump(doc, sort_keys=False, width=120))
-    compfile.load(out_path)   # still a valid compensator file
+    compfile.write(d, out_path)   # clamp: ahis_common.limits.MAX_CONTROLLER_MOTOR_SPEED_RAD_S
     return d, info
 
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.signal as sig
 
-from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S
+from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S
 from ahis_common.model_units import UNIT_TO_SI
 
 MODES = ("passive", "lqg", "pid", "integral")
@@ -133,10 +133,7 @@ class Compensator:
 
     def __init__(self, lqg: LqgLaw | None, pid: PidLaw | None, integral: PidLaw | None, ts: float,
                  input_unit: str = "command_unit", output_unit: str = "mrad",
-                 max_motor_speed_rad_s: float = MAX_MOTOR_SPEED_RAD_S, bumpless_s: float = 0.1):
-        if not 0 < max_motor_speed_rad_s <= MAX_MOTOR_SPEED_RAD_S:
-            raise CompensatorError(f"motor-speed limit must be in (0, {MAX_MOTOR_SPEED_RAD_S:.6g}] rad/s "
-                                   f"(ahis_common.limits), got {max_motor_speed_rad_s}")
+                 max_motor_speed_rad_s: float = MAX_CONTROLLER_MOTOR_SPEED_RAD_S, bumpless_s: float = 0.1):
         try:
             self.cmd_scale = UNIT_TO_SI[input_unit]      # rad/s per model command unit
             self.roll_scale = UNIT_TO_SI[output_unit]    # rad per model roll unit
@@ -144,8 +141,7 @@ class Compensator:
             raise CompensatorError(f"unknown unit {exc.args[0]!r}; known: {', '.join(UNIT_TO_SI)}") from None
         self.laws = {"lqg": lqg, "pid": pid, "integral": integral}
         self.ts = ts
-        self.limit_model = max_motor_speed_rad_s / abs(self.cmd_scale)
-        self.max_motor_speed_rad_s = max_motor_speed_rad_s
+        self.set_command_limit(max_motor_speed_rad_s)
         self.mode = "passive"
         self.armed = False
         self.tripped = False
@@ -157,6 +153,15 @@ class Compensator:
         self._pending_transfer = False
         self.saturation_count = 0
         self.nan_count = 0
+
+    def set_command_limit(self, max_motor_speed_rad_s: float) -> None:
+        """The clamp on the published command (law + excitation) [rad/s]."""
+        if not 0 < max_motor_speed_rad_s <= MAX_CONTROLLER_MOTOR_SPEED_RAD_S * (1 + 1e-12):
+            raise CompensatorError(f"motor-speed limit must be in (0, {MAX_CONTROLLER_MOTOR_SPEED_RAD_S:.6g}] rad/s "
+                                   f"(ahis_common.limits.MAX_CONTROLLER_MOTOR_SPEED_RAD_S, below the safety "
+                                   f"trip level), got {max_motor_speed_rad_s}")
+        self.limit_model = max_motor_speed_rad_s / abs(self.cmd_scale)
+        self.max_motor_speed_rad_s = max_motor_speed_rad_s
 
     # ---------------------------------------------------------------- modes
     def set_mode(self, mode: str, lqg: LqgLaw | None = None) -> None:
@@ -290,13 +295,29 @@ def lqg_law_for(preset: str, ts: float, q33: float = 1.0, noise: str = "sensor")
         raise CompensatorError(f"{preset}: units {p['input_unit']}/{p['output_unit']}; the node runs "
                                "command_unit/mrad compensators (research units)")
     return LqgLaw(p["Ad"], p["Bd"], p["C"], p["K"], p["M"], p["Lw"]), {
-        "preset": preset, "input_unit": p["input_unit"], "output_unit": p["output_unit"], "ts": p["ts"]}
+        "preset": preset, "input_unit": p["input_unit"], "output_unit": p["output_unit"], "ts": p["ts"],
+        "max_motor_speed_rad_s": p["max_motor_speed_rad_s"]}
 
 
-def build(cfg: dict, ts: float, lqg: LqgLaw | None) -> Compensator:
-    """A Compensator from the node's configuration (the node and the offline simulation use this)."""
+def command_limit(cfg_limit_rad_s: float, law_info: dict | None = None) -> float:
+    """The motor-speed clamp in force: the smallest of the rig's controller limit, the node
+    configuration's (0 = none) and the loaded compensator file's [rad/s]."""
+    limit = MAX_CONTROLLER_MOTOR_SPEED_RAD_S
+    if cfg_limit_rad_s:
+        limit = min(limit, cfg_limit_rad_s)
+    if law_info and law_info.get("max_motor_speed_rad_s"):
+        limit = min(limit, float(law_info["max_motor_speed_rad_s"]))
+    return limit
+
+
+def build(cfg: dict, ts: float, lqg: LqgLaw | None, law_info: dict | None = None) -> Compensator:
+    """A Compensator from the node's configuration (the node and the offline simulation use this).
+
+    ``law_info`` is what :func:`lqg_law_for` returned with ``lqg``: a compensator
+    file's own ``max_motor_speed_rad_s`` lowers the clamp (see :func:`command_limit`).
+    """
     c = {**CONFIG_SCHEMA_DEFAULTS, **cfg}
     pid = PidLaw(c["pid_kp"], c["pid_ki"], c["pid_kd"], ts, c["plant_sign"])
     integral = PidLaw(0.0, c["integral_ki"], 0.0, ts, c["plant_sign"])
-    limit = c["max_motor_speed_rad_s"] or MAX_MOTOR_SPEED_RAD_S
+    limit = command_limit(c["max_motor_speed_rad_s"], law_info)
     return Compensator(lqg, pid, integral, ts, max_motor_speed_rad_s=limit, bumpless_s=c["bumpless_s"])

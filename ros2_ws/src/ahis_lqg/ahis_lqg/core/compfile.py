@@ -7,7 +7,7 @@ YAML, one top-level section ``compensator``::
       ts: 0.001                   # [s]
       input_unit: command_unit    # model units (ahis_common.model_units)
       output_unit: mrad
-      max_motor_speed_rad_s: 349.0
+      max_motor_speed_rad_s: 296.7  # command clamp; at most limits.MAX_CONTROLLER_MOTOR_SPEED_RAD_S
       Ad: [[...]]  Bd: [[...]]  C: [[...]]   # discrete design model (ZOH)
       K: [[...]]                  # LQR gain row, u = −K x̂
       M: [[...]]                  # current-estimate Kalman gain (column)
@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S
+from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S
 from ahis_common.model_units import UNIT_TO_SI
 from ahis_common.paramfile import Field, ParameterFileError, load_parameters
 from ahis_lqg.core.design import StateSpace
@@ -37,9 +37,10 @@ SCHEMA = {
     "ts": Field("float", check="positive"),
     "input_unit": Field("str", required=False, default="command_unit", choices=tuple(UNIT_TO_SI)),
     "output_unit": Field("str", required=False, default="mrad", choices=tuple(UNIT_TO_SI)),
-    "max_motor_speed_rad_s": Field("float", required=False, default=MAX_MOTOR_SPEED_RAD_S,
-                                   check=lambda v: None if 0 < v <= MAX_MOTOR_SPEED_RAD_S + 1e-9 else
-                                   f"must be in (0, {MAX_MOTOR_SPEED_RAD_S:.6g}] rad/s (ahis_common.limits)"),
+    "max_motor_speed_rad_s": Field("float", required=False, default=MAX_CONTROLLER_MOTOR_SPEED_RAD_S,
+                                   check=lambda v: None if 0 < v <= MAX_CONTROLLER_MOTOR_SPEED_RAD_S + 1e-9 else
+                                   f"must be in (0, {MAX_CONTROLLER_MOTOR_SPEED_RAD_S:.6g}] rad/s "
+                                   "(ahis_common.limits.MAX_CONTROLLER_MOTOR_SPEED_RAD_S)"),
     "Ad": Field("matrix"), "Bd": Field("matrix"), "C": Field("matrix"),
     "K": Field("matrix"), "M": Field("matrix"), "L": Field("matrix"),
     "provenance": Field("any", required=False, default={}),
@@ -56,7 +57,7 @@ def write(design: LqgDesign, path: str | Path) -> Path:
     data = {"compensator": {
         "preset": design.preset, "ts": float(design.ts),
         "input_unit": design.input_unit, "output_unit": design.output_unit,
-        "max_motor_speed_rad_s": float(MAX_MOTOR_SPEED_RAD_S),
+        "max_motor_speed_rad_s": float(MAX_CONTROLLER_MOTOR_SPEED_RAD_S),
         "Ad": _matrix(design.Ad), "Bd": _matrix(design.Bd), "C": _matrix(design.C),
         "K": _matrix(design.K), "M": _matrix(design.M), "L": _matrix(design.L),
         "provenance": design.provenance,

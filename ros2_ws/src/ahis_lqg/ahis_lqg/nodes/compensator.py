@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import time
 
-from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S
+from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S
 from ahis_common.paramfile import Field, ParameterFileError, load_parameters
 from ahis_common.ros import publisher, service_server, stamp_from_ns, stamp_to_ns, subscription, run_node
 from ahis_common.topics import TICK_PERIOD_S
@@ -38,8 +38,9 @@ SCHEMA = {
     "watchdog_s": Field("float", required=False, default=0.05, check="positive"),
     "status_rate_hz": Field("float", required=False, default=50.0, check="positive"),
     "max_motor_speed_rad_s": Field("float", required=False, default=0.0, check=lambda v: None if
-                                   0 <= v <= MAX_MOTOR_SPEED_RAD_S else
-                                   f"must be in [0, {MAX_MOTOR_SPEED_RAD_S:.6g}] rad/s (0 = the rig limit)"),
+                                   0 <= v <= MAX_CONTROLLER_MOTOR_SPEED_RAD_S else
+                                   f"must be in [0, {MAX_CONTROLLER_MOTOR_SPEED_RAD_S:.6g}] rad/s "
+                                   "(0 = ahis_common.limits.MAX_CONTROLLER_MOTOR_SPEED_RAD_S)"),
 }
 
 
@@ -58,7 +59,7 @@ class CompensatorNode(Node):
             self.config_error = f"lqg law rejected: {exc}"
             self.get_logger().error(self.config_error + " — staying passive, arming refused")
         self.preset = info["preset"]
-        self.comp = core.build(self.cfg, self.ts, lqg)
+        self.comp = core.build(self.cfg, self.ts, lqg, info)
         mode = self.cfg["mode"]
         if mode != "passive" and not (mode == "lqg" and lqg is None):
             self.comp.set_mode(mode)
@@ -83,7 +84,8 @@ class CompensatorNode(Node):
         self.last_result = None
         self.stale = False
         self.message = self.config_error
-        self.get_logger().info(f"compensator ready: mode {self.comp.mode}, preset {self.preset or '-'}")
+        self.get_logger().info(f"compensator ready: mode {self.comp.mode}, preset {self.preset or '-'}, "
+                               f"command clamp ±{self.comp.max_motor_speed_rad_s:.1f} rad/s")
 
     # ------------------------------------------------------------- stream
     def on_reading(self, msg) -> None:
@@ -154,6 +156,8 @@ class CompensatorNode(Node):
                                             "give a preset or a parameter file")
             self.comp.set_mode(mode, law)
             if law is not None:
+                # a compensator file may lower the clamp; a preset restores the node's own
+                self.comp.set_command_limit(core.command_limit(self.cfg["max_motor_speed_rad_s"], info))
                 self.preset = info["preset"]
                 self.config_error = ""
             response.success = True

@@ -87,7 +87,7 @@ class SafetyConfig:
     """Thresholds and watchdog times (config/safety.yaml)."""
 
     trip_fraction: float = 0.9
-    """Trip at this fraction of each limit (above the 0.8 warning)."""
+    """Trip at this fraction of each limit (above the 0.8 warning and the 0.85 controller clamp)."""
     prediction_horizon_s: float = 0.02
     """Look-ahead of the predictive check: the trip → plant-stop latency it covers."""
     pressure_slope_window: int = 20
@@ -102,9 +102,11 @@ class SafetyConfig:
     """k_p: upper bound of the quasi-static ΔP per actuator travel (module note)."""
 
     def __post_init__(self) -> None:
-        if not (L.WARN_FRACTION < self.trip_fraction <= 1.0):
+        if not (L.CONTROLLER_COMMAND_FRACTION < self.trip_fraction <= 1.0):
             raise SafetyConfigError(
-                f"trip_fraction must be in ({L.WARN_FRACTION}, 1] (above the warning level), got {self.trip_fraction}")
+                f"trip_fraction must be in ({L.CONTROLLER_COMMAND_FRACTION}, 1] (above the compensator's command "
+                f"clamp, ahis_common.limits.CONTROLLER_COMMAND_FRACTION, so saturation is not a trip), "
+                f"got {self.trip_fraction}")
         if not (0.0 <= self.prediction_horizon_s <= 1.0):
             raise SafetyConfigError(f"prediction_horizon_s must be in [0, 1] s, got {self.prediction_horizon_s}")
         if self.pressure_slope_window < 2:

@@ -37,7 +37,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ahis_common.limits import BALL_SCREW_LEAD_M, LIMIT_BY_NAME, MAX_MOTOR_SPEED_RAD_S
+from ahis_common.limits import BALL_SCREW_LEAD_M, LIMIT_BY_NAME, MAX_CONTROLLER_MOTOR_SPEED_RAD_S
 from ahis_common.topics import TICK_RATE_HZ
 from ahis_plant_sim.core.profiles import schroeder_phases  # one definition, shared with the excitation profiles
 
@@ -64,7 +64,7 @@ class ChannelLimits:
 
     disturbance_max_nm: float
     disturbance_default_nm: float
-    motor_speed_max_rad_s: float = MAX_MOTOR_SPEED_RAD_S
+    motor_speed_max_rad_s: float = MAX_CONTROLLER_MOTOR_SPEED_RAD_S   # the compensator clamps its command there
     motor_speed_default_rad_s: float = 20.0
     actuator_displacement_max_m: float = LIMIT_BY_NAME["actuator_displacement"].limit
 

@@ -33,7 +33,7 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallb
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
-from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S
+from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S
 from ahis_common.paramfile import Field, load_parameters
 from ahis_common.ros import publisher, run_node, service_client, service_server, stamp_from_ns, stamp_to_ns, subscription
 from ahis_common.topics import TICK_RATE_HZ, service, topic
@@ -45,7 +45,7 @@ SCHEMA = {
     "disturbance_max_nm": Field("float", check="positive",
                                 doc="roll-moment amplitude limit of the disturbance actuator [N·m]"),
     "disturbance_default_nm": Field("float", check="positive"),
-    "motor_speed_max_rad_s": Field("float", required=False, default=MAX_MOTOR_SPEED_RAD_S, check="positive"),
+    "motor_speed_max_rad_s": Field("float", required=False, default=MAX_CONTROLLER_MOTOR_SPEED_RAD_S, check="positive"),
     "motor_speed_default_rad_s": Field("float", check="positive"),
     "min_samples_per_period": Field("int", required=False, default=20, check="positive"),
     "max_snap_error": Field("float", required=False, default=0.01, check="positive"),
@@ -121,7 +121,7 @@ class SweepManager(Node):
             raise ValueError(f"{path}: disturbance_default_nm {cfg['disturbance_default_nm']} is above the "
                              f"disturbance limit {dist_max} N·m")
         self.limits = ChannelLimits(dist_max, cfg["disturbance_default_nm"],
-                                    min(cfg["motor_speed_max_rad_s"], MAX_MOTOR_SPEED_RAD_S),
+                                    min(cfg["motor_speed_max_rad_s"], MAX_CONTROLLER_MOTOR_SPEED_RAD_S),
                                     cfg["motor_speed_default_rad_s"])
         self.rules = PlanRules(TICK_RATE_HZ, cfg["min_samples_per_period"], cfg["max_snap_error"], cfg["ramp_time_s"])
         self.fs = TICK_RATE_HZ
