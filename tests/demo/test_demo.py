@@ -5,7 +5,6 @@ Real processes (the whole emulated graph in lockstep, started and stopped by the
 from __future__ import annotations
 
 import json
-import os
 import re
 import subprocess
 import sys
@@ -14,15 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytestmark = [
-    pytest.mark.ros, pytest.mark.slow,
-    # Issue 7 is open: the closed-loop stage trips the safety monitor (the LQG designed from the
-    # coarse-grid identified model saturates the command; see the README's demo status). This
-    # end-to-end test is the issue's acceptance test and fails until that is fixed, so it runs
-    # only on request: AHIS_DEMO_TEST=1 bin/test tests/demo
-    pytest.mark.skipif(os.environ.get("AHIS_DEMO_TEST") != "1",
-                       reason="issue 7 open (closed-loop stage trips the safety monitor); AHIS_DEMO_TEST=1 runs it"),
-]
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 GRID = "0.8,1.6,2.05,2.3,3.5"
 SECTIONS = ("Summary", "1. Motor-speed command → roll", "2. LQG compensators", "3–4. Closed loop",
@@ -33,7 +24,7 @@ SECTIONS = ("Summary", "1. Motor-speed command → roll", "2. LQG compensators",
 def demo_report(tmp_path_factory, ros_env):
     out = tmp_path_factory.mktemp("demo") / "report"
     proc = subprocess.run([sys.executable, "-m", "ahis_bringup.cli.main", "demo", "--grid", GRID,
-                           "--settle-time", "2.5", "--settle-cycles", "2", "--periods", "3", "--out", str(out)],
+                           "--settle-time", "4", "--settle-cycles", "2", "--periods", "3", "--out", str(out)],
                           env=ros_env, capture_output=True, text=True, timeout=3600)
     assert proc.returncode == 0, proc.stderr[-4000:]
     return out, proc

@@ -6,7 +6,7 @@ import pytest
 
 from ahis_bringup.report import analysis
 from ahis_bringup.report.document import Section, referenced_files, to_html, to_markdown
-from ahis_bringup.report.plan import DEFAULT_GRID_HZ, DemoPlan, parse_grid
+from ahis_bringup.report.plan import DEFAULT_DISTURBANCE_GRID_HZ, DEFAULT_GRID_HZ, DemoPlan, parse_grid
 from ahis_plant_sim.core.twin import CONTROLLER_MODEL_EQ_8_2
 
 EQ_8_2_A, EQ_8_2_C = CONTROLLER_MODEL_EQ_8_2["A"], CONTROLLER_MODEL_EQ_8_2["C"]
@@ -44,10 +44,10 @@ def test_measured_attenuation_compares_the_common_frequencies_only():
 
 
 def test_the_default_plan_fits_the_time_budget_of_the_issue():
-    plan = DemoPlan(grid_hz=DEFAULT_GRID_HZ)
-    # issue: ~3–4 minutes of emulated experiments
+    plan = DemoPlan(grid_hz=DEFAULT_GRID_HZ, disturbance_grid_hz=DEFAULT_DISTURBANCE_GRID_HZ)
+    # the issue: the whole demo under 10 minutes; ≈ 3.7 emulated minutes at ≈ 0.45× real time (README)
     assert plan.total_time_s() < 4 * 60
-    assert any(2.0 <= f <= 2.3 for f in plan.grid_hz)
+    assert any(2.0 <= f <= 2.3 for f in plan.grid_hz) and any(2.0 <= f <= 2.3 for f in plan.dist_grid_hz)
 
 
 def test_a_bad_grid_is_refused_with_the_reason():

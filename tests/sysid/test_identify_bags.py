@@ -169,6 +169,29 @@ class TestBadBags:
         skipped = identify_bag(bag, IN, OUT, skip_bad_steps=True)
         assert skipped.complete_steps == [0] and [s.status for s in skipped.steps] == ["ok", "bad"]
 
+    def test_a_tick_sent_twice_keeps_the_first_sample(self, tmp_path):
+        """The compensator's stale watchdog re-sends a zero under the last sequence: it must not
+        replace the sample computed for that reading (the one a lockstep plant applied)."""
+        run = _twin_run([1.0, 2.0], settle_s=1.0)
+        full = write_run_bag(tmp_path / "full", run)
+        from ahis_sysid.core.bag_reader import iter_raw_messages
+        msgs, topics = [], []
+        for ch, t, data in iter_raw_messages(full):
+            if ch.topic not in topics:
+                topics.append(ch.topic)
+            msgs.append((topics.index(ch.topic), t, data))
+        i0 = int(np.searchsorted(run.sequence, run.steps[1]["first_sequence"]))
+        dup = slice(i0 + 100, i0 + 110)   # 10 ticks of step 1's window sent again as zeros, 0.5 ms later
+        zeros = encode_series("ahis_msgs/msg/LvdtReading",
+                              {"sequence": run.sequence[dup], "roll_angle_rad": np.zeros(10)}, {"header.frame_id": ""})
+        li = topics.index("/sensors/lvdt")
+        msgs += [(li, int(t) + 500_000, d) for t, d in zip(run.stamp_ns[dup], zeros)]
+        msgs.sort(key=lambda m: m[1])
+        bag = write_bag(tmp_path / "dup", [TopicSpec(t, _type(full, t)) for t in topics], msgs)
+        clean, twice = identify_bag(full, IN, OUT), identify_bag(bag, IN, OUT)
+        # exact: the same samples reach the same DFT
+        assert_allclose(twice.table.response, clean.table.response, rtol=1e-12)
+
     def test_bag_without_markers_is_an_error(self, tmp_path):
         run = _twin_run([1.0], settle_s=0.5)
         rows = encode_series("ahis_msgs/msg/LvdtReading", {"sequence": run.sequence, "roll_angle_rad": run.response})

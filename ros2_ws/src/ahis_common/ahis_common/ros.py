@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import sys
 import time
+import weakref
 from typing import Callable, Optional
 
 import rclpy
@@ -32,10 +33,61 @@ def publisher(node: Node, key: str):
     return node.create_publisher(t.msg_class, t.name, qos_profile(t.qos))
 
 
-def subscription(node: Node, key: str, callback: Callable, raw: bool = False, **kwargs):
-    """Subscription to the topic ``key`` with its defined type and QoS."""
+def subscription(node: Node, key: str, callback: Callable, raw: bool = False, drain: int = 0,
+                 pace_s: float = 0.0, **kwargs):
+    """Subscription to the topic ``key`` with its defined type and QoS (``drain``, ``pace_s``: see below)."""
     t = topic(key)
+    if drain:
+        return drained_subscription(node, t.msg_class, t.name, callback, qos_profile(t.qos), raw=raw,
+                                    batch=drain, pace_s=pace_s, **kwargs)
     return node.create_subscription(t.msg_class, t.name, callback, qos_profile(t.qos), raw=raw, **kwargs)
+
+
+def drained_subscription(node: Node, msg_class, name: str, callback: Callable, qos: QoSProfile,
+                         raw: bool = False, batch: int = 1000, pace_s: float = 0.0, **kwargs):
+    """A subscription whose executor callback also handles what is already queued on it.
+
+    One executor wake-up (wait-set rebuild, wait, dispatch) costs far more in rclpy than
+    one ``take_message``, and more than a 1 kHz callback's own work; taking up to
+    ``batch`` queued messages per wake-up lets a node that fell behind catch up at the
+    cost of the takes alone. Messages of the topic are handled in order. ``callback``
+    takes the message, or the message and its info dict (as rclpy's own callbacks).
+
+    ``pace_s`` > 0 (observers only, never a node in the control loop or the safety
+    path): sleep that long after each drain, so the next wake-up finds a batch instead
+    of one message — an observer of six 1 kHz streams then wakes ~100 times a second
+    instead of 6000 (benchmarks/demo_graph_lockstep.py). The topic's history depth
+    (ahis_common.topics) must hold what arrives meanwhile; services of the node wait
+    up to ``pace_s`` per paced subscription.
+    """
+    import inspect
+    with_info = len(inspect.signature(callback).parameters) >= 2
+    holder: list = []
+
+    def take_queued() -> None:
+        sub = holder[0]
+        for _ in range(batch):
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, raw)
+            if taken is None:
+                return
+            callback(*taken) if with_info else callback(taken[0])
+
+    if with_info:
+        def on_message(msg, info) -> None:
+            callback(msg, info)
+            take_queued()
+            if pace_s:
+                time.sleep(pace_s)
+    else:
+        def on_message(msg) -> None:
+            callback(msg)
+            take_queued()
+            if pace_s:
+                time.sleep(pace_s)
+    sub = node.create_subscription(msg_class, name, on_message, qos, raw=raw, **kwargs)
+    holder.append(sub)
+    return sub
 
 
 def service_server(node: Node, key: str, callback: Callable, **kwargs):
@@ -58,22 +110,29 @@ def stamp_to_ns(stamp) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
+_CLIENTS: "weakref.WeakKeyDictionary[Node, dict]" = weakref.WeakKeyDictionary()
+
+
 def call_service(node: Node, key: str, request, timeout_s: float = 10.0):
     """Call a service synchronously from outside a spinning executor (CLI, tests).
 
+    The client is made once per node and service and kept: callers poll (``sweep
+    start --wait``, the demo), and every new client is a DDS reader and writer that
+    every process of the graph must discover and later forget.
     Raises TimeoutError with the service name when it is not there or does not answer.
     """
-    client = service_client(node, key)
-    try:
-        if not client.wait_for_service(timeout_sec=timeout_s):
-            raise TimeoutError(f"service {client.srv_name} is not available (is the graph up? 'bin/ahis status')")
-        future = client.call_async(request)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout_s)
-        if not future.done():
-            raise TimeoutError(f"service {client.srv_name} did not answer within {timeout_s} s")
-        return future.result()
-    finally:
-        node.destroy_client(client)
+    clients = _CLIENTS.setdefault(node, {})
+    client = clients.get(key)
+    if client is None:
+        client = clients[key] = service_client(node, key)
+    if not client.wait_for_service(timeout_sec=timeout_s):
+        raise TimeoutError(f"service {client.srv_name} is not available (is the graph up? 'bin/ahis status')")
+    future = client.call_async(request)
+    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout_s)
+    if not future.done():
+        client.remove_pending_request(future)
+        raise TimeoutError(f"service {client.srv_name} did not answer within {timeout_s} s")
+    return future.result()
 
 
 def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None,

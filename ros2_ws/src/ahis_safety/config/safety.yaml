@@ -11,3 +11,4 @@ safety_monitor:
   watchdog_rate_hz: 100.0     # how often the stale-stream watchdog runs
   status_rate_hz: 20.0        # SafetyStatus (also published at once on every trip and reset)
   diagnostics_rate_hz: 2.0    # /diagnostics
+  stream_pace_s: 0.0          # sleep after each drain of a 1 kHz stream; 0 = lowest trip latency (the lockstep demo uses 0.002)

@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import math
 import os
 import signal
 import sys
@@ -30,7 +29,7 @@ import numpy as np
 
 from ahis_bringup.report import analysis, plots
 from ahis_bringup.report.document import Section, referenced_files, write_report
-from ahis_bringup.report.plan import (DEFAULT_GRID_HZ, MULTISINE_GRID_HZ, RESEARCH_ATTENUATION_DB, DemoPlan, Timing, fmt_duration,
+from ahis_bringup.report.plan import (DEFAULT_DISTURBANCE_GRID_HZ, DEFAULT_GRID_HZ, MULTISINE_GRID_HZ, RESEARCH_ATTENUATION_DB, DemoPlan, Timing, fmt_duration,
                                       full_grid, parse_grid)
 
 LVDT = "/sensors/lvdt.roll_angle_rad"
@@ -53,7 +52,7 @@ def register(sub) -> None:
     g.add_argument("--full", action="store_true", help="the research's 0.1 Hz grid, 0.1–10 Hz (long)")
     g.add_argument("--grid", default=None, metavar="F1,F2,...", help="frequencies [Hz]")
     p.add_argument("--multisine", action="store_true", help="one multisine per identification instead of stepped sines")
-    p.add_argument("--settle-time", type=float, default=None, help="minimum settle time per step [s] (2.5)")
+    p.add_argument("--settle-time", type=float, default=None, help="minimum settle time per step [s] (4)")
     p.add_argument("--settle-cycles", type=int, default=None, help="minimum settle periods per step (2)")
     p.add_argument("--periods", type=int, default=None, help="periods recorded per step (3)")
     p.add_argument("--command-amplitude", type=float, default=15.0, help="motor-speed excitation [rad/s] (15)")
@@ -157,26 +156,34 @@ class Graph:
         self.node = rclpy.create_node("ahis_demo")
         subscription(self.node, "safety_status", self._on_safety)
         self.counts = {"lvdt": 0, "pressure": 0}
-        for key in self.counts:
-            subscription(self.node, key, lambda _m, k=key: self.counts.__setitem__(k, self.counts[k] + 1))
+        self._count_subs = [subscription(self.node, key, lambda _m, k=key: self.counts.__setitem__(k, self.counts[k] + 1))
+                            for key in self.counts]
         missing = wait_for_nodes(self.node, [s.name for s in ready], timeout_s=timeout_s)
         dead = [p.name for p in self.procs if not p.alive()]
         if missing or dead:
             raise DemoError(f"graph did not come up: missing {missing}, exited {dead}; logs in {log_dir}")
 
     STALE_TIMEOUT_S = 5.0
+    STREAM_PACE_S = 0.002
 
     def _safety_config(self, path: Path) -> Path:
-        """The safety monitor's file with a 1 s stale-stream timeout (limits unchanged).
+        """The safety monitor's file for lockstep emulation (limits and trip levels unchanged).
 
-        Its stale watchdog runs on the wall clock; in lockstep on this loaded 2-core machine the
-        sensor nodes (not paced by the plant) stall for more than the 100 ms default now and then
-        and trip it (seen on the first demo runs); the graph fault tests do the same.
+        - stale-stream timeout 5 s: the watchdog runs on the wall clock; in lockstep on this
+          2-core machine the sensor nodes (not paced by the plant) stall for more than the 100 ms
+          default now and then and trip it (seen on the first demo runs); the graph fault tests
+          do the same;
+        - stream pacing 2 ms (about one lockstep tick): the monitor takes its 1 kHz streams in
+          batches, which frees CPU for the rest of the graph; on the rig it stays 0.
         """
         lines = []
         for line in Path(path).read_text().splitlines():
+            indent = line[:len(line) - len(line.lstrip())]
             if line.strip().startswith("stale_timeout_s:"):
-                line = line[:len(line) - len(line.lstrip())] + f"stale_timeout_s: {self.STALE_TIMEOUT_S}  # ahis demo (lockstep, loaded machine)"
+                line = indent + f"stale_timeout_s: {self.STALE_TIMEOUT_S}  # ahis demo (lockstep, loaded machine)"
+            elif line.strip().startswith("stream_pace_s:"):
+                # lockstep: 2 ms of wall time is about one tick; the CPU it frees speeds the whole graph
+                line = indent + f"stream_pace_s: {self.STREAM_PACE_S}  # ahis demo (lockstep)"
             lines.append(line)
         dst = self.out / "config" / "safety.yaml"
         dst.parent.mkdir(parents=True, exist_ok=True)
@@ -187,8 +194,20 @@ class Graph:
         self.safety = msg
 
     def call(self, key: str, request, timeout_s: float = 30.0):
-        from ahis_common.ros import call_service
+        from ahis_common.ros import call_service   # one client per service, kept (polled every 0.3 s)
         return call_service(self.node, key, request, timeout_s=timeout_s)
+
+    def wait_emulated(self, seconds: float, timeout_s: float = 300.0) -> None:
+        """Let ``seconds`` of experiment time pass (the sweep manager's latest AdcFrame stamp)."""
+        from ahis_common.ros import stamp_to_ns
+        from ahis_common.topics import service
+        req = service("sweep_status")[1].Request()
+        t0 = stamp_to_ns(self.call("sweep_status", req).progress.header.stamp)
+        deadline = time.monotonic() + timeout_s
+        while stamp_to_ns(self.call("sweep_status", req).progress.header.stamp) - t0 < seconds * 1e9:
+            if time.monotonic() > deadline:
+                raise DemoError(f"experiment time did not advance {seconds:g} s within {timeout_s:g} s (plant stalled?)")
+            self.spin(0.2)
 
     def spin(self, seconds: float) -> None:
         import rclpy
@@ -204,6 +223,9 @@ class Graph:
             self.spin(0.2)          # both sensor streams flowing (the monitor's stale watchdog needs them)
         if min(self.counts.values()) < 200:
             raise DemoError(f"sensor streams did not start: {self.counts} messages received")
+        for sub in self._count_subs:      # 2 kHz of messages this process no longer needs (~10 % of a core)
+            self.node.destroy_subscription(sub)
+        self._count_subs = []
         if self.safety is not None and self.safety.tripped:
             # a start-up trip (a sensor node later than the plant's first ticks) is reset once, said aloud
             print(f"  safety monitor tripped during start-up ({self.safety.trip_reason}); resetting it",
@@ -274,12 +296,6 @@ def run_experiment(g: Graph, prog: Progress, exp_index: int, key: str, request) 
 
 def identify(bag: str, inp: str, outp: str, folder: Path, poles: int | None, zeros: int, title: str):
     """FRF table (+ fit) of a bag, written as frf.csv, MODEL.yaml, bode.png in ``folder``."""
-    from ahis_sysid.cli_identify import _weights
-    from ahis_sysid.core.frf import write_frf_csv
-    from ahis_sysid.core.identify import identify_bag
-    from ahis_sysid.core.report import bode_png, write_model_yaml
-    from ahis_sysid.core.tf_fit import fit_transfer_function
-
     from ahis_sysid.core.errors import IdentificationError
     folder.mkdir(parents=True, exist_ok=True)
     try:
@@ -319,8 +335,14 @@ def design(model_yaml: Path, preset: str, out_path: Path):
     return d, info
 
 
-def drop_data(bag: str):
-    """(t after release [s], roll [mrad], differential pressure [bar], hold moment [N·m]) of a drop-test bag."""
+def drop_data(bag: str) -> dict:
+    """A drop-test bag from its first recorded tick to the end of its window.
+
+    t [s] relative to the release, roll [mrad] (LVDT), dp [bar], the applied roll moment
+    [kN·m] per tick (held command, aligned with the roll samples), the hold moment [N·m]
+    and the roll before the hold started (baseline [mrad]: in passive mode the actuator
+    stays where the previous stage left it, which offsets the roll).
+    """
     from ahis_sysid.core.bag_reader import read_bag
     data = read_bag(bag, {"/sensors/lvdt": ["sequence", "roll_angle_rad"],
                           "/sensors/pressure": ["sequence", "differential_pa"],
@@ -328,19 +350,27 @@ def drop_data(bag: str):
                     decode=["/experiment/step_marker"])
     markers = data.decoded["/experiment/step_marker"]
     if not markers:
-        raise DemoError(f"{bag}: no step marker (drop test did not record)")
+        raise DemoError(f"{bag}: no step marker (the window of the drop test is unknown)")
     mk = markers[-1][1]
     k0, n = int(mk.first_sequence), int(mk.sample_count)
     lv, pr, dc = (data.series[t] for t in ("/sensors/lvdt", "/sensors/pressure", "/rig/disturbance_command"))
-    pre = int(1.0 / TS)
-    sel = (lv.fields["sequence"] >= k0 - pre) & (lv.fields["sequence"] < k0 + n)
-    t = (lv.fields["sequence"][sel].astype(float) - k0) * TS
+    seq = lv.fields["sequence"]
+    sel = seq < k0 + n
+    seq = seq[sel].astype(np.int64)
+    t = (seq - k0) * TS
     roll = lv.fields["roll_angle_rad"][sel] * 1e3
-    ps = (pr.fields["sequence"] >= k0 - pre) & (pr.fields["sequence"] < k0 + n)
-    dp = np.interp(t, (pr.fields["sequence"][ps].astype(float) - k0) * TS, pr.fields["differential_pa"][ps] * 1e-5)
-    before = dc.fields["sequence"] < k0
-    hold = float(np.max(np.abs(dc.fields["roll_moment_nm"][before]))) if np.any(before) else float("nan")
-    return t, roll, dp, hold
+    dp = np.interp(seq, pr.fields["sequence"].astype(float), pr.fields["differential_pa"] * 1e-5)
+    dseq, dm = dc.fields["sequence"].astype(np.int64), dc.fields["roll_moment_nm"]
+    order = np.argsort(dseq, kind="stable")
+    dseq, dm = dseq[order], dm[order]
+    idx = np.clip(np.searchsorted(dseq, seq, side="right") - 1, 0, max(0, dseq.size - 1))
+    moment = np.where(seq >= dseq[0], dm[idx], 0.0) if dseq.size else np.zeros(seq.size)
+    before = seq < k0
+    hold = float(np.max(np.abs(moment[before]))) if np.any(before) else float("nan")
+    quiet = np.cumsum(np.abs(moment) > 1e-3 * max(hold, 1e-9)) == 0     # before the hold starts
+    baseline = float(np.mean(roll[quiet])) if np.any(quiet) else 0.0
+    return {"t": t, "roll_mrad": roll, "dp_bar": dp, "moment_knm": moment * 1e-3, "hold_nm": hold,
+            "baseline_mrad": baseline, "pre_hold_samples": int(np.count_nonzero(quiet))}
 
 
 # ------------------------------------------------------------------ the command
@@ -358,7 +388,9 @@ def build_plan(args) -> DemoPlan:
                     periods=d.periods if args.periods is None else args.periods)
     if timing.periods < 1 or timing.settle_cycles < 0 or timing.settle_time_s < 0:
         raise UsageError("--periods must be >= 1, --settle-* >= 0")
+    default = not (args.full or args.grid or args.multisine)
     return DemoPlan(grid_hz=tuple(grid), timing=timing, multisine=args.multisine,
+                    disturbance_grid_hz=DEFAULT_DISTURBANCE_GRID_HZ if default else None,
                     command_amplitude_rad_s=args.command_amplitude,
                     disturbance_amplitude_nm=args.disturbance_amplitude, drop_hold_moment_nm=args.hold_moment)
 
@@ -366,9 +398,13 @@ def build_plan(args) -> DemoPlan:
 def cmd_demo(args) -> int:
     plan = build_plan(args)
     out = Path(args.out) if args.out else Path(os.environ.get("AHIS_ROOT", ".")) / "runs" / time.strftime("demo-%Y%m%d-%H%M%S")
+    if out.exists() and any(out.iterdir()):
+        print(f"ahis demo: report folder {out} exists and is not empty; bags and reports are never "
+              "overwritten — give another --out (or leave it out for runs/demo-<timestamp>)", file=sys.stderr)
+        return 2
     out.mkdir(parents=True, exist_ok=True)
-    print(f"ahis demo: report folder {out}; plant {args.plant}; {len(plan.grid_hz)} frequencies "
-          f"{plan.grid_hz[0]:g}–{plan.grid_hz[-1]:g} Hz ({'multisine' if plan.multisine else 'stepped sine'}); "
+    print(f"ahis demo: report folder {out}; plant {args.plant}; {_grid_text(plan)} "
+          f"({'multisine' if plan.multisine else 'stepped sine'}); "
           f"{fmt_duration(plan.total_time_s())} of emulated experiments", file=sys.stderr)
     old_term = signal.signal(signal.SIGTERM, lambda *_a: (_ for _ in ()).throw(KeyboardInterrupt()))
     g = Graph(out, args.plant, args.seed)
@@ -387,6 +423,12 @@ def cmd_demo(args) -> int:
     return 0
 
 
+def _grid_text(plan: DemoPlan) -> str:
+    g, d = plan.grid_hz, plan.dist_grid_hz
+    text = f"{len(g)} frequencies {g[0]:g}–{g[-1]:g} Hz"
+    return text if d == g else f"{text} (command → roll), {len(d)} in {d[0]:g}–{d[-1]:g} Hz (roll moment → roll)"
+
+
 def _sweep_request(plan: DemoPlan, channel: str, amplitude: float, mode: str, preset: str, name: str):
     from ahis_common.topics import service
     t = plan.timing
@@ -395,7 +437,7 @@ def _sweep_request(plan: DemoPlan, channel: str, amplitude: float, mode: str, pr
     # response, so the ringing it inherits is small against its own (seen: +4.7 dB at 3.5 Hz going up)
     return service("sweep_start")[1].Request(
         kind="multisine" if plan.multisine else "stepped_sine", channel=channel,
-        frequencies_hz=sorted(plan.grid_hz, reverse=True), amplitude=float(amplitude), settle_time_s=float(t.settle_time_s),
+        frequencies_hz=sorted(plan.grid_hz if channel == "motor_speed" else plan.dist_grid_hz, reverse=True), amplitude=float(amplitude), settle_time_s=float(t.settle_time_s),
         settle_cycles=int(t.settle_cycles), record_periods=int(t.periods), controller_mode=mode,
         controller_preset=preset, run_name=name)
 
@@ -404,12 +446,13 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
     from ahis_common.topics import service
     from ahis_lqg.core.design import from_tf
     from ahis_lqg.core.modelfile import channels_from
-    from ahis_lqg.core.predict import closed_loop_matrices, predict, step_response
-    from ahis_plant_sim.core.twin import MOMENT_TO_ROLL, command_to_roll_chain
+    from ahis_lqg.core.predict import input_response, predict
+    from ahis_plant_sim.core.twin import command_to_roll_chain
 
     n_stages = 1 + len(plan.stages()) + 2  # graph up, experiments, design, report
     prog = Progress(plan, n_stages)
-    res: dict = {"plant": args.plant, "grid_hz": list(plan.grid_hz), "runs": {}, "files": {}}
+    res: dict = {"plant": args.plant, "grid_hz": list(plan.grid_hz), "disturbance_grid_hz": list(plan.dist_grid_hz),
+                 "runs": {}, "files": {}}
     rel = lambda p: str(Path(p).resolve().relative_to(out.resolve()))  # noqa: E731
 
     prog.stage("starting the emulated rig graph (lockstep)")
@@ -451,28 +494,60 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
         prog.say(f"  {s}: K = {np.round(info['K'], 3).tolist()}  GM {info['gain_margin_db']:.1f} dB  "
                  f"PM {info['phase_margin_deg']:.0f}°", newline=True)
 
-    # 3. disturbance sweeps
-    prog.stage("open-loop sweep: roll moment → roll")
-    bag, emu, wall = run_experiment(g, prog, 1, "sweep_start", _sweep_request(
-        plan, "disturbance", plan.disturbance_amplitude_nm, "passive", "", "disturbance_roll_open"))
-    res["runs"]["disturbance_roll_open"] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}
-    ident_d, fit_d = identify(bag, DIST, LVDT, out / "identification" / "disturbance_roll_open", 2, 1,
-                              "roll moment → roll (open loop)")
-    res["disturbance_fit"] = {"num": list(map(float, fit_d.model.num)), "den": list(map(float, fit_d.model.den)),
-                              "fit_percent": fit_d.statistics.fit_percent}
-    closed = {}
-    for i, s in enumerate(plan.settings):
-        prog.stage(f"closed-loop sweep: roll moment → roll, LQG {s}")
-        name = f"disturbance_roll_{s}"
-        bag, emu, wall = run_experiment(g, prog, 2 + i, "sweep_start", _sweep_request(
-            plan, "disturbance", plan.disturbance_amplitude_nm, "lqg", str((comp_dir / f"{s}.yaml").resolve()), name))
+    # 3.–5. per setting (open loop, then each compensator): roll-moment sweep, then a drop test
+    drops, closed = {}, {}
+    for j, s in enumerate(("open loop",) + tuple(plan.settings)):
+        mode, preset = ("passive", "") if s == "open loop" else ("lqg", str((comp_dir / f"{s}.yaml").resolve()))
+        tag = s.replace(" ", "_")
+        name = "disturbance_roll_open" if s == "open loop" else f"disturbance_roll_{s}"
+        prog.stage(f"{'open' if s == 'open loop' else 'closed'}-loop sweep: roll moment → roll"
+                   + ("" if s == "open loop" else f", LQG {s}"))
+        bag, emu, wall = run_experiment(g, prog, 1 + 2 * j, "sweep_start", _sweep_request(
+            plan, "disturbance", plan.disturbance_amplitude_nm, mode, preset, name))
         res["runs"][name] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}
-        closed[s], _ = identify(bag, DIST, LVDT, out / "identification" / name, None, 0,
-                                f"roll moment → roll (closed loop, {s})")
+        if s == "open loop":
+            ident_d, fit_d = identify(bag, DIST, LVDT, out / "identification" / name, 2, 1,
+                                      "roll moment → roll (open loop)")
+            res["disturbance_fit"] = {"num": list(map(float, fit_d.model.num)),
+                                      "den": list(map(float, fit_d.model.den)),
+                                      "fit_percent": fit_d.statistics.fit_percent}
+            plant = channels_from(from_tf(fit_c.model.num, fit_c.model.den), from_tf(fit_d.model.num, fit_d.model.den))
+        else:
+            closed[s], _ = identify(bag, DIST, LVDT, out / "identification" / name, None, 0,
+                                    f"roll moment → roll (closed loop, {s})")
 
-    # 4. predictions vs measurements
-    plant = channels_from(from_tf(fit_c.model.num, fit_c.model.den), from_tf(fit_d.model.num, fit_d.model.den))
-    f_pred = np.geomspace(min(plan.grid_hz) / 1.5, max(plan.grid_hz) * 1.5, 400)
+        prog.stage(f"drop test ({s})")
+        g.wait_emulated(plan.drop_settle_s)
+        name = "drop_" + tag
+        req = service("drop_test")[1].Request(hold_moment_nm=plan.drop_hold_moment_nm, hold_time_s=plan.drop_hold_s,
+                                              record_time_s=plan.drop_record_s, controller_mode=mode,
+                                              controller_preset=preset, run_name=name)
+        bag, emu, wall = run_experiment(g, prog, 2 + 2 * j, "drop_test", req)
+        res["runs"][name] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}
+        dd = drop_data(bag)
+        t, roll, dp = dd["t"], dd["roll_mrad"], dd["dp_bar"]
+        # predicted: the identified plant (with the compensator) driven by the moment actually
+        # applied, from the roll measured before the hold (superposition; linear models)
+        yp = dd["baseline_mrad"] + input_response(plant, None if s == "open loop" else designs[s].compensator_ss(),
+                                                  TS, dd["moment_knm"])
+        show = t >= -(plan.drop_hold_s + 0.5)
+        drops[s] = {"t": t[show], "roll_mrad": roll[show], "t_pred": t[show], "roll_pred_mrad": yp[show],
+                    "dp_bar": dp[show]}
+        after, last = t >= 0, (t < 0) & (t > -0.3)
+        res.setdefault("drops", {})[s] = {
+            "hold_moment_nm": dd["hold_nm"], "roll_before_hold_mrad": dd["baseline_mrad"],
+            "roll_before_release_mrad": float(np.mean(roll[last])) if np.any(last) else float("nan"),
+            "predicted_before_release_mrad": float(np.mean(yp[last])) if np.any(last) else float("nan"),
+            "peak_abs_roll_after_release_mrad": float(np.max(np.abs(roll[after] - dd["baseline_mrad"])))
+            if np.any(after) else float("nan"),
+            "predicted_peak_abs_roll_after_release_mrad": float(np.max(np.abs(yp[after] - dd["baseline_mrad"])))
+            if np.any(after) else float("nan"),
+            "rms_error_after_release_mrad": float(np.sqrt(np.mean((roll[after] - yp[after]) ** 2)))
+            if np.any(after) else float("nan"),
+            "peak_abs_dp_bar": float(np.max(np.abs(dp[show]))) if dp.size else float("nan")}
+
+    # predictions vs measurements
+    f_pred = np.geomspace(min(plan.dist_grid_hz) / 1.5, max(plan.dist_grid_hz) * 1.5, 400)
     preds = {s: predict(plant, designs[s].compensator_ss(), TS, f_pred) for s in plan.settings}
     grid_preds = {s: predict(plant, designs[s].compensator_ss(), TS, ident_d.table.freq_hz) for s in plan.settings}
     att = []
@@ -485,36 +560,6 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
                                         float(gp.open_loop_db.max() - gp.closed_loop_db.max()), m_res,
                                         float(gp.attenuation_db[i_res]), f_res, RESEARCH_ATTENUATION_DB.get(s, float("nan"))))
     res["attenuation"] = [a.__dict__ for a in att]
-
-    # 5. drop tests
-    drops = {}
-    for j, (s, mode, preset) in enumerate([("open loop", "passive", "")] +
-                                          [(s, "lqg", str((comp_dir / f"{s}.yaml").resolve())) for s in plan.settings]):
-        prog.stage(f"drop test ({s})")
-        name = "drop_" + s.replace(" ", "_")
-        req = service("drop_test")[1].Request(hold_moment_nm=plan.drop_hold_moment_nm, hold_time_s=plan.drop_hold_s,
-                                              record_time_s=plan.drop_record_s, controller_mode=mode,
-                                              controller_preset=preset, run_name=name)
-        bag, emu, wall = run_experiment(g, prog, 2 + len(plan.settings) + j, "drop_test", req)
-        res["runs"][name] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}
-        t, roll, dp, hold = drop_data(bag)
-        m_knm = plan.drop_hold_moment_nm * 1e-3
-        if s == "open loop":
-            ts_, ys = step_response(plant, None, TS, plan.drop_record_s)
-            pd = plant.discrete(TS)
-            y_dc = float(np.polyval(fit_d.model.num, 0) / np.polyval(fit_d.model.den, 0))
-        else:
-            comp = designs[s].compensator_ss()
-            ts_, ys = step_response(plant, comp, TS, plan.drop_record_s)
-            y_dc = analysis.dc_gain(*closed_loop_matrices(plant.discrete(TS), comp))
-        tp, yp = analysis.release_response(ts_, ys, y_dc, m_knm)
-        drops[s] = {"t": t, "roll_mrad": roll, "t_pred": tp, "roll_pred_mrad": yp, "dp_bar": dp}
-        after = t >= 0
-        res.setdefault("drops", {})[s] = {
-            "hold_moment_nm": hold, "roll_before_release_mrad": float(np.mean(roll[(t < 0) & (t > -0.3)])) if np.any(t < 0) else float("nan"),
-            "predicted_before_release_mrad": float(m_knm * y_dc),
-            "peak_abs_roll_after_release_mrad": float(np.max(np.abs(roll[after]))) if np.any(after) else float("nan"),
-            "peak_abs_dp_bar": float(np.max(np.abs(dp))) if dp.size else float("nan")}
 
     g.spin(0.5)
     safety = g.safety
@@ -555,7 +600,7 @@ def _write_outputs(out, plan, res, ident_c, fit_c, twin_cmd, ident_d, fit_d, clo
     sec = []
     s = Section("Summary")
     s.text(f"Plant: **{res['plant']}** ({'identified twin, RIG.md §8' if res['plant'] == 'identified' else 'first-principles model, RIG.md §3–5'}), "
-           f"lockstep clock. {len(plan.grid_hz)} frequencies {plan.grid_hz[0]:g}–{plan.grid_hz[-1]:g} Hz "
+           f"lockstep clock. {_grid_text(plan)} "
            f"({'one multisine' if plan.multisine else 'stepped sines'}; settle ≥ {plan.timing.settle_time_s:g} s and "
            f"{plan.timing.settle_cycles} periods, {plan.timing.periods} periods recorded per step). "
            f"Whole demo {fmt_duration(res['wall_s'])} wall time; lockstep ran at {res['lockstep_speed']:.2f}× real time.")
@@ -622,11 +667,18 @@ def _write_outputs(out, plan, res, ident_c, fit_c, twin_cmd, ident_d, fit_d, clo
 
     s = Section("5. Drop tests")
     s.text(f"Hold {plan.drop_hold_moment_nm:g} N·m for {plan.drop_hold_s:g} s, release, record {plan.drop_record_s:g} s. "
-           "Predicted: release from steady state of the identified models (with each compensator), by superposition.")
-    s.image(rel(img / "drop_tests.png"), "Drop tests: measured roll vs predicted release response; differential pressure")
-    s.table(["run", "roll before release [mrad] (predicted)", "peak |roll| after release [mrad]", "peak |Δp| [bar]"],
-            [[k, f"{v_['roll_before_release_mrad']:.2f} ({v_['predicted_before_release_mrad']:.2f})",
-              f"{v_['peak_abs_roll_after_release_mrad']:.2f}", f"{v_['peak_abs_dp_bar']:.2f}"]
+           "Predicted: the identified models (closed with each compensator as it runs, 1 ms) driven by the roll "
+           "moment actually applied (the recorded DisturbanceCommand, ramp and hold included), starting from the "
+           "roll measured before the hold — in passive mode the actuator stays where the previous stage left it, "
+           "which offsets the open-loop roll.")
+    s.image(rel(img / "drop_tests.png"), "Drop tests: measured roll vs predicted response; differential pressure")
+    s.table(["run", "roll before the hold [mrad]", "roll before release [mrad] (predicted)",
+             "peak |roll| after release, from the pre-hold roll [mrad] (predicted)",
+             "rms measured − predicted after release [mrad]", "peak |Δp| [bar]"],
+            [[k, f"{v_['roll_before_hold_mrad']:.2f}",
+              f"{v_['roll_before_release_mrad']:.2f} ({v_['predicted_before_release_mrad']:.2f})",
+              f"{v_['peak_abs_roll_after_release_mrad']:.2f} ({v_['predicted_peak_abs_roll_after_release_mrad']:.2f})",
+              f"{v_['rms_error_after_release_mrad']:.2f}", f"{v_['peak_abs_dp_bar']:.2f}"]
              for k, v_ in res["drops"].items()])
     sec.append(s)
 

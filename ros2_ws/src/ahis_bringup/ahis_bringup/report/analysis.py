@@ -83,14 +83,3 @@ def measured_attenuation(f_ol, ol, f_cl, cl):
     c = np.array([abs(cl[np.argmin(abs(f_cl - f))]) for f in common])
     i = int(np.argmax(o))
     return float(db(o.max()) - db(c.max())), float(db(o[i]) - db(c[i])), float(common[i])
-
-
-def release_response(t_step, y_step, y_dc: float, moment_knm: float):
-    """Roll after releasing a held moment from steady state: y(t) = M·(y_dc − s(t)) (superposition)."""
-    return np.asarray(t_step), moment_knm * (y_dc - np.asarray(y_step))
-
-
-def dc_gain(A, B, C) -> float:
-    """C (I − A)⁻¹ B of a discrete system (steady state of a unit step)."""
-    n = A.shape[0]
-    return float((C @ np.linalg.solve(np.eye(n) - A, B))[0, 0])

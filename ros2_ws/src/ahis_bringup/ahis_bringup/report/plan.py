@@ -10,10 +10,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 DEFAULT_GRID_HZ = (0.5, 1.0, 1.5, 1.8, 2.0, 2.1, 2.2, 2.4, 3.0, 4.0)
-"""Coarse, log-spaced at the ends and dense around the 2–2.3 Hz roll resonance (RIG.md §8).
+"""Command → roll identification grid: coarse, log-spaced at the ends and dense around the
+2–2.3 Hz roll resonance (RIG.md §8); 10 points for the 6 coefficients of 4 poles / 1 zero.
 
 Above ~4 Hz the command → roll response (4 poles, 1 zero) is below 0.1 mrad at the default
 amplitude, so the default stops there."""
+
+DEFAULT_DISTURBANCE_GRID_HZ = (1.0, 1.5, 1.8, 2.0, 2.1, 2.2, 2.4, 3.0)
+"""Roll moment → roll sweeps (open and closed loop) of the default plan: only the resonance
+region, where the attenuation is read (the low and high ends add minutes, not information)."""
 
 MULTISINE_GRID_HZ = tuple(round(0.25 * k, 3) for k in range(1, 21))
 """--multisine: evenly spaced lines (the multisine's fundamental is their spacing, 0.25 Hz = 4 s periods)."""
@@ -29,7 +34,10 @@ def full_grid() -> tuple[float, ...]:
 
 @dataclass(frozen=True)
 class Timing:
-    settle_time_s: float = 2.5
+    settle_time_s: float = 4.0
+    """≈ 2.7 decay times of the roll mode (τ = 1/ζω ≈ 1.5 s, RIG.md §8): with 2.5 s the
+    previous step's ringing biased the resonant points by up to 1.7 dB and the fitted
+    model by 1.25 dB; 4 s gives 0.5 dB, 5 s 0.15 dB (offline, the same plan on the twin)."""
     settle_cycles: int = 2
     periods: int = 3
     overhead_s: float = 0.6      # start lead + post roll + ramp slack per run
@@ -39,33 +47,44 @@ class Timing:
 class DemoPlan:
     grid_hz: tuple[float, ...]
     timing: Timing = field(default_factory=Timing)
+    disturbance_grid_hz: tuple[float, ...] | None = None   # None: grid_hz
     multisine: bool = False
     command_amplitude_rad_s: float = 15.0
     disturbance_amplitude_nm: float = 15.0
     drop_hold_moment_nm: float = 150.0
     drop_hold_s: float = 3.0
     drop_record_s: float = 4.0
+    drop_settle_s: float = 3.0
+    """Wait before each drop test (after the sweep before it; same controller mode, so no
+    mode-change transient): the roll mode (τ ≈ 1.5 s) rings down, the prediction starts at rest."""
     settings: tuple[str, ...] = ("moderate", "aggressive")
 
-    def sweep_time_s(self) -> float:
-        """Emulated seconds of one sweep on ``grid_hz``."""
+    @property
+    def dist_grid_hz(self) -> tuple[float, ...]:
+        return self.disturbance_grid_hz or self.grid_hz
+
+    def sweep_time_s(self, grid_hz: tuple[float, ...] | None = None) -> float:
+        """Emulated seconds of one sweep on ``grid_hz`` (default: the command grid)."""
         t = self.timing
-        f = np.asarray(self.grid_hz, dtype=float)
+        f = np.asarray(grid_hz or self.grid_hz, dtype=float)
         if self.multisine:
             period = 1.0 / _base_frequency(f)
             return float(max(t.settle_time_s, t.settle_cycles * period) + t.periods * period + t.overhead_s)
         return float(np.sum(np.maximum(t.settle_time_s, t.settle_cycles / f) + t.periods / f) + t.overhead_s)
 
     def drop_time_s(self) -> float:
-        return self.drop_hold_s + self.drop_record_s + self.timing.overhead_s
+        return self.drop_settle_s + self.drop_hold_s + self.drop_record_s + self.timing.overhead_s
 
     def stages(self) -> list[tuple[str, float]]:
-        """(stage name, emulated seconds) of every experiment, in order."""
-        out = [("command → roll sweep (open loop)", self.sweep_time_s()),
-               ("disturbance → roll sweep (open loop)", self.sweep_time_s())]
-        out += [(f"disturbance → roll sweep ({s})", self.sweep_time_s()) for s in self.settings]
-        out += [("drop test (open loop)", self.drop_time_s())]
-        out += [(f"drop test ({s})", self.drop_time_s()) for s in self.settings]
+        """(stage name, emulated seconds) of every experiment, in order.
+
+        Each controller setting's sweep and drop test run back to back (open loop, then each
+        setting), so a drop test starts in the mode the sweep before it ran in.
+        """
+        dist = self.sweep_time_s(self.dist_grid_hz)
+        out = [("command → roll sweep (open loop)", self.sweep_time_s())]
+        for s in ("open loop",) + tuple(self.settings):
+            out += [(f"disturbance → roll sweep ({s})", dist), (f"drop test ({s})", self.drop_time_s())]
         return out
 
     def total_time_s(self) -> float:

@@ -132,15 +132,27 @@ def attenuation_at(plant: PlantChannels, comp: tuple, ts: float, freq_hz: float)
 def step_response(plant: PlantChannels, comp: tuple | None, ts: float, duration_s: float = 3.0,
                   input_channel: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """Roll response to a unit step on the disturbance (channel 1) with/without control."""
-    pd = plant.discrete(ts)
     n_steps = int(round(duration_s / ts))
+    return np.arange(n_steps) * ts, input_response(plant, comp, ts, np.ones(n_steps), input_channel)
+
+
+def input_response(plant: PlantChannels, comp: tuple | None, ts: float, u: np.ndarray,
+                   input_channel: int = 1) -> np.ndarray:
+    """Roll response to an input sequence (one value per tick, held; model units) from rest.
+
+    ``input_channel`` 1 = the disturbance (with ``comp`` the loop is closed exactly as the
+    compensator runs it, :func:`closed_loop_matrices`); y[k] is the output before input k acts.
+    """
+    pd = plant.discrete(ts)
     if comp is None:
         A, B, C = pd.A, pd.B[:, input_channel:input_channel + 1], pd.C
     else:
         A, B, C = closed_loop_matrices(pd, comp)
-    x = np.zeros((A.shape[0], 1))
-    y = np.empty(n_steps)
-    for k in range(n_steps):
-        y[k] = (C @ x)[0, 0]
-        x = A @ x + B
-    return np.arange(n_steps) * ts, y
+    b, c = B[:, 0], C[0]
+    x = np.zeros(A.shape[0])
+    u = np.asarray(u, dtype=float)
+    y = np.empty(u.size)
+    for k in range(u.size):
+        y[k] = c @ x
+        x = A @ x + b * u[k]
+    return y

@@ -65,7 +65,7 @@ class CompensatorNode(Node):
             self.comp.set_mode(mode)
         self.pub_cmd = publisher(self, "motor_command")
         self.pub_status = publisher(self, "controller_status")
-        self.sub_lvdt = subscription(self, "lvdt", self.on_reading)
+        self.sub_lvdt = subscription(self, "lvdt", self.on_reading, drain=100)
         self.sub_safety = subscription(self, "safety_status", self.on_safety)
         self.srv_mode = service_server(self, "set_mode", self.on_set_mode)
         self.srv_arm = service_server(self, "arm", self.on_arm)
@@ -89,21 +89,8 @@ class CompensatorNode(Node):
 
     # ------------------------------------------------------------- stream
     def on_reading(self, msg) -> None:
-        """Handle a reading, then drain readings already queued without a trip through the executor.
-
-        rclpy's executor costs far more per callback than the tick itself; when readings
-        queue up (loaded machine), taking them here keeps the node at the 1 kHz rate.
-        """
-        self._handle(msg)
-        handle = self.sub_lvdt.handle
-        for _ in range(100):
-            with handle:
-                taken = handle.take_message(self.sub_lvdt.msg_type, False)
-            if taken is None:
-                return
-            self._handle(taken[0])
-
-    def _handle(self, msg) -> None:
+        # subscribed with drain: readings queued up on a loaded machine are taken in the
+        # same executor wake-up (rclpy's per-callback cost exceeds the tick itself)
         rx_wall_ns = time.time_ns()
         seq = int(msg.sequence)
         if self.last_seq is not None and seq > self.last_seq + 1:

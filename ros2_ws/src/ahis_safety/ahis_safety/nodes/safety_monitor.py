@@ -34,6 +34,10 @@ SCHEMA = {
     "watchdog_rate_hz": Field("float", check="positive"),
     "status_rate_hz": Field("float", check="positive"),
     "diagnostics_rate_hz": Field("float", check="positive"),
+    "stream_pace_s": Field("float", required=False, default=0.0,
+                           check=lambda v: None if 0.0 <= v <= 0.005 else "must be in [0, 0.005] s",
+                           doc="sleep after draining a 1 kHz stream (0 on the rig: lowest trip latency; "
+                               "the lockstep demo sets 2 ms, see ahis_common.ros.drained_subscription)"),
 }
 
 RUNNING_STATES = ("starting", "settling", "recording")
@@ -57,9 +61,10 @@ class SafetyMonitorNode(Node):
         self.status_msg_class = topic("safety_status").msg_class
         self.status_pub = publisher(self, "safety_status")
         self.diag_pub = publisher(self, "diagnostics")
-        subscription(self, "motor_command", self.on_motor_command)
-        subscription(self, "pressure", self.on_pressure)
-        subscription(self, "lvdt", self.on_lvdt)
+        pace = cfg["stream_pace_s"]   # 1 kHz streams: catch up per wake-up (and, if asked, batch them)
+        subscription(self, "motor_command", self.on_motor_command, drain=1000, pace_s=pace)
+        subscription(self, "pressure", self.on_pressure, drain=1000, pace_s=pace)
+        subscription(self, "lvdt", self.on_lvdt, drain=1000, pace_s=pace)
         subscription(self, "controller_status", self.on_controller)
         subscription(self, "sweep_progress", self.on_progress)
         service_server(self, "safety_reset", self.on_reset)

@@ -185,9 +185,11 @@ def _window(series, marker, label: str, what: str) -> tuple[Optional[np.ndarray]
             seq = seq[order]
             values = values[order]
             if np.any(np.diff(seq.astype(np.int64)) == 0):
-                # a tick published twice (e.g. a command re-sent for one reading): keep its last sample
-                last = np.r_[np.diff(seq.astype(np.int64)) != 0, True]
-                seq, values = seq[last], values[last]
+                # a tick published twice: the compensator's stale-stream watchdog re-sends a zero
+                # command under the last reading's sequence when readings pause (wall clock). Keep
+                # the first sample: the one computed for the reading, which a lockstep plant applied
+                keep = np.r_[True, np.diff(seq.astype(np.int64)) != 0]
+                seq, values = seq[keep], values[keep]
         lo = int(np.searchsorted(seq, first, side="left"))
         hi = int(np.searchsorted(seq, first + n, side="left"))
         got = hi - lo

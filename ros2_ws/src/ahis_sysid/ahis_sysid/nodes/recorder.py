@@ -25,7 +25,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from ahis_common.paramfile import Field, load_parameters
-from ahis_common.ros import qos_profile, run_node, service_server
+from ahis_common.ros import drained_subscription, qos_profile, run_node, service_server
 from ahis_common.topics import recorded_topics, topic
 from ahis_sysid.core.bag import BagError, BagTopic, BagWriter
 
@@ -37,6 +37,9 @@ SCHEMA = {
                             doc="the open chunk is closed and flushed at least this often"),
     "queue_depth": Field("int", required=False, default=5000, check="positive",
                          doc="subscription queue per topic (samples), absorbs writer pauses"),
+    "pace_s": Field("float", required=False, default=0.005, check=lambda v: None if 0 <= v <= 0.1 else
+                    "must be in [0, 0.1] s",
+                    doc="sleep after each drain so wake-ups find batches (ahis_common.ros.drained_subscription)"),
     "compression": Field("str", required=False, default="none", choices=("none", "zstd", "lz4")),
     "latched_replay": Field("str", required=False, default="/safety/status",
                             doc="comma-separated latched (state) topics whose last message is written at the start"),
@@ -72,9 +75,8 @@ class Recorder(Node):
             qos = QoSProfile(history=qos.history, depth=max(qos.depth, cfg["queue_depth"]),
                              reliability=qos.reliability, durability=qos.durability)
             cb = self._callback(t.name, t.name in replay)
-            holder: list = []
-            sub = self.create_subscription(t.msg_class, t.name, self._batched(cb, holder), qos, raw=True)
-            holder.append(sub)
+            sub = drained_subscription(self, t.msg_class, t.name, cb, qos, raw=True, batch=2000,
+                                       pace_s=cfg["pace_s"])
             self.subs.append((sub, cb))
         service_server(self, "record_start", self.on_start)
         service_server(self, "record_stop", self.on_stop)
@@ -90,23 +92,6 @@ class Recorder(Node):
             w = self.writer
             if w is not None and name in self.active_topics:
                 w.write(name, data, recv, sent)
-        return callback
-
-    def _batched(self, cb, holder: list, batch: int = 2000):
-        """Executor callback that also takes whatever else is queued on the same subscription.
-
-        One executor wake-up costs far more than one ``take_message``; draining
-        the queue per wake-up is what lets one Python thread keep up with the
-        1 kHz streams (benchmarks/recorder_throughput.py).
-        """
-        def callback(data: bytes, info) -> None:
-            cb(data, info)
-            sub = holder[0]
-            for _ in range(batch):
-                taken = sub.handle.take_message(sub.msg_type, True)
-                if taken is None:
-                    break
-                cb(*taken)
         return callback
 
     def on_start(self, request, response):

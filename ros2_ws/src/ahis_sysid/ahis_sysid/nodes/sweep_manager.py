@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.duration import Duration
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
@@ -60,6 +61,7 @@ SCHEMA = {
 
 
 STAMP_MEMORY = 60_000
+MARKER_ACK_TIMEOUT_S = 5.0
 """AdcFrame stamps kept by sequence (60 s at 1 kHz): windows are marked with their exact frames."""
 
 
@@ -138,7 +140,8 @@ class SweepManager(Node):
 
         tick_group = MutuallyExclusiveCallbackGroup()
         self.group = ReentrantCallbackGroup()
-        subscription(self, "adc", self.on_adc, callback_group=tick_group)
+        # experiment time only: a paced observer (profiles start start_lead_s ahead, 0.2 s ≫ 20 ms)
+        subscription(self, "adc", self.on_adc, drain=1000, pace_s=0.02, callback_group=tick_group)
         subscription(self, "safety_status", self.on_safety, callback_group=self.group)
         self.progress_pub = publisher(self, "sweep_progress")
         self.marker_pub = publisher(self, "step_marker")
@@ -396,6 +399,13 @@ class SweepManager(Node):
             self.get_logger().error(f"run {run.name} failed: {message}")
             self._try_call("set_disturbance" if run.channel == "disturbance" else "set_excitation",
                            service("set_disturbance")[1].Request(profile="none"))
+        # the markers are what make the windows analysable: every reliable reader (the recorder)
+        # must hold them before the bag closes (a drop-test bag once closed without its only
+        # marker on a loaded machine). Once per run: the acknowledgement waits for Fast DDS's
+        # periodic heartbeat (~3 s), which per step added ~1.3 s of experiment time in lockstep.
+        if not self.marker_pub.wait_for_all_acked(Duration(seconds=MARKER_ACK_TIMEOUT_S)):
+            self.get_logger().warn(f"run {run.name}: step markers not acknowledged by every reader within "
+                                   f"{MARKER_ACK_TIMEOUT_S:g} s; the bag may lack some")
         stop = self._try_call("record_stop", service("record_stop")[1].Request())
         if stop is None or not stop.success:
             message += f"; recorder did not close the bag ({'no answer' if stop is None else stop.message}): " \
