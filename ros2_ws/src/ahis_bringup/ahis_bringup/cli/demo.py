@@ -425,8 +425,8 @@ def cmd_demo(args) -> int:
 
 def _grid_text(plan: DemoPlan) -> str:
     g, d = plan.grid_hz, plan.dist_grid_hz
-    text = f"{len(g)} frequencies {g[0]:g}–{g[-1]:g} Hz"
-    return text if d == g else f"{text} (command → roll), {len(d)} in {d[0]:g}–{d[-1]:g} Hz (roll moment → roll)"
+    text = f"{len(g)} frequencies {g[0]:.3g}–{g[-1]:.3g} Hz"
+    return text if d == g else f"{text} (command → roll), {len(d)} in {d[0]:.3g}–{d[-1]:.3g} Hz (roll moment → roll)"
 
 
 def _sweep_request(plan: DemoPlan, channel: str, amplitude: float, mode: str, preset: str, name: str):
@@ -446,6 +446,8 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
     from ahis_common.topics import service
     from ahis_lqg.core.design import from_tf
     from ahis_lqg.core.modelfile import channels_from
+    from ahis_lqg.core import presets
+    from ahis_lqg.core.models import twin_channels
     from ahis_lqg.core.predict import input_response, predict
     from ahis_plant_sim.core.twin import command_to_roll_chain
 
@@ -491,6 +493,10 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
                                             "stable_on_design_model": info["closed_loop_stable"],
                                             "twin_peak_attenuation_db": info.get("twin_peak_attenuation_db",
                                                                                  info["peak_attenuation_db"])}
+        # the research's own design (eq 8.2 controller model, RIG.md §7) on the same emulated plant
+        ref = presets.preset_design(s, ts=TS)
+        res["designs"][s]["eq_8_2_design_on_twin_peak_attenuation_db"] = float(
+            predict(twin_channels(), ref.compensator_ss(), TS, np.geomspace(0.2, 10, 400)).peak_attenuation_db)
         prog.say(f"  {s}: K = {np.round(info['K'], 3).tolist()}  GM {info['gain_margin_db']:.1f} dB  "
                  f"PM {info['phase_margin_deg']:.0f}°", newline=True)
 
@@ -608,11 +614,18 @@ def _write_outputs(out, plan, res, ident_c, fit_c, twin_cmd, ident_d, fit_d, clo
              "predicted on the grid points [dB]", "measured at the resonance [dB]", "predicted at the resonance [dB]",
              "research (real rig) [dB]"],
             [[a.setting, f"{a.measured_peak_db:.1f}", f"{a.predicted_peak_db:.1f}", f"{a.predicted_peak_grid_db:.1f}",
-              f"{a.measured_at_res_db:.1f} (at {a.f_res_hz:g} Hz)", f"{a.predicted_at_res_db:.1f}", f"≈ {a.research_db:g}"]
+              f"{a.measured_at_res_db:.1f} (at {a.f_res_hz:.2f} Hz)", f"{a.predicted_at_res_db:.1f}", f"≈ {a.research_db:g}"]
              for a in att])
     s.text("Peak attenuation = open-loop peak − closed-loop peak of |roll/roll moment| (what the research reports); "
            "measured on the grid points, predicted from the identified open-loop models and the compensator "
            "(discrete loop at 1 ms, as in lockstep).")
+    ref = {k: v["eq_8_2_design_on_twin_peak_attenuation_db"] for k, v in res["designs"].items()}
+    s.text("Why more than the research: the same weights designed on the research's chapter-8 controller model "
+           "(eq 8.2, whose zero differs from the plant's) predict "
+           + ", ".join(f"{v:.1f} dB ({k})" for k, v in ref.items())
+           + " on this emulated plant — the research's ≈ 4 / 8 dB. Designed on a model identified from the plant "
+           "itself, the same weights act on the right dynamics. (The emulated rig is the §8 twin; the real rig "
+           "adds what the twin leaves out.)")
     sec.append(s)
 
     s = Section("1. Motor-speed command → roll (open loop)")
@@ -622,7 +635,7 @@ def _write_outputs(out, plan, res, ident_c, fit_c, twin_cmd, ident_d, fit_d, clo
     s.text(f"`G(s) = {tf_text(fit_c)}` (s in rad/s), fit {cf['fit_percent']:.2f} %, stable {cf['stable']}.")
     s.text(f"Twin (the emulated plant's chain u̇→u→y, RIG.md §8): `G(s) = ({np.round(twin_cmd[0], 3).tolist()}) / ({np.round(twin_cmd[1], 3).tolist()})`. "
            f"Largest difference between the identified model and the twin over the {cf['points']} measured "
-           f"points ({cf['band_hz'][0]:g}–{cf['band_hz'][1]:g} Hz): **{cf['max_abs_error_vs_twin_db']:.2f} dB**.")
+           f"points ({cf['band_hz'][0]:.3g}–{cf['band_hz'][1]:.3g} Hz): **{cf['max_abs_error_vs_twin_db']:.2f} dB**.")
     s.image(rel(img / "command_roll_bode.png"), "Command → roll: measured points, identified model, twin")
     s.files([rel(out / "identification/command_roll/frf.csv"), rel(out / "identification/command_roll/MODEL.yaml"),
              rel(out / "identification/command_roll/bode.png")])

@@ -97,9 +97,10 @@ def drop_png(path, runs: dict, *, title: str) -> Path:
     fig, (ar, ap) = plt.subplots(2, 1, sharex=True, figsize=(7.5, 6.2))
     for name, r in runs.items():
         c = COLORS.get(name)
-        ar.plot(r["t"], r["roll_mrad"], "-", color=c, lw=1.0, alpha=0.85, label=f"{name}: measured")
-        if r.get("t_pred") is not None:
-            ar.plot(r["t_pred"], r["roll_pred_mrad"], "--", color=c, lw=2.0, label=f"{name}: predicted")
+        ar.plot(r["t"], r["roll_mrad"], "-", color=c, lw=0.8, alpha=0.55, label=f"{name}: measured")
+        if r.get("t_pred") is not None:   # on top, darker: the prediction runs through the noisy record
+            ar.plot(r["t_pred"], r["roll_pred_mrad"], "--", color="k", lw=2.2, zorder=3)
+            ar.plot(r["t_pred"], r["roll_pred_mrad"], "--", color=c, lw=1.4, zorder=4, label=f"{name}: predicted")
         ap.plot(r["t"], r["dp_bar"], "-", color=c, lw=1.0, label=name)
     ar.axvline(0, color="k", lw=0.8, ls=":")
     ap.axvline(0, color="k", lw=0.8, ls=":")
