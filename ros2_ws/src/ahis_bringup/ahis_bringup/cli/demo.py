@@ -537,7 +537,8 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
         yp = dd["baseline_mrad"] + input_response(plant, None if s == "open loop" else designs[s].compensator_ss(),
                                                   TS, dd["moment_knm"])
         show = t >= -(plan.drop_hold_s + 0.5)
-        drops[s] = {"t": t[show], "roll_mrad": roll[show], "t_pred": t[show], "roll_pred_mrad": yp[show],
+        b = dd["baseline_mrad"]   # plotted from the pre-hold roll, so the three runs share one axis
+        drops[s] = {"t": t[show], "roll_mrad": roll[show] - b, "t_pred": t[show], "roll_pred_mrad": yp[show] - b,
                     "dp_bar": dp[show]}
         after, last = t >= 0, (t < 0) & (t > -0.3)
         res.setdefault("drops", {})[s] = {

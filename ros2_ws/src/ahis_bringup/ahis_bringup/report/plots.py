@@ -91,7 +91,8 @@ def closed_loop_png(path, measured: dict, predicted: dict, f_pred, *, title: str
 def drop_png(path, runs: dict, *, title: str) -> Path:
     """Drop tests: measured roll (line) vs predicted (dashed), differential pressure below.
 
-    runs: name → dict(t=..., roll_mrad=..., t_pred=..., roll_pred_mrad=..., dp_bar=...).
+    runs: name → dict(t=..., roll_mrad=..., t_pred=..., roll_pred_mrad=..., dp_bar=...); roll relative
+    to the roll before the hold (an actuator left off-centre offsets it in passive mode).
     """
     plt = _plt()
     fig, (ar, ap) = plt.subplots(2, 1, sharex=True, figsize=(7.5, 6.2))
@@ -104,7 +105,7 @@ def drop_png(path, runs: dict, *, title: str) -> Path:
         ap.plot(r["t"], r["dp_bar"], "-", color=c, lw=1.0, label=name)
     ar.axvline(0, color="k", lw=0.8, ls=":")
     ap.axvline(0, color="k", lw=0.8, ls=":")
-    ar.set_ylabel("roll [mrad]")
+    ar.set_ylabel("roll − roll before the hold [mrad]")
     ap.set_ylabel("differential pressure [bar]")
     ap.set_xlabel("time after release [s]")
     ar.set_title(title)
