@@ -26,8 +26,9 @@ def test_arming_is_refused_while_tripped_and_allowed_after_reset(launcher, ros_n
     launcher.node("safety_monitor")
     assert not wait_for_nodes(ros_node, ["compensator", "safety_monitor"], timeout_s=90), launcher.logs()
     launcher.python("rig_streams", HELPERS / "rig_streams.py", "60000", "1000", "lvdt")
-    statuses = []
+    statuses, controller = [], []
     sub = subscription(ros_node, "safety_status", statuses.append)
+    csub = subscription(ros_node, "controller_status", controller.append)
     cmd = publisher(ros_node, "motor_command")
     try:
         assert wait_for_subscribers(ros_node, topic("motor_command").name, timeout_s=60)
@@ -36,7 +37,8 @@ def test_arming_is_refused_while_tripped_and_allowed_after_reset(launcher, ros_n
         cmd.publish(topic("motor_command").msg_class(sequence=1, motor_speed_rad_s=0.95 * over))
         wait_until(lambda: statuses and statuses[-1].tripped, 30, lambda: rclpy.spin_once(ros_node, timeout_sec=0.05),
                    "a trip")
-        time.sleep(0.5)   # the compensator receives the latched status
+        wait_until(lambda: "safety tripped" in controller[-1].message if controller else False, 30,
+                   lambda: rclpy.spin_once(ros_node, timeout_sec=0.05), "the compensator seeing the trip")
         armed = call_service(ros_node, "arm", service("arm")[1].Request(data=True), timeout_s=20)
         assert not armed.success and "trip" in armed.message, armed.message
         cmd.publish(topic("motor_command").msg_class(sequence=2, motor_speed_rad_s=0.0))
@@ -50,4 +52,5 @@ def test_arming_is_refused_while_tripped_and_allowed_after_reset(launcher, ros_n
         assert again.success or "trip" not in again.message, again.message
     finally:
         ros_node.destroy_subscription(sub)
+        ros_node.destroy_subscription(csub)
         ros_node.destroy_publisher(cmd)

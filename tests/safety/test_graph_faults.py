@@ -46,7 +46,14 @@ def graph_up(launcher, ros_node, request, tmp_path):
     truths, statuses = [], []
     subs = [subscription(ros_node, "truth", truths.append), subscription(ros_node, "safety_status", statuses.append)]
     spin = lambda: rclpy.spin_once(ros_node, timeout_sec=0.02)  # noqa: E731
-    wait_until(lambda: len(truths) > 200 and statuses, 90, spin, "plant truth and safety status")
+    # both sensor streams flowing before a test commands anything: a sensor node that joins late
+    # (discovery in a long test session) is a stale stream to the monitor (seen as flaky trips)
+    counts = {"lvdt": 0, "pressure": 0}
+    probes = [subscription(ros_node, k, lambda _m, k=k: counts.__setitem__(k, counts[k] + 1)) for k in counts]
+    wait_until(lambda: len(truths) > 200 and statuses and min(counts.values()) > 200, 90, spin,
+               "plant truth, both sensor streams and the safety status")
+    for p in probes:
+        ros_node.destroy_subscription(p)
     yield procs, truths, statuses, spin
     for s in subs:
         ros_node.destroy_subscription(s)
@@ -60,6 +67,7 @@ def _arm(ros_node, mode="passive", preset=""):
     assert r.success, r.message
 
 
+@pytest.mark.parametrize("graph_up", [1.0], indirect=True)   # the plant's watchdog is measured, not the monitor's
 def test_killing_the_compensator_stops_the_motor_within_the_watchdog_time(graph_up, ros_node):
     procs, truths, statuses, spin = graph_up
     _arm(ros_node)

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import sys
 import time
-import weakref
 from typing import Callable, Optional
 
 import rclpy
@@ -58,7 +57,8 @@ def drained_subscription(node: Node, msg_class, name: str, callback: Callable, q
     of one message — an observer of six 1 kHz streams then wakes ~100 times a second
     instead of 6000 (benchmarks/demo_graph_lockstep.py). The topic's history depth
     (ahis_common.topics) must hold what arrives meanwhile; services of the node wait
-    up to ``pace_s`` per paced subscription.
+    up to ``pace_s`` per paced subscription. ``sub.take_queued()`` handles what is queued now,
+    outside the executor (a watchdog calls it before deciding a stream is silent).
     """
     import inspect
     with_info = len(inspect.signature(callback).parameters) >= 2
@@ -87,6 +87,7 @@ def drained_subscription(node: Node, msg_class, name: str, callback: Callable, q
                 time.sleep(pace_s)
     sub = node.create_subscription(msg_class, name, on_message, qos, raw=raw, **kwargs)
     holder.append(sub)
+    sub.take_queued = take_queued   # for a node that must be up to date before it judges (a watchdog)
     return sub
 
 
@@ -110,29 +111,29 @@ def stamp_to_ns(stamp) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-_CLIENTS: "weakref.WeakKeyDictionary[Node, dict]" = weakref.WeakKeyDictionary()
-
-
-def call_service(node: Node, key: str, request, timeout_s: float = 10.0):
+def call_service(node: Node, key: str, request, timeout_s: float = 10.0, client=None):
     """Call a service synchronously from outside a spinning executor (CLI, tests).
 
-    The client is made once per node and service and kept: callers poll (``sweep
-    start --wait``, the demo), and every new client is a DDS reader and writer that
-    every process of the graph must discover and later forget.
+    A new client per call by default (a server that restarted, e.g. after SIGKILL, leaves a
+    matched ghost that a kept client may keep sending to: seen in the tests); a caller that
+    polls one long-lived graph passes its own ``client`` (the demo, see cli/demo.py).
     Raises TimeoutError with the service name when it is not there or does not answer.
     """
-    clients = _CLIENTS.setdefault(node, {})
-    client = clients.get(key)
-    if client is None:
-        client = clients[key] = service_client(node, key)
-    if not client.wait_for_service(timeout_sec=timeout_s):
-        raise TimeoutError(f"service {client.srv_name} is not available (is the graph up? 'bin/ahis status')")
-    future = client.call_async(request)
-    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout_s)
-    if not future.done():
-        client.remove_pending_request(future)
-        raise TimeoutError(f"service {client.srv_name} did not answer within {timeout_s} s")
-    return future.result()
+    own = client is None
+    if own:
+        client = service_client(node, key)
+    try:
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            raise TimeoutError(f"service {client.srv_name} is not available (is the graph up? 'bin/ahis status')")
+        future = client.call_async(request)
+        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout_s)
+        if not future.done():
+            client.remove_pending_request(future)
+            raise TimeoutError(f"service {client.srv_name} did not answer within {timeout_s} s")
+        return future.result()
+    finally:
+        if own:
+            node.destroy_client(client)
 
 
 def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None,

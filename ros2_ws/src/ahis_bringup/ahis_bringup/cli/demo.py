@@ -129,6 +129,7 @@ class Graph:
         self.procs = []
         self.node = None
         self.safety = None
+        self._clients: dict = {}
 
     def start(self, timeout_s: float) -> None:
         import rclpy
@@ -194,8 +195,14 @@ class Graph:
         self.safety = msg
 
     def call(self, key: str, request, timeout_s: float = 30.0):
-        from ahis_common.ros import call_service   # one client per service, kept (polled every 0.3 s)
-        return call_service(self.node, key, request, timeout_s=timeout_s)
+        """A service call on a client kept for the whole demo: it polls sweep_status every 0.3 s, and
+        every new client is a DDS reader and writer that all nine processes must discover and forget
+        (the demo's servers live as long as the demo)."""
+        from ahis_common.ros import call_service, service_client
+        client = self._clients.get(key)
+        if client is None:
+            client = self._clients[key] = service_client(self.node, key)
+        return call_service(self.node, key, request, timeout_s=timeout_s, client=client)
 
     def wait_emulated(self, seconds: float, timeout_s: float = 300.0) -> None:
         """Let ``seconds`` of experiment time pass (the sweep manager's latest AdcFrame stamp)."""

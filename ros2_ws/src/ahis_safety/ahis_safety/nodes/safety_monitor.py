@@ -62,9 +62,9 @@ class SafetyMonitorNode(Node):
         self.status_pub = publisher(self, "safety_status")
         self.diag_pub = publisher(self, "diagnostics")
         pace = cfg["stream_pace_s"]   # 1 kHz streams: catch up per wake-up (and, if asked, batch them)
-        subscription(self, "motor_command", self.on_motor_command, drain=1000, pace_s=pace)
-        subscription(self, "pressure", self.on_pressure, drain=1000, pace_s=pace)
-        subscription(self, "lvdt", self.on_lvdt, drain=1000, pace_s=pace)
+        self.streams = [subscription(self, "motor_command", self.on_motor_command, drain=1000, pace_s=pace),
+                        subscription(self, "pressure", self.on_pressure, drain=1000, pace_s=pace),
+                        subscription(self, "lvdt", self.on_lvdt, drain=1000, pace_s=pace)]
         subscription(self, "controller_status", self.on_controller)
         subscription(self, "sweep_progress", self.on_progress)
         service_server(self, "safety_reset", self.on_reset)
@@ -99,6 +99,10 @@ class SafetyMonitorNode(Node):
             self.get_logger().info(f"run {msg.run_name!r} started: peaks and displacement estimate zeroed")
 
     def on_watchdog(self) -> None:
+        # messages already queued here are not a silent stream: take them first (when this node
+        # itself fell behind, the executor may run this timer before the streams' callbacks)
+        for sub in self.streams:
+            sub.take_queued()
         self._tripped_now(self.core.check_watchdogs(time.monotonic(), self.get_clock().now().nanoseconds))
 
     def on_reset(self, request, response):
