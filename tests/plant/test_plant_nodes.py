@@ -38,9 +38,15 @@ def _run_lockstep(launcher, ros_node, seconds: float, seed: int, profile: dict) 
     """Start sensors + roll actuator, set the profile, run the plant in lockstep until it exits;
     return every received message of the recorded streams as tuples, in arrival order."""
     from ahis_bringup.graphcheck import node_names
-    # a previous run's nodes must have left the graph, or stale counts would start the plant early
-    _spin_until(ros_node, lambda: not (set(SENSORS) | {"plant"}) & node_names(ros_node), 60,
-                "the previous run's nodes to leave the graph")
+    # a previous run's nodes should have left the graph, or stale counts could start the plant
+    # before this run's readers match. In a long session a killed node's entry can linger for
+    # minutes (seen in CI); then go on, and let the plant wait 2 s after its start conditions hold
+    # (lockstep_start_delay_s below) — the completeness check still fails a run that started early.
+    try:
+        _spin_until(ros_node, lambda: not (set(SENSORS) | {"plant"}) & node_names(ros_node), 30,
+                    "the previous run's nodes to leave the graph")
+    except TimeoutError:
+        print(f"\nstill in the graph after 30 s: {sorted((set(SENSORS) | {'plant'}) & node_names(ros_node))}")
     for name in SENSORS:
         launcher.node(name)
     assert not wait_for_nodes(ros_node, SENSORS, timeout_s=60)
@@ -68,7 +74,7 @@ def _run_lockstep(launcher, ros_node, seconds: float, seed: int, profile: dict) 
             assert wait_for_publishers(ros_node, topic(key).name, timeout_s=30)
         plant = launcher.node("plant", clock_mode="lockstep", duration_s=seconds, seed=seed,
                               lockstep_wait_for="[disturbance_command]", lockstep_min_subscribers=3,
-                              lockstep_timeout_s=2.0)
+                              lockstep_timeout_s=2.0, lockstep_start_delay_s=2.0)
         n = round(seconds * 1000)
         try:
             # The sensor and command streams must arrive complete. PlantTruth is published by the
