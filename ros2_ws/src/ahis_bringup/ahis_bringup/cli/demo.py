@@ -548,17 +548,15 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
         drops[s] = {"t": t[show], "roll_mrad": roll[show] - b, "t_pred": t[show], "roll_pred_mrad": yp[show] - b,
                     "dp_bar": dp[show]}
         after, last = t >= 0, (t < 0) & (t > -0.3)
+        on = lambda f, x, sel: float(f(x[sel])) if np.any(sel) else float("nan")  # noqa: E731
         res.setdefault("drops", {})[s] = {
-            "hold_moment_nm": dd["hold_nm"], "roll_before_hold_mrad": dd["baseline_mrad"],
-            "roll_before_release_mrad": float(np.mean(roll[last])) if np.any(last) else float("nan"),
-            "predicted_before_release_mrad": float(np.mean(yp[last])) if np.any(last) else float("nan"),
-            "peak_abs_roll_after_release_mrad": float(np.max(np.abs(roll[after] - dd["baseline_mrad"])))
-            if np.any(after) else float("nan"),
-            "predicted_peak_abs_roll_after_release_mrad": float(np.max(np.abs(yp[after] - dd["baseline_mrad"])))
-            if np.any(after) else float("nan"),
-            "rms_error_after_release_mrad": float(np.sqrt(np.mean((roll[after] - yp[after]) ** 2)))
-            if np.any(after) else float("nan"),
-            "peak_abs_dp_bar": float(np.max(np.abs(dp[show]))) if dp.size else float("nan")}
+            "hold_moment_nm": dd["hold_nm"], "roll_before_hold_mrad": b,
+            "roll_before_release_mrad": on(np.mean, roll, last),
+            "predicted_before_release_mrad": on(np.mean, yp, last),
+            "peak_abs_roll_after_release_mrad": on(lambda x: np.max(np.abs(x - b)), roll, after),
+            "predicted_peak_abs_roll_after_release_mrad": on(lambda x: np.max(np.abs(x - b)), yp, after),
+            "rms_error_after_release_mrad": on(lambda x: np.sqrt(np.mean(x ** 2)), roll - yp, after),
+            "peak_abs_dp_bar": on(lambda x: np.max(np.abs(x)), dp, show)}
 
     # predictions vs measurements
     f_pred = np.geomspace(min(plan.dist_grid_hz) / 1.5, max(plan.dist_grid_hz) * 1.5, 400)

@@ -19,6 +19,17 @@ def _wrap_to(ref_deg: float, phase_deg: np.ndarray) -> np.ndarray:
     return phase_deg + 360.0 * np.round((ref_deg - phase_deg[0]) / 360.0)
 
 
+
+def _finish(plt, fig, axes, path, *, which: str, fontsize: int, ncol: int) -> Path:
+    """Grid and legend on every axis, then write the figure (100 dpi) and close it."""
+    for ax in axes:
+        ax.grid(True, which=which, alpha=0.3)
+        ax.legend(loc="best", fontsize=fontsize, ncol=ncol)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return Path(path)
+
 def command_bode_png(path, f_meas, g_meas, f_model, g_fit, g_twin, *, fit_label: str, twin_label: str,
                      title: str) -> Path:
     """Command → roll: measured points, 4-pole/1-zero fit, twin (reference)."""
@@ -38,13 +49,7 @@ def command_bode_png(path, f_meas, g_meas, f_model, g_fit, g_twin, *, fit_label:
     ap.set_ylabel("phase [deg]")
     ap.set_xlabel("frequency [Hz]")
     am.set_title(title)
-    for ax in (am, ap):
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return Path(path)
+    return _finish(plt, fig, (am, ap), path, which="both", fontsize=8, ncol=1)
 
 
 def closed_loop_png(path, measured: dict, predicted: dict, f_pred, *, title: str) -> Path:
@@ -79,13 +84,7 @@ def closed_loop_png(path, measured: dict, predicted: dict, f_pred, *, title: str
     aa.set_ylabel("attenuation [dB]")
     aa.set_xlabel("frequency [Hz]")
     am.set_title(title)
-    for ax in (am, aa):
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(loc="best", fontsize=7, ncol=2)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return Path(path)
+    return _finish(plt, fig, (am, aa), path, which="both", fontsize=7, ncol=2)
 
 
 def drop_png(path, runs: dict, *, title: str) -> Path:
@@ -109,10 +108,4 @@ def drop_png(path, runs: dict, *, title: str) -> Path:
     ap.set_ylabel("differential pressure [bar]")
     ap.set_xlabel("time after release [s]")
     ar.set_title(title)
-    for ax in (ar, ap):
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=7, ncol=2)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return Path(path)
+    return _finish(plt, fig, (ar, ap), path, which="major", fontsize=7, ncol=2)
