@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ahis_bringup.procs import executable_path, share_dir
+from ahis_common.paths import executable_path, share_dir
 
 
 @dataclass(frozen=True)

@@ -16,37 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping, Sequence
 
-
-def project_root() -> Path:
-    """The repository root (AHIS_ROOT from bin/env.sh, else found from this file)."""
-    env = os.environ.get("AHIS_ROOT")
-    if env:
-        return Path(env)
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        if (parent / "bin" / "env.sh").exists():
-            return parent
-    raise RuntimeError("cannot find the project root; run through bin/ahis")
-
-
-def install_dir() -> Path:
-    return project_root() / "ros2_ws" / "install"
-
-
-def executable_path(package: str, executable: str) -> Path:
-    path = install_dir() / package / "lib" / package / executable
-    if not path.exists():
-        raise FileNotFoundError(f"{package}/{executable} is not installed at {path} (run bin/setup)")
-    return path
-
-
-def share_dir(package: str) -> Path:
-    """The package's share directory (installed config/ and launch/), via the ament index."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        return Path(get_package_share_directory(package))
-    except Exception:  # noqa: BLE001 - not on the index: the workspace's install tree
-        return install_dir() / package / "share" / package
+from ahis_common.paths import executable_path, install_dir, project_root, share_dir  # noqa: F401 - re-exported for callers of procs
 
 
 @dataclass

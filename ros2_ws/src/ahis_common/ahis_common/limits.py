@@ -90,6 +90,13 @@ warning) and below the safety monitor's trip level (``trip_fraction``, default
 MAX_CONTROLLER_MOTOR_SPEED_RAD_S = CONTROLLER_COMMAND_FRACTION * MAX_MOTOR_SPEED_RAD_S
 """The largest motor speed the compensator (law + excitation) commands [rad/s] (≈ 2833 rpm)."""
 
+MAX_ROLL_MOMENT_NM = 500.0
+"""The roll-disturbance actuator's amplitude limit, |offset| + peak of any profile [N·m].
+
+RIG.md gives no limit for the roll actuator; this is the emulated actuator's. The
+roll actuator node refuses a configuration above it, the sweep manager plans below it.
+"""
+
 
 def monitored_quantities(actuator_displacement_m: float, actuator_speed_m_s: float,
                          differential_pressure_pa: float) -> dict[str, float]:

@@ -1,1 +1,1 @@
-"""Real-rig bridge: the serial link to the rig microcontroller (issue 9)."""
+"""Real-rig bridge: the serial link to the rig microcontroller."""

@@ -34,6 +34,7 @@ import tty
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ahis_common.paths import config_dir
 from ahis_rig_bridge.core import framing as fr
 from ahis_rig_bridge.core.scaling import RigScaling
 
@@ -327,19 +328,11 @@ class FakeDevice:
 
 
 def default_config_path() -> Path:
-    try:
-        from ahis_bringup.procs import share_dir
-        return share_dir("ahis_rig_bridge") / "config" / "rig_bridge.yaml"
-    except Exception:  # noqa: BLE001 - fall back to the source tree
-        return Path(__file__).resolve().parents[1] / "config" / "rig_bridge.yaml"
+    return config_dir("ahis_rig_bridge") / "rig_bridge.yaml"
 
 
 def _plant_sensors_file() -> str | None:
-    try:
-        from ahis_bringup.procs import share_dir
-        path = share_dir("ahis_plant_sim") / "config" / "sensors.yaml"
-    except Exception:  # noqa: BLE001 - plant package not installed
-        return None
+    path = config_dir("ahis_plant_sim") / "sensors.yaml"
     return str(path) if path.is_file() else None
 
 

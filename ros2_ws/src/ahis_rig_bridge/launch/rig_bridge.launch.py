@@ -2,19 +2,20 @@
 
 The whole real-rig graph: ``ros2 launch ahis_bringup real.launch.py``.
 """
+import os
+
+from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from ahis_bringup.graph import graph
-
 
 def generate_launch_description() -> LaunchDescription:
-    spec = next(s for s in graph("real") if s.name == "rig_bridge")
+    config = os.path.join(get_package_share_directory("ahis_rig_bridge"), "config", "rig_bridge.yaml")
     return LaunchDescription([
         DeclareLaunchArgument("device", default_value="", description="tty of the rig microcontroller "
                                                                        "(empty: the one in rig_bridge.yaml)"),
-        Node(package=spec.package, executable=spec.executable, name=spec.name, output="screen", emulate_tty=True,
-             parameters=[{"config_file": str(spec.config_path()), "device": LaunchConfiguration("device")}]),
+        Node(package="ahis_rig_bridge", executable="rig_bridge", name="rig_bridge", output="screen",
+             emulate_tty=True, parameters=[{"config_file": config, "device": LaunchConfiguration("device")}]),
     ])

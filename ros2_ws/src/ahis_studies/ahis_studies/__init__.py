@@ -1,1 +1,1 @@
-"""Simulation studies: scenarios, peak-value tables and ride/handling comparisons (issue 10)."""
+"""Simulation studies: scenarios, peak-value tables and ride/handling comparisons."""

@@ -1,4 +1,4 @@
-"""``ahis simulate``: time-domain simulation studies with peak-value tables (issue 10).
+"""``ahis simulate``: time-domain simulation studies with peak-value tables.
 
     ahis simulate step --out results/          # step in roll force, active HIS with the physical LQR
     ahis simulate default --compare            # the three scenarios of the source's peak table
@@ -40,7 +40,7 @@ def register(sub) -> None:
 
 
 def cmd_simulate(args) -> int:
-    from ahis_bringup.cli.main import UsageError
+    from ahis_common.errors import UsageError
     from ahis_common.paramfile import ParameterFileError
     from ahis_plant_sim.core.parameters import RigParameters, load_rig_parameters
 

@@ -1,9 +1,7 @@
 # Sweep manager (ahis_sysid.nodes.sweep_manager): forced-vibration experiments.
 sweep_manager:
-  # Disturbance channel (roll moment w). RIG.md gives no limit for the roll-disturbance
-  # actuator; the roll actuator node defines one (ahis_plant_sim config/roll_actuator.yaml,
-  # max_roll_moment_nm). When that file is installed, the smaller of the two is used
-  # (a warning says so); this value is the limit on a graph without it.
+  # Disturbance channel (roll moment w): plans stay below this and below
+  # ahis_common.limits.MAX_ROLL_MOMENT_NM (the roll actuator's limit; it refuses more).
   disturbance_max_nm: 500.0
   disturbance_default_nm: 50.0
   # Motor-speed channel: the limit is ahis_common.limits.MAX_CONTROLLER_MOTOR_SPEED_RAD_S (the compensator's clamp; never above).

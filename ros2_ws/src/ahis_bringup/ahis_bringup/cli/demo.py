@@ -383,7 +383,7 @@ def drop_data(bag: str) -> dict:
 # ------------------------------------------------------------------ the command
 
 def build_plan(args) -> DemoPlan:
-    from ahis_bringup.cli.main import UsageError
+    from ahis_common.errors import UsageError
     try:
         grid = (full_grid() if args.full else parse_grid(args.grid) if args.grid
                 else MULTISINE_GRID_HZ if args.multisine else DEFAULT_GRID_HZ)

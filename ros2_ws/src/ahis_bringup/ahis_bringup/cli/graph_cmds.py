@@ -58,7 +58,7 @@ def _alive(pid: int) -> bool:
 
 
 def parse_overrides(items: list[str]) -> dict[str, dict[str, str]]:
-    from ahis_bringup.cli.main import UsageError
+    from ahis_common.errors import UsageError
     out: dict[str, dict[str, str]] = {}
     for item in items:
         key, sep, value = item.partition("=")
@@ -74,7 +74,7 @@ def cmd_up(args) -> int:
 
     from ahis_bringup.graph import available, graph
     from ahis_bringup.graphcheck import wait_for_nodes
-    from ahis_bringup.cli.main import UsageError
+    from ahis_common.errors import UsageError
 
     state = _read_state()
     if state and any(_alive(p["pid"]) for p in state["processes"]):

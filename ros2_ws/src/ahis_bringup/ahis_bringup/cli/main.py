@@ -11,6 +11,8 @@ import argparse
 import importlib
 import sys
 
+from ahis_common.errors import UsageError
+
 COMMANDS: dict[str, tuple[str, str]] = {
     # name: (module, one-line help)
     "up": ("ahis_bringup.cli.graph_cmds", "start the rig graph (default: the emulated rig)"),
@@ -27,10 +29,6 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("ahis_studies.cli", "time-domain simulation studies with peak-value tables"),
     "demo": ("ahis_bringup.cli.demo", "the research workflow end to end on the emulated rig"),
 }
-
-
-class UsageError(Exception):
-    """Bad command-line use: printed with the usage, exit status 2."""
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:

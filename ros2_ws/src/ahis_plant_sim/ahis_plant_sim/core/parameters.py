@@ -9,6 +9,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 from ahis_common.paramfile import Field, load_parameters
+from ahis_common.paths import config_dir
 
 _DOCS = {
     "m_s": "body mass [kg]", "I_s": "body roll inertia [kg m^2]", "m_u": "unsprung mass, each [kg]",
@@ -78,14 +79,7 @@ def load_rig_parameters(path: str | Path) -> RigParameters:
 
 def package_config_dir() -> Path:
     """The package's config folder: the installed share/ahis_plant_sim/config, else the source tree."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        installed = Path(get_package_share_directory("ahis_plant_sim")) / "config"
-        if installed.is_dir():
-            return installed
-    except Exception:  # noqa: BLE001 - not installed: fall back to the source tree
-        pass
-    return Path(__file__).resolve().parents[2] / "config"
+    return config_dir("ahis_plant_sim")
 
 
 def default_rig_parameters() -> RigParameters:

@@ -9,13 +9,20 @@ from __future__ import annotations
 
 from rclpy.node import Node
 
+from ahis_common.limits import MAX_ROLL_MOMENT_NM
 from ahis_common.paramfile import Field
 from ahis_common.ros import publisher, run_node, service_server, subscription
 from ahis_common.topics import TICK_PERIOD_S
 from ahis_plant_sim.core.profiles import NO_PROFILE, Profile, ProfileError, ProfileSpec, make_profile, start_tick
 from ahis_plant_sim.nodes._params import load_node_config
 
-SCHEMA = {"max_roll_moment_nm": Field("float", check="positive",
+def _within_rig_limit(value: float) -> str | None:
+    if 0.0 < value <= MAX_ROLL_MOMENT_NM:
+        return None
+    return f"must be > 0 and <= {MAX_ROLL_MOMENT_NM:g} N·m (ahis_common.limits.MAX_ROLL_MOMENT_NM)"
+
+
+SCHEMA = {"max_roll_moment_nm": Field("float", check=_within_rig_limit,
                                       doc="amplitude limit of any profile, |offset| + peak [N·m]")}
 
 

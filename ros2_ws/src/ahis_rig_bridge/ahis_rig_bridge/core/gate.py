@@ -1,6 +1,6 @@
 """The bridge's command gate: what the DACs get, given commands, safety, watchdog and link.
 
-Rules (ARCHITECTURE.md "Safety"; issue 9):
+Rules (ARCHITECTURE.md "Safety"; RIG_BRIDGE_PROTOCOL.md):
 
 - a tripped SafetyStatus → zero motor speed (latched by the safety monitor);
 - the motor-speed command stream stops for longer than ``command_timeout_s`` →

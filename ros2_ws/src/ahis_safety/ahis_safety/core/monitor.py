@@ -69,7 +69,7 @@ from dataclasses import dataclass, field
 
 from ahis_common import limits as L
 from ahis_common.model_units import DRIVE_POLE_RAD_S
-from ahis_common.topics import TICK_PERIOD_S
+from ahis_common.topics import TICK_PERIOD_S, topic
 
 LEVEL_OK, LEVEL_WARN, LEVEL_TRIP = 0, 1, 2
 """As SafetyStatus.OK/WARN/TRIP."""
@@ -286,15 +286,15 @@ class SafetyMonitor:
                       or abs(self._command_rad_s) > self.config.command_deadband_rad_s)
         out = []
         if self._armed or commanding:
-            for key, topic_name in (("pressure", "/sensors/pressure"), ("lvdt", "/sensors/lvdt")):
+            for key in ("pressure", "lvdt"):
                 s = self._streams[key]
                 if s.last_s is None or now_s - s.last_s > timeout:
-                    out.append(topic_name)
+                    out.append(topic(key).name)
         cmd = self._streams["motor_command"]
         sensors_alive = any(self._streams[k].last_s is not None and now_s - self._streams[k].last_s <= timeout
                             for k in ("pressure", "lvdt"))
         if self._armed and sensors_alive and cmd.last_s is not None and now_s - cmd.last_s > timeout:
-            out.append("/rig/motor_speed_command (controller armed, rig ticking)")
+            out.append(f"{topic('motor_command').name} (controller armed, rig ticking)")
         return out
 
     # ------------------------------------------------------------- run / reset

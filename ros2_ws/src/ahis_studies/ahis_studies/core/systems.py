@@ -38,10 +38,6 @@ from ahis_plant_sim.core.parameters import RigParameters
 N_DISTURBANCES = 3  # w1, w2, f_r
 
 
-class SystemError_(ValueError):
-    """A system cannot be assembled (unknown controller, unstable loop, ...)."""
-
-
 @dataclass
 class StudySystem:
     """ż = F z + E u (u = w1, w2, f_r [, ω_cmd]) with signal rows (name → (r_z, r_u))."""

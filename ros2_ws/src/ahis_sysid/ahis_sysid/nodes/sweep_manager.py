@@ -34,7 +34,7 @@ from rclpy.duration import Duration
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
-from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S
+from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S, MAX_ROLL_MOMENT_NM
 from ahis_common.paramfile import Field, load_parameters
 from ahis_common.ros import publisher, run_node, service_client, service_server, stamp_from_ns, stamp_to_ns, subscription
 from ahis_common.topics import TICK_RATE_HZ, service, topic
@@ -63,19 +63,6 @@ SCHEMA = {
 STAMP_MEMORY = 60_000
 MARKER_ACK_TIMEOUT_S = 5.0
 """AdcFrame stamps kept by sequence (60 s at 1 kHz): windows are marked with their exact frames."""
-
-
-def roll_actuator_limit_nm() -> float | None:
-    """``max_roll_moment_nm`` of the installed roll actuator's config (ahis_plant_sim), if there is one."""
-    import yaml
-    from ahis_bringup.procs import share_dir
-    try:
-        path = share_dir("ahis_plant_sim") / "config" / "roll_actuator.yaml"
-        data = yaml.safe_load(path.read_text())
-        value = float(data["max_roll_moment_nm"]) if isinstance(data, dict) and "max_roll_moment_nm" in data else None
-    except (OSError, ValueError, TypeError, yaml.YAMLError):
-        return None
-    return value if value is not None and math.isfinite(value) and value > 0 else None
 
 
 class RunAborted(Exception):
@@ -113,12 +100,7 @@ class SweepManager(Node):
             raise ValueError("parameter config_file is required (ahis_sysid share/config/sweep_manager.yaml)")
         cfg = load_parameters(path, SCHEMA, section="sweep_manager")
         self.cfg = cfg
-        dist_max = cfg["disturbance_max_nm"]
-        actuator_max = roll_actuator_limit_nm()
-        if actuator_max is not None and actuator_max < dist_max:
-            self.get_logger().warn(f"disturbance_max_nm {dist_max} N·m is above the roll actuator's own limit "
-                                   f"{actuator_max} N·m (roll_actuator.yaml); using {actuator_max}")
-            dist_max = actuator_max
+        dist_max = min(cfg["disturbance_max_nm"], MAX_ROLL_MOMENT_NM)
         if cfg["disturbance_default_nm"] > dist_max:
             raise ValueError(f"{path}: disturbance_default_nm {cfg['disturbance_default_nm']} is above the "
                              f"disturbance limit {dist_max} N·m")
@@ -145,7 +127,7 @@ class SweepManager(Node):
         subscription(self, "safety_status", self.on_safety, callback_group=self.group)
         self.progress_pub = publisher(self, "sweep_progress")
         self.marker_pub = publisher(self, "step_marker")
-        self.clients_ = {k: service_client(self, k, callback_group=self.group)
+        self.service_clients = {k: service_client(self, k, callback_group=self.group)
                          for k in ("record_start", "record_stop", "set_mode", "set_disturbance", "set_excitation")}
         service_server(self, "sweep_start", self.on_start, callback_group=self.group)
         service_server(self, "sweep_stop", self.on_stop, callback_group=self.group)
@@ -263,10 +245,10 @@ class SweepManager(Node):
         exc_key = "set_disturbance" if run.channel == "disturbance" else "set_excitation"
         needed = ["record_start", "record_stop", exc_key] + (["set_mode"] if run.controller_mode else [])
         for key in needed:
-            if not self.clients_[key].wait_for_service(timeout_sec=self.cfg["service_timeout_s"]):
+            if not self.service_clients[key].wait_for_service(timeout_sec=self.cfg["service_timeout_s"]):
                 self.run = None
                 return f"service {service(key)[0]} is not available (node missing)"
-        run.needed = [(k, self.clients_[k]) for k in needed]
+        run.needed = [(k, self.service_clients[k]) for k in needed]
         run.name = requested_name or datetime.now(timezone.utc).strftime(f"{run.kind}_{run.channel}_%Y%m%d_%H%M%S")
         record_asked = False
         try:
@@ -296,7 +278,7 @@ class SweepManager(Node):
         return ""
 
     def _call(self, key: str, request, timeout_s: float | None = None):
-        client = self.clients_[key]
+        client = self.service_clients[key]
         timeout_s = timeout_s or self.cfg["service_timeout_s"]
         if not client.service_is_ready() and not client.wait_for_service(timeout_sec=timeout_s):
             raise TimeoutError(f"service {client.srv_name} is not available (node lost)")
@@ -399,10 +381,9 @@ class SweepManager(Node):
             self.get_logger().error(f"run {run.name} failed: {message}")
             self._try_call("set_disturbance" if run.channel == "disturbance" else "set_excitation",
                            service("set_disturbance")[1].Request(profile="none"))
-        # the markers are what make the windows analysable: every reliable reader (the recorder)
-        # must hold them before the bag closes (a drop-test bag once closed without its only
-        # marker on a loaded machine). Once per run: the acknowledgement waits for Fast DDS's
-        # periodic heartbeat (~3 s), which per step added ~1.3 s of experiment time in lockstep.
+        # the markers make the windows analysable, so every reliable reader (the recorder) must
+        # hold them before the bag closes. Waited for once per run, not per step: an
+        # acknowledgement comes with Fast DDS's periodic heartbeat (~3 s).
         if not self.marker_pub.wait_for_all_acked(Duration(seconds=MARKER_ACK_TIMEOUT_S)):
             self.get_logger().warn(f"run {run.name}: step markers not acknowledged by every reader within "
                                    f"{MARKER_ACK_TIMEOUT_S:g} s; the bag may lack some")
