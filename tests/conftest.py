@@ -8,7 +8,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from harness import Launcher, isolated_env  # noqa: E402
+from harness import Launcher, isolated_env, readiness_of  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared"
@@ -22,23 +22,31 @@ def shared_dir() -> Path:
     return SHARED
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def ros_env():
-    """Environment of an isolated ROS domain (leased for the whole session)."""
+    """Environment of an isolated ROS domain, leased afresh for each test module.
+
+    Per module, not per session: whatever a module's processes leave behind (a SIGKILLed
+    participant, a name in a peer's graph cache) cannot reach the next module's waits.
+    """
     env, lease = isolated_env()
     yield env
     lease.release()
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def ros_node(ros_env):
-    """An rclpy node in the test process, on the isolated domain, for probing the graph."""
+    """An rclpy node in the test process, on the module's domain, for probing the graph.
+
+    It also collects readiness announcements (``harness.readiness_of``) whenever it spins.
+    """
     import rclpy
-    rclpy.init(args=[])
+    rclpy.init(args=[], domain_id=int(ros_env["ROS_DOMAIN_ID"]))
     node = rclpy.create_node("pytest_probe")
+    readiness_of(node)   # subscribe now: announcements arrive while the test spins the probe
     yield node
     node.destroy_node()
-    rclpy.try_shutdown()
+    rclpy.try_shutdown()   # a fresh default context for the next module's rclpy.init
 
 
 @pytest.hookimpl(tryfirst=True, hookwrapper=True)
@@ -52,9 +60,10 @@ def pytest_runtest_makereport(item, call):
 def launcher(request, ros_env, tmp_path):
     """Start real processes in the isolated domain; all are stopped at teardown.
 
-    When the test fails, every process's captured output is printed.
+    ``launcher.wait_ready(...)`` waits for the started nodes' readiness announcements on the
+    module's probe node. When the test fails, every process's captured output is printed.
     """
-    launch = Launcher(tmp_path / "logs", ros_env)
+    launch = Launcher(tmp_path / "logs", ros_env, probe=lambda: request.getfixturevalue("ros_node"))
     yield launch
     launch.stop_all()
     rep = getattr(request.node, "rep_call", None)

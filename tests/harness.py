@@ -1,34 +1,105 @@
 """Test harness: real node processes in an isolated ROS domain, always torn down.
 
-- ``RosTestEnv`` leases a domain id no other run on this machine holds, keeps
-  discovery on localhost, and owns one rclpy node in the test process for
-  probing the graph.
-- ``Launcher`` starts processes (installed node executables or scripts) with
-  that environment, captures each one's output to a log file, and stops them
-  all (SIGINT, then SIGKILL after a grace period) however the test ends.
+- ``isolated_env`` leases a domain id no other run on this machine holds (and that nobody
+  used in the last two minutes), keeps discovery on localhost, and points Fast DDS at the
+  tests' profile (``fastdds_profile.xml``: a 5 s participant lease, so a SIGKILLed process's
+  ghost leaves the graph within seconds, not the default 20 s).
+- ``ReadinessTracker`` collects the readiness announcements (``ahis_common.ros.announce_ready``)
+  that nodes publish, latched, on the ``node_ready`` topic.
+- ``Launcher`` starts processes (installed node executables or scripts) with that environment
+  and a token of their own, captures each one's output to a log file, waits until the nodes
+  of the processes IT started say they are ready (node name + PID + token: a ghost of an
+  earlier process cannot answer for them), and stops them all (SIGINT, then SIGKILL after a
+  grace period) however the test ends.
 """
 from __future__ import annotations
 
 import os
 import sys
 import time
+import uuid
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, Iterable, Sequence
 
 from ahis_bringup.domain import lease_domain
 from ahis_bringup.graph import NodeSpec, graph
 from ahis_bringup.procs import ManagedProcess, start_process, stop_all
+from timeouts import NODE_READY_S, STOP_GRACE_S
+
+FASTDDS_PROFILE = Path(__file__).with_name("fastdds_profile.xml")
+LOG_TAIL_CHARS = 4000
+
+
+class NodeNotReady(AssertionError):
+    """A started node did not announce readiness in time (or its process exited first)."""
+
+
+@dataclass
+class Started:
+    """One process the launcher started, with the nodes it is expected to announce."""
+
+    proc: ManagedProcess
+    token: str
+    nodes: tuple[str, ...]
+    ready: set[str] = field(default_factory=set)
+
+
+class ReadinessTracker:
+    """Every readiness announcement seen on the probe node (it collects while the probe spins)."""
+
+    def __init__(self, node) -> None:
+        from ahis_common.ros import subscription
+        self.node = node
+        self.seen: list = []                 # ahis_common.ros.ReadyAnnouncement, arrival order
+        self.malformed: list[str] = []
+        self._sub = subscription(node, "node_ready", self._on_message)
+
+    def _on_message(self, msg) -> None:
+        from ahis_common.ros import ReadyAnnouncement
+        try:
+            self.seen.append(ReadyAnnouncement.from_msg(msg))
+        except ValueError as exc:
+            self.malformed.append(str(exc))
+
+    def announced(self, node_name: str, pid: int, token: str) -> bool:
+        return any(a.node.lstrip("/") == node_name and a.pid == pid and a.token == token for a in self.seen)
+
+    def others_for(self, node_name: str, pid: int, token: str) -> list[str]:
+        """Announcements under this name from other processes (ghosts, or an earlier start)."""
+        return [f"pid {a.pid} token {a.token[:8]}" for a in self.seen
+                if a.node.lstrip("/") == node_name and (a.pid, a.token) != (pid, token)]
+
+    def spin_once(self, timeout_s: float = 0.05) -> None:
+        import rclpy
+        rclpy.spin_once(self.node, timeout_sec=timeout_s)
+
+
+def readiness_of(node) -> ReadinessTracker:
+    """The tracker of a probe node, created on first use (kept on the node)."""
+    tracker = getattr(node, "_ahis_readiness", None)
+    if tracker is None:
+        tracker = ReadinessTracker(node)
+        node._ahis_readiness = tracker
+    return tracker
 
 
 class Launcher:
-    def __init__(self, log_dir: Path, env: dict[str, str]):
+    def __init__(self, log_dir: Path, env: dict[str, str], probe: Callable[[], object] | None = None):
+        """``probe``: returns the test process's rclpy node (called on the first ``wait_ready``)."""
         self.log_dir = log_dir
         self.env = env
         self.procs: list[ManagedProcess] = []
+        self.started: list[Started] = []
+        self._probe = probe
 
-    def start(self, name: str, argv: Sequence[str]) -> ManagedProcess:
-        proc = start_process(name, argv, self.log_dir, env=self.env)
+    def start(self, name: str, argv: Sequence[str], nodes: Iterable[str] | None = None) -> ManagedProcess:
+        """Start ``argv`` as process ``name``; ``nodes``: the node names it hosts (default: ``name``)."""
+        from ahis_common.ros import PROCESS_TOKEN_ENV
+        token = uuid.uuid4().hex
+        proc = start_process(name, argv, self.log_dir, env={**self.env, PROCESS_TOKEN_ENV: token})
         self.procs.append(proc)
+        self.started.append(Started(proc, token, tuple(nodes) if nodes is not None else (name,)))
         return proc
 
     def python(self, name: str, script: Path, *args: str) -> ManagedProcess:
@@ -40,13 +111,68 @@ class Launcher:
             spec = next(s for s in graph("emulated") if s.name == spec)
         return self.start(spec.name, spec.argv(params))
 
-    def stop_all(self, grace_s: float = 5.0) -> None:
+    def wait_ready(self, names: Iterable[str] | None = None, timeout_s: float = NODE_READY_S) -> None:
+        """Wait until every named node (default: every node started so far) announced readiness.
+
+        A name refers to the latest process this launcher started that hosts it. Raises
+        :class:`NodeNotReady` naming the node, what was seen (announcements under its name from
+        other processes, whether the name is in the graph) and the tail of its process's log;
+        at once if that process exited.
+        """
+        if self._probe is None:
+            raise RuntimeError("this Launcher has no probe node to watch readiness with")
+        tracker = readiness_of(self._probe())
+        pending: dict[str, Started] = {}
+        for name in (names if names is not None else [n for s in self.started for n in s.nodes]):
+            owner = next((s for s in reversed(self.started) if name in s.nodes), None)
+            if owner is None:
+                raise ValueError(f"node {name!r} was not started by this launcher "
+                                 f"(started: {[n for s in self.started for n in s.nodes]})")
+            pending[name] = owner
+        t0 = time.monotonic()
+        while True:
+            for name, owner in list(pending.items()):
+                if name in owner.ready or tracker.announced(name, owner.proc.pid, owner.token):
+                    owner.ready.add(name)
+                    del pending[name]
+            if not pending:
+                return
+            dead = [(n, s) for n, s in pending.items() if not s.proc.alive()]
+            if dead:
+                raise NodeNotReady(self._not_ready_report(tracker, dict(dead), time.monotonic() - t0, exited=True))
+            if time.monotonic() - t0 > timeout_s:
+                raise NodeNotReady(self._not_ready_report(tracker, pending, timeout_s, exited=False))
+            tracker.spin_once(0.05)
+
+    def _not_ready_report(self, tracker: ReadinessTracker, pending: dict[str, Started], waited_s: float,
+                          exited: bool) -> str:
+        from ahis_bringup.graphcheck import node_names
+        in_graph = node_names(tracker.node)
+        ready = sorted(n for s in self.started for n in s.ready)
+        lines = [f"{'process exited before' if exited else 'no'} readiness announcement from "
+                 f"{sorted(pending)} after {waited_s:.1f} s (ready: {ready})"]
+        for name, owner in pending.items():
+            p = owner.proc
+            state = "alive" if p.alive() else f"exited with {p.popen.returncode}"
+            others = tracker.others_for(name, p.pid, owner.token)
+            lines.append(f"- {name}: process {p.name} pid {p.pid} token {owner.token[:8]} {state}; "
+                         f"name {'IS' if name in in_graph else 'is not'} in the graph; "
+                         f"announcements under this name from other processes: {others or 'none'}")
+        if tracker.malformed:
+            lines.append(f"malformed announcements: {tracker.malformed}")
+        for owner in {id(s): s for s in pending.values()}.values():
+            lines.append(f"----- log tail of {owner.proc.name} ({owner.proc.log_path}) -----\n"
+                         f"{owner.proc.output()[-LOG_TAIL_CHARS:]}")
+        return "\n".join(lines)
+
+    def stop_all(self, grace_s: float = STOP_GRACE_S) -> None:
         stop_all(self.procs, grace_s=grace_s)
 
     def logs(self) -> str:
         parts = []
         for p in self.procs:
-            parts.append(f"----- {p.name} (pid {p.pid}, exit {p.popen.returncode}) -----\n{p.output()[-4000:]}")
+            parts.append(f"----- {p.name} (pid {p.pid}, exit {p.popen.returncode}) -----\n"
+                         f"{p.output()[-LOG_TAIL_CHARS:]}")
         return "\n".join(parts)
 
 
@@ -63,11 +189,16 @@ def wait_until(predicate: Callable[[], bool], timeout_s: float, spin: Callable[[
 
 
 def isolated_env() -> tuple[dict[str, str], object]:
+    """Environment of a freshly leased ROS domain; also applied to this process's os.environ
+    (the probe node and in-process CLI calls join the same domain with the same profile)."""
     lease = lease_domain()
-    env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(lease.domain_id)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env["PYTHONUNBUFFERED"] = "1"
-    os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    return env, lease
+    settings = {
+        "ROS_DOMAIN_ID": str(lease.domain_id),
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        "PYTHONUNBUFFERED": "1",
+        # both names: Fast DDS 2.x reads FASTRTPS_*, later versions FASTDDS_*
+        "FASTDDS_DEFAULT_PROFILES_FILE": str(FASTDDS_PROFILE),
+        "FASTRTPS_DEFAULT_PROFILES_FILE": str(FASTDDS_PROFILE),
+    }
+    os.environ.update(settings)
+    return {**os.environ, **settings}, lease

@@ -61,7 +61,7 @@ class Probe:
 def rig(launcher, ros_node, tmp_path):
     link, ctl, stats = tmp_path / "rig_tty", tmp_path / "rig_ctl", tmp_path / "device.json"
     dev = launcher.start("fake_device", [str(executable_path("ahis_rig_bridge", "fake_device")),
-                                         "--link", str(link), "--control", str(ctl), "--stats", str(stats)])
+                                         "--link", str(link), "--control", str(ctl), "--stats", str(stats)], nodes=())
     wait_until(lambda: link.exists() and ctl.exists(), TIMEOUT_S, what="fake device's pty link")
     spec = next(s for s in graph("real") if s.name == "rig_bridge")
     bridge = launcher.node(spec, device=str(link))

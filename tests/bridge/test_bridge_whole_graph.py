@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 
 from ahis_bringup.graph import available, graph
-from ahis_bringup.graphcheck import wait_for_nodes
 from ahis_bringup.procs import executable_path
 from harness import wait_until
 
@@ -42,8 +41,7 @@ def _run_sweep(launcher, ros_node, graph_name: str, bag_root, extra: dict[str, d
         if spec.name == "recorder":
             params["bag_root"] = str(bag_root)
         procs.append(launcher.node(spec, **params))
-    missing = wait_for_nodes(ros_node, [s.name for s in specs], timeout_s=TIMEOUT_S)
-    assert not missing, f"{graph_name}: nodes missing {missing}"
+    launcher.wait_ready([s.name for s in specs])
     req = StartSweep.Request(kind="stepped_sine", channel="disturbance", frequencies_hz=FREQUENCIES_HZ,
                              amplitude=AMPLITUDE_NM, settle_time_s=2.0, settle_cycles=3, record_periods=4,
                              controller_mode="passive", run_name=f"bridge_{graph_name}")
@@ -87,7 +85,7 @@ def test_sweep_through_the_bridge_identifies_the_same_model_as_the_emulated_plan
     # stamps device time (k·Ts) and gets link/command timeouts long enough for a slow graph.
     launcher.start("fake_device", [str(executable_path("ahis_rig_bridge", "fake_device")), "--link", str(link),
                                    "--model", "identified", "--seed", str(SEED), "--lockstep", "0.5",
-                                   "--watchdog", "5"])
+                                   "--watchdog", "5"], nodes=())
     wait_until(link.exists, TIMEOUT_S, what="fake device's pty link")
     bridge = {"device": str(link), "stamp_source": "device", "link_timeout_s": 5.0, "command_timeout_s": 5.0}
     real_bag = _run_sweep(launcher, ros_node, "real", tmp_path / "bags_real", {"rig_bridge": bridge})

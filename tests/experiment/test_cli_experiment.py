@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from ahis_bringup.graphcheck import wait_for_nodes, wait_for_subscribers
+from ahis_bringup.graphcheck import wait_for_subscribers
 from ahis_common.topics import service
 
 from conftest import HELPERS
@@ -25,7 +25,7 @@ def test_sweep_start_wait_shows_progress_then_the_bag_path(launcher, ros_node, r
     launcher.python("fake_roll_rig", HELPERS / "fake_roll_rig.py")
     launcher.node("recorder", bag_root=str(tmp_path))
     launcher.node("sweep_manager")
-    assert not wait_for_nodes(ros_node, ["fake_roll_rig", "recorder", "sweep_manager"], timeout_s=90)
+    launcher.wait_ready(["fake_roll_rig", "recorder", "sweep_manager"])
     assert wait_for_subscribers(ros_node, "/rig/adc", count=2, timeout_s=60)   # recorder + sweep manager
 
     idle_stop = run(env, "sweep", "stop")

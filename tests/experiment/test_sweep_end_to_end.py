@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from ahis_bringup.graph import available, graph
-from ahis_bringup.graphcheck import wait_for_nodes
 from ahis_common.ros import call_service
 from ahis_common.topics import service
 from ahis_sysid.core import bag as bagcore
@@ -32,7 +31,7 @@ def test_lockstep_sweep_on_the_emulated_plant_is_recorded_and_marked(launcher, r
         launcher.node(name)
     launcher.node("recorder", bag_root=str(tmp_path))
     launcher.node("sweep_manager")
-    assert not wait_for_nodes(ros_node, NEED, timeout_s=120), launcher.logs()
+    launcher.wait_ready(NEED)
 
     freqs = [1.0, 2.1, 4.0]
     req = service("sweep_start")[1].Request(frequencies_hz=freqs, amplitude=50.0, settle_time_s=1.0,

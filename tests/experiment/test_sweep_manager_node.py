@@ -14,7 +14,7 @@ import time
 import numpy as np
 import pytest
 
-from ahis_bringup.graphcheck import wait_for_nodes, wait_for_subscribers
+from ahis_bringup.graphcheck import wait_for_subscribers
 from ahis_common.ros import call_service, publisher
 from ahis_common.topics import service, topic
 from ahis_sysid.core import bag as bagcore
@@ -30,7 +30,7 @@ def rig(launcher, ros_node, tmp_path):
     fake = launcher.python("fake_roll_rig", HELPERS / "fake_roll_rig.py")
     launcher.node("recorder", bag_root=str(tmp_path / "bags"))
     launcher.node("sweep_manager")
-    assert not wait_for_nodes(ros_node, ["fake_roll_rig", "recorder", "sweep_manager"], timeout_s=90), launcher.logs()
+    launcher.wait_ready(["fake_roll_rig", "recorder", "sweep_manager"])
     for srv in ("sweep_start", "record_start", "set_disturbance"):
         name, cls = service(srv)
         c = ros_node.create_client(cls, name)
@@ -207,7 +207,7 @@ def test_motor_speed_channel_sets_the_mode_and_excites_through_the_compensator(l
     fake = launcher.python("fake_roll_rig", HELPERS / "fake_roll_rig.py", "500", "--compensator")
     launcher.node("recorder", bag_root=str(tmp_path))
     launcher.node("sweep_manager")
-    assert not wait_for_nodes(ros_node, ["fake_roll_rig", "recorder", "sweep_manager"], timeout_s=90)
+    launcher.wait_ready(["fake_roll_rig", "recorder", "sweep_manager"])
     name, cls = service("set_excitation")
     c = ros_node.create_client(cls, name)
     assert c.wait_for_service(timeout_sec=60)
@@ -239,7 +239,7 @@ def test_shutting_the_manager_down_mid_run_zeroes_the_excitation_and_closes_the_
     fake = launcher.python("fake_roll_rig", HELPERS / "fake_roll_rig.py")
     launcher.node("recorder", bag_root=str(tmp_path))
     mgr = launcher.node("sweep_manager")
-    assert not wait_for_nodes(ros_node, ["fake_roll_rig", "recorder", "sweep_manager"], timeout_s=90)
+    launcher.wait_ready(["fake_roll_rig", "recorder", "sweep_manager"])
     resp = _start(ros_node, run_name="shutdown", settle_time_s=5.0)
     assert resp.accepted, resp.message
     time.sleep(1.0)

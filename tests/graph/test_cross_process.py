@@ -6,7 +6,7 @@ import os
 import pytest
 import rclpy
 
-from ahis_bringup.graphcheck import wait_for_nodes, wait_for_publishers
+from ahis_bringup.graphcheck import wait_for_publishers
 from ahis_common.ros import call_service, subscription
 from ahis_common.topics import service as service_of, topic
 from conftest import HELPERS
@@ -16,7 +16,7 @@ pytestmark = pytest.mark.ros
 
 def test_custom_message_crosses_processes_in_order(launcher, ros_node):
     proc = launcher.python("talker", HELPERS / "talker.py")
-    assert not wait_for_nodes(ros_node, ["talker"], timeout_s=30), launcher.logs()
+    launcher.wait_ready(["talker"])
     assert wait_for_publishers(ros_node, topic("adc").name, timeout_s=10)
     received = []
     sub = subscription(ros_node, "adc", received.append)
@@ -34,7 +34,7 @@ def test_custom_message_crosses_processes_in_order(launcher, ros_node):
 
 def test_service_answered_across_processes(launcher, ros_node):
     launcher.python("mode_server", HELPERS / "mode_server.py")
-    assert not wait_for_nodes(ros_node, ["mode_server"], timeout_s=30), launcher.logs()
+    launcher.wait_ready(["mode_server"])
     _name, srv = service_of("set_mode")
     ok = call_service(ros_node, "set_mode", srv.Request(mode="lqg"))
     assert ok.success and ok.mode == "lqg"

@@ -14,7 +14,6 @@ import pytest
 import rclpy
 
 from ahis_bringup.graph import available, graph
-from ahis_bringup.graphcheck import wait_for_nodes
 from ahis_common.ros import call_service, stamp_to_ns, subscription
 from ahis_common.topics import service as service_of
 from ahis_lqg.core import presets
@@ -39,7 +38,7 @@ def test_lockstep_resonant_roll_lqg_below_passive_aggressive_below_moderate(laun
     launcher.node("lvdt_sensor")
     launcher.node("roll_actuator")
     launcher.node("plant", clock_mode="lockstep", duration_s=3 * SEGMENT_S + 2.0)
-    assert not wait_for_nodes(ros_node, list(NEEDED), timeout_s=90), launcher.logs()
+    launcher.wait_ready(list(NEEDED))
     readings: list[tuple[float, float]] = []
     sub = subscription(ros_node, "lvdt", lambda m: readings.append((stamp_to_ns(m.header.stamp) * 1e-9,
                                                                      m.roll_angle_rad)))

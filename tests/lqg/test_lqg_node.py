@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import rclpy
 
-from ahis_bringup.graphcheck import wait_for_nodes, wait_for_subscribers
+from ahis_bringup.graphcheck import wait_for_subscribers
 from ahis_common.ros import call_service, publisher, stamp_from_ns, subscription
 from ahis_common.topics import service as service_of, topic
 from ahis_lqg.core import compensator as core
@@ -48,7 +48,7 @@ class Rig:
 
 def start(launcher, ros_node, **params):
     launcher.node("compensator", **params)
-    assert not wait_for_nodes(ros_node, ["compensator"], timeout_s=60), launcher.logs()
+    launcher.wait_ready(["compensator"])
     assert wait_for_subscribers(ros_node, topic("lvdt").name, timeout_s=30), launcher.logs()
     rig = Rig(ros_node)
     return rig

@@ -6,7 +6,7 @@ import time
 import numpy as np
 import pytest
 
-from ahis_bringup.graphcheck import wait_for_nodes, wait_for_publishers
+from ahis_bringup.graphcheck import wait_for_publishers
 from ahis_common.ros import call_service, subscription
 from ahis_common.topics import topic
 from ahis_plant_sim.core.parameters import RigParameters
@@ -49,7 +49,7 @@ def _run_lockstep(launcher, ros_node, seconds: float, seed: int, profile: dict) 
         print(f"\nstill in the graph after 30 s: {sorted((set(SENSORS) | {'plant'}) & node_names(ros_node))}")
     for name in SENSORS:
         launcher.node(name)
-    assert not wait_for_nodes(ros_node, SENSORS, timeout_s=60)
+    launcher.wait_ready(SENSORS)
     res = _set_profile(ros_node, **profile)
     assert res.success and res.start_sequence == 0, res.message
     got: dict[str, list] = {"lvdt": [], "pressure": [], "truth": [], "disturbance_command": []}
@@ -136,7 +136,7 @@ def test_same_seed_twice_gives_identical_message_streams(launcher, ros_node):
 
 def test_set_profile_refuses_bad_requests_and_changes_nothing(launcher, ros_node):
     launcher.node("roll_actuator")
-    assert not wait_for_nodes(ros_node, ["roll_actuator"], timeout_s=60)
+    launcher.wait_ready(["roll_actuator"])
     bad = _set_profile(ros_node, profile="square", amplitude=10.0)
     assert not bad.success and "unknown profile 'square'" in bad.message
     big = _set_profile(ros_node, profile="sine", amplitude=1e5, frequency_hz=1.0)

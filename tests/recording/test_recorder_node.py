@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from ahis_bringup.graphcheck import wait_for_nodes, wait_for_subscribers
+from ahis_bringup.graphcheck import wait_for_subscribers
 from ahis_common.ros import call_service
 from ahis_common.topics import recorded_topics, service, topic
 from ahis_sysid.core import bag as bagcore
@@ -21,7 +21,7 @@ STREAMS = ("adc", "motor_command", "disturbance_command", "truth", "lvdt", "pres
 
 def _start_recorder(launcher, ros_node, root):
     proc = launcher.node("recorder", bag_root=str(root))
-    assert not wait_for_nodes(ros_node, ["recorder"], timeout_s=60), launcher.logs()
+    launcher.wait_ready(["recorder"])
     for key in STREAMS:
         assert wait_for_subscribers(ros_node, topic(key).name, timeout_s=60), key
     return proc

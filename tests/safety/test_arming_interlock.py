@@ -10,7 +10,7 @@ import time
 import pytest
 import rclpy
 
-from ahis_bringup.graphcheck import wait_for_nodes, wait_for_subscribers
+from ahis_bringup.graphcheck import wait_for_subscribers
 from ahis_common import limits as L
 from ahis_common.ros import call_service, publisher, subscription
 from ahis_common.topics import service, topic
@@ -24,7 +24,7 @@ pytest.importorskip("ahis_lqg.nodes.compensator")
 def test_arming_is_refused_while_tripped_and_allowed_after_reset(launcher, ros_node):
     launcher.node("compensator")
     launcher.node("safety_monitor")
-    assert not wait_for_nodes(ros_node, ["compensator", "safety_monitor"], timeout_s=90), launcher.logs()
+    launcher.wait_ready(["compensator", "safety_monitor"])
     launcher.python("rig_streams", HELPERS / "rig_streams.py", "60000", "1000", "lvdt")
     statuses, controller = [], []
     sub = subscription(ros_node, "safety_status", statuses.append)

@@ -10,7 +10,6 @@ from pathlib import Path
 import pytest
 import rclpy
 
-from ahis_bringup.graphcheck import wait_for_nodes
 from ahis_common import limits as L
 from ahis_common.ros import publisher
 from ahis_common.topics import topic
@@ -29,7 +28,7 @@ def cli_env(ros_env) -> dict[str, str]:
 
 def test_monitor_once_prints_one_frame_with_the_safety_state_and_every_limit(launcher, ros_node, ros_env):
     launcher.node("safety_monitor")
-    assert not wait_for_nodes(ros_node, ["safety_monitor"], timeout_s=60), launcher.logs()
+    launcher.wait_ready(["safety_monitor"])
     res = subprocess.run([str(AHIS), "monitor", "--once", "--wait", "4", "--width", "110"],
                          capture_output=True, text=True, env=cli_env(ros_env), timeout=120)
     assert res.returncode == 0, res.stderr
@@ -41,7 +40,7 @@ def test_monitor_once_prints_one_frame_with_the_safety_state_and_every_limit(lau
 @pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux not installed")
 def test_monitor_renders_live_in_a_tmux_terminal_during_a_sweep(launcher, ros_node, ros_env, tmp_path):
     launcher.node("safety_monitor")
-    assert not wait_for_nodes(ros_node, ["safety_monitor"], timeout_s=60), launcher.logs()
+    launcher.wait_ready(["safety_monitor"])
     sock = f"ahis-safety-test-{os.getpid()}"
     env = cli_env(ros_env)
     tmux = ["tmux", "-L", sock]

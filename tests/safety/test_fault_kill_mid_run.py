@@ -24,7 +24,7 @@ import time
 import pytest
 import rclpy
 
-from ahis_bringup.graphcheck import wait_for_nodes, wait_for_subscribers
+from ahis_bringup.graphcheck import wait_for_subscribers
 from ahis_common.ros import call_service, subscription
 from ahis_common.topics import service, topic
 from conftest import HELPERS
@@ -38,7 +38,7 @@ def rig(launcher, ros_node, tmp_path):
     launcher.python("fake_roll_rig", HELPERS / "fake_roll_rig.py")
     rec = launcher.node("recorder", bag_root=str(tmp_path / "bags"))
     mgr = launcher.node("sweep_manager")
-    assert not wait_for_nodes(ros_node, ["fake_roll_rig", "recorder", "sweep_manager"], timeout_s=90), launcher.logs()
+    launcher.wait_ready(["fake_roll_rig", "recorder", "sweep_manager"])
     for srv in ("sweep_start", "record_start", "record_stop", "set_disturbance"):
         name, cls = service(srv)
         c = ros_node.create_client(cls, name)

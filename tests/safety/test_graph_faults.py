@@ -16,7 +16,6 @@ import time
 import pytest
 import rclpy
 
-from ahis_bringup.graphcheck import wait_for_nodes
 from ahis_common import limits as L
 from ahis_common.ros import call_service, subscription
 from ahis_common.topics import service, topic
@@ -42,7 +41,7 @@ def graph_up(launcher, ros_node, request, tmp_path):
                                  else line for line in text.splitlines()) + "\n")
         overrides["safety_monitor"] = {"config_file": str(cfg)}
     procs = {n: launcher.node(n, **overrides.get(n, {})) for n in NODES}
-    assert not wait_for_nodes(ros_node, NODES, timeout_s=120), launcher.logs()
+    launcher.wait_ready(NODES)
     truths, statuses = [], []
     subs = [subscription(ros_node, "truth", truths.append), subscription(ros_node, "safety_status", statuses.append)]
     spin = lambda: rclpy.spin_once(ros_node, timeout_sec=0.02)  # noqa: E731

@@ -6,7 +6,7 @@ import math
 import pytest
 import rclpy
 
-from ahis_bringup.graphcheck import wait_for_nodes, wait_for_subscribers
+from ahis_bringup.graphcheck import wait_for_subscribers
 from ahis_common import limits as L
 from ahis_common.ros import call_service, publisher, subscription
 from ahis_common.topics import service as service_of, topic
@@ -52,7 +52,7 @@ class Probe:
 @pytest.fixture
 def monitor(launcher, ros_node):
     proc = launcher.node("safety_monitor")
-    assert not wait_for_nodes(ros_node, ["safety_monitor"], timeout_s=60), launcher.logs()
+    launcher.wait_ready(["safety_monitor"])
     probe = Probe(ros_node)
     assert wait_for_subscribers(ros_node, topic("motor_command").name, timeout_s=30)
     wait_until(lambda: probe.latest() is not None, 30, probe.spin, "the latched SafetyStatus")

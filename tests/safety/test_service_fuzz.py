@@ -24,7 +24,6 @@ import pytest
 import rclpy
 
 from ahis_bringup.graph import available, graph
-from ahis_bringup.graphcheck import wait_for_nodes
 from ahis_common.ros import call_service
 from ahis_common.topics import SERVICES, service as service_of
 from conftest import HELPERS
@@ -92,7 +91,7 @@ def test_every_numeric_service_field_refuses_bad_values_and_nodes_stay_alive(lau
     stand_in = "plant" not in procs
     if stand_in:   # a clock source for the sweep manager, so its requests are judged on their values
         launcher.python("fake_roll_rig", HELPERS / "fake_roll_rig.py")
-    assert not wait_for_nodes(ros_node, procs, timeout_s=90), launcher.logs()
+    launcher.wait_ready(procs)
     for _ in range(40):   # let service discovery settle
         rclpy.spin_once(ros_node, timeout_sec=0.05)
     rows, untested, failures = [], [], []

@@ -78,9 +78,11 @@ class ManagedProcess:
             except ProcessLookupError:
                 pass
 
-    def stop(self, grace_s: float = 5.0) -> int | None:
-        """SIGINT, wait up to ``grace_s``, then SIGKILL the process group. Returns the exit code."""
-        self.send(signal.SIGINT)
+    def stop(self, grace_s: float = 5.0, interrupt: bool = True) -> int | None:
+        """SIGINT (unless ``interrupt`` is false: already sent), wait up to ``grace_s``, then
+        SIGKILL the process group. Returns the exit code."""
+        if interrupt:
+            self.send(signal.SIGINT)
         try:
             self.popen.wait(timeout=grace_s)
         except subprocess.TimeoutExpired:
@@ -116,10 +118,14 @@ def start_process(name: str, argv: Sequence[str], log_dir: Path,
 
 
 def stop_all(procs: Sequence[ManagedProcess], grace_s: float = 5.0) -> None:
-    """Stop processes in reverse start order; all get SIGINT first, then the waits."""
+    """Stop processes in reverse start order; all get one SIGINT first, then the waits.
+
+    One: a second SIGINT lands in the node's clean-up (``close()``, ``destroy_node``) as a
+    KeyboardInterrupt and cuts it short.
+    """
     for p in reversed(procs):
         p.send(signal.SIGINT)
     deadline = time.monotonic() + grace_s
     for p in reversed(procs):
         remaining = max(0.1, deadline - time.monotonic())
-        p.stop(grace_s=remaining)
+        p.stop(grace_s=remaining, interrupt=False)

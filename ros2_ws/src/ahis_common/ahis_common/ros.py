@@ -1,8 +1,11 @@
 """Thin rclpy helpers shared by every node (the only rclpy-importing module here)."""
 from __future__ import annotations
 
+import os
 import sys
 import time
+import uuid
+from dataclasses import dataclass
 from typing import Callable, Optional
 
 import rclpy
@@ -136,9 +139,54 @@ def call_service(node: Node, key: str, request, timeout_s: float = 10.0, client=
             node.destroy_client(client)
 
 
+PROCESS_TOKEN_ENV = "AHIS_PROCESS_TOKEN"
+"""Environment variable by which whoever starts a process (the test harness) names that start;
+a random token when unset. Together with the PID it tells this process's announcements from
+those of an earlier process (a ghost in the graph) that had the same node name."""
+_PROCESS_TOKEN = os.environ.get(PROCESS_TOKEN_ENV) or uuid.uuid4().hex
+_PROCESS_STARTED_NS = time.time_ns()   # wall clock, ns: this module is imported at process start
+
+
+@dataclass(frozen=True)
+class ReadyAnnouncement:
+    """What one node's readiness message says (topic ``node_ready``)."""
+
+    node: str            # fully qualified node name, e.g. "/plant"
+    pid: int
+    token: str           # the process's PROCESS_TOKEN_ENV, or a random one
+    started_ns: int      # the process's start, wall clock, ns
+
+    @classmethod
+    def from_msg(cls, msg) -> "ReadyAnnouncement":
+        """Parse a ``diagnostic_msgs/DiagnosticStatus`` published by :func:`announce_ready`."""
+        values = {kv.key: kv.value for kv in msg.values}
+        try:
+            return cls(msg.name, int(values["pid"]), values["token"], int(values["started_ns"]))
+        except (KeyError, ValueError) as exc:
+            raise ValueError(f"not a readiness announcement (name {msg.name!r}, values {values}): {exc}") from None
+
+
+def announce_ready(node: Node):
+    """Publish, latched (transient local), that ``node`` is built and about to spin.
+
+    Call once the node's publishers, subscriptions, services and timers exist (``run_node``
+    does; a process composing several nodes calls it for each). Waiters match the node name
+    with the PID and token of the process they started, which a ghost participant of an
+    earlier process cannot give. Returns the publisher (kept by the node for its lifetime).
+    """
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+    pub = publisher(node, "node_ready")
+    pub.publish(DiagnosticStatus(
+        level=DiagnosticStatus.OK, name=node.get_fully_qualified_name(), message="ready",
+        hardware_id=os.uname().nodename,
+        values=[KeyValue(key="pid", value=str(os.getpid())), KeyValue(key="token", value=_PROCESS_TOKEN),
+                KeyValue(key="started_ns", value=str(_PROCESS_STARTED_NS))]))
+    return pub
+
+
 def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None,
              executor_factory: Callable[[], object] = SingleThreadedExecutor) -> int:
-    """The whole ``main()`` of a node: init, build, spin, clean shutdown.
+    """The whole ``main()`` of a node: init, build, announce readiness, spin, clean shutdown.
 
     SIGINT and SIGTERM end the spin (rclpy's handlers); the node's optional
     ``close()`` runs before it is destroyed, so files are finalised and
@@ -152,6 +200,7 @@ def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None,
         node = factory()
         executor = executor_factory()
         executor.add_node(node)
+        announce_ready(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -65,6 +65,10 @@ MARKER_QOS = QosSpec(depth=100, durability="transient_local")
 """Step markers: few, and every one matters to the analysis."""
 CLOCK_QOS = QosSpec(depth=1, reliability="best_effort")
 """/clock as rclpy's time source subscribes to it."""
+READY_QOS = QosSpec(depth=100, durability="transient_local")
+"""Readiness announcements: each node publishes one, kept for late joiners; the depth lets one
+reader hold the announcements of a whole graph (an unkeyed topic's reader history is shared
+by all its writers)."""
 
 
 @dataclass(frozen=True)
@@ -110,6 +114,10 @@ _TOPICS = [
           description="ROS-convention diagnostics from the safety monitor"),
     Topic("clock", "/clock", "rosgraph_msgs/msg/Clock", CLOCK_QOS, recorded=False,
           description="emulated time in lockstep mode"),
+    Topic("node_ready", "/ahis/node_ready", "diagnostic_msgs/msg/DiagnosticStatus", READY_QOS, recorded=False,
+          description="one per node once its publishers, subscriptions and services exist "
+                      "(name = node, values: pid, process token, process start time); "
+                      "ahis_common.ros.announce_ready"),
 ]
 
 TOPICS: dict[str, Topic] = {t.key: t for t in _TOPICS}
