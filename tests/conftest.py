@@ -1,6 +1,7 @@
 """Shared fixtures. ROS fixtures start rclpy only when a test asks for them."""
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -47,6 +48,24 @@ def ros_node(ros_env):
     yield node
     node.destroy_node()
     rclpy.try_shutdown()   # a fresh default context for the next module's rclpy.init
+
+
+_config = None
+
+
+def pytest_configure(config) -> None:
+    global _config
+    _config = config
+
+
+def pytest_runtest_logreport(report) -> None:
+    """Append the id of every test that is rerun to $AHIS_TEST_REPORT_DIR/reruns.txt (.ci/run
+    prints them); in the controlling process only when running on pytest-xdist workers."""
+    report_dir = os.environ.get("AHIS_TEST_REPORT_DIR")
+    if report.outcome != "rerun" or not report_dir or hasattr(_config, "workerinput"):
+        return
+    with open(Path(report_dir) / "reruns.txt", "a") as f:
+        f.write(f"{report.nodeid}\n")
 
 
 @pytest.hookimpl(tryfirst=True, hookwrapper=True)
