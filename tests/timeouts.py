@@ -25,3 +25,14 @@ STOP_GRACE_S = 5.0
 GHOST_LEAVE_S = 30.0
 """A stopped process's node leaves the probe's graph: immediate for a clean exit, the test
 profile's 5 s participant lease (tests/fastdds_profile.xml) after a SIGKILL, plus load."""
+
+DESIGN_CALL_S = 150.0
+"""A service call whose server computes first (set_mode with an LQG design from a model)."""
+
+PROCESS_EXIT_S = 60.0
+"""A process that ends by itself (the plant after its duration_s) has exited."""
+
+ABSENT_SERVICE_S = 10.0
+"""How long a test looks for a server that may legitimately be missing from the graph (the
+fuzz test's table lists such services as not tested); all nodes are ready by then, so a
+present server is found in well under this."""

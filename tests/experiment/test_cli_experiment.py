@@ -10,6 +10,7 @@ from ahis_bringup.graphcheck import wait_for_subscribers
 from ahis_common.topics import service
 
 from conftest import HELPERS
+from timeouts import DISCOVERY_S
 
 pytestmark = pytest.mark.ros
 AHIS = Path(__file__).resolve().parents[2] / "bin" / "ahis"
@@ -26,7 +27,7 @@ def test_sweep_start_wait_shows_progress_then_the_bag_path(launcher, ros_node, r
     launcher.node("recorder", bag_root=str(tmp_path))
     launcher.node("sweep_manager")
     launcher.wait_ready(["fake_roll_rig", "recorder", "sweep_manager"])
-    assert wait_for_subscribers(ros_node, "/rig/adc", count=2, timeout_s=60)   # recorder + sweep manager
+    assert wait_for_subscribers(ros_node, "/rig/adc", count=2, timeout_s=DISCOVERY_S)   # recorder + sweep manager
 
     idle_stop = run(env, "sweep", "stop")
     assert idle_stop.returncode == 1 and "no experiment is running" in idle_stop.stderr

@@ -15,6 +15,7 @@ from ahis_bringup.graph import available, graph
 from ahis_common.ros import call_service
 from ahis_common.topics import service
 from ahis_sysid.core import bag as bagcore
+from timeouts import SERVICE_CALL_S
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 NEED = ("plant", "lvdt_sensor", "pressure_sensor", "roll_actuator", "recorder", "sweep_manager")
@@ -38,14 +39,14 @@ def test_lockstep_sweep_on_the_emulated_plant_is_recorded_and_marked(launcher, r
                                             settle_cycles=2, record_periods=3, run_name="e2e")
     deadline = time.monotonic() + 90
     while True:
-        resp = call_service(ros_node, "sweep_start", req, timeout_s=30)
+        resp = call_service(ros_node, "sweep_start", req, timeout_s=SERVICE_CALL_S)
         if resp.accepted or "AdcFrames" not in resp.message or time.monotonic() > deadline:
             break
         time.sleep(0.5)
     assert resp.accepted, resp.message
     deadline = time.monotonic() + 600
     while True:
-        p = call_service(ros_node, "sweep_status", service("sweep_status")[1].Request(), timeout_s=30).progress
+        p = call_service(ros_node, "sweep_status", service("sweep_status")[1].Request(), timeout_s=SERVICE_CALL_S).progress
         if p.state in ("done", "aborted", "failed"):
             break
         assert time.monotonic() < deadline, "sweep did not end"

@@ -20,6 +20,7 @@ from ahis_common.topics import service, topic
 from ahis_sysid.core import bag as bagcore
 
 from conftest import HELPERS
+from timeouts import DISCOVERY_S, SERVICE_CALL_S
 
 pytestmark = pytest.mark.ros
 FS = 1000.0
@@ -34,9 +35,9 @@ def rig(launcher, ros_node, tmp_path):
     for srv in ("sweep_start", "record_start", "set_disturbance"):
         name, cls = service(srv)
         c = ros_node.create_client(cls, name)
-        assert c.wait_for_service(timeout_sec=60), name
+        assert c.wait_for_service(timeout_sec=DISCOVERY_S), name
         ros_node.destroy_client(c)
-    assert wait_for_subscribers(ros_node, topic("disturbance_command").name, timeout_s=60)
+    assert wait_for_subscribers(ros_node, topic("disturbance_command").name, timeout_s=DISCOVERY_S)
     return {"fake": fake, "bags": tmp_path / "bags"}
 
 
@@ -44,14 +45,14 @@ def _start(ros_node, **fields):
     """StartSweep; retried while the manager has not yet seen the clock source's first frames (start-up)."""
     deadline = time.monotonic() + 60
     while True:
-        resp = call_service(ros_node, "sweep_start", service("sweep_start")[1].Request(**fields), timeout_s=30)
+        resp = call_service(ros_node, "sweep_start", service("sweep_start")[1].Request(**fields), timeout_s=SERVICE_CALL_S)
         if resp.accepted or "no AdcFrames" not in resp.message or time.monotonic() > deadline:
             return resp
         time.sleep(0.2)
 
 
 def _status(ros_node):
-    return call_service(ros_node, "sweep_status", service("sweep_status")[1].Request(), timeout_s=30).progress
+    return call_service(ros_node, "sweep_status", service("sweep_status")[1].Request(), timeout_s=SERVICE_CALL_S).progress
 
 
 def _wait_end(ros_node, run_name, timeout_s=180):
@@ -140,7 +141,7 @@ def test_bad_requests_get_a_reason_and_the_manager_keeps_running(rig, ros_node):
     resp = _start(ros_node, frequencies_hz=[1.0], controller_mode="lqg")
     assert not resp.accepted and "/compensator/set_mode" in resp.message
     assert not (rig["bags"] / resp.run_name).exists() if resp.run_name else True
-    drop = call_service(ros_node, "drop_test", service("drop_test")[1].Request(hold_moment_nm=-1e5), timeout_s=30)
+    drop = call_service(ros_node, "drop_test", service("drop_test")[1].Request(hold_moment_nm=-1e5), timeout_s=SERVICE_CALL_S)
     assert not drop.accepted and "limit" in drop.message
     ok = _start(ros_node, frequencies_hz=[5.0], settle_time_s=0.2, settle_cycles=1, record_periods=2, run_name="after_bad")
     assert ok.accepted, ok.message
@@ -153,7 +154,7 @@ def test_stop_ends_the_run_cleanly_with_excitation_zero_and_a_finalised_bag(rig,
     again = _start(ros_node, frequencies_hz=[1.0])
     assert not again.accepted and "already running" in again.message
     time.sleep(1.0)
-    stop = call_service(ros_node, "sweep_stop", service("sweep_stop")[1].Request(reason="operator"), timeout_s=60)
+    stop = call_service(ros_node, "sweep_stop", service("sweep_stop")[1].Request(reason="operator"), timeout_s=SERVICE_CALL_S)
     assert stop.success, stop.message
     end = _wait_end(ros_node, "long")
     assert end.state == "aborted" and "operator" in end.message
@@ -193,7 +194,7 @@ def test_multisine_and_drop_test_runs_mark_their_windows(rig, ros_node):
     assert mk["kind"] == "multisine" and mk["frequencies_hz"] == pytest.approx([1, 2, 3, 4, 5])
     assert mk["sample_count"] == 2000
     drop = call_service(ros_node, "drop_test", service("drop_test")[1].Request(
-        hold_moment_nm=30.0, hold_time_s=0.5, record_time_s=0.7, run_name="drop"), timeout_s=30)
+        hold_moment_nm=30.0, hold_time_s=0.5, record_time_s=0.7, run_name="drop"), timeout_s=SERVICE_CALL_S)
     assert drop.accepted, drop.message
     assert _wait_end(ros_node, "drop").state == "done"
     (dm,) = bagcore.read_step_markers(rig["bags"] / "drop")
@@ -210,7 +211,7 @@ def test_motor_speed_channel_sets_the_mode_and_excites_through_the_compensator(l
     launcher.wait_ready(["fake_roll_rig", "recorder", "sweep_manager"])
     name, cls = service("set_excitation")
     c = ros_node.create_client(cls, name)
-    assert c.wait_for_service(timeout_sec=60)
+    assert c.wait_for_service(timeout_sec=DISCOVERY_S)
     ros_node.destroy_client(c)
     first = _start(ros_node, channel="motor_speed", controller_mode="lqg", controller_preset="x",
                  frequencies_hz=[4.0], amplitude=10.0, run_name="m0", settle_time_s=0.2)

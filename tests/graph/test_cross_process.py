@@ -10,6 +10,7 @@ from ahis_bringup.graphcheck import wait_for_publishers
 from ahis_common.ros import call_service, subscription
 from ahis_common.topics import service as service_of, topic
 from conftest import HELPERS
+from timeouts import DISCOVERY_S
 
 pytestmark = pytest.mark.ros
 
@@ -17,7 +18,7 @@ pytestmark = pytest.mark.ros
 def test_custom_message_crosses_processes_in_order(launcher, ros_node):
     proc = launcher.python("talker", HELPERS / "talker.py")
     launcher.wait_ready(["talker"])
-    assert wait_for_publishers(ros_node, topic("adc").name, timeout_s=10)
+    assert wait_for_publishers(ros_node, topic("adc").name, timeout_s=DISCOVERY_S)
     received = []
     sub = subscription(ros_node, "adc", received.append)
     try:

@@ -19,6 +19,7 @@ from ahis_common.topics import service as service_of
 from ahis_lqg.core import presets
 from ahis_lqg.core.models import twin_channels
 from ahis_lqg.core.predict import attenuation_at
+from timeouts import SERVICE_CALL_S
 
 pytestmark = pytest.mark.ros
 NEEDED = ("plant", "lvdt_sensor", "roll_actuator", "compensator")
@@ -47,17 +48,17 @@ def test_lockstep_resonant_roll_lqg_below_passive_aggressive_below_moderate(laun
     _n, arm_srv = service_of("arm")
     try:
         r = call_service(ros_node, "set_disturbance",
-                         prof.Request(profile="sine", amplitude=30.0, frequency_hz=F_RES_HZ), timeout_s=60)
+                         prof.Request(profile="sine", amplitude=30.0, frequency_hz=F_RES_HZ), timeout_s=SERVICE_CALL_S)
         assert r.success, r.message
         switch_at = {}
         for name, t_switch in (("moderate", SEGMENT_S), ("aggressive", 2 * SEGMENT_S)):
             while not readings or readings[-1][0] < t_switch:
                 rclpy.spin_once(ros_node, timeout_sec=0.1)
                 assert all(p.alive() for p in launcher.procs), launcher.logs()
-            resp = call_service(ros_node, "set_mode", mode_srv.Request(mode="lqg", preset=name), timeout_s=30)
+            resp = call_service(ros_node, "set_mode", mode_srv.Request(mode="lqg", preset=name), timeout_s=SERVICE_CALL_S)
             assert resp.success, resp.message
             if name == "moderate":
-                assert call_service(ros_node, "arm", arm_srv.Request(data=True), timeout_s=30).success
+                assert call_service(ros_node, "arm", arm_srv.Request(data=True), timeout_s=SERVICE_CALL_S).success
             switch_at[name] = readings[-1][0]
         while readings[-1][0] < switch_at["aggressive"] + SEGMENT_S:
             rclpy.spin_once(ros_node, timeout_sec=0.1)

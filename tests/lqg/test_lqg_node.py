@@ -13,6 +13,7 @@ from ahis_common.topics import service as service_of, topic
 from ahis_lqg.core import compensator as core
 from ahis_lqg.core import compfile, presets
 from ahis_msgs.msg import LvdtReading
+from timeouts import DISCOVERY_S, SERVICE_CALL_S
 
 pytestmark = pytest.mark.ros
 TS = 1e-3
@@ -49,19 +50,19 @@ class Rig:
 def start(launcher, ros_node, **params):
     launcher.node("compensator", **params)
     launcher.wait_ready(["compensator"])
-    assert wait_for_subscribers(ros_node, topic("lvdt").name, timeout_s=30), launcher.logs()
+    assert wait_for_subscribers(ros_node, topic("lvdt").name, timeout_s=DISCOVERY_S), launcher.logs()
     rig = Rig(ros_node)
     return rig
 
 
 def mode(ros_node, m, preset=""):
     _n, srv = service_of("set_mode")
-    return call_service(ros_node, "set_mode", srv.Request(mode=m, preset=preset), timeout_s=30)
+    return call_service(ros_node, "set_mode", srv.Request(mode=m, preset=preset), timeout_s=SERVICE_CALL_S)
 
 
 def arm(ros_node, on=True):
     _n, srv = service_of("arm")
-    return call_service(ros_node, "arm", srv.Request(data=on), timeout_s=30)
+    return call_service(ros_node, "arm", srv.Request(data=on), timeout_s=SERVICE_CALL_S)
 
 
 def test_node_command_sequence_equals_the_offline_core_simulation(launcher, ros_node):
@@ -158,7 +159,7 @@ def test_passive_mode_passes_the_excitation_and_reports_it(launcher, ros_node):
         rig.step(0, 0.0)
         _n, srv = service_of("set_excitation")
         r = call_service(ros_node, "set_excitation",
-                         srv.Request(profile="sine", amplitude=5.0, frequency_hz=10.0), timeout_s=30)
+                         srv.Request(profile="sine", amplitude=5.0, frequency_hz=10.0), timeout_s=SERVICE_CALL_S)
         assert r.success, r.message
         assert r.start_sequence == 1
         cmds = [rig.step(k, 1e-3) for k in range(1, 40)]
@@ -166,7 +167,7 @@ def test_passive_mode_passes_the_excitation_and_reports_it(launcher, ros_node):
         np.testing.assert_allclose([c.excitation_rad_s for c in cmds], 5.0 * np.sin(2 * np.pi * 10.0 * t), atol=1e-9)
         np.testing.assert_allclose([c.motor_speed_rad_s for c in cmds], [c.excitation_rad_s for c in cmds], atol=1e-12)
         too_big = call_service(ros_node, "set_excitation",
-                               srv.Request(profile="sine", amplitude=1e4, frequency_hz=1.0), timeout_s=30)
+                               srv.Request(profile="sine", amplitude=1e4, frequency_hz=1.0), timeout_s=SERVICE_CALL_S)
         assert not too_big.success and "limit" in too_big.message
     finally:
         rig.close()

@@ -12,6 +12,7 @@ from ahis_common.topics import topic
 from ahis_plant_sim.core.parameters import RigParameters
 from ahis_plant_sim.core.rig import OUTPUTS, RigEmulator
 from ahis_plant_sim.core.sensors import SensorConfig
+from timeouts import DISCOVERY_S, GHOST_LEAVE_S, PROCESS_EXIT_S, SERVICE_CALL_S
 
 pytestmark = pytest.mark.ros
 SENSORS = ("lvdt_sensor", "pressure_sensor", "roll_actuator")
@@ -31,7 +32,7 @@ def _set_profile(node, **fields):
     req = SetProfile.Request()
     for key, value in fields.items():
         setattr(req, key, value)
-    return call_service(node, "set_disturbance", req, timeout_s=30.0)
+    return call_service(node, "set_disturbance", req, timeout_s=SERVICE_CALL_S)
 
 
 def _run_lockstep(launcher, ros_node, seconds: float, seed: int, profile: dict) -> dict[str, list]:
@@ -39,14 +40,15 @@ def _run_lockstep(launcher, ros_node, seconds: float, seed: int, profile: dict) 
     return every received message of the recorded streams as tuples, in arrival order."""
     from ahis_bringup.graphcheck import node_names
     # a previous run's nodes should have left the graph, or stale counts could start the plant
-    # before this run's readers match. In a long session a killed node's entry can linger for
-    # minutes (seen in CI); then go on, and let the plant wait 2 s after its start conditions hold
+    # before this run's readers match (a SIGKILLed one stays for the test profile's 5 s lease).
+    # If one is still there, go on, and let the plant wait 2 s after its start conditions hold
     # (lockstep_start_delay_s below) — the completeness check still fails a run that started early.
     try:
-        _spin_until(ros_node, lambda: not (set(SENSORS) | {"plant"}) & node_names(ros_node), 30,
+        _spin_until(ros_node, lambda: not (set(SENSORS) | {"plant"}) & node_names(ros_node), GHOST_LEAVE_S,
                     "the previous run's nodes to leave the graph")
     except TimeoutError:
-        print(f"\nstill in the graph after 30 s: {sorted((set(SENSORS) | {'plant'}) & node_names(ros_node))}")
+        print(f"\nstill in the graph after {GHOST_LEAVE_S} s: "
+              f"{sorted((set(SENSORS) | {'plant'}) & node_names(ros_node))}")
     for name in SENSORS:
         launcher.node(name)
     launcher.wait_ready(SENSORS)
@@ -71,7 +73,7 @@ def _run_lockstep(launcher, ros_node, seconds: float, seed: int, profile: dict) 
     subs = [ros_node.create_subscription(topic(key).msg_class, topic(key).name, recorder(key), deep) for key in got]
     try:
         for key in ("lvdt", "pressure", "disturbance_command"):
-            assert wait_for_publishers(ros_node, topic(key).name, timeout_s=30)
+            assert wait_for_publishers(ros_node, topic(key).name, timeout_s=DISCOVERY_S)
         plant = launcher.node("plant", clock_mode="lockstep", duration_s=seconds, seed=seed,
                               lockstep_wait_for="[disturbance_command]", lockstep_min_subscribers=3,
                               lockstep_timeout_s=2.0, lockstep_start_delay_s=2.0)
@@ -87,7 +89,7 @@ def _run_lockstep(launcher, ros_node, seconds: float, seed: int, profile: dict) 
         except TimeoutError as exc:
             counts = {k: len(v) for k, v in got.items()}
             raise TimeoutError(f"{exc}; received {counts}") from None
-        _spin_until(ros_node, lambda: plant.popen.poll() is not None, 60, "the plant to exit")
+        _spin_until(ros_node, lambda: plant.popen.poll() is not None, PROCESS_EXIT_S, "the plant to exit")
         assert plant.popen.returncode == 0, plant.output()
     finally:
         for s in subs:
@@ -150,7 +152,7 @@ def test_set_profile_refuses_bad_requests_and_changes_nothing(launcher, ros_node
     sub = subscription(ros_node, "disturbance_command", replies.append)
     pub = publisher(ros_node, "adc")
     try:
-        assert wait_for_publishers(ros_node, topic("disturbance_command").name, timeout_s=30)
+        assert wait_for_publishers(ros_node, topic("disturbance_command").name, timeout_s=DISCOVERY_S)
         frame = AdcFrame(sequence=7)
         _spin_until(ros_node, lambda: ros_node.count_subscribers(topic("adc").name) >= 1, 30, "adc subscriber")
 
@@ -167,7 +169,7 @@ def test_set_profile_refuses_bad_requests_and_changes_nothing(launcher, ros_node
 
 def test_plant_rejects_a_bad_parameter_override_and_a_bad_file(launcher, ros_node, tmp_path):
     p = launcher.node("plant", plant_model="quantum")
-    _spin_until(ros_node, lambda: p.popen.poll() is not None, 60, "the plant to exit")
+    _spin_until(ros_node, lambda: p.popen.poll() is not None, PROCESS_EXIT_S, "the plant to exit")
     assert p.popen.returncode == 2
     assert "key 'plant_model': must be one of physical, identified, got 'quantum'" in p.output()
     from ahis_plant_sim.core.parameters import package_config_dir
@@ -177,7 +179,7 @@ def test_plant_rejects_a_bad_parameter_override_and_a_bad_file(launcher, ros_nod
     cfg.write_text((package_config_dir() / "plant.yaml").read_text()
                    .replace("sensors_file: sensors.yaml", f"sensors_file: {package_config_dir() / 'sensors.yaml'}"))
     q = launcher.node("plant", config_file=str(cfg))
-    _spin_until(ros_node, lambda: q.popen.poll() is not None, 60, "the plant to exit")
+    _spin_until(ros_node, lambda: q.popen.poll() is not None, PROCESS_EXIT_S, "the plant to exit")
     assert q.popen.returncode == 2
     line = next(i for i, ln in enumerate(bad.read_text().splitlines(), 1) if ln.startswith("k_t:"))
     assert f"{bad}:{line}: key 'k_t': must be > 0" in q.output()

@@ -14,6 +14,7 @@ from ahis_common.topics import recorded_topics, service, topic
 from ahis_sysid.core import bag as bagcore
 
 from conftest import HELPERS
+from timeouts import DISCOVERY_S, SERVICE_CALL_S
 
 pytestmark = pytest.mark.ros
 STREAMS = ("adc", "motor_command", "disturbance_command", "truth", "lvdt", "pressure")
@@ -23,12 +24,12 @@ def _start_recorder(launcher, ros_node, root):
     proc = launcher.node("recorder", bag_root=str(root))
     launcher.wait_ready(["recorder"])
     for key in STREAMS:
-        assert wait_for_subscribers(ros_node, topic(key).name, timeout_s=60), key
+        assert wait_for_subscribers(ros_node, topic(key).name, timeout_s=DISCOVERY_S), key
     return proc
 
 
 def _record_start(ros_node, name):
-    resp = call_service(ros_node, "record_start", service("record_start")[1].Request(name=name), timeout_s=30)
+    resp = call_service(ros_node, "record_start", service("record_start")[1].Request(name=name), timeout_s=SERVICE_CALL_S)
     assert resp.success, resp.message
     return resp
 
@@ -66,7 +67,7 @@ def test_every_stream_at_1khz_is_recorded_without_a_gap(launcher, ros_node, tmp_
     launcher.procs.append(pub)   # stopped with the others at teardown
     out = _wait_exit(pub, 180)
     assert f"adc={ticks}" in out, out
-    stop = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=30)
+    stop = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=SERVICE_CALL_S)
     assert stop.success and stop.message_count == ticks * len(STREAMS), stop.message
 
     meta = bagcore.read_metadata(tmp_path / "streams")
@@ -84,19 +85,19 @@ def test_an_existing_bag_name_is_refused_and_the_recorder_keeps_running(launcher
     (tmp_path / "taken" / "keep.txt").write_text("x")
     _start_recorder(launcher, ros_node, tmp_path)
     req = service("record_start")[1].Request(name="taken")
-    resp = call_service(ros_node, "record_start", req, timeout_s=30)
+    resp = call_service(ros_node, "record_start", req, timeout_s=SERVICE_CALL_S)
     assert not resp.success and "never overwritten" in resp.message
     assert (tmp_path / "taken" / "keep.txt").read_text() == "x"
-    bad = call_service(ros_node, "record_start", service("record_start")[1].Request(name="a/../b"), timeout_s=30)
+    bad = call_service(ros_node, "record_start", service("record_start")[1].Request(name="a/../b"), timeout_s=SERVICE_CALL_S)
     assert not bad.success and "bad bag name" in bad.message
     clock = call_service(ros_node, "record_start", service("record_start")[1].Request(name="c", topics=["/clock"]),
-                         timeout_s=30)
+                         timeout_s=SERVICE_CALL_S)
     assert not clock.success and "not a recorded topic" in clock.message
     unknown = call_service(ros_node, "record_start", service("record_start")[1].Request(name="u", topics=["/nope"]),
-                           timeout_s=30)
+                           timeout_s=SERVICE_CALL_S)
     assert not unknown.success and "unknown topic" in unknown.message
     ok = _record_start(ros_node, "fresh")
-    stop = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=30)
+    stop = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=SERVICE_CALL_S)
     assert stop.success and stop.bag_path == ok.bag_path
 
 

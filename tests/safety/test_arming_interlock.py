@@ -16,6 +16,7 @@ from ahis_common.ros import call_service, publisher, subscription
 from ahis_common.topics import service, topic
 from conftest import HELPERS
 from harness import wait_until
+from timeouts import DISCOVERY_S, SERVICE_CALL_S
 
 pytestmark = pytest.mark.ros
 pytest.importorskip("ahis_lqg.nodes.compensator")
@@ -31,7 +32,7 @@ def test_arming_is_refused_while_tripped_and_allowed_after_reset(launcher, ros_n
     csub = subscription(ros_node, "controller_status", controller.append)
     cmd = publisher(ros_node, "motor_command")
     try:
-        assert wait_for_subscribers(ros_node, topic("motor_command").name, timeout_s=60)
+        assert wait_for_subscribers(ros_node, topic("motor_command").name, timeout_s=DISCOVERY_S)
         time.sleep(1.0)
         over = L.motor_speed_from_actuator_speed(L.LIMIT_BY_NAME["volumetric_flow"].limit / L.ACTUATOR_AREA_M2)
         cmd.publish(topic("motor_command").msg_class(sequence=1, motor_speed_rad_s=0.95 * over))
@@ -39,16 +40,16 @@ def test_arming_is_refused_while_tripped_and_allowed_after_reset(launcher, ros_n
                    "a trip")
         wait_until(lambda: "safety tripped" in controller[-1].message if controller else False, 30,
                    lambda: rclpy.spin_once(ros_node, timeout_sec=0.05), "the compensator seeing the trip")
-        armed = call_service(ros_node, "arm", service("arm")[1].Request(data=True), timeout_s=20)
+        armed = call_service(ros_node, "arm", service("arm")[1].Request(data=True), timeout_s=SERVICE_CALL_S)
         assert not armed.success and "trip" in armed.message, armed.message
         cmd.publish(topic("motor_command").msg_class(sequence=2, motor_speed_rad_s=0.0))
         time.sleep(0.3)
-        reset = call_service(ros_node, "safety_reset", service("safety_reset")[1].Request(), timeout_s=20)
+        reset = call_service(ros_node, "safety_reset", service("safety_reset")[1].Request(), timeout_s=SERVICE_CALL_S)
         assert reset.success, reset.message
         wait_until(lambda: not statuses[-1].tripped, 30, lambda: rclpy.spin_once(ros_node, timeout_sec=0.05),
                    "the reset status")
         time.sleep(0.5)
-        again = call_service(ros_node, "arm", service("arm")[1].Request(data=True), timeout_s=20)
+        again = call_service(ros_node, "arm", service("arm")[1].Request(data=True), timeout_s=SERVICE_CALL_S)
         assert again.success or "trip" not in again.message, again.message
     finally:
         ros_node.destroy_subscription(sub)

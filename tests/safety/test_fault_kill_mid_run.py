@@ -28,6 +28,7 @@ from ahis_bringup.graphcheck import wait_for_subscribers
 from ahis_common.ros import call_service, subscription
 from ahis_common.topics import service, topic
 from conftest import HELPERS
+from timeouts import DISCOVERY_S, SERVICE_CALL_S
 
 pytestmark = pytest.mark.ros
 bagcore = pytest.importorskip("ahis_sysid.core.bag")
@@ -42,9 +43,9 @@ def rig(launcher, ros_node, tmp_path):
     for srv in ("sweep_start", "record_start", "record_stop", "set_disturbance"):
         name, cls = service(srv)
         c = ros_node.create_client(cls, name)
-        assert c.wait_for_service(timeout_sec=60), name
+        assert c.wait_for_service(timeout_sec=DISCOVERY_S), name
         ros_node.destroy_client(c)
-    assert wait_for_subscribers(ros_node, topic("adc").name, timeout_s=60)
+    assert wait_for_subscribers(ros_node, topic("adc").name, timeout_s=DISCOVERY_S)
     seen = {"adc": -1}
     sub = subscription(ros_node, "adc", lambda m: seen.__setitem__("adc", int(m.sequence)))
     yield {"recorder": rec, "manager": mgr, "bags": tmp_path / "bags", "seen": seen}
@@ -71,7 +72,7 @@ def _start_sweep(ros_node, run_name: str):
     deadline = time.monotonic() + 60
     while True:   # the manager needs its first AdcFrames (the clock) before it accepts a run
         resp = call_service(ros_node, "sweep_start", service("sweep_start")[1].Request(
-            run_name=run_name, frequencies_hz=[1.0, 2.0], settle_time_s=30.0), timeout_s=30)
+            run_name=run_name, frequencies_hz=[1.0, 2.0], settle_time_s=30.0), timeout_s=SERVICE_CALL_S)
         if resp.accepted or "no AdcFrames" not in resp.message or time.monotonic() > deadline:
             break
         _spin_for(ros_node, 0.5)
@@ -94,7 +95,7 @@ def test_sweep_manager_killed_mid_run_leaves_a_complete_gapless_record(rig, ros_
     os.kill(rig["manager"].pid, signal.SIGKILL)
     seq_at_kill = rig["seen"]["adc"]
     _spin_for(ros_node, 1.0)
-    stop = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=30)
+    stop = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=SERVICE_CALL_S)
     assert stop.success, stop.message
     seqs = _adc_sequences(Path(stop.bag_path or resp.bag_path))
     assert seqs, "empty bag"

@@ -20,6 +20,7 @@ from ahis_common import limits as L
 from ahis_common.ros import call_service, subscription
 from ahis_common.topics import service, topic
 from harness import wait_until
+from timeouts import DESIGN_CALL_S, SERVICE_CALL_S
 
 pytestmark = pytest.mark.ros
 pytest.importorskip("ahis_plant_sim.nodes.plant")
@@ -60,9 +61,9 @@ def graph_up(launcher, ros_node, request, tmp_path):
 
 def _arm(ros_node, mode="passive", preset=""):
     if mode != "passive":
-        r = call_service(ros_node, "set_mode", service("set_mode")[1].Request(mode=mode, preset=preset), timeout_s=150)
+        r = call_service(ros_node, "set_mode", service("set_mode")[1].Request(mode=mode, preset=preset), timeout_s=DESIGN_CALL_S)
         assert r.success, r.message
-    r = call_service(ros_node, "arm", service("arm")[1].Request(data=True), timeout_s=30)
+    r = call_service(ros_node, "arm", service("arm")[1].Request(data=True), timeout_s=SERVICE_CALL_S)
     assert r.success, r.message
 
 
@@ -71,7 +72,7 @@ def test_killing_the_compensator_stops_the_motor_within_the_watchdog_time(graph_
     procs, truths, statuses, spin = graph_up
     _arm(ros_node)
     r = call_service(ros_node, "set_excitation", service("set_excitation")[1].Request(
-        profile="sine", amplitude=50.0, frequency_hz=1.0), timeout_s=30)
+        profile="sine", amplitude=50.0, frequency_hz=1.0), timeout_s=SERVICE_CALL_S)
     assert r.success, r.message
     wait_until(lambda: abs(truths[-1].motor_speed_command_rad_s) > 1.0, 60, spin, "the compensator commanding")
     assert not statuses[-1].tripped, statuses[-1].trip_reason
@@ -106,7 +107,7 @@ def test_armed_controller_driven_toward_the_end_stop_trips_before_any_limit_in_p
     procs, truths, statuses, spin = graph_up
     _arm(ros_node, "lqg", "aggressive")
     r = call_service(ros_node, "set_excitation", service("set_excitation")[1].Request(
-        profile="sine", amplitude=L.MAX_CONTROLLER_MOTOR_SPEED_RAD_S, frequency_hz=0.3, ramp_s=1.0), timeout_s=30)
+        profile="sine", amplitude=L.MAX_CONTROLLER_MOTOR_SPEED_RAD_S, frequency_hz=0.3, ramp_s=1.0), timeout_s=SERVICE_CALL_S)
     assert r.success, r.message
     n0 = len(truths)
     wait_until(lambda: statuses[-1].tripped, 90, spin, "a safety trip")

@@ -11,6 +11,7 @@ from ahis_common import limits as L
 from ahis_common.ros import call_service, publisher, subscription
 from ahis_common.topics import service as service_of, topic
 from harness import wait_until
+from timeouts import DISCOVERY_S, SERVICE_CALL_S
 
 pytestmark = pytest.mark.ros
 
@@ -54,7 +55,7 @@ def monitor(launcher, ros_node):
     proc = launcher.node("safety_monitor")
     launcher.wait_ready(["safety_monitor"])
     probe = Probe(ros_node)
-    assert wait_for_subscribers(ros_node, topic("motor_command").name, timeout_s=30)
+    assert wait_for_subscribers(ros_node, topic("motor_command").name, timeout_s=DISCOVERY_S)
     wait_until(lambda: probe.latest() is not None, 30, probe.spin, "the latched SafetyStatus")
     yield probe, proc
     probe.close()
@@ -78,12 +79,12 @@ def test_command_past_the_trip_level_latches_and_reset_follows_the_policy(monito
     wait_until(lambda: any(any(s.message.startswith("TRIPPED") for s in d.status) for d in probe.diags),
                20, probe.spin, "a TRIPPED /diagnostics entry")
     _name, trigger = service_of("safety_reset")
-    refused = call_service(ros_node, "safety_reset", trigger.Request(), timeout_s=20)
+    refused = call_service(ros_node, "safety_reset", trigger.Request(), timeout_s=SERVICE_CALL_S)
     assert not refused.success and "disarm" in refused.message
     for _ in range(10):
         probe.tick(0.0)
         probe.spin()
-    accepted = call_service(ros_node, "safety_reset", trigger.Request(), timeout_s=20)
+    accepted = call_service(ros_node, "safety_reset", trigger.Request(), timeout_s=SERVICE_CALL_S)
     assert accepted.success, accepted.message
     wait_until(lambda: not probe.latest().tripped, 20, probe.spin, "an untripped status after the reset")
     assert proc.alive()

@@ -27,6 +27,7 @@ from ahis_bringup.graph import available, graph
 from ahis_common.ros import call_service
 from ahis_common.topics import SERVICES, service as service_of
 from conftest import HELPERS
+from timeouts import ABSENT_SERVICE_S, SERVICE_CALL_S
 
 pytestmark = pytest.mark.ros
 
@@ -79,7 +80,7 @@ def served(node, key: str) -> bool:
     name, cls = service_of(key)
     client = node.create_client(cls, name)
     try:
-        return client.wait_for_service(timeout_sec=3.0)
+        return client.wait_for_service(timeout_sec=ABSENT_SERVICE_S)
     finally:
         node.destroy_client(client)
 
@@ -147,7 +148,7 @@ def test_every_numeric_service_field_refuses_bad_values_and_nodes_stay_alive(lau
                 # end whatever the call started (also after a refusal: a refused start must not leave a recording)
                 for stop in ("sweep_stop", "record_stop"):
                     if served(ros_node, stop):
-                        left = call_service(ros_node, stop, service_of(stop)[1].Request(), timeout_s=20)
+                        left = call_service(ros_node, stop, service_of(stop)[1].Request(), timeout_s=SERVICE_CALL_S)
                         if ok is False and stop == "record_stop" and left.success:
                             failures.append(f"{srv_name} {field}={label}: refused but left a recording running")
             dead = [n for n, p in procs.items() if not p.alive()]
