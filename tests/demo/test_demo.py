@@ -1,6 +1,9 @@
 """``ahis demo`` end to end on a very coarse grid: the report is complete and the numbers make sense.
 
 Real processes (the whole emulated graph in lockstep, started and stopped by the demo itself).
+The grid is the smallest that still checks both results: four points give the 4-pole/1-zero
+fit (6 coefficients) 8 equations, and two of them sit on the roll resonance (≈ 2.05 Hz, RIG.md
+§8), where the attenuation is read. Each point costs four stepped-sine steps (one per sweep).
 """
 from __future__ import annotations
 
@@ -15,7 +18,7 @@ import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-GRID = "0.8,1.6,2.05,2.3,3.5"
+GRID = "0.8,2.05,2.3,3.5"
 SECTIONS = ("Summary", "1. Motor-speed command → roll", "2. LQG compensators", "3–4. Closed loop",
             "5. Drop tests", "Safety", "Files")
 
