@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from ahis_bringup.graph import available, graph
-from ahis_bringup.graphcheck import wait_for_nodes
 from ahis_common.ros import call_service
 from ahis_common.topics import service
 from ahis_sysid.core import bag as bagcore
+from timeouts import SERVICE_CALL_S
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 NEED = ("plant", "lvdt_sensor", "pressure_sensor", "roll_actuator", "recorder", "sweep_manager")
@@ -32,21 +32,21 @@ def test_lockstep_sweep_on_the_emulated_plant_is_recorded_and_marked(launcher, r
         launcher.node(name)
     launcher.node("recorder", bag_root=str(tmp_path))
     launcher.node("sweep_manager")
-    assert not wait_for_nodes(ros_node, NEED, timeout_s=120), launcher.logs()
+    launcher.wait_ready(NEED)
 
     freqs = [1.0, 2.1, 4.0]
     req = service("sweep_start")[1].Request(frequencies_hz=freqs, amplitude=50.0, settle_time_s=1.0,
                                             settle_cycles=2, record_periods=3, run_name="e2e")
     deadline = time.monotonic() + 90
     while True:
-        resp = call_service(ros_node, "sweep_start", req, timeout_s=30)
+        resp = call_service(ros_node, "sweep_start", req, timeout_s=SERVICE_CALL_S)
         if resp.accepted or "AdcFrames" not in resp.message or time.monotonic() > deadline:
             break
         time.sleep(0.5)
     assert resp.accepted, resp.message
     deadline = time.monotonic() + 600
     while True:
-        p = call_service(ros_node, "sweep_status", service("sweep_status")[1].Request(), timeout_s=30).progress
+        p = call_service(ros_node, "sweep_status", service("sweep_status")[1].Request(), timeout_s=SERVICE_CALL_S).progress
         if p.state in ("done", "aborted", "failed"):
             break
         assert time.monotonic() < deadline, "sweep did not end"

@@ -14,12 +14,12 @@ import pytest
 import rclpy
 
 from ahis_bringup.graph import available, graph
-from ahis_bringup.graphcheck import wait_for_nodes
 from ahis_common.ros import call_service, stamp_to_ns, subscription
 from ahis_common.topics import service as service_of
 from ahis_lqg.core import presets
 from ahis_lqg.core.models import twin_channels
 from ahis_lqg.core.predict import attenuation_at
+from timeouts import SERVICE_CALL_S
 
 pytestmark = pytest.mark.ros
 NEEDED = ("plant", "lvdt_sensor", "roll_actuator", "compensator")
@@ -39,7 +39,7 @@ def test_lockstep_resonant_roll_lqg_below_passive_aggressive_below_moderate(laun
     launcher.node("lvdt_sensor")
     launcher.node("roll_actuator")
     launcher.node("plant", clock_mode="lockstep", duration_s=3 * SEGMENT_S + 2.0)
-    assert not wait_for_nodes(ros_node, list(NEEDED), timeout_s=90), launcher.logs()
+    launcher.wait_ready(list(NEEDED))
     readings: list[tuple[float, float]] = []
     sub = subscription(ros_node, "lvdt", lambda m: readings.append((stamp_to_ns(m.header.stamp) * 1e-9,
                                                                      m.roll_angle_rad)))
@@ -48,17 +48,17 @@ def test_lockstep_resonant_roll_lqg_below_passive_aggressive_below_moderate(laun
     _n, arm_srv = service_of("arm")
     try:
         r = call_service(ros_node, "set_disturbance",
-                         prof.Request(profile="sine", amplitude=30.0, frequency_hz=F_RES_HZ), timeout_s=60)
+                         prof.Request(profile="sine", amplitude=30.0, frequency_hz=F_RES_HZ), timeout_s=SERVICE_CALL_S)
         assert r.success, r.message
         switch_at = {}
         for name, t_switch in (("moderate", SEGMENT_S), ("aggressive", 2 * SEGMENT_S)):
             while not readings or readings[-1][0] < t_switch:
                 rclpy.spin_once(ros_node, timeout_sec=0.1)
                 assert all(p.alive() for p in launcher.procs), launcher.logs()
-            resp = call_service(ros_node, "set_mode", mode_srv.Request(mode="lqg", preset=name), timeout_s=30)
+            resp = call_service(ros_node, "set_mode", mode_srv.Request(mode="lqg", preset=name), timeout_s=SERVICE_CALL_S)
             assert resp.success, resp.message
             if name == "moderate":
-                assert call_service(ros_node, "arm", arm_srv.Request(data=True), timeout_s=30).success
+                assert call_service(ros_node, "arm", arm_srv.Request(data=True), timeout_s=SERVICE_CALL_S).success
             switch_at[name] = readings[-1][0]
         while readings[-1][0] < switch_at["aggressive"] + SEGMENT_S:
             rclpy.spin_once(ros_node, timeout_sec=0.1)
