@@ -66,7 +66,7 @@ class FakeDevice:
     """The fake microcontroller. ``start()`` runs it in a thread; the inject/unplug methods are thread-safe."""
 
     def __init__(self, link_path: str | Path, scaling: RigScaling, model=None, rate_hz: float = 1000.0,
-                 n_channels: int = 4, watchdog_s: float = 0.05, lockstep_timeout_s: float = 0.0):
+                 n_channels: int = 4, watchdog_s: float = fr.DEVICE_WATCHDOG_S, lockstep_timeout_s: float = 0.0):
         if model is None:
             from ahis_rig_bridge.core.model import make_model
             model = make_model("identified", dt=1.0 / rate_hz)
@@ -352,7 +352,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--config", default=None, help="rig_bridge.yaml for the amplifier scaling [installed one]")
     p.add_argument("--rate", type=float, default=1000.0, help="frames per second [1000]")
     p.add_argument("--channels", type=int, default=4, help="ADC channels per frame, 4..8 [4]")
-    p.add_argument("--watchdog", type=float, default=0.05, help="device command watchdog [s] [0.05]")
+    p.add_argument("--watchdog", type=float, default=fr.DEVICE_WATCHDOG_S,
+                   help=f"device command watchdog [s] [{fr.DEVICE_WATCHDOG_S}]")
     p.add_argument("--model", choices=("identified", "physical"), default="identified",
                    help="emulated rig: the plant core's identified twin or physical model [identified]")
     p.add_argument("--seed", type=int, default=0, help="noise seed [0]")

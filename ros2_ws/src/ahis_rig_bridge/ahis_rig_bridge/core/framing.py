@@ -45,6 +45,14 @@ ADC_FIXED = 9            # flags + sequence + timestamp
 COMMAND_PAYLOAD = 9      # flags + sequence + two DAC words
 SEQUENCE_MODULUS = 1 << 32
 
+# The device's own rules (docs/RIG_BRIDGE_PROTOCOL.md §4; firmware/ implements them)
+DEVICE_WATCHDOG_S = 0.05
+"""Device command watchdog: no valid command frame for this long → zero speed and zero disturbance."""
+DEVICE_MAX_COMMAND_LAG_S = 0.05
+"""A motor-enabling command must answer an ADC sample at most this old (else the device ignores it)."""
+DEVICE_OVERSAMPLING = 4
+"""Conversions per channel per sample that the device averages (rounded mean) into one 12-bit count."""
+
 # ADC-frame flags (device status)
 DEV_FLAG_COMMAND_WATCHDOG = 0x01
 """Device: no valid command frame for its watchdog time; DAC outputs held at zero speed."""
@@ -52,6 +60,9 @@ DEV_FLAG_ADC_OVERRUN = 0x02
 """Device: the sampling interrupt overran (a sample was late or skipped)."""
 DEV_FLAG_TX_OVERFLOW = 0x04
 """Device: the transmit buffer was full, at least one frame was dropped (a sequence gap follows)."""
+DEV_FLAG_FAULT_LATCHED = 0x08
+"""Device: its own safety latched a fault (a command word past the board's limits); both outputs
+held at the zero codes until the board is reset."""
 
 # Command-frame flags
 CMD_FLAG_MOTOR_ENABLE = 0x01
