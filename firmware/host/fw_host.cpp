@@ -175,6 +175,8 @@ private:
             if (fw_.gate_stats().accepted != before) {
                 last_cmd_tick_ = fw_.samples_taken();
                 last_cmd_wall_ns_ = wall_ns();
+                last_cmd_t_us_ = opt_.lockstep_s > 0 ? (long long)fw_.samples_taken() * cfg_.period_us
+                                                     : (mono_ns() - start_ns_) / 1000;
             }
         }
     }
@@ -236,11 +238,12 @@ private:
         std::fprintf(log_,
                      "{\"event\": \"%s\", \"wall_ns\": %lld, \"tick\": %u, \"t_us\": %u, \"motor_dac\": %u, "
                      "\"disturbance_dac\": %u, \"motor_enabled\": %s, \"watchdog\": %s, \"fault\": \"%s\", "
-                     "\"flags\": %u, \"last_command_tick\": %lld, \"last_command_wall_ns\": %lld, "
-                     "\"pty\": \"%s\"}\n",
+                     "\"flags\": %u, \"overruns\": %u, \"last_command_tick\": %lld, \"last_command_t_us\": %lld, "
+                     "\"last_command_wall_ns\": %lld, \"pty\": \"%s\"}\n",
                      what, (long long)wall_ns(), r.sequence, r.timestamp_us, r.motor_dac, r.disturbance_dac,
                      r.motor_enabled ? "true" : "false", fw_.watchdog_active() ? "true" : "false",
-                     fault_name(fw_.fault()), r.flags, (long long)last_cmd_tick_, (long long)last_cmd_wall_ns_,
+                     fault_name(fw_.fault()), r.flags, fw_.tick_stats().overruns, last_cmd_tick_, last_cmd_t_us_,
+                     last_cmd_wall_ns_,
                      slave_path_.c_str());
         std::fflush(log_);
     }
@@ -285,7 +288,7 @@ private:
     size_t tx_len_ = 0, tx_off_ = 0;
     int64_t start_ns_ = 0;
     int last_state_ = -1;
-    long long last_cmd_tick_ = -1, last_cmd_wall_ns_ = -1;
+    long long last_cmd_tick_ = -1, last_cmd_wall_ns_ = -1, last_cmd_t_us_ = -1;
     uint32_t lockstep_timeouts_ = 0;
     FILE* log_ = nullptr;
 };
