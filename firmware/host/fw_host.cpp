@@ -175,6 +175,7 @@ private:
             if (fw_.gate_stats().accepted != before) {
                 last_cmd_tick_ = fw_.samples_taken();
                 last_cmd_wall_ns_ = wall_ns();
+                last_cmd_overruns_ = fw_.tick_stats().overruns;
                 last_cmd_t_us_ = opt_.lockstep_s > 0 ? (long long)fw_.samples_taken() * cfg_.period_us
                                                      : (mono_ns() - start_ns_) / 1000;
             }
@@ -239,11 +240,11 @@ private:
                      "{\"event\": \"%s\", \"wall_ns\": %lld, \"tick\": %u, \"t_us\": %u, \"motor_dac\": %u, "
                      "\"disturbance_dac\": %u, \"motor_enabled\": %s, \"watchdog\": %s, \"fault\": \"%s\", "
                      "\"flags\": %u, \"overruns\": %u, \"last_command_tick\": %lld, \"last_command_t_us\": %lld, "
-                     "\"last_command_wall_ns\": %lld, \"pty\": \"%s\"}\n",
+                     "\"last_command_overruns\": %u, \"last_command_wall_ns\": %lld, \"pty\": \"%s\"}\n",
                      what, (long long)wall_ns(), r.sequence, r.timestamp_us, r.motor_dac, r.disturbance_dac,
                      r.motor_enabled ? "true" : "false", fw_.watchdog_active() ? "true" : "false",
                      fault_name(fw_.fault()), r.flags, fw_.tick_stats().overruns, last_cmd_tick_, last_cmd_t_us_,
-                     last_cmd_wall_ns_,
+                     last_cmd_overruns_, last_cmd_wall_ns_,
                      slave_path_.c_str());
         std::fflush(log_);
     }
@@ -289,6 +290,7 @@ private:
     int64_t start_ns_ = 0;
     int last_state_ = -1;
     long long last_cmd_tick_ = -1, last_cmd_wall_ns_ = -1, last_cmd_t_us_ = -1;
+    uint32_t last_cmd_overruns_ = 0;
     uint32_t lockstep_timeouts_ = 0;
     FILE* log_ = nullptr;
 };

@@ -136,10 +136,10 @@ def test_commands_drive_the_dacs_and_their_loss_zeroes_them_within_the_watchdog_
     # The firmware's guarantee (RIG_BRIDGE_PROTOCOL.md §4): zero no later than 50 ms after the last
     # valid command, on its own clock. A loaded host can run the simulated timer late (flagged
     # as overruns); then the bound is the watchdog plus the late ticks, reported, not asserted.
-    if last["overruns"] == on[-1]["overruns"]:
+    if last["overruns"] == last["last_command_overruns"]:
         assert age_us <= fr.DEVICE_WATCHDOG_S * 1e6
     else:
-        print(f"{last['overruns'] - on[-1]['overruns']} late ticks during the timeout")
+        print(f"{last['overruns'] - last['last_command_overruns']} late ticks during the timeout")
         assert age_us <= fr.DEVICE_WATCHDOG_S * 1e6 + 1e6
     frames = [f for f in fw.frames(0.2) if f.sequence >= last["tick"]]   # (older ones were queued in the pty)
     assert frames and all(f.flags & fr.DEV_FLAG_COMMAND_WATCHDOG for f in frames)

@@ -1,0 +1,176 @@
+"""The real rig_bridge node against the host-built firmware on a pty (issue 19, "Done when").
+
+- The whole rig graph (``real``: rig_bridge in place of the plant) with the firmware
+  core behind the pty runs a stepped-sine sweep that identifies the same roll
+  response, within noise, as the same graph with the Python fake device.
+- Killing the bridge process (SIGKILL: no goodbye frame) → the firmware's own
+  watchdog takes both DAC outputs to the zero codes within its 50 ms, seen in the
+  firmware's log.
+"""
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ahis_bringup.graph import graph
+from ahis_bringup.graphcheck import wait_for_nodes
+from ahis_bringup.procs import executable_path
+from ahis_rig_bridge.core import framing as fr
+from harness import wait_until
+
+pytestmark = pytest.mark.ros
+
+TIMEOUT_S = 120.0
+SEED = 5
+
+# The sweep runner and its settings are the bridge whole-graph test's (one definition of that experiment).
+_spec = importlib.util.spec_from_file_location(
+    "bridge_whole_graph", Path(__file__).resolve().parents[1] / "bridge" / "test_bridge_whole_graph.py")
+_whole = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_whole)
+
+
+def _start_firmware(launcher, firmware_build, tmp_path: Path, *fw_args: str):
+    link, log, stats = tmp_path / "fw_tty", tmp_path / "fw_log.jsonl", tmp_path / "fw_stats.json"
+    proc = launcher.start("firmware", [sys.executable, "-m", "ahis_rig_bridge.analog_front_end", "--firmware",
+                                       str(firmware_build.host), "--model", "identified", "--seed", str(SEED), "--",
+                                       "--link", str(link), "--log", str(log), "--stats", str(stats), *fw_args])
+    wait_until(link.exists, TIMEOUT_S, what="the firmware's pty link")
+    return proc, link, log, stats
+
+
+def _events(log: Path) -> list[dict]:
+    return [json.loads(ln) for ln in log.read_text().splitlines() if ln.strip()]
+
+
+def test_sweep_through_the_firmware_identifies_the_same_model_as_through_the_fake_device(
+        launcher, ros_node, tmp_path, firmware_build):
+    missing = _whole._missing()
+    if missing:
+        pytest.skip(f"graph nodes not installed yet: {', '.join(missing)}")
+    from ahis_sysid.core.identify import identify_bag
+
+    # Both in emulated time (lockstep) so the comparison survives a loaded machine; the bridge
+    # stamps device time (k·Ts) and gets timeouts long enough for a slow graph, as in the
+    # bridge's whole-graph test. The firmware's own watchdog stays at its 50 ms of device time.
+    bridge_params = {"stamp_source": "device", "link_timeout_s": 5.0, "command_timeout_s": 5.0}
+    fw_proc, link, log, stats = _start_firmware(launcher, firmware_build, tmp_path, "--lockstep", "0.5")
+    fw_bag = _whole._run_sweep(launcher, ros_node, "real", tmp_path / "bags_firmware",
+                               {"rig_bridge": dict(bridge_params, device=str(link))})
+    fw_stats = json.loads(stats.read_text())
+    fw_proc.stop(grace_s=5.0)
+    launcher.procs.remove(fw_proc)
+
+    fake_link = tmp_path / "fake_tty"
+    launcher.start("fake_device", [str(executable_path("ahis_rig_bridge", "fake_device")), "--link", str(fake_link),
+                                   "--model", "identified", "--seed", str(SEED), "--lockstep", "0.5",
+                                   "--watchdog", "5"])
+    wait_until(fake_link.exists, TIMEOUT_S, what="the fake device's pty link")
+    fake_bag = _whole._run_sweep(launcher, ros_node, "real", tmp_path / "bags_fake",
+                                 {"rig_bridge": dict(bridge_params, device=str(fake_link))})
+
+    print(f"firmware statistics after its sweep: {fw_stats}")
+    assert fw_stats["fault"] == "none" and fw_stats["commands_accepted"] > 0
+    assert fw_stats["decoder_crc_errors"] == 0 and fw_stats["commands_stale"] == 0
+    channels = ("/rig/disturbance_command.roll_moment_nm", "/sensors/lvdt.roll_angle_rad")
+    fw = identify_bag(fw_bag, *channels).table
+    fake = identify_bag(fake_bag, *channels).table
+    assert list(fw.freq_hz) == pytest.approx(list(fake.freq_hz))
+    # Tolerances: both runs see the same seeded emulator, amplifiers and converters, so what differs
+    # is the 30 dB sensor noise's realisation over 4 recorded periods (the emulated runs' own scatter
+    # is ~1-2 %) and the firmware's timing: it applies a command from the tick after it arrives
+    # (RIG_BRIDGE_PROTOCOL.md §4), one tick later than the lockstep fake device, 4 Hz · 1 ms · 360°
+    # = 1.4° at the top frequency. The bridge test's bounds (10 %, 8°) cover both with margin.
+    ratio = np.abs(fw.response) / np.abs(fake.response)
+    dphase = np.degrees(np.angle(fw.response / fake.response))
+    for f, a, b, q, d in zip(fw.freq_hz, np.abs(fw.response), np.abs(fake.response), ratio, dphase):
+        print(f"w->roll at {f:.2f} Hz: |H| firmware {a:.5g}, fake device {b:.5g}, ratio {q:.4f}, "
+              f"phase diff {d:+.2f} deg")
+    assert np.all(np.abs(ratio - 1.0) < 0.10), f"magnitude ratio firmware/fake device {ratio}"
+    assert np.all(np.abs(dphase) < 8.0), f"phase difference firmware - fake device {dphase} deg"
+
+
+def test_killing_the_bridge_zeroes_the_firmware_outputs_within_its_watchdog(
+        launcher, ros_node, tmp_path, firmware_build):
+    from ahis_common.ros import publisher, subscription
+    from ahis_common.topics import topic
+
+    # Realtime, as on the board: the watchdog runs on the device's clock. The sample-age gate is
+    # widened because this test's commands cross two ROS hops on a loaded machine (hundreds of ms);
+    # what is under test here is the watchdog.
+    _proc, link, log, stats = _start_firmware(launcher, firmware_build, tmp_path, "--max-command-lag", "5000")
+    spec = next(s for s in graph("real") if s.name == "rig_bridge")
+    bridge = launcher.node(spec, device=str(link), link_timeout_s=5.0, command_timeout_s=2.0)
+    missing = wait_for_nodes(ros_node, ["rig_bridge"], timeout_s=TIMEOUT_S)
+    assert not missing, "rig_bridge did not come up"
+
+    latest = {"seq": None}
+    sub = subscription(ros_node, "adc", lambda m: latest.__setitem__("seq", int(m.sequence)))
+    pub_motor, pub_dist = publisher(ros_node, "motor_command"), publisher(ros_node, "disturbance_command")
+    motor_msg, dist_msg = topic("motor_command").msg_class(), topic("disturbance_command").msg_class()
+    motor_msg.motor_speed_rad_s, dist_msg.roll_moment_nm = 20.0, 300.0   # well inside the limits
+    zero = json.loads(stats.read_text()) if stats.exists() else None
+
+    def command_for(seconds: float | None, until=None) -> None:
+        end = time.monotonic() + (seconds if seconds is not None else TIMEOUT_S)
+        import rclpy
+        while time.monotonic() < end:
+            rclpy.spin_once(ros_node, timeout_sec=0.005)
+            if latest["seq"] is not None:
+                motor_msg.sequence = dist_msg.sequence = latest["seq"]
+                pub_motor.publish(motor_msg)
+                pub_dist.publish(dist_msg)
+            if until is not None and until():
+                return
+        assert until is None, "the firmware never applied the commands"
+
+    def driven() -> bool:
+        st = json.loads(stats.read_text()) if stats.exists() else {}
+        return bool(st.get("motor_enabled")) and st["motor_dac"] != st["motor_zero_code"] \
+            and st["disturbance_dac"] != st["disturbance_zero_code"]
+
+    command_for(None, until=driven)
+    command_for(1.0)                            # a second of steady commanding through the bridge
+    assert bridge.alive()
+    os.kill(bridge.pid, signal.SIGKILL)
+    kill_ns = time.time_ns()
+    ros_node.destroy_subscription(sub)
+
+    def last_drive_and_stop() -> tuple[dict, dict] | None:
+        """The last output-state change to 'driven' and the watchdog's stop after it (the firmware's log)."""
+        events = [e for e in _events(log) if e["event"] == "outputs"]
+        driven = [e for e in events if e["motor_enabled"]]
+        if not driven:
+            return None
+        stops = [e for e in events if e["watchdog"] and e["tick"] > driven[-1]["tick"]]
+        return (driven[-1], stops[0]) if stops else None
+
+    wait_until(lambda: last_drive_and_stop() is not None, 30.0, what="the firmware's watchdog event after the kill")
+    before, after = last_drive_and_stop()
+    assert before["wall_ns"] < kill_ns, "the firmware was not driven when the bridge died"
+    st = json.loads(stats.read_text())
+    assert (after["motor_dac"], after["disturbance_dac"]) == (st["motor_zero_code"], st["disturbance_zero_code"])
+    assert after["flags"] & fr.DEV_FLAG_COMMAND_WATCHDOG and not after["motor_enabled"]
+    age_ms = (after["t_us"] - after["last_command_t_us"]) / 1e3
+    print(f"firmware outputs at zero {age_ms:.1f} ms (device clock) after the last command arrived, "
+          f"{(after['wall_ns'] - kill_ns) / 1e6:.1f} ms (wall) after the SIGKILL; "
+          f"{after['overruns'] - after['last_command_overruns']} late ticks meanwhile; load {os.getloadavg()}")
+    # The firmware's bound is on its own clock: zero no later than 50 ms after the last valid command.
+    # The simulated timer can run late on a loaded host (counted as overruns); then the late ticks add.
+    if after["overruns"] == after["last_command_overruns"]:
+        assert age_ms <= fr.DEVICE_WATCHDOG_S * 1e3
+    else:
+        assert age_ms <= fr.DEVICE_WATCHDOG_S * 1e3 + 1000.0
+    # ...and they stay there: nothing reaches the board any more.
+    time.sleep(0.3)
+    st = json.loads(stats.read_text())
+    assert st["watchdog"] and st["motor_dac"] == st["motor_zero_code"]
+    assert zero is None or zero["fault"] == "none"
