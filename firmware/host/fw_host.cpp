@@ -8,9 +8,11 @@
 // bytes and converter words; every decision is the core's (ahis_fw::Firmware).
 //
 // Front-end link (binary, little-endian), this program → front end:
-//   'H' u8 n_channels u8 oversample u32 period_us   once; the front end answers 'h'
-//   'S'                                             sample now; answer: oversample×n_channels u16 words
-//   'D' u16 motor_speed_dac u16 disturbance_dac     the DAC codes written at this tick (held until the next)
+//   'H' u8 n_channels u8 oversample u32 period_us   once; the front end answers 'h' and the words of sample 0
+//   'D' u16 motor_speed_dac u16 disturbance_dac     the DAC codes written at tick k (held over [t_k, t_k+1));
+//                                                   the front end steps the rig and answers with the
+//                                                   oversample×n_channels u16 words of sample k+1
+// so the next sample is waiting in the pipe when the next tick comes (no round trip in the tick).
 // EOF on stdin ends the program.
 //
 // Clock modes: realtime (default; device time = µs since start, missed ticks are
@@ -123,7 +125,7 @@ public:
         uint8_t h[7] = {'H', cfg_.n_channels, cfg_.oversample, 0, 0, 0, 0};
         std::memcpy(h + 3, &cfg_.period_us, 4);  // the host is little-endian (x86-64/aarch64)
         uint8_t ack = 0;
-        if (!write_all(1, h, sizeof h) || !read_exact(0, &ack, 1) || ack != 'h') {
+        if (!write_all(1, h, sizeof h) || !read_exact(0, &ack, 1) || ack != 'h' || !read_sample()) {
             std::fprintf(stderr, "ahis_fw_host: the analog front end did not answer on stdin/stdout\n");
             std::exit(2);
         }
@@ -194,22 +196,23 @@ private:
     }
 
     // One timer interrupt: convert, let the core decide, write the DACs, hand the frame to the "DMA".
+    bool read_sample() { return read_exact(0, conv_, size_t(cfg_.n_channels) * cfg_.oversample * 2); }
+
     bool tick(uint32_t now_us) {
-        uint8_t s = 'S';
-        uint16_t conv[kMaxChannels * 16];
-        const size_t words = size_t(cfg_.n_channels) * cfg_.oversample;
-        if (!write_all(1, &s, 1) || !read_exact(0, conv, words * 2)) return false;
+        // The words of this sample were sent by the front end after the previous tick's 'D'.
+        if (sample_pending_ && !read_sample()) return false;
         flush_tx();
-        const TickResult& r = fw_.on_tick(now_us, conv, tx_len_ == 0);
-        uint8_t d[5] = {'D', uint8_t(r.motor_dac), uint8_t(r.motor_dac >> 8), uint8_t(r.disturbance_dac),
-                        uint8_t(r.disturbance_dac >> 8)};
-        if (!write_all(1, d, sizeof d)) return false;
+        const TickResult& r = fw_.on_tick(now_us, conv_, tx_len_ == 0);
         if (r.frame) {
             std::memcpy(tx_, r.frame, r.frame_len);
             tx_len_ = r.frame_len;
             tx_off_ = 0;
             flush_tx();
         }
+        uint8_t d[5] = {'D', uint8_t(r.motor_dac), uint8_t(r.motor_dac >> 8), uint8_t(r.disturbance_dac),
+                        uint8_t(r.disturbance_dac >> 8)};
+        if (!write_all(1, d, sizeof d)) return false;
+        sample_pending_ = true;
         const int state = (fw_.watchdog_active() ? 1 : 0) | (r.motor_enabled ? 2 : 0) |
                           (fw_.fault() != Fault::kNone ? 4 : 0);
         if (state != last_state_) {
@@ -286,6 +289,8 @@ private:
     int master_ = -1, slave_ = -1;
     std::string slave_path_;
     uint8_t tx_[kMaxAdcFrameSize] = {};
+    uint16_t conv_[kMaxChannels * 16] = {};
+    bool sample_pending_ = false;   // the front end owes the words of the next sample
     size_t tx_len_ = 0, tx_off_ = 0;
     int64_t start_ns_ = 0;
     int last_state_ = -1;

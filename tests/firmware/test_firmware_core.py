@@ -221,3 +221,28 @@ def test_decoders_agree_frame_for_frame_and_count_for_count_on_hostile_streams(c
     for counter in ("crc_errors", "partial_frames", "bad_version", "bad_length", "bad_type"):
         assert fw_stats[counter] > 0, f"the stream exercised no {counter}"
     assert fw_stats["frames"] > 0
+
+
+def test_core_cross_compiles_for_the_cortex_m3_without_libcalls_or_allocation(tmp_path):
+    """The board's compiler flags on the board's CPU (skipped where arm-none-eabi-g++ is not installed:
+    apt-get install gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib)."""
+    cxx, nm = shutil.which("arm-none-eabi-g++"), shutil.which("arm-none-eabi-nm")
+    if cxx is None or nm is None:
+        pytest.skip("arm-none-eabi-g++ not installed")
+    core = REPO / "firmware" / "core"
+    objects = []
+    for src in sorted((core / "src").glob("*.cpp")):
+        obj = tmp_path / (src.stem + ".o")
+        res = subprocess.run([cxx, "-std=c++17", "-mcpu=cortex-m3", "-mthumb", "-Os", "-fno-exceptions",
+                              "-fno-rtti", "-ffunction-sections", "-Wall", "-Wextra", "-Wconversion", "-Werror",
+                              f"-I{core / 'include'}", "-c", str(src), "-o", str(obj)], capture_output=True, text=True)
+        assert res.returncode == 0, f"{src.name}:\n{res.stderr}"
+        objects.append(str(obj))
+    undefined = subprocess.run([nm, "-C", "-u", *objects], capture_output=True, text=True, check=True).stdout
+    # __atomic_* calls would mean atomics that are not lock-free on the M3 (unusable from an interrupt)
+    bad = [ln.strip() for ln in undefined.splitlines()
+           if re.search(r"__atomic_|__sync_|operator new|operator delete|\bmalloc\b|\bfree\b|__cxa_", ln)]
+    assert not bad, f"the core needs {bad} on the Cortex-M3"
+    size = shutil.which("arm-none-eabi-size")
+    if size:
+        print(subprocess.run([size, "-t", *objects], capture_output=True, text=True).stdout)

@@ -36,6 +36,9 @@ _spec = importlib.util.spec_from_file_location(
     "bridge_whole_graph", Path(__file__).resolve().parents[1] / "bridge" / "test_bridge_whole_graph.py")
 _whole = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(_whole)
+# This private copy of that module waits longer for a sweep: the firmware path has one more process
+# in the lockstep loop (the analog front end), and a loaded 2-core machine runs it at a few % of real time.
+_whole.TIMEOUT_S = 900.0
 
 
 def _start_firmware(launcher, firmware_build, tmp_path: Path, *fw_args: str):
@@ -174,3 +177,56 @@ def test_killing_the_bridge_zeroes_the_firmware_outputs_within_its_watchdog(
     st = json.loads(stats.read_text())
     assert st["watchdog"] and st["motor_dac"] == st["motor_zero_code"]
     assert zero is None or zero["fault"] == "none"
+
+
+def test_a_board_limit_fault_is_latched_by_the_firmware_and_reported_by_the_bridge(
+        launcher, ros_node, tmp_path, firmware_build):
+    """Host and board disagree about the drive amplifier: the board's own limit catches it."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S
+    from ahis_common.ros import publisher, subscription
+    from ahis_common.topics import topic
+    from ahis_rig_bridge.fake_device import default_config_path
+
+    # The host believes the drive amplifier has gain 0.3 (the board was built for 0.25): its
+    # full-speed code, 4095, is past the board's limit code 3754 for MAX_MOTOR_SPEED_RAD_S.
+    text = default_config_path().read_text()
+    wrong = text.replace("motor_drive:\n    gain: 0.25", "motor_drive:\n    gain: 0.3")
+    assert wrong != text
+    config = tmp_path / "rig_bridge_wrong_gain.yaml"
+    config.write_text(wrong)
+    _proc, link, log, stats = _start_firmware(launcher, firmware_build, tmp_path, "--max-command-lag", "5000")
+    spec = next(s for s in graph("real") if s.name == "rig_bridge")
+    launcher.node(spec, device=str(link), config_file=str(config), link_timeout_s=5.0, command_timeout_s=2.0)
+    assert not wait_for_nodes(ros_node, ["rig_bridge"], timeout_s=TIMEOUT_S)
+
+    seen = {"seq": None, "diag": {}, "level": None, "message": ""}
+
+    def on_diag(msg) -> None:
+        for st in msg.status:
+            if st.name == "rig_bridge: link":
+                seen["diag"] = {kv.key: kv.value for kv in st.values}
+                seen["level"], seen["message"] = st.level, st.message
+
+    subs = [subscription(ros_node, "adc", lambda m: seen.__setitem__("seq", int(m.sequence))),
+            subscription(ros_node, "diagnostics", on_diag)]
+    pub = publisher(ros_node, "motor_command")
+    msg = topic("motor_command").msg_class()
+    msg.motor_speed_rad_s = MAX_MOTOR_SPEED_RAD_S          # at the host's limit: the host's gate passes it
+    deadline = time.monotonic() + TIMEOUT_S
+    while seen["diag"].get("device_fault_latched") != "true":
+        assert time.monotonic() < deadline, f"no device fault on /diagnostics: {seen['diag']}"
+        rclpy.spin_once(ros_node, timeout_sec=0.005)
+        if seen["seq"] is not None:
+            msg.sequence = seen["seq"]
+            pub.publish(msg)
+    for s in subs:
+        ros_node.destroy_subscription(s)
+    assert seen["level"] == DiagnosticStatus.ERROR and "DEVICE FAULT LATCHED" in seen["message"]
+    st = json.loads(stats.read_text())
+    assert st["fault"] == "motor_limit"
+    assert st["motor_dac"] == st["motor_zero_code"] and st["disturbance_dac"] == st["disturbance_zero_code"]
+    faults = [e for e in _events(log) if e["event"] == "outputs" and e["fault"] != "none"]
+    assert faults and faults[0]["motor_dac"] == st["motor_zero_code"]

@@ -106,20 +106,27 @@ def _read_exact(fd: int, n: int) -> bytes:
 
 
 def serve(front_end: AnalogFrontEnd, from_fw: int, to_fw: int) -> None:
-    """Answer the firmware's messages until it closes the link (EOF)."""
+    """Answer the firmware's messages until it closes the link (EOF).
+
+    After the hello and after each tick's DAC codes the front end sends the next
+    sample's converter words at once, so they wait in the pipe for the next tick.
+    """
+    def send_sample() -> None:
+        words = front_end.conversions()
+        os.write(to_fw, struct.pack(f"<{len(words)}H", *words))
+
     while True:
         try:
             op = _read_exact(from_fw, 1)
-            if op == b"S":
-                words = front_end.conversions()
-                os.write(to_fw, struct.pack(f"<{len(words)}H", *words))
-            elif op == b"D":
+            if op == b"D":
                 motor, dist = struct.unpack("<HH", _read_exact(from_fw, 4))
                 front_end.apply_dac(motor, dist)
+                send_sample()
             elif op == b"H":
                 n, os_, period = struct.unpack("<BBI", _read_exact(from_fw, 6))
                 front_end.configure(n, os_, period)
                 os.write(to_fw, b"h")
+                send_sample()
             else:
                 raise FrontEndError(f"unknown message {op!r} from the firmware")
         except (EOFError, BrokenPipeError):

@@ -88,6 +88,7 @@ class RigBridge(Node):
         self._seq_epoch = 0
         self._last_dev_seq: int | None = None
         self._last_open_error = ""
+        self.device_flags = 0                  # the last ADC frame's flags (device watchdog, fault latched, ...)
         self._adc_msg = topic("adc").msg_class
         self._pub_adc = publisher(self, "adc")
         self._pub_diag = publisher(self, "diagnostics")
@@ -227,6 +228,12 @@ class RigBridge(Node):
             msg.saturated_channels = sat
             self._pub_adc.publish(msg)
         self._last_frame_mono = now
+        fault_was = self.device_flags & fr.DEV_FLAG_FAULT_LATCHED
+        self.device_flags = frames[-1].flags
+        if self.device_flags & fr.DEV_FLAG_FAULT_LATCHED and not fault_was:
+            self.get_logger().error("DEVICE FAULT LATCHED: the board's own limits stopped both outputs "
+                                    "(its amplifier settings disagree with rig_bridge.yaml?); reset the board")
+            self._publish_status()
         if self.state != "up":
             with self._lock:
                 self.gate.link_restored()
@@ -277,7 +284,8 @@ class RigBridge(Node):
         st = DiagnosticStatus()
         st.name = "rig_bridge: link"
         st.hardware_id = self.device
-        if self.state != "up" or latched:
+        device_fault = bool(self.device_flags & fr.DEV_FLAG_FAULT_LATCHED)
+        if self.state != "up" or latched or device_fault:
             st.level = DiagnosticStatus.ERROR
         elif out.reasons:
             st.level = DiagnosticStatus.WARN
@@ -285,12 +293,16 @@ class RigBridge(Node):
             st.level = DiagnosticStatus.OK
         st.message = self.state_reason if self.state != "up" or latched else (
             "frames flowing; motor held at zero: " + "; ".join(out.reasons) if out.reasons else "frames flowing")
+        if device_fault:
+            st.message = "DEVICE FAULT LATCHED (board limits; outputs at zero until the board is reset); " + st.message
         values = {"state": self.state, "link_stop_latched": str(latched).lower(),
                   "link_stop_reason": gate.link_stop_reason, "motor_enabled": str(out.motor_enabled).lower(),
                   "hold_reasons": "; ".join(out.reasons), "link_losses": self.link_losses,
                   "reconnects": self.reconnects, "commands_written": self.commands_written,
                   "command_write_drops": self.command_write_drops, "rejected_commands": gate.rejected_commands,
                   "clamped_commands": gate.clamped_commands, "stamp_resyncs": self.clock.resyncs,
+                  "device_flags": self.device_flags, "device_fault_latched": str(device_fault).lower(),
+                  "device_watchdog": str(bool(self.device_flags & fr.DEV_FLAG_COMMAND_WATCHDOG)).lower(),
                   **{f"decoder_{k}": v for k, v in self.decoder.stats.as_dict().items()}}
         st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         return st
