@@ -54,6 +54,7 @@ def _events(log: Path) -> list[dict]:
     return [json.loads(ln) for ln in log.read_text().splitlines() if ln.strip()]
 
 
+@pytest.mark.slow
 def test_sweep_through_the_firmware_identifies_the_same_model_as_through_the_fake_device(
         launcher, ros_node, tmp_path, firmware_build):
     missing = _whole._missing()
