@@ -231,3 +231,31 @@ def test_a_board_limit_fault_is_latched_by_the_firmware_and_reported_by_the_brid
     assert st["motor_dac"] == st["motor_zero_code"] and st["disturbance_dac"] == st["disturbance_zero_code"]
     faults = [e for e in _events(log) if e["event"] == "outputs" and e["fault"] != "none"]
     assert faults and faults[0]["motor_dac"] == st["motor_zero_code"]
+
+
+def test_ahis_up_graph_real_runs_the_bridge_on_the_firmwares_pty(launcher, ros_env, tmp_path, firmware_build):
+    """The documented command line: ``bin/ahis up --graph real -p rig_bridge.device=<the firmware's pty>``."""
+    import subprocess
+    ahis = Path(__file__).resolve().parents[2] / "bin" / "ahis"
+    _proc, link, log, stats = _start_firmware(launcher, firmware_build, tmp_path)
+    env = dict(ros_env, AHIS_RUN_DIR=str(tmp_path / "run"))
+    env.pop("AHIS_DOMAIN_ID", None)
+
+    def run(*args: str):
+        return subprocess.run([str(ahis), *args], capture_output=True, text=True, env=env, timeout=300)
+
+    up = run("up", "--graph", "real", "-p", f"rig_bridge.device={link}", "--timeout", "120")
+    try:
+        assert up.returncode == 0, up.stdout + up.stderr
+        status = json.loads(run("status", "--json").stdout)
+        assert "rig_bridge" in {p["name"] for p in status["processes"]}
+        bridge_log = Path(next(p["log"] for p in status["processes"] if p["name"] == "rig_bridge"))
+        wait_until(lambda: "frames flowing" in bridge_log.read_text(), 120, what="the bridge's 'frames flowing'")
+        # The graph's compensator answers through the bridge: the firmware takes its command frames.
+        wait_until(lambda: stats.exists() and json.loads(stats.read_text())["commands_accepted"] > 100, 120,
+                   what="command frames accepted by the firmware")
+        st = json.loads(stats.read_text())
+        assert st["fault"] == "none" and st["decoder_crc_errors"] == 0
+    finally:
+        down = run("down")
+    assert down.returncode == 0
