@@ -247,7 +247,9 @@ def test_ahis_up_graph_real_runs_the_bridge_on_the_firmwares_pty(launcher, ros_e
     up = run("up", "--graph", "real", "-p", f"rig_bridge.device={link}", "--timeout", "120")
     try:
         assert up.returncode == 0, up.stdout + up.stderr
-        status = json.loads(run("status", "--json").stdout)
+        out = run("status", "--json").stdout
+        # Fast DDS may print a transport error line on stdout before the JSON on a loaded machine.
+        status = json.loads(out[out.index("\n{") + 1:] if not out.startswith("{") else out)
         assert "rig_bridge" in {p["name"] for p in status["processes"]}
         bridge_log = Path(next(p["log"] for p in status["processes"] if p["name"] == "rig_bridge"))
         wait_until(lambda: "frames flowing" in bridge_log.read_text(), 120, what="the bridge's 'frames flowing'")
