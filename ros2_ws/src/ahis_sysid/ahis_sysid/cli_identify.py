@@ -2,7 +2,9 @@
 
 - ``identify BAG --input TOPIC[.FIELD] --output TOPIC[.FIELD] [--poles N --zeros M | --orders auto] --out DIR [--json]``
   FRF table (CSV), fitted model (MODEL.yaml), Bode plot (PNG) and report (Markdown) from a sweep's bag.
-- ``fit FRF.csv --poles N --zeros M [--magnitude db|abs] [--json]``: a transfer function fitted to a table.
+- ``fit FRF.csv (--poles N --zeros M | --orders auto) [--magnitude db|abs] [--json]``: a transfer
+  function fitted to a table. ``--orders auto`` fits poles 1..--max-poles, zeros 0..poles + 2 and
+  chooses as ``tf_fit.select_order`` says; ``--json`` then adds ``"candidates"`` and ``"chosen"``.
 - ``replay BAG [--rate X] [--topics ...]``: republish a bag's messages on ROS with their recorded timing.
 
 Data errors (a missing topic or field, a bad step, a bad CSV, too many parameters)
@@ -56,6 +58,23 @@ def _fit_or_select(table, args):
     return sel.best, sel
 
 
+def candidate_row(c) -> dict:
+    """One candidate of an order selection as plain data (the ``--json`` "candidates" rows)."""
+    s = c.statistics
+    return {"poles": c.n_poles, "zeros": c.n_zeros, "n_parameters": s.n_parameters,
+            "fit_percent": s.fit_percent, "weighted_fit_percent": s.weighted_fit_percent,
+            "mse": s.mse, "fpe": s.fpe, "aic": s.aic, "chi2": s.chi2, "chi2_dof": s.chi2_dof,
+            "chi2_per_dof": s.chi2_per_dof, "chi2_p": s.chi2_p, "stable": c.stable,
+            "integrator": c.integrator, "rejected": list(c.rejected)}
+
+
+def selection_summary(selection) -> dict:
+    """``"candidates": [...]``, ``"chosen": {...}``, the rule and notes of an order selection."""
+    chosen = candidate_row(selection.best)
+    return {"candidates": [candidate_row(c) for c in selection.candidates], "chosen": chosen,
+            "selection": {"criterion": selection.criterion, "rule": selection.rule, "notes": list(selection.notes)}}
+
+
 # ---------------------------------------------------------------- identify
 
 def cmd_identify(args: argparse.Namespace) -> int:
@@ -100,9 +119,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
         "model": None if fit is None else fit.as_dict(),
     }
     if selection is not None:
-        summary["candidates"] = [{"poles": c.n_poles, "zeros": c.n_zeros, "fpe": c.statistics.fpe,
-                                  "aic": c.statistics.aic, "fit_percent": c.statistics.fit_percent,
-                                  "stable": c.stable} for c in selection.candidates]
+        summary.update(selection_summary(selection))
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -110,11 +127,15 @@ def cmd_identify(args: argparse.Namespace) -> int:
               f"({ident.input_unit} → {ident.output_unit})")
         if ident.missing_steps:
             print(f"missing steps (bag truncated or run ended): {ident.missing_steps}")
+        if selection is not None:
+            _print_selection(selection)
         if fit is not None:
             from ahis_sysid.core.report import tf_text
             s = fit.statistics
-            print(f"G(s) = {tf_text(fit)}  fit {s.fit_percent:.2f} %  MSE {s.mse:.4g}  FPE {s.fpe:.4g}  "
-                  f"stable {fit.stable}")
+            print(f"G(s) = {tf_text(fit)}  fit {s.fit_percent:.2f} %{_weighted_text(s)}  MSE {s.mse:.4g}  "
+                  f"FPE {s.fpe:.4g}  stable {fit.stable}")
+        print(f"uncertainty: {'per-point std from the recorded periods and neighbouring bins' if ident.table.sigma_complex() is not None else 'none (single-period steps)'}; "
+              f"weighting: {'1/σ²' if fit is not None and fit.weighted else 'none'}")
         for key, value in files.items():
             print(f"{key}: {value}")
     return 0
@@ -143,18 +164,36 @@ def cmd_fit(args: argparse.Namespace) -> int:
                         input_unit=args.input_unit, output_unit=args.output_unit, source=str(args.csv),
                         selection=selection, bode_name="bode.png")
     if args.json:
-        print(json.dumps(fit.as_dict(), indent=2))
+        out = fit.as_dict()
+        if selection is not None:
+            out.update(selection_summary(selection))
+        print(json.dumps(out, indent=2))
     else:
         from ahis_sysid.core.report import tf_text
+        if selection is not None:
+            _print_selection(selection)
         s = fit.statistics
         print(f"G(s) = {tf_text(fit)}")
-        print(f"fit {s.fit_percent:.2f} %   MSE {s.mse:.6g}   FPE {s.fpe:.6g}   stable {fit.stable}"
+        print(f"fit {s.fit_percent:.2f} %{_weighted_text(s)}   MSE {s.mse:.6g}   FPE {s.fpe:.6g}   stable {fit.stable}"
               + (" (marginally)" if fit.marginal else ""))
         if fit.unconstrained is not None:
             u = fit.unconstrained
             print(f"unconstrained optimum: G(s) = {tf_text(u)}  fit {u.statistics.fit_percent:.2f} %  "
                   f"MSE {u.statistics.mse:.6g}  FPE {u.statistics.fpe:.6g}  stable {u.stable}")
     return 0
+
+
+def _weighted_text(s) -> str:
+    out = "" if s.weighted_fit_percent is None else f" (weighted {s.weighted_fit_percent:.2f} %)"
+    if s.chi2_per_dof is not None:
+        out += f"  χ²/dof {s.chi2_per_dof:.3g} (p = {s.chi2_p:.3g})"
+    return out
+
+
+def _print_selection(selection) -> None:
+    from ahis_sysid.core.report import candidate_table
+    for line in candidate_table(selection):
+        print(line)
 
 
 # ---------------------------------------------------------------- replay
@@ -180,7 +219,9 @@ def _add_fit_options(p: argparse.ArgumentParser, auto_default: bool) -> None:
     p.add_argument("--orders", type=_orders, help="'auto': select the orders by --criterion" +
                    (" (the default without --poles)" if auto_default else ""))
     p.add_argument("--max-poles", type=int, default=4, help="largest n tried by --orders auto (default 4)")
-    p.add_argument("--criterion", choices=("fpe", "aic"), default="fpe", help="order selection criterion")
+    p.add_argument("--criterion", choices=("auto", "chi2", "fpe", "aic"), default="auto",
+                   help="order selection: auto (default) = the χ² test against the points' std when the table "
+                        "has them, else the lowest order within 5 %% of the best FPE; aic: within ΔAIC ≤ 2")
     p.add_argument("--weights", choices=("auto", "std", "none"), default="auto",
                    help="auto: 1/σ² when the table has std columns; std: require them; none: unweighted")
     p.add_argument("--no-stability", action="store_true", help="do not enforce stability (unconstrained fit)")

@@ -7,16 +7,34 @@ reference (else of the input), DC excluded; the point is
 
     W = Y(k) / U(k),   |W| in dB = 20·log10|W|,   ∠W in degrees,   f = k / (N·Ts).
 
-Offsets, drift and broadband noise fall outside bin k. With P ≥ 2 periods the
-record is also cut into its P single-period segments, giving per-period
-estimates W_p; their spread is the point's standard deviation and the
-coherence is γ² = |Σ U_p* Y_p|² / (Σ|U_p|² · Σ|Y_p|²) at the bin.
-A multisine record gives one point per excited line (every harmonic of the
-fundamental listed in the step's ``frequencies_hz``).
+Offsets, drift and broadband noise fall outside bin k. A multisine record gives
+one point per excited line (every harmonic of the fundamental listed in the
+step's ``frequencies_hz``).
+
+**Uncertainty of a point.** σ_W² = E|Ŵ − W|² (complex), estimated two ways and
+pooled by their degrees of freedom:
+
+- *neighbouring bins*: with P ≥ 2 periods the bins between the multiples of the
+  fundamental's bin P carry no excitation, only noise (and leakage of what has
+  not settled). Their mean power near bin k, from the linearly detrended record,
+  estimates the noise power of Y(k) (likewise of U(k)), so
+  σ_W² ≈ (σ_Y² + |W|²·σ_U²)/|U(k)|² (first order, input and output noise
+  uncorrelated); 2·2L real degrees of freedom from L bins a side.
+- *spread over periods*: the record cut into its P single-period segments
+  (boundaries rounded to samples; each segment demodulated at the exact line
+  frequency) gives W_p; their spread over P is the standard error of the
+  whole-record point, σ_W² ≈ Σ|W_p − W̄|²/((P − 1)·P); 2·(P − 1) degrees of freedom.
+  The coherence is γ² = |Σ U_p* Y_p|² / (Σ|U_p|² · Σ|Y_p|²).
+
+In magnitude and phase (a circular complex error, half its power in each of
+the radial and tangential directions): σ_dB = (20/ln 10)·σ_W/(|W|·√2),
+σ_φ = σ_W/(|W|·√2) rad — the inverse of :meth:`FrfTable.sigma_complex`. A
+single-period record (P = 1) gives no uncertainty (None).
 
 Tables are ``freq_hz, magnitude_db | magnitude, phase_deg`` CSV files like
 ../shared/spec/data, with optional ``std_magnitude_db, std_phase_deg,
-coherence`` columns.
+coherence`` columns (the standard deviations of the points; the names
+``magnitude_std_db, phase_std_deg`` are read too).
 """
 from __future__ import annotations
 
@@ -36,6 +54,9 @@ MIN_STEP_SAMPLES = 16
 """A record shorter than this is rejected outright."""
 WHOLE_PERIOD_TOLERANCE = 1e-3
 """|cycles − round(cycles)| below this counts as a whole number of periods."""
+NOISE_BINS_PER_SIDE = 6
+"""L: noise bins taken on each side of an excited line (near enough that the noise is flat there)."""
+_STD_ALIASES = {"magnitude_std_db": "std_magnitude_db", "phase_std_deg": "std_phase_deg"}
 
 
 @dataclass
@@ -46,8 +67,8 @@ class FrfTable:
     ----------
     freq_hz : (N_f,) excitation frequencies [Hz]
     response : (N_f,) complex FRF W = Y/U (output unit per input unit)
-    std_magnitude_db, std_phase_deg : (N_f,) per-point standard deviation over
-        periods, or None when unknown (single period / table without them)
+    std_magnitude_db, std_phase_deg : (N_f,) standard deviation of each point [dB],
+        [deg] (module docstring), or None when unknown (single period / table without them)
     coherence : (N_f,) γ² over periods, or None
     """
 
@@ -219,18 +240,78 @@ def extract_step(output: np.ndarray, input_: np.ndarray, sample_period_s: float,
     freq = bins / (n_used * sample_period_s)
 
     std_db = std_deg = coh = None
-    if n_periods >= 2 and n_used % n_periods == 0 and np.all(bins % n_periods == 0):
-        seg = n_used // n_periods
-        Yp = np.fft.rfft(y.reshape(n_periods, seg), axis=1)[:, bins // n_periods]
-        Up = np.fft.rfft(u.reshape(n_periods, seg), axis=1)[:, bins // n_periods]
+    if n_periods >= 2:
+        var_w, coh = _point_variance(y, u, bins, response, U, n_periods, freq, sample_period_s)
+        rel = np.sqrt(var_w / 2.0) / np.abs(response)
+        std_db = (20.0 / math.log(10.0)) * rel
+        std_deg = np.degrees(rel)
+    return StepPoint(step_index, freq, response, std_db, std_deg, coh, int(n_periods), int(n_used))
+
+
+def _noise_power(x: np.ndarray, bins: np.ndarray, k0: int) -> tuple[np.ndarray, int]:
+    """Mean |X(j)|² over the L nearest non-excited bins each side of every bin (j not a multiple of k0).
+
+    The excited lines (every multiple of k0) and DC are taken out and the rest is
+    linearly detrended, so a slow drift does not read as noise (detrending the raw
+    record would leak the sine itself into every bin). Returns (power per bin,
+    real degrees of freedom per bin).
+    """
+    n = x.size
+    X = np.fft.rfft(x)
+    X[::k0] = 0.0
+    rest = np.fft.irfft(X, n)
+    t = np.arange(n)
+    X = np.fft.rfft(rest - np.polyval(np.polyfit(t, rest, 1), t))
+    top = n // 2 - (1 if n % 2 == 0 else 0)      # the Nyquist bin of an even record is real: left out
+    power = np.empty(bins.size)
+    dof = 0
+    for i, k in enumerate(bins):
+        picked: list[int] = []
+        for side in (-1, 1):
+            j, got = int(k), 0
+            while got < NOISE_BINS_PER_SIDE:
+                j += side
+                if j < 1 or j > top:
+                    break
+                if j % k0:
+                    picked.append(j)
+                    got += 1
+        power[i] = float(np.mean(np.abs(X[picked]) ** 2)) if picked else float("nan")
+        dof = 2 * len(picked) if i == 0 else min(dof, 2 * len(picked))
+    return power, dof
+
+
+def _point_variance(y: np.ndarray, u: np.ndarray, bins: np.ndarray, response: np.ndarray, U: np.ndarray,
+                    n_periods: int, lines_hz: np.ndarray, sample_period_s: float
+                    ) -> tuple[np.ndarray, Optional[np.ndarray]]:
+    """σ_W² of each line (neighbouring bins pooled with the spread over periods) and γ² (module docstring)."""
+    n = y.size
+    k0 = int(round(n_periods))
+    estimates: list[tuple[np.ndarray, int]] = []
+    if k0 >= 2:
+        py, dof_y = _noise_power(y, bins, k0)
+        pu, _ = _noise_power(u, bins, k0)
+        if dof_y > 0 and np.all(np.isfinite(py)):
+            estimates.append(((py + np.abs(response) ** 2 * pu) / np.abs(U) ** 2, dof_y))
+    # single-period segments, demodulated at the exact line frequencies
+    edges = np.rint(np.arange(n_periods + 1) * n / n_periods).astype(int)
+    Yp = np.empty((n_periods, bins.size), dtype=complex)
+    Up = np.empty_like(Yp)
+    for p in range(n_periods):
+        a, b = edges[p], edges[p + 1]
+        phasor = np.exp(-2j * math.pi * np.outer(np.arange(a, b) * sample_period_s, lines_hz))
+        Yp[p] = (y[a:b] - y[a:b].mean()) @ phasor
+        Up[p] = (u[a:b] - u[a:b].mean()) @ phasor
+    coh = None
+    if np.all(Up != 0):
         Wp = Yp / Up
-        mag_db = 20.0 * np.log10(np.abs(Wp))
-        phase = np.angle(Wp / response)  # relative to the whole-record point: no wrapping issue
-        std_db = mag_db.std(axis=0, ddof=1)
-        std_deg = np.degrees(phase.std(axis=0, ddof=1))
+        spread = np.sum(np.abs(Wp - Wp.mean(axis=0)) ** 2, axis=0) / ((n_periods - 1) * n_periods)
+        estimates.append((spread, 2 * (n_periods - 1)))
         coh = np.abs(np.sum(np.conj(Up) * Yp, axis=0)) ** 2 / (
             np.sum(np.abs(Up) ** 2, axis=0) * np.sum(np.abs(Yp) ** 2, axis=0))
-    return StepPoint(step_index, freq, response, std_db, std_deg, coh, int(n_periods), int(n_used))
+    total = sum(d for _, d in estimates)
+    var = sum(v * d for v, d in estimates) / total
+    return np.asarray(var, dtype=float), coh
 
 
 def _fundamental(lines_hz: np.ndarray) -> float:
@@ -279,7 +360,7 @@ def read_frf_csv(path: str | Path, magnitude: Optional[str] = None) -> FrfTable:
     if not rows:
         raise FrfTableError(f"{path}: empty file")
     header = [h.strip() for h in rows[0]]
-    col = {name: i for i, name in enumerate(header)}
+    col = {_STD_ALIASES.get(name, name): i for i, name in enumerate(header)}
     if "freq_hz" not in col or "phase_deg" not in col:
         raise FrfTableError(f"{path}:1: header {','.join(header)!r} needs freq_hz and phase_deg columns")
     mag_col = "magnitude_db" if "magnitude_db" in col else "magnitude" if "magnitude" in col else None

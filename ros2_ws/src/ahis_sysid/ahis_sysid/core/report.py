@@ -76,7 +76,7 @@ def bode_png(path: str | Path, table: FrfTable, fit: Optional[FitResult], *, inp
     mag = table.magnitude_db
     phase = table.phase_deg
     unit = f" [dB re 1 {output_unit}/{input_unit}]" if input_unit or output_unit else " [dB]"
-    ax_m.errorbar(f, mag, yerr=table.std_magnitude_db, fmt="o", ms=4, capsize=2, label="measured (±1σ over periods)"
+    ax_m.errorbar(f, mag, yerr=table.std_magnitude_db, fmt="o", ms=4, capsize=2, label="measured (±1σ)"
                   if table.std_magnitude_db is not None else "measured")
     ax_p.errorbar(f, phase, yerr=table.std_phase_deg, fmt="o", ms=4, capsize=2, label="measured")
     if fit is not None:
@@ -103,6 +103,25 @@ def bode_png(path: str | Path, table: FrfTable, fit: Optional[FitResult], *, inp
     return path
 
 
+def candidate_table(selection: OrderSelection) -> list[str]:
+    """The candidates of an order selection as Markdown table lines, then the rule and notes."""
+    from ahis_sysid.core.tf_fit import CHI2_SIGNIFICANCE
+    lines = ["| poles | zeros | fit % | weighted fit % | MSE | FPE | AIC | χ²/dof | p(χ²) | stable | rejected because |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    opt = (lambda v, fmt: "–" if v is None else format(v, fmt))
+    for c in selection.candidates:
+        s = c.statistics
+        mark = " **← chosen**" if c is selection.best else ""
+        stable = ("yes" if c.stable else "no") + (" (integrator)" if c.integrator else "")
+        lines.append(f"| {c.n_poles} | {c.n_zeros} | {s.fit_percent:.2f} | {opt(s.weighted_fit_percent, '.2f')} | "
+                     f"{s.mse:.4g} | {s.fpe:.4g} | {s.aic:.4g} | {opt(s.chi2_per_dof, '.3g')} | "
+                     f"{opt(s.chi2_p, '.2g')} | {stable} | {'; '.join(c.rejected)}{mark} |")
+    lines += ["", f"Chosen: {selection.best.n_poles} poles, {selection.best.n_zeros} zeros — {selection.rule}"
+              + (f" (χ² test at the {CHI2_SIGNIFICANCE:g} level)" if selection.criterion == "chi2" else "") + "."]
+    lines += [f"- {n}" for n in selection.notes]
+    return lines
+
+
 def markdown_report(path: str | Path, fit: Optional[FitResult], table: FrfTable, *, title: str,
                     input_unit: str, output_unit: str, source: str = "",
                     selection: Optional[OrderSelection] = None, extra: Sequence[str] = (),
@@ -119,13 +138,16 @@ def markdown_report(path: str | Path, fit: Optional[FitResult], table: FrfTable,
         lines += ["## Model", "", f"G(s) = {tf_text(fit)}   (s in rad/s)", "",
                   "| statistic | value |", "|---|---|",
                   f"| poles / zeros | {fit.n_poles} / {fit.n_zeros} |",
-                  f"| fit to estimation data | {s.fit_percent:.2f} % |",
+                  f"| fit to estimation data (unweighted, RIG.md §10) | {s.fit_percent:.2f} % |",
+                  f"| weighted fit (1/σ²) | {'–' if s.weighted_fit_percent is None else format(s.weighted_fit_percent, '.2f') + ' %'} |",
+                  f"| χ²/dof against the points' std (p) | {'–' if s.chi2_per_dof is None else f'{s.chi2_per_dof:.3g} ({s.chi2_p:.2g})'} |",
                   f"| MSE | {s.mse:.4g} |", f"| FPE | {s.fpe:.4g} |", f"| AIC | {s.aic:.4g} |",
                   f"| free coefficients d / N = 2·N_f | {s.n_parameters} / {2 * s.n_points} |",
                   f"| stable | {'yes' + (' (marginally: pole on the imaginary axis)' if fit.marginal else '') if fit.stable else 'NO'} |",
                   f"| weighting | {'1/σ²' if fit.weighted else 'none'} |", "",
                   "Definitions (RIG.md §10): MSE = Σ|G − Ĝ|²/N_f; FPE = MSE·(1 + d/N)/(1 − d/N); "
-                  "fit = 100·(1 − ‖G − Ĝ‖/‖G‖).", "",
+                  "fit = 100·(1 − ‖G − Ĝ‖/‖G‖); weighted fit = the same with √w(G − Ĝ), √w·G; "
+                  "χ² = Σ 2|G − Ĝ|²/σ² on N − d degrees of freedom.", "",
                   "| coefficient | value | standard error |", "|---|---|---|"]
         n = len(fit.model.num) - 1
         for i, (v, e) in enumerate(zip(fit.model.num, fit.num_std)):
@@ -143,13 +165,7 @@ def markdown_report(path: str | Path, fit: Optional[FitResult], table: FrfTable,
             lines.append(f"- {note}")
         lines.append("")
     if selection is not None:
-        lines += [f"## Order selection ({selection.criterion.upper()})", "",
-                  "| poles | zeros | fit % | MSE | FPE | AIC | stable |", "|---|---|---|---|---|---|---|"]
-        for c in selection.candidates:
-            mark = " **←**" if c is selection.best else ""
-            lines.append(f"| {c.n_poles} | {c.n_zeros} | {c.statistics.fit_percent:.2f} | {c.statistics.mse:.4g} | "
-                         f"{c.statistics.fpe:.4g} | {c.statistics.aic:.4g} | {c.stable}{mark} |")
-        lines.append("")
+        lines += [f"## Order selection ({selection.criterion.upper()})", ""] + candidate_table(selection) + [""]
     if bode_name:
         lines += [f"![Bode plot]({bode_name})", ""]
     lines += list(extra)

@@ -35,6 +35,40 @@ response), with N = 2·N_f (real and imaginary parts):
     fit % = 100·(1 − ‖G − Ĝ‖/‖G‖),
     AIC = N·ln(Σ|G − Ĝ|²_w / N) + 2d   (Gaussian likelihood up to a constant).
 
+With per-point weights w_i the weighted fit % is 100·(1 − ‖√w(G − Ĝ)‖/‖√w G‖)
+(reported next to the unweighted one, which stays the research-comparable
+figure). When the table carries each point's standard deviation σ_i (complex,
+:meth:`FrfTable.sigma_complex`), χ² = Σ 2|G_i − Ĝ_i|²/σ_i² (each of the real and
+imaginary parts has variance σ_i²/2) with N − d degrees of freedom, and its
+p-value P(χ²_{N−d} ≥ χ²): how consistent the residuals are with the measured
+uncertainty.
+
+**Starts.** ``starts`` > 1 adds starting points to the SK estimate: poles
+spread over the measured band (seeded, so a fit is reproducible), numerator by
+linear least squares for those poles; each start runs the unconstrained and,
+when it ends unstable, the constrained NLS, and the best stable end wins. A
+local minimum found from one start is then not mistaken for the order's best fit.
+
+**Order selection** (:func:`select_order`, ``--orders auto``): every candidate
+(n, m) is fitted; a candidate is *rejected* when (:func:`assess`)
+
+- a pole is in the open right half-plane beyond the tolerance,
+- a complex pole pair lies on the jω axis within a tolerance (damping ratio
+  ζ < ``JW_AXIS_DAMPING``; this is also what an active damping bound gives),
+- more than one pole sits at the origin (one real pole at s ≈ 0 is an
+  integrator, accepted and marked: speed → displacement channels integrate,
+  RIG.md §8 u̇ → u),
+- a pole and a zero nearly cancel (|p − z| ≤ ``CANCELLATION_TOLERANCE``·|p|),
+- a pole lies beyond ``OUT_OF_BAND_FACTOR``·ω_max (a degenerate fit that acts
+  as a lower order).
+
+Among the accepted ones, sorted by d = n + m + 1 (then by the criterion), the
+chosen one is the first whose χ² p-value is ≥ ``CHI2_SIGNIFICANCE`` when the
+table has uncertainty (the residuals are consistent with the measured noise);
+without uncertainty (or when no candidate passes) the first whose FPE is within
+``FPE_MARGIN`` (relative) of the best accepted FPE, or whose AIC is within
+``AIC_MARGIN`` of the best AIC (``criterion='aic'``).
+
 Coefficient standard errors: cov(θ) = σ̂²·(JᵀJ)⁻¹ with J the Jacobian of the
 stacked weighted residual with respect to the polynomial coefficients
 (a_0 … a_{n−1}, b_0 … b_m) at the optimum and σ̂² = ‖r‖²/(N − d).
@@ -55,6 +89,26 @@ SK_ITERATIONS = 30
 SK_TOLERANCE = 1e-10
 STABILITY_TOLERANCE = 1e-9
 """A pole with Re(p) ≤ this·ω_s counts as not in the open right half-plane."""
+JW_AXIS_DAMPING = 0.005
+"""A complex pole pair with damping ratio below this counts as on the jω axis (the rig's
+lightly damped roll mode has ζ ≈ 0.05, RIG.md §8; ζ < 0.5 % is what an overfit or an active
+damping bound gives)."""
+ORIGIN_TOLERANCE = 1e-6
+"""A pole with |p| ≤ this·ω_s counts as at the origin (an integrator)."""
+CANCELLATION_TOLERANCE = 0.05
+"""A pole and a zero closer than this fraction of |p| nearly cancel."""
+OUT_OF_BAND_FACTOR = 100.0
+"""A pole beyond this multiple of the highest measured frequency is not resolved by the data."""
+CHI2_SIGNIFICANCE = 0.01
+"""The χ² test passes when P(χ²_{N−d} ≥ χ²) ≥ this (residuals consistent with the uncertainty)."""
+FPE_MARGIN = 0.05
+"""Without uncertainty: the lowest order whose FPE is within 5 % of the best is chosen."""
+AIC_MARGIN = 2.0
+"""Without uncertainty, criterion 'aic': the lowest order within ΔAIC ≤ 2 of the best
+(models within 2 have comparable support)."""
+DEFAULT_STARTS = 3
+"""Starting points per candidate order in :func:`select_order` (SK, the candidate with one zero
+fewer, poles spread over the band)."""
 
 
 @dataclass
@@ -97,6 +151,14 @@ class FitStatistics:
     fpe: float
     fit_percent: float
     aic: float
+    weighted_fit_percent: Optional[float] = None
+    chi2: Optional[float] = None            # Σ 2|G − Ĝ|²/σ² (module docstring), None without σ
+    chi2_dof: Optional[int] = None
+    chi2_p: Optional[float] = None
+
+    @property
+    def chi2_per_dof(self) -> Optional[float]:
+        return None if self.chi2 is None or not self.chi2_dof else self.chi2 / self.chi2_dof
 
 
 @dataclass
@@ -116,6 +178,8 @@ class FitResult:
     frequency_scale_rad_s: float
     unconstrained: Optional["FitResult"] = None
     notes: list[str] = field(default_factory=list)
+    rejected: list[str] = field(default_factory=list)   # why order selection rejected it (assess)
+    integrator: bool = False                             # one real pole at the origin
 
     @property
     def max_pole_real_part(self) -> float:
@@ -135,6 +199,9 @@ class FitResult:
             "den_std": [0.0] + [float(v) for v in self.den_std],
             "poles": [[float(p.real), float(p.imag)] for p in self.model.poles],
             "weighted": self.weighted, "stability_enforced": self.enforce_stability,
+            "weighted_fit_percent": s.weighted_fit_percent,
+            "chi2": s.chi2, "chi2_dof": s.chi2_dof, "chi2_per_dof": s.chi2_per_dof, "chi2_p": s.chi2_p,
+            "integrator": self.integrator,
         }
         if self.unconstrained is not None:
             u = self.unconstrained
@@ -149,8 +216,16 @@ class FitResult:
 # ---------------------------------------------------------------- statistics
 
 def fit_statistics(measured: np.ndarray, fitted: np.ndarray, n_parameters: int,
-                   weights: Optional[np.ndarray] = None) -> FitStatistics:
-    """MSE, FPE, fit % (RIG.md §10) and AIC of a fitted response against the data."""
+                   weights: Optional[np.ndarray] = None,
+                   sigma: Optional[np.ndarray] = None) -> FitStatistics:
+    """MSE, FPE, fit % (RIG.md §10), AIC, weighted fit % and χ² of a fitted response.
+
+    Parameters
+    ----------
+    weights : (N_f,) the fit's weights (weighted fit %, AIC on the weighted SSE), or None
+    sigma : (N_f,) each point's complex standard deviation σ_i (output unit per input
+        unit) for the χ² (module docstring), or None
+    """
     measured = np.asarray(measured, dtype=complex)
     err = measured - np.asarray(fitted, dtype=complex)
     n_f = measured.size
@@ -162,7 +237,18 @@ def fit_statistics(measured: np.ndarray, fitted: np.ndarray, n_parameters: int,
     w = np.ones(n_f) if weights is None else np.asarray(weights, dtype=float)
     weighted_sse = float(np.sum(w * np.abs(err) ** 2))
     aic = n * math.log(max(weighted_sse, 1e-300) / n) + 2 * d
-    return FitStatistics(n_f, d, mse, float(fpe), float(fit), float(aic))
+    wfit = None
+    if weights is not None:
+        wfit = float(100.0 * (1.0 - math.sqrt(weighted_sse / float(np.sum(w * np.abs(measured) ** 2)))))
+    chi2 = chi2_p = dof = None
+    if sigma is not None:
+        sig = np.asarray(sigma, dtype=float)
+        if sig.shape == measured.shape and np.all(sig > 0) and np.all(np.isfinite(sig)):
+            from scipy.stats import chi2 as _chi2
+            chi2 = float(np.sum(2.0 * np.abs(err) ** 2 / sig ** 2))
+            dof = n - d
+            chi2_p = float(_chi2.sf(chi2, dof)) if dof > 0 else None
+    return FitStatistics(n_f, d, mse, float(fpe), float(fit), float(aic), wfit, chi2, dof, chi2_p)
 
 
 # ---------------------------------------------------------------- helpers (scaled variable x = s/ω_s)
@@ -236,7 +322,7 @@ def _den_from_factors(p: np.ndarray, n: int) -> tuple[np.ndarray, list[np.ndarra
         factors.append(np.array([1.0, p[2 * n_quad]]))
     den = np.array([1.0])
     for f in factors:
-        den = np.polymul(den, f)
+        den = np.convolve(den, f)   # np.polymul's poly1d round trip costs more than the fit step
     return den, factors
 
 
@@ -318,15 +404,22 @@ def _coefficient_std(model: TransferFunction, omega: np.ndarray, G: np.ndarray, 
 def fit_transfer_function(table: FrfTable, n_poles: int, n_zeros: int, *,
                           weights: Optional[np.ndarray] = None,
                           enforce_stability: bool = True,
-                          sk_iterations: int = SK_ITERATIONS) -> FitResult:
+                          sk_iterations: int = SK_ITERATIONS,
+                          starts: int = 1, seed: int = 0,
+                          start_models: Sequence[TransferFunction] = ()) -> FitResult:
     """Fit Ĝ(s) = B(s)/A(s) with ``n_poles`` poles and ``n_zeros`` zeros to an FRF table.
 
     Parameters
     ----------
-    table : FRF points (frequencies in Hz, complex response)
+    table : FRF points (frequencies in Hz, complex response); its std columns, when
+        present, give the χ² statistics (they weight the fit only through ``weights``)
     n_poles, n_zeros : n ≥ 0 and m ≥ 0; d = n + m + 1 must be < N = 2·N_f
     weights : (N_f,) per-point weights w_i ≥ 0 on |G_i − Ĝ_i|² (e.g. 1/σ_i²); None = unweighted
     enforce_stability : constrain the poles to the closed left half-plane (module docstring)
+    starts : starting points (1: the SK estimate only; more: module docstring, "Starts")
+    seed : of the extra starting points
+    start_models : further starting points (e.g. the fit of a lower order: its coefficients
+        padded with zeros), used when ``starts`` > 1
 
     Returns
     -------
@@ -339,6 +432,8 @@ def fit_transfer_function(table: FrfTable, n_poles: int, n_zeros: int, *,
     """
     if int(n_poles) != n_poles or int(n_zeros) != n_zeros or n_poles < 0 or n_zeros < 0:
         raise FitError(f"orders must be whole numbers ≥ 0 (poles={n_poles}, zeros={n_zeros})")
+    if int(starts) != starts or starts < 1:
+        raise FitError(f"starts must be a whole number ≥ 1, not {starts!r}")
     n, m = int(n_poles), int(n_zeros)
     omega = table.omega_rad_s
     G = table.response
@@ -360,95 +455,261 @@ def fit_transfer_function(table: FrfTable, n_poles: int, n_zeros: int, *,
     sqrt_w = np.sqrt(w / w.max())
     ws = float(math.sqrt(omega.min() * omega.max()))
     x = 1j * omega / ws
+    sse = (lambda theta: float(np.sum(_residual_unconstrained(theta, x, G, sqrt_w, n) ** 2)))
 
     alpha0, beta0 = _levy_sk(x, G, sqrt_w, n, m, sk_iterations)
-    theta0 = np.concatenate([alpha0, beta0])
-    sol = least_squares(_residual_unconstrained, theta0, jac=_jacobian_unconstrained, args=(x, G, sqrt_w, n),
-                        method="lm", xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=2000 * (d + 1))
-    theta_u = sol.x if sol.cost <= 0.5 * np.sum(_residual_unconstrained(theta0, x, G, sqrt_w, n) ** 2) else theta0
+    initial = [np.concatenate([alpha0, beta0])]
+    if starts > 1 and n > 0:
+        nested = [_scaled_start(tf, ws, n, m) for tf in start_models]
+        initial += [t for t in nested if t is not None][:starts - 1]
+        rng = np.random.default_rng(seed)
+        initial += [_spread_start(x, G, sqrt_w, n, m, rng) for _ in range(starts - len(initial))]
+    # unconstrained LM from every start; the best is the reported unconstrained optimum
+    # one fit: converge tightly; order selection (several starts): a budget per start, since a
+    # degenerate candidate (a pole running off to infinity) otherwise iterates for thousands of steps
+    tol, lm_budget, trf_budget = (1e-14, 2000, 5000) if starts == 1 else (1e-10, 60, 60)
+    ends = []
+    for theta0 in initial:
+        sol = least_squares(_residual_unconstrained, theta0, jac=_jacobian_unconstrained,
+                            args=(x, G, sqrt_w, n), method="lm", xtol=tol, ftol=tol, gtol=tol,
+                            max_nfev=lm_budget * (d + 1))
+        ends.append((sol.x if 2 * sol.cost <= sse(theta0) else theta0, theta0))
+    theta_u = min((e for e, _ in ends), key=sse)
     unconstrained = _result(_unscale(theta_u[:n], theta_u[n:], ws), table, w, sqrt_w, n, m, ws,
                             enforce_stability=False, weighted=weights is not None)
     if not enforce_stability or n == 0:
         return unconstrained
-    if unconstrained.model.is_stable(tolerance=-STABILITY_TOLERANCE * ws):
+    stable_tol = -STABILITY_TOLERANCE * ws
+    if _poles_stable(theta_u[:n], stable_tol / ws):
         unconstrained.enforce_stability = True
         unconstrained.unconstrained = None
         unconstrained.notes.append("the unconstrained optimum is stable: the stability constraint is inactive")
         return unconstrained
 
-    best = None
-    starts = []
-    for alpha in (theta_u[:n], alpha0):
-        den_x = np.concatenate([[1.0], alpha[::-1]])
-        starts.append(_factors_from_poles(np.roots(den_x), n))
-    beta_start = (theta_u[n:], beta0)
     lower = np.concatenate([np.zeros(n), np.full(m + 1, -np.inf)])
-    for p0, b0 in zip(starts, beta_start):
-        q0 = np.concatenate([np.maximum(p0, 1e-9), b0])
-        sol = least_squares(_residual_factored, q0, jac=_jacobian_factored, args=(x, G, sqrt_w, n),
-                            bounds=(lower, np.full(n + m + 1, np.inf)), method="trf",
-                            xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=5000 * (d + 1))
-        if best is None or sol.cost < best.cost:
-            best = sol
-    den_x, _ = _den_from_factors(best.x[:n], n)
+    # several starts: the constrained NLS from the two best unstable ends only (the budget)
+    is_stable = [_poles_stable(e[:n], stable_tol / ws) for e, _ in ends]
+    unstable = sorted((k for k in range(len(ends)) if not is_stable[k]), key=lambda k: sse(ends[k][0]))
+    constrain = unstable if starts == 1 else unstable[:2]
+    best_q, best_cost, best_free, best_theta = None, math.inf, False, None
+    for k, (end, theta0) in enumerate(ends):
+        if is_stable[k]:
+            if sse(end) < best_cost:    # a stable end of an unconstrained run
+                best_cost, best_free, best_theta = sse(end), True, end
+            continue
+        if k not in constrain:
+            continue
+        # one start: from its end and from its SK estimate (both reflected); several: from the end
+        for alpha, beta in ((end[:n], end[n:]), (theta0[:n], theta0[n:]))[:2 if starts == 1 else 1]:
+            p0 = _factors_from_poles(np.roots(np.concatenate([[1.0], alpha[::-1]])), n)
+            q0 = np.concatenate([np.maximum(p0, 1e-9), beta])
+            sol = least_squares(_residual_factored, q0, jac=_jacobian_factored, args=(x, G, sqrt_w, n),
+                                bounds=(lower, np.full(n + m + 1, np.inf)), method="trf",
+                                xtol=tol / 10, ftol=tol / 10, gtol=tol / 10, max_nfev=trf_budget * (d + 1))
+            if 2 * sol.cost < best_cost:
+                best_q, best_cost, best_free = sol.x, 2 * sol.cost, False
+    if best_free:
+        result = _result(_unscale(best_theta[:n], best_theta[n:], ws), table, w, sqrt_w, n, m, ws,
+                         enforce_stability=True, weighted=weights is not None)
+        result.unconstrained = unconstrained
+        result.notes.append(f"the unconstrained optimum is unstable (max Re(p) = "
+                            f"{unconstrained.max_pole_real_part:.4g} rad/s); the best stable end of "
+                            f"{len(initial)} starts is kept")
+        return result
+    den_x, _ = _den_from_factors(best_q[:n], n)
     alpha = den_x[1:][::-1]
-    result = _result(_unscale(alpha, best.x[n:], ws), table, w, sqrt_w, n, m, ws,
+    result = _result(_unscale(alpha, best_q[n:], ws), table, w, sqrt_w, n, m, ws,
                      enforce_stability=True, weighted=weights is not None)
-    active = best.x[:n] <= 1e-9 * max(1.0, float(np.max(np.abs(best.x[:n]))))
+    active = best_q[:n] <= 1e-9 * max(1.0, float(np.max(np.abs(best_q[:n]))))
     if np.any(active):
         result.marginal = True
         result.notes.append("a stability bound is active: a pole sits on the imaginary axis "
                             "(the best stable fit is marginally stable); the standard error of the "
                             "coefficient at its bound is the unconstrained one")
-    result.unconstrained = unconstrained
     result.notes.append(f"the unconstrained optimum is unstable (max Re(p) = "
-                        f"{unconstrained.max_pole_real_part:.4g} rad/s); stability was enforced")
+                            f"{unconstrained.max_pole_real_part:.4g} rad/s); stability was enforced")
+    result.unconstrained = unconstrained
     return result
+
+
+def _poles_stable(alpha: np.ndarray, tol_x: float) -> bool:
+    """No root of x^n + α_{n−1}x^{n−1} + … + α_0 with Re > −tol_x (tol_x < 0 allows that much)."""
+    if alpha.size == 0:
+        return True
+    roots = np.roots(np.concatenate([[1.0], alpha[::-1]]))
+    return bool(np.all(roots.real <= -tol_x))
+
+
+def _scaled_start(tf: TransferFunction, ws: float, n: int, m: int) -> Optional[np.ndarray]:
+    """(α, β) in the scaled variable of a model with n poles and ≤ m zeros, β padded with zeros.
+
+    The fit of (n, m − 1) is then a start of (n, m) with exactly its response, so adding a
+    zero never ends worse than not adding it. Other models: None.
+    """
+    den = np.asarray(tf.den, dtype=float)
+    num = np.asarray(tf.num, dtype=float)
+    if len(den) - 1 != n or len(num) - 1 > m or den[0] != 1.0:
+        return None
+    alpha = den[::-1][:n] / ws ** (n - np.arange(n))
+    beta = np.zeros(m + 1)
+    beta[:num.size] = num[::-1] / ws ** (n - np.arange(num.size))
+    return np.concatenate([alpha, beta])
+
+
+def _spread_start(x: np.ndarray, G: np.ndarray, sqrt_w: np.ndarray, n: int, m: int,
+                  rng: np.random.Generator) -> np.ndarray:
+    """A starting point: n stable poles spread over the band (scaled), numerator by linear LS."""
+    lo, hi = float(np.abs(x).min()), float(np.abs(x).max())
+    poles: list[complex] = []
+    for _ in range(n // 2):
+        r = math.exp(rng.uniform(math.log(lo / 2), math.log(hi * 2)))
+        zeta = rng.uniform(0.05, 0.7)
+        p = r * complex(-zeta, math.sqrt(1 - zeta ** 2))
+        poles += [p, p.conjugate()]
+    if n % 2:
+        poles.append(-math.exp(rng.uniform(math.log(lo / 2), math.log(hi * 2))))
+    den = np.real(np.poly(poles))                  # highest first, monic
+    alpha = den[1:][::-1]
+    A = np.polyval(den, x)
+    M = (_powers(x, m) / A[:, None]) * sqrt_w[:, None]
+    rhs = G * sqrt_w
+    beta, *_ = np.linalg.lstsq(np.vstack([M.real, M.imag]), np.concatenate([rhs.real, rhs.imag]), rcond=None)
+    return np.concatenate([alpha, beta])
 
 
 def _result(model: TransferFunction, table: FrfTable, w: np.ndarray, sqrt_w: np.ndarray, n: int, m: int,
             ws: float, *, enforce_stability: bool, weighted: bool) -> FitResult:
     omega = table.omega_rad_s
     Ghat = model.freqresp(omega)
-    stats = fit_statistics(table.response, Ghat, n + m + 1, w if weighted else None)
+    stats = fit_statistics(table.response, Ghat, n + m + 1, w if weighted else None, table.sigma_complex())
     num_std, den_std = _coefficient_std(model, omega, table.response, sqrt_w, n, m)
     stable = model.is_stable(tolerance=STABILITY_TOLERANCE * ws)
     marginal = stable and n > 0 and bool(np.any(np.abs(model.poles.real) <= STABILITY_TOLERANCE * ws))
     return FitResult(model, n, m, stats, num_std, den_std, stable, marginal, enforce_stability, weighted, ws)
 
 
+def assess(fit: FitResult, table: FrfTable) -> list[str]:
+    """Why order selection would reject this fit (empty: accepted); sets ``fit.integrator``.
+
+    The tests of the module docstring ("Order selection"), tolerances as its constants.
+    """
+    reasons: list[str] = []
+    if fit.n_poles == 0:
+        return reasons
+    poles = fit.model.poles
+    ws = fit.frequency_scale_rad_s
+    w_max = float(table.omega_rad_s.max())
+    mag = np.abs(poles)
+    at_origin = mag <= ORIGIN_TOLERANCE * ws
+    if np.any(poles.real[~at_origin] > STABILITY_TOLERANCE * ws):
+        reasons.append("unstable pole")
+    cplx = (~at_origin) & (np.abs(poles.imag) > 1e-9 * np.maximum(mag, 1e-300))
+    zeta = -poles.real[cplx] / mag[cplx]
+    if np.any(zeta < JW_AXIS_DAMPING):
+        reasons.append(f"pole pair on the jω axis (ζ = {float(zeta.min()):.2g} < {JW_AXIS_DAMPING:g})")
+    elif fit.marginal and not np.any(at_origin):
+        reasons.append("stability bound active")
+    if int(np.count_nonzero(at_origin)) > 1:
+        reasons.append(f"{int(np.count_nonzero(at_origin))} poles at the origin")
+    fit.integrator = int(np.count_nonzero(at_origin)) == 1
+    if np.any(mag > OUT_OF_BAND_FACTOR * w_max):
+        reasons.append(f"pole beyond {OUT_OF_BAND_FACTOR:g}× the band ({float(mag.max()):.3g} rad/s)")
+    if fit.n_zeros and np.any(fit.model.num != 0):
+        zeros = np.roots(np.trim_zeros(fit.model.num, "f"))
+        if zeros.size:
+            gap = np.abs(poles[:, None] - zeros[None, :])
+            rel = gap / np.maximum(mag[:, None], 1e-300)
+            if np.any(rel <= CANCELLATION_TOLERANCE):
+                k = np.unravel_index(int(np.argmin(rel)), rel.shape)
+                reasons.append(f"near pole–zero cancellation (pole {poles[k[0]]:.3g}, zero {zeros[k[1]]:.3g})")
+    return reasons
+
+
 @dataclass
 class OrderSelection:
-    """Every candidate fitted, and the chosen one."""
+    """Every candidate fitted (with its ``rejected`` reasons), the chosen one and the rule used."""
 
     candidates: list[FitResult]
     best: FitResult
     criterion: str
+    rule: str = ""
+    notes: list[str] = field(default_factory=list)
+
+    def passes(self, c: FitResult) -> Optional[bool]:
+        """Whether a candidate passes the χ² test (None without uncertainty)."""
+        p = c.statistics.chi2_p
+        return None if p is None else p >= CHI2_SIGNIFICANCE
 
 
 def select_order(table: FrfTable, poles: Sequence[int], zeros: Optional[Sequence[int]] = None, *,
-                 criterion: str = "fpe", weights: Optional[np.ndarray] = None,
-                 enforce_stability: bool = True, proper: bool = True) -> OrderSelection:
-    """Fit every (n, m) with n in ``poles`` and m in ``zeros`` (default 0…n−1) and pick by FPE or AIC.
+                 criterion: str = "auto", weights: Optional[np.ndarray] = None,
+                 enforce_stability: bool = True, proper: bool = False,
+                 starts: int = DEFAULT_STARTS, extra_zeros: int = 2) -> OrderSelection:
+    """Fit every candidate order and choose the lowest defensible one (module docstring).
 
-    Candidates with more coefficients than the data supports are skipped; among
-    stable candidates the smallest criterion wins.
+    Parameters
+    ----------
+    poles : the pole counts n tried (e.g. range(1, 5))
+    zeros : the zero counts m tried for every n; default 0 … n + ``extra_zeros``
+        (the research also fitted more zeros than poles)
+    criterion : 'auto' (χ² when the table has uncertainty, else FPE), 'chi2', 'fpe' or 'aic'
+    weights : per-point fit weights (e.g. 1/σ²), None unweighted
+    proper : skip m > n
+    starts : starting points per candidate (:func:`fit_transfer_function`)
+
+    Candidates with more coefficients than the data supports are skipped.
+
+    Raises
+    ------
+    FitError for an unknown criterion, 'chi2' without uncertainty, or no candidate that fits.
     """
-    if criterion not in ("fpe", "aic"):
-        raise FitError(f"criterion must be 'fpe' or 'aic', not {criterion!r}")
+    if criterion not in ("auto", "chi2", "fpe", "aic"):
+        raise FitError(f"criterion must be auto, chi2, fpe or aic, not {criterion!r}")
+    has_sigma = table.sigma_complex() is not None
+    if criterion == "chi2" and not has_sigma:
+        raise FitError("criterion chi2 needs per-point std columns (std_magnitude_db, std_phase_deg)")
     candidates: list[FitResult] = []
     for n in poles:
-        m_range = zeros if zeros is not None else range(0, max(n, 1))
+        m_range = zeros if zeros is not None else range(0, n + extra_zeros + 1)
         for m in m_range:
             if proper and m > n:
                 continue
             if n + m + 1 >= 2 * len(table):
                 continue
-            candidates.append(fit_transfer_function(table, n, m, weights=weights,
-                                                    enforce_stability=enforce_stability))
+            previous = [c.model for c in candidates if c.n_poles == n and c.n_zeros == m - 1]
+            fit = fit_transfer_function(table, n, m, weights=weights, enforce_stability=enforce_stability,
+                                        starts=starts, seed=1000 * n + m, start_models=previous)
+            fit.rejected = assess(fit, table)
+            candidates.append(fit)
     if not candidates:
         raise FitError(f"no candidate order fits {len(table)} points (poles {list(poles)})")
-    pool = [c for c in candidates if c.stable] or candidates
-    key = (lambda c: c.statistics.fpe) if criterion == "fpe" else (lambda c: c.statistics.aic)
-    best = min(pool, key=lambda c: (key(c), c.statistics.n_parameters))
-    return OrderSelection(candidates, best, criterion)
+    notes: list[str] = []
+    accepted = [c for c in candidates if not c.rejected]
+    if not accepted:
+        notes.append("every candidate was rejected; chosen among all of them")
+        accepted = candidates
+    order = (lambda c: c.statistics.n_parameters)
+    use_chi2 = has_sigma and criterion in ("auto", "chi2")
+    if use_chi2:
+        passing = [c for c in accepted if c.statistics.chi2_p is not None
+                   and c.statistics.chi2_p >= CHI2_SIGNIFICANCE]
+        if passing:
+            best = min(passing, key=lambda c: (order(c), c.statistics.chi2))
+            rule = (f"lowest order (fewest coefficients, then smallest χ²) not rejected whose weighted residuals "
+                    f"pass the χ² test against the measured uncertainty (p ≥ {CHI2_SIGNIFICANCE:g})")
+            return OrderSelection(candidates, best, "chi2", rule, notes)
+        worst = min(c.statistics.chi2_per_dof for c in accepted if c.statistics.chi2_per_dof is not None)
+        notes.append(f"no candidate passes the χ² test (smallest χ²/dof {worst:.3g}): the measured uncertainty "
+                     "understates the error or no candidate's structure fits; chosen by AIC instead")
+        criterion = "aic"
+    if criterion in ("auto", "fpe"):
+        best_fpe = min(c.statistics.fpe for c in accepted)
+        within = [c for c in accepted if c.statistics.fpe <= (1 + FPE_MARGIN) * best_fpe]
+        best = min(within, key=lambda c: (order(c), c.statistics.fpe))
+        rule = f"lowest order not rejected whose FPE is within {100 * FPE_MARGIN:g} % of the best FPE"
+        return OrderSelection(candidates, best, "fpe", rule, notes)
+    best_aic = min(c.statistics.aic for c in accepted)
+    within = [c for c in accepted if c.statistics.aic <= best_aic + AIC_MARGIN]
+    best = min(within, key=lambda c: (order(c), c.statistics.aic))
+    rule = f"lowest order not rejected whose AIC is within {AIC_MARGIN:g} of the best AIC"
+    return OrderSelection(candidates, best, "aic", rule, notes)
