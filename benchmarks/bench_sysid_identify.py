@@ -3,7 +3,8 @@
     bash -c '. bin/env.sh && python benchmarks/bench_sysid_identify.py [--seconds 120] [--repeats 3]'
 
 Goals: bag → FRF table ≥ 200 000 msg/s (all messages in the bag counted: the rig's
-four 1 kHz streams + markers, as a sweep records them); fit ≤ 1 s per model.
+four 1 kHz streams + markers, as a sweep records them); fit ≤ 1 s per model;
+``--orders auto`` (order selection, issue 17) on a 30-point FRF: a few seconds.
 Prints medians with min–max over the repeats.
 """
 from __future__ import annotations
@@ -72,11 +73,24 @@ def main() -> int:
             fit_transfer_function(table, n, m)
             ts.append(time.perf_counter() - t0)
         print(f"fit twin sweep ({n} poles, {m} zeros, {len(table)} points): {spread(ts)} s   goal ≤ 1 s")
-    t0 = time.perf_counter()
-    sel = select_order(table, range(1, 5))
-    dt = time.perf_counter() - t0
-    print(f"order selection 1–4 poles ({len(sel.candidates)} models): {dt:.3g} s "
-          f"= {dt / len(sel.candidates):.3g} s per model   goal ≤ 1 s per model")
+    # --orders auto (issue 17): poles 1–4, zeros 0..poles+2, several starts each, on 30-point FRFs
+    # with per-point std (the twin sweep above, and a 30-point table through the sensor chain)
+    from ahis_sysid.core.synthetic_bag import synthetic_frf
+    from ahis_sysid.core.tf_fit import DEFAULT_STARTS
+    chain = synthetic_frf([-97.64, 1.063e4], [1, 1.547, 176.7], np.geomspace(0.5, 5, 30), seed=0)
+    for label, tab in (("twin sweep", table), ("sensor-chain FRF", chain)):
+        weights = None if tab.sigma_complex() is None else 1.0 / tab.sigma_complex() ** 2
+        ts = []
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            sel = select_order(tab, range(1, 5), weights=weights)
+            ts.append(time.perf_counter() - t0)
+        print(f"--orders auto on the {label} ({len(tab)} points, {len(sel.candidates)} candidates × "
+              f"{DEFAULT_STARTS} starts, chose {sel.best.n_poles}/{sel.best.n_zeros} by {sel.criterion}): "
+              f"{spread(ts)} s = {statistics.median(ts) / len(sel.candidates):.3g} s per candidate   "
+              f"goal: a few seconds")
+    import os
+    print(f"load average at the end: {' '.join(f'{v:.1f}' for v in os.getloadavg())}")
     return 0
 
 

@@ -46,9 +46,13 @@ class TestExtractStep:
         u, y = _sine_record(2.0, 8, 1.5, noise=0.05, seed=3)
         p = extract_step(y, u, TS, frequencies_hz=[2.0])
         assert p.std_magnitude_db is not None and p.coherence is not None
-        # noise 0.05 on a 1.5 amplitude over 500 samples/period: per-period |W| error ~0.05*sqrt(2/500)/1.5
-        expected_db = 20 / math.log(10) * 0.05 * math.sqrt(2 / 500) / 1.5 / math.sqrt(2)
-        assert 0.3 * expected_db < p.std_magnitude_db[0] < 3 * expected_db
+        # the point's standard deviation: white noise σ = 0.05 over N = 4000 samples gives
+        # σ_W = 2σ/√N on a unit input; radial half: σ_dB = 20/ln10 · σ_W/(|W|√2). The estimate has
+        # ≈ 50 degrees of freedom (±20 % at 2σ): ±30 % stated
+        expected_db = 20 / math.log(10) * (2 * 0.05 / math.sqrt(4000)) / (1.5 * math.sqrt(2))
+        assert p.std_magnitude_db[0] == pytest.approx(expected_db, rel=0.3)
+        assert p.std_phase_deg[0] == pytest.approx(math.degrees(2 * 0.05 / math.sqrt(4000) / (1.5 * math.sqrt(2))),
+                                                   rel=0.3)
         assert 0.99 < p.coherence[0] <= 1.0
 
     def test_multisine_gives_every_excited_line(self):

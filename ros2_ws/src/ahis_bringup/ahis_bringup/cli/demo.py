@@ -60,6 +60,10 @@ def register(sub) -> None:
     p.add_argument("--hold-moment", type=float, default=150.0, help="drop-test hold moment [N·m] (150)")
     p.add_argument("--seed", type=int, default=0, help="sensor-noise seed of the plant (0)")
     p.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for the graph to come up (120)")
+    p.add_argument("--orders", choices=("fixed", "auto"), default="fixed",
+                   help="fixed (default): command → roll 4 poles / 1 zero, roll moment → roll 2 / 1; auto: both chosen "
+                        "by `ahis identify --orders auto` (χ² test against the points' std; candidate table in "
+                        "identification/<channel>/orders.md)")
     p.set_defaults(func=cmd_demo)
 
 
@@ -301,17 +305,22 @@ def run_experiment(g: Graph, prog: Progress, exp_index: int, key: str, request) 
 
 # ------------------------------------------------------------------ identification
 
-def identify(bag: str, inp: str, outp: str, folder: Path, poles: int | None, zeros: int, title: str):
-    """FRF table (+ fit) of a bag, written as frf.csv, MODEL.yaml, bode.png in ``folder``."""
+def identify(bag: str, inp: str, outp: str, folder: Path, poles: int | None, zeros: int, title: str,
+             auto: bool = False):
+    """FRF table (+ fit) of a bag, written as frf.csv, MODEL.yaml, bode.png in ``folder``.
+
+    ``auto``: the orders chosen by ``tf_fit.select_order`` (poles 1–4) instead of ``poles``/``zeros``;
+    the candidate table goes to ``folder/orders.md``.
+    """
     from ahis_sysid.core.errors import IdentificationError
     folder.mkdir(parents=True, exist_ok=True)
     try:
-        return _identify(bag, inp, outp, folder, poles, zeros, title)
+        return _identify(bag, inp, outp, folder, poles, zeros, title, auto)
     except IdentificationError as exc:
         raise DemoError(f"identification of {bag} failed: {exc}") from None
 
 
-def _identify(bag, inp, outp, folder, poles, zeros, title):
+def _identify(bag, inp, outp, folder, poles, zeros, title, auto=False):
     from ahis_sysid.cli_identify import _weights
     from ahis_sysid.core.frf import write_frf_csv
     from ahis_sysid.core.identify import identify_bag
@@ -323,8 +332,15 @@ def _identify(bag, inp, outp, folder, poles, zeros, title):
         raise DemoError(f"{bag}: only {len(ident.table)} FRF points ({[s.reason for s in ident.steps if s.reason]})")
     write_frf_csv(ident.table, folder / "frf.csv")
     fit = None
-    if poles is not None:
+    if auto:
+        from ahis_sysid.core.report import candidate_table
+        from ahis_sysid.core.tf_fit import select_order
+        sel = select_order(ident.table, range(1, 5), weights=_weights(ident.table, "auto"))
+        fit = sel.best
+        (folder / "orders.md").write_text("\n".join([f"# Order selection: {title}", ""] + candidate_table(sel)) + "\n")
+    elif poles is not None:
         fit = fit_transfer_function(ident.table, poles, zeros, weights=_weights(ident.table, "auto"))
+    if fit is not None:
         write_model_yaml(folder / "MODEL.yaml", fit, input_unit=ident.input_unit, output_unit=ident.output_unit,
                          source=bag, channel=f"{inp} -> {outp}")
     bode_png(folder / "bode.png", ident.table, fit, input_unit=ident.input_unit, output_unit=ident.output_unit,
@@ -474,11 +490,12 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
         plan, "motor_speed", plan.command_amplitude_rad_s, "passive", "", "command_roll_open"))
     res["runs"]["command_roll_open"] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}
     ident_c, fit_c = identify(bag, MOTOR, LVDT, out / "identification" / "command_roll", 4, 1,
-                              "motor-speed command → roll (open loop)")
+                              "motor-speed command → roll (open loop)", auto=args.orders == "auto")
     tn, td = command_to_roll_chain()
     f_band = ident_c.table.freq_hz
     err_db = analysis.db(fit_c.model.freqresp(2 * np.pi * f_band)) - analysis.db(analysis.tf_response(tn, td, f_band))
     res["command_fit"] = {"num": list(map(float, fit_c.model.num)), "den": list(map(float, fit_c.model.den)),
+                          "poles": fit_c.n_poles, "zeros": fit_c.n_zeros, "orders": args.orders,
                           "fit_percent": fit_c.statistics.fit_percent, "stable": bool(fit_c.stable),
                           "max_abs_error_vs_twin_db": float(np.max(np.abs(err_db))),
                           "band_hz": [float(f_band.min()), float(f_band.max())], "points": len(f_band)}
@@ -489,7 +506,7 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
     comp_dir.mkdir(exist_ok=True)
     design_model = comp_dir / "design_model.yaml"
     analysis.write_design_model(design_model, fit_c.model.num, fit_c.model.den,
-                                description=f"identified from {rel(bag)} (4 poles, 1 zero)")
+                                description=f"identified from {rel(bag)} ({fit_c.n_poles} poles, {fit_c.n_zeros} zeros)")
     designs = {}
     for s in plan.settings:
         d, info = design(design_model, s, comp_dir / f"{s}.yaml")
@@ -520,10 +537,11 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
         res["runs"][name] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}
         if s == "open loop":
             ident_d, fit_d = identify(bag, DIST, LVDT, out / "identification" / name, 2, 1,
-                                      "roll moment → roll (open loop)")
+                                      "roll moment → roll (open loop)", auto=args.orders == "auto")
             res["disturbance_fit"] = {"num": list(map(float, fit_d.model.num)),
                                       "den": list(map(float, fit_d.model.den)),
-                                      "fit_percent": fit_d.statistics.fit_percent}
+                                      "fit_percent": fit_d.statistics.fit_percent,
+                                      "poles": fit_d.n_poles, "zeros": fit_d.n_zeros, "orders": args.orders}
             plant = channels_from(from_tf(fit_c.model.num, fit_c.model.den), from_tf(fit_d.model.num, fit_d.model.den))
         else:
             closed[s], _ = identify(bag, DIST, LVDT, out / "identification" / name, None, 0,
@@ -593,7 +611,7 @@ def _write_outputs(out, plan, res, ident_c, fit_c, twin_cmd, ident_d, fit_d, clo
     fm = np.geomspace(min(plan.grid_hz) / 1.5, max(plan.grid_hz) * 1.5, 400)
     plots.command_bode_png(img / "command_roll_bode.png", ident_c.table.freq_hz, ident_c.table.response, fm,
                            fit_c.model.freqresp(2 * np.pi * fm), analysis.tf_response(*twin_cmd, fm),
-                           fit_label=f"identified: 4 poles, 1 zero ({fit_c.statistics.fit_percent:.1f} % fit)",
+                           fit_label=f"identified: {fit_c.n_poles} poles, {fit_c.n_zeros} zeros ({fit_c.statistics.fit_percent:.1f} % fit)",
                            twin_label="twin (RIG.md §8 chain, emulated plant)" if res["plant"] == "identified"
                            else "twin (RIG.md §8, reference only: plant is physical)",
                            title="Motor-speed command → roll, open loop")
@@ -637,7 +655,9 @@ def _write_outputs(out, plan, res, ident_c, fit_c, twin_cmd, ident_d, fit_d, clo
     s = Section("1. Motor-speed command → roll (open loop)")
     s.text(f"Sweep of the motor-speed command ({plan.command_amplitude_rad_s:g} rad/s amplitude, added by the sweep "
            f"manager with the compensator passive), identified in research units (command unit → mrad) "
-           f"with 4 poles and 1 zero:")
+           f"with {fit_c.n_poles} poles and {fit_c.n_zeros} zeros"
+           + (" (orders chosen by `--orders auto`: `identification/command_roll/orders.md`)" if cf.get("orders") == "auto" else "")
+           + ":")
     s.text(f"`G(s) = {tf_text(fit_c)}` (s in rad/s), fit {cf['fit_percent']:.2f} %, stable {cf['stable']}.")
     s.text(f"Twin (the emulated plant's chain u̇→u→y, RIG.md §8): `G(s) = ({np.round(twin_cmd[0], 3).tolist()}) / ({np.round(twin_cmd[1], 3).tolist()})`. "
            f"Largest difference between the identified model and the twin over the {cf['points']} measured "
@@ -659,7 +679,7 @@ def _write_outputs(out, plan, res, ident_c, fit_c, twin_cmd, ident_d, fit_d, clo
 
     s = Section("3–4. Closed loop: predicted vs measured")
     s.text(f"Roll-moment sweeps ({plan.disturbance_amplitude_nm:g} N·m) open loop (compensator passive) and closed loop "
-           f"(controller_mode lqg with each compensator file). Open-loop disturbance model identified with 2 poles, 1 zero: "
+           f"(controller_mode lqg with each compensator file). Open-loop disturbance model identified with {fit_d.n_poles} poles, {fit_d.n_zeros} zeros: "
            f"`{tf_text(fit_d)}` (kN·m → mrad), fit {fit_d.statistics.fit_percent:.2f} %; twin: "
            f"`({list(MOMENT_TO_ROLL.num)}) / ({list(MOMENT_TO_ROLL.den)})`.")
     s.image(rel(img / "closed_loop.png"), "Roll moment → roll: measured (markers) vs predicted (lines); attenuation below")

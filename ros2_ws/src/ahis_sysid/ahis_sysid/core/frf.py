@@ -54,7 +54,7 @@ MIN_STEP_SAMPLES = 16
 """A record shorter than this is rejected outright."""
 WHOLE_PERIOD_TOLERANCE = 1e-3
 """|cycles − round(cycles)| below this counts as a whole number of periods."""
-NOISE_BINS_PER_SIDE = 6
+NOISE_BINS_PER_SIDE = 12
 """L: noise bins taken on each side of an excited line (near enough that the noise is flat there)."""
 _STD_ALIASES = {"magnitude_std_db": "std_magnitude_db", "phase_std_deg": "std_phase_deg"}
 

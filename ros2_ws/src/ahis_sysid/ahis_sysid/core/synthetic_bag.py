@@ -303,3 +303,60 @@ def write_run_bag(directory: str | Path, run: SteppedSineRun, *, channel: str = 
         "bag_path": "", "message": ""})))
     events.sort(key=lambda e: (e[0], e[2], e[1]))
     return write_bag(directory, specs, [(ti, t, data) for t, ti, _j, data in events], truncate_at=truncate_at)
+
+
+# ---------------------------------------------------------------- FRFs with the sensor chain's noise
+
+def lvdt_roll_chain(roll_rad: np.ndarray, rng: np.random.Generator, sensor_config=None) -> np.ndarray:
+    """Roll angle [rad] as the sensor chain measures it: both LVDTs, noise, 12-bit ADC, calibration.
+
+    The emulated chain of ``ahis_plant_sim.core.sensors`` (RIG.md §9) on whole arrays: the body's
+    roll moves the LVDTs by ∓s·φ, each reads V = inverse calibration + white noise of the
+    configured σ_V, quantised to the ADC's LSB over its range, and the roll is computed back
+    from the calibrated displacements. The scalar per-tick :class:`SensorChain` does the same
+    one sample at a time (too slow for hundreds of synthetic FRFs); the configuration,
+    calibrations and ranges are the chain's own.
+    """
+    from ahis_plant_sim.core.sensors import SensorConfig
+    c = sensor_config or SensorConfig()
+    sigma = c.noise_sigmas_v()[0]
+    s = c.lvdt_half_spacing_m
+    lo, lsb, top = c.lvdt_range.low_v, c.lvdt_range.lsb_v, 2 ** c.lvdt_range.bits - 1
+    readings = []
+    for x in (-s * roll_rad, s * roll_rad):
+        v = (c.lvdt_voltage(0.0) + (c.lvdt_voltage(1e-3) - c.lvdt_voltage(0.0)) * 1e3 * x
+             + rng.normal(0.0, sigma, x.size))
+        code = np.clip(np.rint((v - lo) / lsb), 0, top)
+        readings.append((c.lvdt_displacement(0.0) + (c.lvdt_displacement(1.0) - c.lvdt_displacement(0.0))
+                         * (lo + code * lsb)))
+    return (readings[1] - readings[0]) / (2.0 * s)
+
+
+def synthetic_frf(num: Sequence[float], den: Sequence[float], freqs_hz: Sequence[float], *,
+                  output_peak_mrad: float = 3.0, periods: int = 4, seed: int = 0,
+                  sample_period_s: float = 1e-3, sensor_config=None):
+    """FRF table of a known model G(s) (output in mrad), measured as a stepped sine would be.
+
+    Each step: the steady-state sine response of G to an input of the amplitude that makes
+    the largest output amplitude ``output_peak_mrad`` (the demo's roll sweeps reach a few
+    mrad), ``periods`` whole periods sampled at ``sample_period_s``, the output through the
+    LVDT chain (:func:`lvdt_roll_chain`), then :func:`ahis_sysid.core.frf.extract_step` — so
+    the points carry the chain's noise and quantisation and their std columns are estimated
+    exactly as from a bag.
+    """
+    from ahis_sysid.core.frf import extract_step, table_from_steps
+    rng = np.random.default_rng(seed)
+    # whole samples per period, as the sweep manager picks its frequencies (no leakage)
+    f = 1.0 / (np.rint(1.0 / (np.asarray(freqs_hz, dtype=float) * sample_period_s)) * sample_period_s)
+    s = 2j * math.pi * f
+    G = np.polyval(num, s) / np.polyval(den, s)
+    amplitude = output_peak_mrad / float(np.max(np.abs(G)))
+    points = []
+    for i, (fi, gi) in enumerate(zip(f, G)):
+        n = int(round(periods / (fi * sample_period_s)))
+        t = np.arange(n) * sample_period_s
+        u = amplitude * np.sin(2 * math.pi * fi * t)
+        y_mrad = amplitude * abs(gi) * np.sin(2 * math.pi * fi * t + np.angle(gi))
+        y_meas = lvdt_roll_chain(y_mrad * 1e-3, rng, sensor_config) * 1e3
+        points.append(extract_step(y_meas, u, sample_period_s, frequencies_hz=[fi], step_index=i))
+    return table_from_steps(points)

@@ -99,8 +99,11 @@ CANCELLATION_TOLERANCE = 0.05
 """A pole and a zero closer than this fraction of |p| nearly cancel."""
 OUT_OF_BAND_FACTOR = 100.0
 """A pole beyond this multiple of the highest measured frequency is not resolved by the data."""
-CHI2_SIGNIFICANCE = 0.01
-"""The χ² test passes when P(χ²_{N−d} ≥ χ²) ≥ this (residuals consistent with the uncertainty)."""
+CHI2_SIGNIFICANCE = 0.001
+"""The χ² test passes when P(χ²_{N−d} ≥ χ²) ≥ this (residuals consistent with the uncertainty).
+Lower than the textbook 0.01–0.05 because each σ_i is itself estimated from ≈ 20–50 degrees of
+freedom (frf.py): each term 2|e_i|²/σ̂_i² is then 2·F(2, ν)-distributed — about 10–20 % larger on
+average than χ²₂ and heavier-tailed (measured on sensor-chain records: mean 2.3 instead of 2)."""
 FPE_MARGIN = 0.05
 """Without uncertainty: the lowest order whose FPE is within 5 % of the best is chosen."""
 AIC_MARGIN = 2.0
