@@ -10,6 +10,7 @@ Prints medians with min–max over the repeats.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import tempfile
@@ -23,7 +24,8 @@ from ahis_sysid.core.identify import identify_bag
 from ahis_sysid.core.synthetic_bag import StepSpec, simulate_stepped_sine, write_run_bag
 from ahis_sysid.core.tf_fit import fit_transfer_function, select_order
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "spec" / "data"
+# the research's tables: ../shared next to the checkout, or AHIS_SHARED_DIR (a git worktree sits deeper)
+SHARED = Path(os.environ.get("AHIS_SHARED_DIR") or Path(__file__).resolve().parents[2] / "shared") / "spec" / "data"
 
 
 def spread(values):
@@ -89,7 +91,6 @@ def main() -> int:
               f"{DEFAULT_STARTS} starts, chose {sel.best.n_poles}/{sel.best.n_zeros} by {sel.criterion}): "
               f"{spread(ts)} s = {statistics.median(ts) / len(sel.candidates):.3g} s per candidate   "
               f"goal: a few seconds")
-    import os
     print(f"load average at the end: {' '.join(f'{v:.1f}' for v in os.getloadavg())}")
     return 0
 

@@ -491,6 +491,10 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
     res["runs"]["command_roll_open"] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}
     ident_c, fit_c = identify(bag, MOTOR, LVDT, out / "identification" / "command_roll", 4, 1,
                               "motor-speed command → roll (open loop)", auto=args.orders == "auto")
+    if fit_c.n_poles != 4 or fit_c.n_zeros > 3:   # analysis.eq_8_2_form: the design's realisation
+        raise DemoError(f"--orders auto chose {fit_c.n_poles} poles / {fit_c.n_zeros} zeros for command → roll "
+                        "(identification/command_roll/orders.md); the LQG design needs 4 poles and ≤ 3 zeros "
+                        "(eq 8.2 form) — rerun with --orders fixed")
     tn, td = command_to_roll_chain()
     f_band = ident_c.table.freq_hz
     err_db = analysis.db(fit_c.model.freqresp(2 * np.pi * f_band)) - analysis.db(analysis.tf_response(tn, td, f_band))
@@ -614,7 +618,8 @@ def _write_outputs(out, plan, res, ident_c, fit_c, twin_cmd, ident_d, fit_d, clo
                            fit_label=f"identified: {fit_c.n_poles} poles, {fit_c.n_zeros} zeros ({fit_c.statistics.fit_percent:.1f} % fit)",
                            twin_label="twin (RIG.md §8 chain, emulated plant)" if res["plant"] == "identified"
                            else "twin (RIG.md §8, reference only: plant is physical)",
-                           title="Motor-speed command → roll, open loop")
+                           title="Motor-speed command → roll, open loop",
+                           std_db=ident_c.table.std_magnitude_db, std_deg=ident_c.table.std_phase_deg)
     measured = {"open loop": (ident_d.table.freq_hz, ident_d.table.response)}
     measured.update({s: (closed[s].table.freq_hz, closed[s].table.response) for s in closed})
     predicted = {"open loop": fit_d.model.freqresp(2 * np.pi * f_pred)}

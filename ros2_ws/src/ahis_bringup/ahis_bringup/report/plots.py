@@ -31,20 +31,21 @@ def _finish(plt, fig, axes, path, *, which: str, fontsize: int, ncol: int) -> Pa
     return Path(path)
 
 def command_bode_png(path, f_meas, g_meas, f_model, g_fit, g_twin, *, fit_label: str, twin_label: str,
-                     title: str) -> Path:
-    """Command → roll: measured points, 4-pole/1-zero fit, twin (reference)."""
+                     title: str, std_db=None, std_deg=None) -> Path:
+    """Command → roll: measured points (±1σ bars when ``std_db``/``std_deg`` are given), the fit, twin."""
     plt = _plt()
     fig, (am, ap) = plt.subplots(2, 1, sharex=True, figsize=(7.5, 6.2))
     am.semilogx(f_model, 20 * np.log10(np.abs(g_twin)), "--", color=COLORS["twin"], lw=2, label=twin_label)
     am.semilogx(f_model, 20 * np.log10(np.abs(g_fit)), "-", color="tab:red", lw=1.5, label=fit_label)
-    am.semilogx(f_meas, 20 * np.log10(np.abs(g_meas)), "o", color="k", ms=5, label="measured (stepped sine)")
+    am.errorbar(f_meas, 20 * np.log10(np.abs(g_meas)), yerr=std_db, fmt="o", color="k", ms=5, capsize=2,
+                label="measured (stepped sine" + (", ±1σ)" if std_db is not None else ")"))
     pt = np.degrees(np.unwrap(np.angle(g_twin)))
     pf = _wrap_to(pt[0], np.degrees(np.unwrap(np.angle(g_fit))))
     pm = np.degrees(np.unwrap(np.angle(g_meas)))
     pm = pm + 360.0 * np.round((np.interp(f_meas[0], f_model, pt) - pm[0]) / 360.0)
     ap.semilogx(f_model, pt, "--", color=COLORS["twin"], lw=2, label="twin")
     ap.semilogx(f_model, pf, "-", color="tab:red", lw=1.5, label="fit")
-    ap.semilogx(f_meas, pm, "o", color="k", ms=5, label="measured")
+    ap.errorbar(f_meas, pm, yerr=std_deg, fmt="o", color="k", ms=5, capsize=2, label="measured")
     am.set_ylabel("|roll/command| [dB re 1 mrad/cmd unit]")
     ap.set_ylabel("phase [deg]")
     ap.set_xlabel("frequency [Hz]")

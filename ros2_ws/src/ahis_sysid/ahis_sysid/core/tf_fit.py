@@ -62,7 +62,7 @@ local minimum found from one start is then not mistaken for the order's best fit
 - a pole lies beyond ``OUT_OF_BAND_FACTOR``·ω_max (a degenerate fit that acts
   as a lower order).
 
-Among the accepted ones, sorted by d = n + m + 1 (then by the criterion), the
+Among the accepted ones, sorted by d = n + m + 1 (then n, then the criterion), the
 chosen one is the first whose χ² p-value is ≥ ``CHI2_SIGNIFICANCE`` when the
 table has uncertainty (the residuals are consistent with the measured noise);
 without uncertainty (or when no candidate passes) the first whose FPE is within
@@ -691,15 +691,16 @@ def select_order(table: FrfTable, poles: Sequence[int], zeros: Optional[Sequence
     if not accepted:
         notes.append("every candidate was rejected; chosen among all of them")
         accepted = candidates
-    order = (lambda c: c.statistics.n_parameters)
+    order = (lambda c: (c.statistics.n_parameters, c.n_poles))   # fewest coefficients, then fewest poles
     use_chi2 = has_sigma and criterion in ("auto", "chi2")
     if use_chi2:
         passing = [c for c in accepted if c.statistics.chi2_p is not None
                    and c.statistics.chi2_p >= CHI2_SIGNIFICANCE]
         if passing:
             best = min(passing, key=lambda c: (order(c), c.statistics.chi2))
-            rule = (f"lowest order (fewest coefficients, then smallest χ²) not rejected whose weighted residuals "
-                    f"pass the χ² test against the measured uncertainty (p ≥ {CHI2_SIGNIFICANCE:g})")
+            rule = (f"lowest order (fewest coefficients, then fewest poles, then smallest χ²) not rejected "
+                    f"whose weighted residuals pass the χ² test against the measured uncertainty "
+                    f"(p ≥ {CHI2_SIGNIFICANCE:g})")
             return OrderSelection(candidates, best, "chi2", rule, notes)
         worst = min(c.statistics.chi2_per_dof for c in accepted if c.statistics.chi2_per_dof is not None)
         notes.append(f"no candidate passes the χ² test (smallest χ²/dof {worst:.3g}): the measured uncertainty "
