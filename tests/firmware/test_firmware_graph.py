@@ -21,7 +21,6 @@ import numpy as np
 import pytest
 
 from ahis_bringup.graph import graph
-from ahis_bringup.graphcheck import wait_for_nodes
 from ahis_bringup.procs import executable_path
 from ahis_rig_bridge.core import framing as fr
 from harness import wait_until
@@ -45,7 +44,8 @@ def _start_firmware(launcher, firmware_build, tmp_path: Path, *fw_args: str):
     link, log, stats = tmp_path / "fw_tty", tmp_path / "fw_log.jsonl", tmp_path / "fw_stats.json"
     proc = launcher.start("firmware", [sys.executable, "-m", "ahis_rig_bridge.analog_front_end", "--firmware",
                                        str(firmware_build.host), "--model", "identified", "--seed", str(SEED), "--",
-                                       "--link", str(link), "--log", str(log), "--stats", str(stats), *fw_args])
+                                       "--link", str(link), "--log", str(log), "--stats", str(stats), *fw_args],
+                          nodes=())
     wait_until(link.exists, TIMEOUT_S, what="the firmware's pty link")
     return proc, link, log, stats
 
@@ -76,7 +76,7 @@ def test_sweep_through_the_firmware_identifies_the_same_model_as_through_the_fak
     fake_link = tmp_path / "fake_tty"
     launcher.start("fake_device", [str(executable_path("ahis_rig_bridge", "fake_device")), "--link", str(fake_link),
                                    "--model", "identified", "--seed", str(SEED), "--lockstep", "0.5",
-                                   "--watchdog", "5"])
+                                   "--watchdog", "5"], nodes=())
     wait_until(fake_link.exists, TIMEOUT_S, what="the fake device's pty link")
     fake_bag = _whole._run_sweep(launcher, ros_node, "real", tmp_path / "bags_fake",
                                  {"rig_bridge": dict(bridge_params, device=str(fake_link))})
@@ -113,8 +113,7 @@ def test_killing_the_bridge_zeroes_the_firmware_outputs_within_its_watchdog(
     _proc, link, log, stats = _start_firmware(launcher, firmware_build, tmp_path, "--max-command-lag", "5000")
     spec = next(s for s in graph("real") if s.name == "rig_bridge")
     bridge = launcher.node(spec, device=str(link), link_timeout_s=5.0, command_timeout_s=2.0)
-    missing = wait_for_nodes(ros_node, ["rig_bridge"], timeout_s=TIMEOUT_S)
-    assert not missing, "rig_bridge did not come up"
+    launcher.wait_ready(["rig_bridge"])
 
     latest = {"seq": None}
     sub = subscription(ros_node, "adc", lambda m: latest.__setitem__("seq", int(m.sequence)))
@@ -201,7 +200,7 @@ def test_a_board_limit_fault_is_latched_by_the_firmware_and_reported_by_the_brid
     _proc, link, log, stats = _start_firmware(launcher, firmware_build, tmp_path, "--max-command-lag", "5000")
     spec = next(s for s in graph("real") if s.name == "rig_bridge")
     launcher.node(spec, device=str(link), config_file=str(config), link_timeout_s=5.0, command_timeout_s=2.0)
-    assert not wait_for_nodes(ros_node, ["rig_bridge"], timeout_s=TIMEOUT_S)
+    launcher.wait_ready(["rig_bridge"])
 
     seen = {"seq": None, "diag": {}, "level": None, "message": ""}
 

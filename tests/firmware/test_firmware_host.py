@@ -18,7 +18,7 @@ import pytest
 from ahis_rig_bridge.core import framing as fr
 from ahis_rig_bridge.core.link import SerialLink
 
-TIMEOUT_S = 30.0
+from timeouts import NODE_READY_S as TIMEOUT_S  # a Python process start on a loaded machine
 
 
 class FirmwareProcess:

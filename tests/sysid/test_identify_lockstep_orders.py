@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 
 from ahis_bringup.graph import available, graph
-from ahis_bringup.graphcheck import wait_for_nodes
 from ahis_common.ros import call_service
 from ahis_common.topics import service
 
@@ -38,7 +37,7 @@ def test_lockstep_roll_moment_sweep_identified_with_orders_auto_gives_the_twins_
         launcher.node(name)
     launcher.node("recorder", bag_root=str(tmp_path))
     launcher.node("sweep_manager")
-    assert not wait_for_nodes(ros_node, NEED, timeout_s=120), launcher.logs()
+    launcher.wait_ready(NEED)
 
     req = service("sweep_start")[1].Request(channel="disturbance", frequencies_hz=list(GRID_HZ), amplitude=15.0,
                                             settle_time_s=4.0, settle_cycles=2, record_periods=3,
