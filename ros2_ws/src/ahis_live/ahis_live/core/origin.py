@@ -1,0 +1,110 @@
+"""Who may load the page and open the WebSocket: the origin and host policy.
+
+Secure by default: the server binds 127.0.0.1 unless an address is given on
+purpose, and every request passes :meth:`OriginPolicy.check` before the page,
+a file or the Foxglove WebSocket is served:
+
+- ``Host`` must name this server (loopback names, or the explicit bind
+  address): a page on another site that re-points its own DNS name at
+  127.0.0.1 (DNS rebinding) arrives with its own name and is refused.
+- ``Origin``, which browsers send on every WebSocket handshake and every
+  cross-origin request, must be the page's own origin (``http://<Host>``) or
+  one of ``extra_origins`` (default: the Foxglove web app). A script on any
+  other site therefore cannot read the rig's streams. A request without
+  ``Origin`` is a top-level navigation or a non-browser client (the Foxglove
+  desktop app, a Python client): those are allowed, as on any local tool.
+- ``Sec-Fetch-Site: cross-site``/``same-site`` on anything but a navigation (another
+  site embedding the page's files as scripts or images) is refused.
+"""
+from __future__ import annotations
+
+import ipaddress
+from dataclasses import dataclass
+from typing import Iterable, Mapping
+
+LOOPBACK_NAMES = ("127.0.0.1", "localhost", "[::1]")
+DEFAULT_EXTRA_ORIGINS = ("https://app.foxglove.dev",)
+"""The Foxglove web app, whose URL ``ahis live`` prints."""
+
+
+class OriginConfigError(ValueError):
+    """An allowed-origin entry is not a scheme://host[:port] origin."""
+
+
+@dataclass(frozen=True)
+class Verdict:
+    allowed: bool
+    status: int = 200          # HTTP status to answer with when refused
+    reason: str = ""
+
+
+def is_loopback(address: str) -> bool:
+    try:
+        return ipaddress.ip_address(address.strip("[]")).is_loopback
+    except ValueError:
+        return address == "localhost"
+
+
+def is_wildcard(address: str) -> bool:
+    return address in ("0.0.0.0", "::", "[::]", "")
+
+
+def parse_origins(text: str | Iterable[str]) -> tuple[str, ...]:
+    """Allowed origins from ``"https://a.example, http://b.example:8080"`` (or a list)."""
+    items = [s.strip() for s in (text.split(",") if isinstance(text, str) else text)]
+    out = []
+    for item in (i for i in items if i):
+        scheme, sep, rest = item.partition("://")
+        if scheme not in ("http", "https") or not sep or not rest or "/" in rest:
+            raise OriginConfigError(f"allowed origin {item!r}: expected scheme://host[:port] "
+                                    "(http or https, no path), e.g. https://app.foxglove.dev")
+        out.append(item.lower())
+    return tuple(out)
+
+
+class OriginPolicy:
+    """The host and origin checks of the live view's HTTP and WebSocket server.
+
+    Parameters
+    ----------
+    bind_address : str
+        Address the server listens on (``127.0.0.1`` by default).
+    extra_origins : iterable of str
+        Browser origins allowed besides the page's own.
+    """
+
+    def __init__(self, bind_address: str = "127.0.0.1", extra_origins: Iterable[str] = DEFAULT_EXTRA_ORIGINS):
+        self.bind_address = bind_address
+        self.extra_origins = frozenset(parse_origins(extra_origins))
+
+    def hosts(self, port: int) -> frozenset[str]:
+        """``Host`` header values that name this server."""
+        names = set(LOOPBACK_NAMES)
+        if not is_wildcard(self.bind_address):
+            addr = self.bind_address
+            names.add(f"[{addr}]" if ":" in addr and not addr.startswith("[") else addr)
+        return frozenset(f"{n}:{port}".lower() for n in names) | (
+            frozenset(n.lower() for n in names) if port == 80 else frozenset())
+
+    def check(self, headers: Mapping[str, str], port: int, websocket: bool) -> Verdict:
+        """Whether a request with these (lower-case keyed) headers is served."""
+        host = headers.get("host", "").strip().lower()
+        if not host:
+            return Verdict(False, 400, "request without a Host header")
+        if not is_wildcard(self.bind_address) and host not in self.hosts(port):
+            return Verdict(False, 421, f"Host {host!r} does not name this server "
+                                        f"(expected one of {', '.join(sorted(self.hosts(port)))})")
+        origin = headers.get("origin")
+        if origin is not None:
+            origin = origin.strip().lower()
+            if origin != f"http://{host}" and origin not in self.extra_origins:
+                return Verdict(False, 403, f"origin {origin!r} is not allowed "
+                                           "(allowed: this page's own origin"
+                                           + (", " + ", ".join(sorted(self.extra_origins)) if self.extra_origins else "")
+                                           + "; add one with --allow-origin)")
+        site = headers.get("sec-fetch-site", "").lower()
+        mode = headers.get("sec-fetch-mode", "").lower()
+        if not websocket and origin is None and site in ("cross-site", "same-site") and mode != "navigate":
+            return Verdict(False, 403, f"cross-site {headers.get('sec-fetch-dest', 'request')} of this "
+                                       "server's files is not allowed")
+        return Verdict(True)

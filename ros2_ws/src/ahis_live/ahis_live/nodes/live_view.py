@@ -1,0 +1,200 @@
+"""Node ``live_view``: the graph's topics over the Foxglove WebSocket protocol, and a browser scope.
+
+Thin shell over ``ahis_live.core``. Every topic of ahis_common.topics is offered
+as a foxglove-sdk channel with its ROS 2 schema (``ros2msg`` text, CDR messages
+forwarded as received). The 1 kHz streams are offered decimated for display
+(``display_rate_hz``, per topic ``topic_rates``; core/decimate.py) under their
+ROS name and undecimated under ``<name>/full_rate``. A ROS subscription exists
+only while some client is subscribed to one of its channels, and it is an
+observer's: best effort (the publishers never keep or resend a sample for it),
+batched takes with pacing (ahis_common.ros.drained_subscription), so a slow
+viewer loses display samples, never loop samples.
+
+The same port serves the scope page (``web/``) and, behind the origin and host
+checks of core/origin.py, the Foxglove WebSocket (core/gate.py). Bound to
+127.0.0.1 unless ``address`` says otherwise. Read-only: the server offers no
+client publishing, services or parameters, and the node publishes nothing.
+"""
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ahis_common.paramfile import Field, load_parameters
+from ahis_common.ros import drained_subscription, qos_profile, run_node
+from ahis_common.topics import TOPICS, Topic
+from ahis_live.core.cdr import CdrError, leading_stamp_ns
+from ahis_live.core.decimate import FULL_RATE_SUFFIX, Decimator, is_tick_stream, rate_plan
+from ahis_live.core.gate import Gate, Site
+from ahis_live.core.origin import OriginPolicy, parse_origins
+from ahis_live.core.page import scope_config, urls
+
+WEB_DIR = Path(__file__).resolve().parents[1] / "web"
+
+SCHEMA = {
+    "address": Field("str", required=False, default="127.0.0.1"),
+    "port": Field("int", required=False, default=8765, check=lambda v: None if 0 <= v <= 65535 else "must be in [0, 65535]"),
+    "display_rate_hz": Field("float", required=False, default=100.0,
+                             check=lambda v: None if 0 < v <= 1000 else "must be in (0, 1000] Hz"),
+    "topic_rates": Field("str", required=False, default=""),
+    "allowed_origins": Field("str", required=False, default="https://app.foxglove.dev"),
+    "pace_s": Field("float", required=False, default=0.01, check=lambda v: None if 0 <= v <= 0.1 else "must be in [0, 0.1] s"),
+    "queue_depth": Field("int", required=False, default=2000, check="positive"),
+    "url_file": Field("str", required=False, default=""),
+}
+DESCRIPTIONS = {
+    "address": "bind address of the page and WebSocket (127.0.0.1 unless exposed on purpose)",
+    "port": "TCP port of the page and the Foxglove WebSocket (0 = any free port)",
+    "display_rate_hz": "rate [Hz, sample time] of the 1 kHz streams' display channels",
+    "topic_rates": "per-topic display rates, 'TOPIC=HZ|full' comma-separated",
+    "allowed_origins": "browser origins allowed besides the page's own, comma-separated",
+    "pace_s": "sleep after each batched take of a 1 kHz stream [s] (observer pacing)",
+    "queue_depth": "best-effort reader queue per 1 kHz stream [samples]",
+    "url_file": "write the page/WebSocket/Foxglove URLs (JSON) here once listening",
+}
+RANGES = {"port": IntegerRange(from_value=0, to_value=65535, step=1),
+          "display_rate_hz": FloatingPointRange(from_value=0.001, to_value=1000.0, step=0.0),
+          "pace_s": FloatingPointRange(from_value=0.0, to_value=0.1, step=0.0),
+          "queue_depth": IntegerRange(from_value=1, to_value=100000, step=1)}
+
+
+@dataclass
+class _Output:
+    channel: object            # foxglove.Channel
+    decimator: Decimator
+
+
+@dataclass
+class _Stream:
+    topic: Topic
+    outputs: list[_Output]
+    sub: object | None = None
+    received: int = 0
+    bad: int = 0
+    extra: dict = field(default_factory=dict)
+
+
+class LiveView(Node):
+    def __init__(self) -> None:
+        super().__init__("live_view")
+        import foxglove
+        from foxglove import Schema
+
+        from ahis_safety.core.monitor import SafetyConfig
+        from ahis_sysid.core.bag import message_definition
+
+        path = self.declare_parameter("config_file", "").value
+        defaults = load_parameters(path, SCHEMA, section="live_view") if path else {k: f.default for k, f in SCHEMA.items()}
+        p = {}
+        for name, value in defaults.items():
+            desc = ParameterDescriptor(description=DESCRIPTIONS[name], read_only=True)
+            if name in RANGES:
+                (desc.integer_range if isinstance(RANGES[name], IntegerRange) else desc.floating_point_range).append(RANGES[name])
+            p[name] = self.declare_parameter(name, value, desc).value
+        self.params = p
+        plan = rate_plan(p["display_rate_hz"], p["topic_rates"])       # RateSpecError: a ValueError, exit 2
+        policy = OriginPolicy(p["address"], parse_origins(p["allowed_origins"]))
+
+        self.ctx = foxglove.Context()
+        # no capabilities: clients cannot publish, call services or set parameters (read-only view)
+        self.server = foxglove.start_server(name="ahis live_view", host="127.0.0.1", port=0, context=self.ctx,
+                                            supported_encodings=["cdr"])
+        self.streams: dict[str, _Stream] = {}
+        for t in TOPICS.values():
+            schema = Schema(name=t.type_name, encoding="ros2msg", data=message_definition(t.type_name).encode())
+            rate = plan.rate(t.name)
+
+            def channel(name: str, r: float | None) -> _Output:
+                meta = {"ros_topic": t.name, "display_rate_hz": "full" if r is None else f"{r:g}"}
+                return _Output(foxglove.Channel(name, schema=schema, message_encoding="cdr", context=self.ctx,
+                                                metadata=meta), Decimator(r))
+            outputs = [channel(t.name, rate)]
+            if is_tick_stream(t) and rate is not None:
+                outputs.append(channel(t.name + FULL_RATE_SUFFIX, None))
+            self.streams[t.name] = _Stream(t, outputs)
+
+        self.trip_fraction = SafetyConfig().trip_fraction
+        page_cfg = scope_config(self.trip_fraction, plan.rate(TOPICS["lvdt"].name))
+        site = Site(WEB_DIR, {"/config.json": lambda: ("application/json", json.dumps(page_cfg).encode()),
+                              "/status.json": lambda: ("application/json", json.dumps(self.status()).encode())})
+        self.gate = Gate(policy, site, self.server.port, p["address"], p["port"])
+        try:
+            port = self.gate.start()
+        except OSError as exc:
+            self.server.stop()
+            raise ValueError(f"cannot listen on {p['address']}:{p['port']}: {exc.strerror or exc} "
+                             "(another live view running? choose --port)") from None
+        self.urls = urls(p["address"], port)
+        self.started = time.monotonic()
+        self.create_timer(0.2, self.reconcile)
+        if p["url_file"]:
+            tmp = Path(p["url_file"] + ".tmp")
+            tmp.write_text(json.dumps({**self.urls.as_dict(), "pid": os.getpid()}))
+            tmp.replace(p["url_file"])
+        self.get_logger().info(f"live view: page {self.urls.page}  Foxglove {self.urls.websocket} "
+                               f"({self.urls.foxglove}); 1 kHz streams at {p['display_rate_hz']:g} Hz for display")
+
+    # ------------------------------------------------------------------ subscriptions
+    def reconcile(self) -> None:
+        """Subscribe to a topic while a client watches one of its channels, and only then."""
+        for s in self.streams.values():
+            wanted = any(o.channel.has_sinks() for o in s.outputs)
+            if wanted and s.sub is None:
+                s.sub = self._subscribe(s)
+            elif not wanted and s.sub is not None:
+                self.destroy_subscription(s.sub)
+                s.sub = None
+
+    def _subscribe(self, s: _Stream):
+        t = s.topic
+        if is_tick_stream(t):
+            # an observer of a loop stream: best effort, so a reader that falls behind costs the
+            # publisher nothing (no acknowledgements, no resends) and loses display samples only
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.params["queue_depth"],
+                             reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+            pace = self.params["pace_s"]
+        else:
+            qos, pace = qos_profile(t.qos), 0.0      # status topics: as published (latched ones replayed)
+        outputs = s.outputs
+
+        def on_message(data: bytes) -> None:
+            s.received += 1
+            try:
+                stamp = leading_stamp_ns(data)
+            except CdrError:
+                s.bad += 1
+                return
+            for o in outputs:
+                if o.channel.has_sinks() and o.decimator.keep(stamp):
+                    o.channel.log(data, log_time=stamp)
+        return drained_subscription(self, t.msg_class, t.name, on_message, qos, raw=True, batch=5000, pace_s=pace)
+
+    def status(self) -> dict:
+        """Counters for /status.json: per topic received / forwarded, clients, refused requests."""
+        return {"uptime_s": round(time.monotonic() - self.started, 1),
+                "websockets_open": self.gate.websockets_open, "refused_requests": self.gate.refused,
+                "topics": {name: {"subscribed": s.sub is not None, "received": s.received, "malformed": s.bad,
+                                  "forwarded": {o.channel.topic(): o.decimator.kept for o in s.outputs}}
+                           for name, s in self.streams.items()}}
+
+    def close(self) -> None:
+        self.gate.stop()
+        self.server.stop()
+        url_file = self.params.get("url_file")
+        if url_file:
+            Path(url_file).unlink(missing_ok=True)
+
+
+def main(args=None) -> int:
+    return run_node(LiveView, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
