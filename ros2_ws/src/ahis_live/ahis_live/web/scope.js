@@ -4,7 +4,8 @@
 "use strict";
 
 const SUBPROTOCOL = "foxglove.sdk.v1";
-const CAPACITY = 1 << 14;          // samples kept per trace (≥ 60 s at 100 Hz plus margin)
+const CAPACITY = 1 << 14;
+const GAP_S = 0.1;                 // samples further apart than this are not joined          // samples kept per trace (≥ 60 s at 100 Hz plus margin)
 const COLORS = { roll: "#4fc3f7", bounce: "#9ccc65", left: "#ffb74d", right: "#ba68c8", dp: "#4dd0e1",
                  cmd: "#e6edf3", law: "#7d8590", moment: "#f06292", clamp: "#d29922", warn: "#9e7a1f",
                  trip: "#f85149", limit: "#ff7b72" };
@@ -32,7 +33,7 @@ class Trace {
 
 const state = {
   cfg: null, paused: false, windowS: 10, endT: NaN, channels: {}, subs: {}, decoders: {},
-  samples: 0, perTopic: {}, rateCount: {}, rates: {}, framesDrawn: 0, tracesDrawn: 0,
+  samples: 0, decodeErrors: 0, perTopic: {}, rateCount: {}, rates: {}, framesDrawn: 0, tracesDrawn: 0,
   safety: null, controller: null, progress: null,
 };
 window.ahisScope = state;          // the page's counters, for people and for the tests
@@ -107,6 +108,7 @@ function connect() {
       onMessage(sub.topic, sub.decode(new Uint8Array(ev.data, 13)));
     } catch (err) {
       console.error(`cannot decode ${sub.topic}: ${err}`);
+      state.decodeErrors += 1;
       return;
     }
     state.samples += 1;
@@ -136,6 +138,15 @@ function niceStep(span, target) {
   const raw = span / target, mag = Math.pow(10, Math.floor(Math.log10(raw)));
   for (const m of [1, 2, 2.5, 5, 10]) if (m * mag >= raw) return m * mag;
   return 10 * mag;
+}
+// stamps after 1973 are wall-clock time (realtime plant, real rig): show the clock time;
+// lockstep stamps are emulated seconds from the start of the run
+const isWallClock = (t) => t > 1e8;
+function timeLabel(t, step) {
+  if (!isWallClock(t)) return `${fmt(t, step)} s`;
+  const d = new Date(t * 1000), two = (n) => String(n).padStart(2, "0");
+  const frac = step < 1 ? "." + String(Math.round((t % 1) * 10) % 10) : "";
+  return `${two(d.getHours())}:${two(d.getMinutes())}:${two(d.getSeconds())}${frac}`;
 }
 const fmt = (v, step) => v.toFixed(Math.max(0, -Math.floor(Math.log10(step) + 1e-9)));
 
@@ -171,7 +182,7 @@ function draw(g, W, H) {
       const xs = niceStep(state.windowS, 8);
       for (let t = Math.ceil(t0 / xs) * xs; t <= t1; t += xs) {
         g.strokeStyle = "#242a32"; g.beginPath(); g.moveTo(x(t), y0); g.lineTo(x(t), y0 + ph); g.stroke();
-        if (k === list.length - 1) { g.textAlign = "center"; g.textBaseline = "top"; g.fillText(`${fmt(t, xs)} s`, x(t), y0 + ph + 5); }
+        if (k === list.length - 1) { g.textAlign = "center"; g.textBaseline = "top"; g.fillText(timeLabel(t, xs), x(t), y0 + ph + 5); }
       }
     }
     // limit lines that fall inside the range
@@ -183,8 +194,13 @@ function draw(g, W, H) {
     g.setLineDash([]);
     for (const trc of p.traces) {
       g.strokeStyle = trc.color; g.lineWidth = 1.4; g.setLineDash(trc.dashed ? [3, 3] : []);
-      g.beginPath(); let n = 0;
-      for (const i of trc.between(t0, t1)) { const px = x(trc.t[i]), py = y(trc.v[i]); n ? g.lineTo(px, py) : g.moveTo(px, py); n++; }
+      g.beginPath(); let n = 0, prev = NaN;
+      for (const i of trc.between(t0, t1)) {
+        const px = x(trc.t[i]), py = y(trc.v[i]);
+        // a gap in the samples (stream stalled, samples lost) shows as a gap, not as a straight line
+        n && trc.t[i] - prev <= GAP_S ? g.lineTo(px, py) : g.moveTo(px, py);
+        prev = trc.t[i]; n++;
+      }
       g.stroke(); if (n >= 2) drawn++;
     }
     g.restore(); g.setLineDash([]);
@@ -206,10 +222,11 @@ function draw(g, W, H) {
       const used = peak / p.limit;
       g.fillStyle = used >= state.cfg.trip_fraction ? COLORS.trip : used >= state.cfg.warn_fraction ? COLORS.clamp : "#8a939f";
       g.fillText(`peak ${pct(used)} of ±${p.limit.toFixed(0)}`, lx, ly); ly += 13;
+      let lxx = lx;
       for (const [, color, label] of p.lines || []) {
-        if (ly > y0 + ph - 10) break;
-        g.strokeStyle = color; g.setLineDash([4, 3]); g.beginPath(); g.moveTo(lx, ly + 6); g.lineTo(lx + 10, ly + 6); g.stroke();
-        g.setLineDash([]); g.fillStyle = "#8a939f"; g.fillText(label, lx + 15, ly); ly += 12;
+        const w = g.measureText(label).width;
+        if (lxx + w > W - 4) { lxx = lx; ly += 12; }
+        g.fillStyle = color; g.fillText(label, lxx, ly); lxx += w + 8;
       }
     }
   });
