@@ -55,6 +55,10 @@ REAL = (NodeSpec("rig_bridge", "ahis_rig_bridge", "rig_bridge", "rig_bridge.yaml
 
 GRAPHS: dict[str, tuple[NodeSpec, ...]] = {"emulated": EMULATED, "real": REAL}
 
+LIVE_VIEW = NodeSpec("live_view", "ahis_live", "live_view", "live_view.yaml")
+"""The live view (Foxglove WebSocket + browser scope): an observer added to either graph on request
+(``ahis up --live``, ``ahis live``), not part of the loop."""
+
 
 def graph(name: str) -> tuple[NodeSpec, ...]:
     try:
