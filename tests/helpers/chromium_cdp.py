@@ -57,7 +57,8 @@ class Chromium:
                     raise RuntimeError("chromium has no page target")
                 time.sleep(0.2)
         from websockets.sync.client import connect
-        self.ws = connect(page["webSocketDebuggerUrl"], max_size=64 * 1024 * 1024, open_timeout=timeout_s)
+        self._connection = connect(page["webSocketDebuggerUrl"], max_size=64 * 1024 * 1024, open_timeout=timeout_s)
+        self.ws = self._connection.__enter__()
 
     def output(self) -> str:
         self.log.flush()
@@ -97,7 +98,7 @@ class Chromium:
 
     def close(self) -> None:
         try:
-            self.ws.close()
+            self._connection.__exit__(None, None, None)
         except Exception:  # noqa: BLE001 - closing anyway
             pass
         if self.proc.poll() is None:

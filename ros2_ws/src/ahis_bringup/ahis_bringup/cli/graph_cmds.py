@@ -24,6 +24,9 @@ def register(sub) -> None:
     p.add_argument("-p", "--param", action="append", default=[], metavar="NODE.NAME=VALUE",
                    help="override a node parameter, e.g. plant.seed=3 (repeatable)")
     p.add_argument("--timeout", type=float, default=60.0, help="seconds to wait for every node [60]")
+    p.add_argument("--live", action="store_true",
+                   help="also start the live view (browser scope + Foxglove WebSocket, 127.0.0.1:8765; "
+                        "-p live_view.port=N to change) and print its URLs")
     p.set_defaults(func=cmd_up)
     d = sub.add_parser("down", help="stop the graph started by 'up'")
     d.add_argument("--grace", type=float, default=5.0, help="seconds between SIGINT and SIGKILL [5]")
@@ -84,6 +87,9 @@ def cmd_up(args) -> int:
         specs = graph(args.graph)
     except KeyError as exc:
         raise UsageError(str(exc)) from None
+    if getattr(args, "live", False):
+        from ahis_bringup.graph import LIVE_VIEW
+        specs = tuple(specs) + (LIVE_VIEW,)
     overrides = parse_overrides(args.param)
     unknown = set(overrides) - {s.name for s in specs}
     if unknown:
@@ -98,6 +104,9 @@ def cmd_up(args) -> int:
         node_over = dict(overrides.get(spec.name, {}))
         if args.clock and spec.name == "plant":
             node_over.setdefault("clock_mode", args.clock)
+        if spec.name == "live_view":
+            (run_dir() / "live_view.json").unlink(missing_ok=True)   # a killed earlier one's
+            node_over.setdefault("url_file", str(run_dir() / "live_view.json"))
         procs.append(start_process(spec.name, spec.argv(node_over), log_dir))
     state = {"graph": args.graph, "domain_id": int(os.environ.get("ROS_DOMAIN_ID", "0")),
              "log_dir": str(log_dir), "started": time.time(),
@@ -123,6 +132,11 @@ def cmd_up(args) -> int:
         print("graph did not come up completely; stopping it")
         cmd_down(type("A", (), {"grace": 3.0})())
         return 1
+    if any(p.name == "live_view" for p in procs):
+        from ahis_live.cli import print_urls, wait_for_urls
+        urls = wait_for_urls(run_dir() / "live_view.json", None, 30.0)
+        if urls:
+            print_urls(urls, prefix="  ")
     print(f"graph '{args.graph}' up on ROS domain {state['domain_id']} "
           f"(discovery {os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'default')}); 'bin/ahis down' stops it")
     return 0

@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "fit": ("ahis_sysid.cli_identify", "fit a transfer function to an FRF table (CSV)"),
     "replay": ("ahis_sysid.cli_identify", "republish a bag's topics with their recorded timing"),
     "monitor": ("ahis_safety.cli_monitor", "live terminal view of the rig"),
+    "live": ("ahis_live.cli", "live view: Foxglove WebSocket and a browser scope (read-only)"),
     "simulate": ("ahis_studies.cli", "time-domain simulation studies with peak-value tables"),
     "demo": ("ahis_bringup.cli.demo", "the research workflow end to end on the emulated rig"),
 }

@@ -33,7 +33,7 @@ class Trace {
 
 const state = {
   cfg: null, paused: false, windowS: 10, endT: NaN, channels: {}, subs: {}, decoders: {},
-  samples: 0, decodeErrors: 0, perTopic: {}, rateCount: {}, rates: {}, framesDrawn: 0, tracesDrawn: 0,
+  samples: 0, decodeErrors: 0, spanS: 0, perTopic: {}, rateCount: {}, rates: {}, framesDrawn: 0, tracesDrawn: 0,
   safety: null, controller: null, progress: null,
 };
 window.ahisScope = state;          // the page's counters, for people and for the tests
@@ -159,6 +159,9 @@ function draw(g, W, H) {
   const t1 = state.endT, t0 = t1 - state.windowS;
   const x = (t) => left + (t - t0) / state.windowS * (W - left - right);
   let drawn = 0;
+  let first = NaN;
+  for (const i of tr.roll.between(t0, t1)) { first = tr.roll.t[i]; break; }
+  state.spanS = Number.isFinite(first) ? t1 - first : 0;
   list.forEach((p, k) => {
     const y0 = top + k * (ph + gap);
     g.fillStyle = "#171b21"; g.fillRect(left, y0, W - left - right, ph);
@@ -213,8 +216,10 @@ function draw(g, W, H) {
     let ly = y0 + 19;
     for (const trc of p.traces) {
       g.fillStyle = trc.color; g.fillRect(lx, ly + 4, 10, 3);
-      g.fillStyle = "#b8c0ca"; g.fillText(`${trc.label}`, lx + 15, ly); ly += 13;
-      g.fillStyle = "#e6edf3"; g.fillText(`  ${Number.isFinite(trc.last()) ? trc.last().toFixed(2) : "—"}`, lx + 15, ly); ly += 14;
+      g.fillStyle = "#b8c0ca"; g.fillText(trc.label, lx + 15, ly);
+      g.textAlign = "right"; g.fillStyle = "#e6edf3";
+      g.fillText(Number.isFinite(trc.last()) ? trc.last().toFixed(2) : "—", W - 6, ly + 12);
+      g.textAlign = "left"; ly += 26;
     }
     if (p.limit) {
       let peak = 0;
@@ -294,20 +299,26 @@ document.getElementById("window").onchange = (ev) => {
   if (state.paused) { ctx2d.setTransform(window.devicePixelRatio || 1, 0, 0, window.devicePixelRatio || 1, 0, 0);
     const r = canvas.getBoundingClientRect(); draw(ctx2d, r.width, r.height); }
 };
-document.getElementById("png").onclick = () => {
-  // the visible window with a caption: what, when, and the safety / sweep state at that moment
-  const cap = 44, out = document.createElement("canvas");
-  out.width = canvas.width; out.height = canvas.height + cap * (window.devicePixelRatio || 1);
-  const g = out.getContext("2d"), dpr = window.devicePixelRatio || 1;
-  g.scale(dpr, dpr); g.fillStyle = "#111418"; g.fillRect(0, 0, out.width, out.height);
-  g.fillStyle = "#d5dae1"; g.font = "bold 13px DejaVu Sans, sans-serif"; g.textBaseline = "top";
-  g.fillText(`AHIS rig live scope — ${state.windowS} s window ending at t = ${state.endT.toFixed(3)} s — saved ${new Date().toISOString()}`, 10, 6);
+// the visible window as a PNG, with a caption: what, when, and the safety / sweep state then
+function snapshotPng() {
+  const dpr = window.devicePixelRatio || 1, cap = 44, out = document.createElement("canvas");
+  out.width = canvas.width; out.height = canvas.height + Math.round(cap * dpr);
+  const g = out.getContext("2d");
+  g.fillStyle = "#111418"; g.fillRect(0, 0, out.width, out.height);
+  g.scale(dpr, dpr); g.textBaseline = "top";
+  g.fillStyle = "#d5dae1"; g.font = "bold 13px DejaVu Sans, sans-serif";
+  const end = Number.isFinite(state.endT) ? timeLabel(state.endT, 0.1) : "—";
+  g.fillText(`AHIS rig live scope — ${state.windowS} s window ending ${end} — saved ${new Date().toISOString()}`, 10, 6);
   g.font = "12px DejaVu Sans Mono, monospace"; g.fillStyle = "#8a939f";
   g.fillText(`${document.getElementById("safety").textContent} · ${document.getElementById("controller").textContent} · ` +
              document.getElementById("sweep").textContent, 10, 24);
-  g.setTransform(1, 0, 0, 1, 0, 0); g.drawImage(canvas, 0, cap * dpr);
+  g.setTransform(1, 0, 0, 1, 0, 0); g.drawImage(canvas, 0, Math.round(cap * dpr));
+  return out.toDataURL("image/png");
+}
+state.snapshotPng = snapshotPng;
+document.getElementById("png").onclick = () => {
   const a = document.createElement("a");
-  a.download = `ahis-scope-${Date.now()}.png`; a.href = out.toDataURL("image/png"); a.click();
+  a.download = `ahis-scope-${new Date().toISOString().replace(/[:.]/g, "-")}.png`; a.href = snapshotPng(); a.click();
 };
 
 fetch("config.json").then((r) => r.json()).then((cfg) => { state.cfg = cfg; connect(); requestAnimationFrame(frame); });
