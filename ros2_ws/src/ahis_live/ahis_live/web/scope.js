@@ -40,10 +40,10 @@ window.ahisScope = state;          // the page's counters, for people and for th
 
 const tr = {
   roll: new Trace("roll angle", COLORS.roll), bounce: new Trace("bounce", COLORS.bounce),
-  left: new Trace("left circuit", COLORS.left), right: new Trace("right circuit", COLORS.right),
-  dp: new Trace("differential (left − right)", COLORS.dp),
-  cmd: new Trace("motor-speed command", COLORS.cmd), law: new Trace("control law before clamp", COLORS.law, true),
-  moment: new Trace("roll-moment command", COLORS.moment),
+  left: new Trace("left", COLORS.left), right: new Trace("right", COLORS.right),
+  dp: new Trace("left − right", COLORS.dp),
+  cmd: new Trace("command", COLORS.cmd), law: new Trace("law, unclamped", COLORS.law, true),
+  moment: new Trace("command", COLORS.moment),
 };
 
 function panels() {
@@ -195,7 +195,7 @@ function draw(g, W, H) {
       for (const v of vals) if (v > lo && v < hi) { g.beginPath(); g.moveTo(left, y(v)); g.lineTo(W - right, y(v)); g.stroke(); }
     }
     g.setLineDash([]);
-    for (const trc of p.traces) {
+    for (const trc of [...p.traces].reverse()) {   // first-listed trace on top (the law shows where clamped)
       g.strokeStyle = trc.color; g.lineWidth = 1.4; g.setLineDash(trc.dashed ? [3, 3] : []);
       g.beginPath(); let n = 0, prev = NaN;
       for (const i of trc.between(t0, t1)) {
@@ -218,8 +218,8 @@ function draw(g, W, H) {
       g.fillStyle = trc.color; g.fillRect(lx, ly + 4, 10, 3);
       g.fillStyle = "#b8c0ca"; g.fillText(trc.label, lx + 15, ly);
       g.textAlign = "right"; g.fillStyle = "#e6edf3";
-      g.fillText(Number.isFinite(trc.last()) ? trc.last().toFixed(2) : "—", W - 6, ly + 12);
-      g.textAlign = "left"; ly += 26;
+      g.fillText(Number.isFinite(trc.last()) ? trc.last().toFixed(2) : "—", W - 6, ly);
+      g.textAlign = "left"; ly += 14;
     }
     if (p.limit) {
       let peak = 0;
