@@ -27,6 +27,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import urllib.request
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -39,13 +40,13 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-async def _client(url: str, topics: list[str], seconds: float) -> dict[str, int]:
+async def _client(url: str, topics: list[str], seconds: float, stop: dict) -> dict[str, int]:
     from websockets.asyncio.client import connect
     counts = {t: 0 for t in topics}
     async with connect(url, subprotocols=["foxglove.sdk.v1"], compression=None, max_size=None) as ws:
         subs: dict[int, str] = {}
         end = time.monotonic() + seconds
-        while time.monotonic() < end:
+        while time.monotonic() < end and not stop["now"]:
             try:
                 frame = await asyncio.wait_for(ws.recv(), 0.5)
             except asyncio.TimeoutError:
@@ -68,7 +69,7 @@ def client_main(url: str, seconds: float) -> None:
     topics = list(scope_config(0.9, 100.0)["channels"].values())   # what the scope page subscribes to
     stop = {"now": False}
     signal.signal(signal.SIGINT, lambda *_: stop.__setitem__("now", True))
-    print(json.dumps(asyncio.run(_client(url, topics, seconds))), flush=True)
+    print(json.dumps(asyncio.run(_client(url, topics, seconds, stop))), flush=True)
 
 
 def main() -> int:
@@ -111,6 +112,7 @@ def main() -> int:
                     extra.append(start_process(f"client{rep}", [sys.executable, __file__, "--client", url,
                                                                 "--seconds", str(args.seconds + 30)], log_dir, env=env))
                     time.sleep(3.0)   # subscribed, ROS subscriptions matched
+                    cpu_start = cpu_seconds(live.pid)   # (start-up excluded; message counts start at 0 with no graph ticking)
                 report = log_dir / f"timing_{rep}_{len(extra)}.json"
                 plant = start_process(f"plant{rep}{len(extra)}", specs["plant"].argv(
                     {"clock_mode": "realtime", "duration_s": args.seconds, "timing_report_file": str(report)}),
@@ -119,10 +121,18 @@ def main() -> int:
                 cpu0, t0 = (cpu_seconds(live.pid), time.monotonic()) if live else (0.0, 0.0)
                 time.sleep(max(1.0, args.seconds - 4.0))
                 share = (cpu_seconds(live.pid) - cpu0) / (time.monotonic() - t0) * 100 if live else None
+                per_msg = None
+                if live:
+                    # CPU per message taken: the plant misses ticks under load, so the share above
+                    # is at a lower message rate than the rig's; this scales it to the nominal rate
+                    status = json.loads(urllib.request.urlopen(url.replace("ws://", "http://") + "/status.json",
+                                                               timeout=10).read())
+                    taken = sum(t["received"] for t in status["topics"].values())
+                    per_msg = (cpu_seconds(live.pid) - cpu_start) / max(taken, 1) * 1e6
                 plant.popen.wait(timeout=args.seconds + 120)
                 rep_json = json.loads(report.read_text())
                 results[label].append({"p50": rep_json["period_error_us"]["p50"], "p99": rep_json["period_error_us"]["p99"],
-                                       "missed": rep_json["missed_ticks"], "cpu": share})
+                                       "missed": rep_json["missed_ticks"], "cpu": share, "us_per_msg": per_msg})
                 load.append(os.getloadavg()[0])
                 stop_all(extra)
                 if len(extra) > 1:
@@ -134,7 +144,8 @@ def main() -> int:
           f"alternating; load average during the runs {min(load):.1f}-{max(load):.1f} (1 min), 2 cores")
     for label, runs in results.items():
         for r in runs:
-            cpu = f"   live view CPU {r['cpu']:.1f} % of a core" if r["cpu"] is not None else ""
+            cpu = (f"   live view CPU {r['cpu']:.1f} % of a core, {r['us_per_msg']:.1f} us per message taken"
+                   if r["cpu"] is not None else "")
             print(f"  {label:18} tick period error p50 {r['p50']:8.1f} us  p99 {r['p99']:9.1f} us  "
                   f"missed {r['missed']:6d}{cpu}")
     med = {k: statistics.median(r["p99"] for r in v) for k, v in results.items()}
@@ -142,6 +153,9 @@ def main() -> int:
     cpus = [r["cpu"] for r in results["with live view"]]
     print("  median p99: " + "   ".join(f"{k} {med[k]:.1f} us (range {rng[k][0]:.1f}-{rng[k][1]:.1f})" for k in med))
     print(f"  live view CPU: median {statistics.median(cpus):.1f} % of a core (range {min(cpus):.1f}-{max(cpus):.1f}); goal <= 5 %")
+    per = statistics.median(r["us_per_msg"] for r in results["with live view"])
+    nominal = 4 * 1000 + 50 + 20 + 10      # the page's four 1 kHz streams + controller, safety, progress status
+    print(f"  at the rig's nominal rate ({nominal} msg/s to take): {per:.1f} us/msg -> {per * nominal / 1e4:.1f} % of a core")
     return 0
 
 

@@ -81,4 +81,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # the imported module's main: command modules raise ahis_bringup.cli.main.UsageError, which is
+    # not this __main__ copy's class, so this copy's handler would not catch it (traceback, exit 1)
+    from ahis_bringup.cli.main import main as _imported_main
+    sys.exit(_imported_main())

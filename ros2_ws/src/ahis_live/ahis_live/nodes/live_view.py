@@ -69,6 +69,7 @@ RANGES = {"port": IntegerRange(from_value=0, to_value=65535, step=1),
 class _Output:
     channel: object            # foxglove.Channel
     decimator: Decimator
+    active: bool = False       # some client subscribed (refreshed by reconcile(), not per message)
 
 
 @dataclass
@@ -145,7 +146,9 @@ class LiveView(Node):
     def reconcile(self) -> None:
         """Subscribe to a topic while a client watches one of its channels, and only then."""
         for s in self.streams.values():
-            wanted = any(o.channel.has_sinks() for o in s.outputs)
+            for o in s.outputs:
+                o.active = o.channel.has_sinks()
+            wanted = any(o.active for o in s.outputs)
             if wanted and s.sub is None:
                 s.sub = self._subscribe(s)
             elif not wanted and s.sub is not None:
@@ -172,7 +175,7 @@ class LiveView(Node):
                 s.bad += 1
                 return
             for o in outputs:
-                if o.channel.has_sinks() and o.decimator.keep(stamp):
+                if o.active and o.decimator.keep(stamp):
                     o.channel.log(data, log_time=stamp)
         return drained_subscription(self, t.msg_class, t.name, on_message, qos, raw=True, batch=5000, pace_s=pace)
 

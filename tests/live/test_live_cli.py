@@ -1,0 +1,78 @@
+"""``bin/ahis live`` as a user runs it: URLs printed, page served, Ctrl-C stops it; bad input refused."""
+from __future__ import annotations
+
+import select
+import signal
+import socket
+import subprocess
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+AHIS = REPO / "bin" / "ahis"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--rate", "/sensors/nope=5"], "unknown topic '/sensors/nope'"),
+    (["--rate", "/sensors/lvdt=0"], "must be in (0, 1000]"),
+    (["--display-rate", "fast"], "not a number"),
+    (["--allow-origin", "evil.example"], "scheme://host"),
+    (["--port", "70000"], "must be in [0, 65535]"),
+])
+def test_bad_options_are_refused_before_anything_starts(args, message):
+    res = subprocess.run([str(AHIS), "live", *args], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and message in res.stderr, res.stderr
+    assert "live scope page" not in res.stdout
+
+
+def read_until(proc: subprocess.Popen, needle: str, timeout_s: float) -> str:
+    out = ""
+    deadline = time.monotonic() + timeout_s
+    while needle not in out:
+        assert proc.poll() is None, f"ahis live exited {proc.returncode}: {out}"
+        assert time.monotonic() < deadline, f"no {needle!r} within {timeout_s} s: {out}"
+        ready, _w, _x = select.select([proc.stdout], [], [], 0.5)
+        if ready:
+            out += proc.stdout.readline()
+    return out
+
+
+@pytest.mark.ros
+def test_live_prints_its_urls_serves_the_page_and_stops_on_ctrl_c(ros_env):
+    proc = subprocess.Popen([str(AHIS), "live", "--port", "0"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, env=ros_env, start_new_session=True)
+    try:
+        out = read_until(proc, "Ctrl-C stops it", 120)
+        page = next(line.split(": ", 1)[1].strip() for line in out.splitlines() if "live scope page:" in line)
+        assert page.startswith("http://127.0.0.1:") and "ws://127.0.0.1:" in out and "app.foxglove.dev" in out
+        with urllib.request.urlopen(page, timeout=10) as resp:
+            assert resp.status == 200 and b"live scope" in resp.read()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+@pytest.mark.ros
+def test_node_reports_a_busy_port_as_a_configuration_error(ros_env, launcher):
+    from ahis_bringup.graph import LIVE_VIEW
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        proc = launcher.start("live_view", LIVE_VIEW.argv({"port": port}))
+        assert proc.popen.wait(timeout=120) == 2
+    assert f"cannot listen on 127.0.0.1:{port}" in proc.output()
+
+
+@pytest.mark.ros
+def test_node_refuses_a_bad_rate_setting_with_the_entry_named(ros_env, launcher):
+    from ahis_bringup.graph import LIVE_VIEW
+    proc = launcher.start("live_view", LIVE_VIEW.argv({"topic_rates": "/sensors/lvdt=often"}))
+    assert proc.popen.wait(timeout=120) == 2
+    assert "configuration error" in proc.output() and "'/sensors/lvdt=often'" in proc.output()
