@@ -7,8 +7,12 @@ forwarded as received). The 1 kHz streams are offered decimated for display
 ROS name and undecimated under ``<name>/full_rate``. A ROS subscription exists
 only while some client is subscribed to one of its channels, and it is an
 observer's: best effort (the publishers never keep or resend a sample for it),
-batched takes with pacing (ahis_common.ros.drained_subscription), so a slow
-viewer loses display samples, never loop samples.
+so a slow viewer loses display samples, never loop samples. Display-only
+streams are read from a one-sample history by a polling thread at twice the
+display rate (DDS drops the samples in between, in C++); a full-rate channel
+takes every sample in batched, paced takes (ahis_common.ros.drained_subscription).
+In lockstep faster than 2x real time the polls see fewer samples than the
+display grid asks for (the display rate drops; full_rate has every sample).
 
 The same port serves the scope page (``web/``) and, behind the origin and host
 checks of core/origin.py, the Foxglove WebSocket (core/gate.py). Bound to
@@ -19,6 +23,7 @@ from __future__ import annotations
 
 import json
 import os
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,6 +35,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from ahis_common.paramfile import Field, load_parameters
 from ahis_common.ros import drained_subscription, qos_profile, run_node
 from ahis_common.topics import TOPICS, Topic
+
+TOPICS_BY_NAME = {t.name: t for t in TOPICS.values()}
 from ahis_live.core.cdr import CdrError, leading_stamp_ns
 from ahis_live.core.decimate import FULL_RATE_SUFFIX, Decimator, is_tick_stream, rate_plan
 from ahis_live.core.gate import Gate, Site
@@ -77,6 +84,7 @@ class _Stream:
     topic: Topic
     outputs: list[_Output]
     sub: object | None = None
+    mode: str | None = None    # None | "tap" (latest sample, polled) | "all" (every sample, drained)
     received: int = 0
     bad: int = 0
     extra: dict = field(default_factory=dict)
@@ -134,6 +142,18 @@ class LiveView(Node):
                              "(another live view running? choose --port)") from None
         self.urls = urls(p["address"], port)
         self.started = time.monotonic()
+        # Display-only readers of the 1 kHz streams live on a node no executor spins, with a
+        # history of one sample; a thread takes the latest one at twice the highest display rate.
+        # DDS overwrites the samples in between in C++, so the Python cost follows the display rate,
+        # not the 1 kHz stream rate (taking every sample cost ~35 us each, ~15 % of a core for the page).
+        from rclpy.node import Node as _Node
+        self.taps_node = _Node("live_view_taps", use_global_arguments=False)
+        tick_rates = [r for t, r in plan.rates.items() if r is not None and is_tick_stream(TOPICS_BY_NAME[t])]
+        self.tap_period_s = 1.0 / min(500.0, max(10.0, 2.0 * max(tick_rates, default=100.0)))
+        self._tap_lock = threading.Lock()
+        self._stop = threading.Event()
+        self._tap_thread = threading.Thread(target=self._poll_taps, name="live-view-taps", daemon=True)
+        self._tap_thread.start()
         self.create_timer(0.2, self.reconcile)
         if p["url_file"]:
             tmp = Path(p["url_file"] + ".tmp")
@@ -148,46 +168,81 @@ class LiveView(Node):
         for s in self.streams.values():
             for o in s.outputs:
                 o.active = o.channel.has_sinks()
-            wanted = any(o.active for o in s.outputs)
-            if wanted and s.sub is None:
-                s.sub = self._subscribe(s)
-            elif not wanted and s.sub is not None:
-                self.destroy_subscription(s.sub)
-                s.sub = None
+            if not any(o.active for o in s.outputs):
+                mode = None
+            elif is_tick_stream(s.topic) and not any(o.active and o.decimator.rate_hz is None for o in s.outputs):
+                mode = "tap"            # display channels only: the latest sample is enough
+            else:
+                mode = "all"            # a full-rate channel, or a slow topic: every sample
+            if mode != s.mode:
+                self._unsubscribe(s)
+                s.sub, s.mode = (self._subscribe(s, mode) if mode else None), mode
 
-    def _subscribe(self, s: _Stream):
+    def _handle(self, s: _Stream, data: bytes) -> None:
+        s.received += 1
+        try:
+            stamp = leading_stamp_ns(data)
+        except CdrError:
+            s.bad += 1
+            return
+        for o in s.outputs:
+            if o.active and o.decimator.keep(stamp):
+                o.channel.log(data, log_time=stamp)
+
+    def _subscribe(self, s: _Stream, mode: str):
         t = s.topic
-        if is_tick_stream(t):
-            # an observer of a loop stream: best effort, so a reader that falls behind costs the
-            # publisher nothing (no acknowledgements, no resends) and loses display samples only
-            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.params["queue_depth"],
-                             reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
-            pace = self.params["pace_s"]
-        else:
-            qos, pace = qos_profile(t.qos), 0.0      # status topics: as published (latched ones replayed)
-        outputs = s.outputs
+        if not is_tick_stream(t):       # status topics: as published (latched ones replayed), every sample;
+            # paced like the streams: a display need not wake per 50 Hz status message
+            return drained_subscription(self, t.msg_class, t.name, lambda d: self._handle(s, d), qos_profile(t.qos),
+                                        raw=True, batch=5000, pace_s=self.params["pace_s"])
+        # an observer of a loop stream: best effort, so a reader that falls behind costs the
+        # publisher nothing (no acknowledgements, no resends) and loses display samples only
+        depth = 1 if mode == "tap" else self.params["queue_depth"]
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                         reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+        if mode == "tap":
+            with self._tap_lock:
+                return self.taps_node.create_subscription(t.msg_class, t.name, lambda _m: None, qos, raw=True)
+        return drained_subscription(self, t.msg_class, t.name, lambda d: self._handle(s, d), qos, raw=True,
+                                    batch=5000, pace_s=self.params["pace_s"])
 
-        def on_message(data: bytes) -> None:
-            s.received += 1
-            try:
-                stamp = leading_stamp_ns(data)
-            except CdrError:
-                s.bad += 1
-                return
-            for o in outputs:
-                if o.active and o.decimator.keep(stamp):
-                    o.channel.log(data, log_time=stamp)
-        return drained_subscription(self, t.msg_class, t.name, on_message, qos, raw=True, batch=5000, pace_s=pace)
+    def _unsubscribe(self, s: _Stream) -> None:
+        if s.sub is None:
+            return
+        if s.mode == "tap":
+            with self._tap_lock:
+                self.taps_node.destroy_subscription(s.sub)
+        else:
+            self.destroy_subscription(s.sub)
+        s.sub = None
+
+    def _poll_taps(self) -> None:
+        """Take the latest sample of every tapped stream, ``tap_period_s`` apart (own thread)."""
+        while not self._stop.wait(self.tap_period_s):
+            with self._tap_lock:
+                for s in self.streams.values():
+                    sub = s.sub
+                    if s.mode != "tap" or sub is None:
+                        continue
+                    for _ in range(4):      # history depth 1: one sample, rarely a second in flight
+                        with sub.handle:
+                            taken = sub.handle.take_message(sub.msg_type, True)
+                        if taken is None:
+                            break
+                        self._handle(s, taken[0])
 
     def status(self) -> dict:
         """Counters for /status.json: per topic received / forwarded, clients, refused requests."""
         return {"uptime_s": round(time.monotonic() - self.started, 1),
                 "websockets_open": self.gate.websockets_open, "refused_requests": self.gate.refused,
-                "topics": {name: {"subscribed": s.sub is not None, "received": s.received, "malformed": s.bad,
+                "topics": {name: {"subscribed": s.mode or False, "received": s.received, "malformed": s.bad,
                                   "forwarded": {o.channel.topic(): o.decimator.kept for o in s.outputs}}
                            for name, s in self.streams.items()}}
 
     def close(self) -> None:
+        self._stop.set()
+        self._tap_thread.join(timeout=2)
+        self.taps_node.destroy_node()
         self.gate.stop()
         self.server.stop()
         url_file = self.params.get("url_file")
