@@ -102,6 +102,9 @@ def test_scope_page_draws_a_running_sweep_in_headless_chromium(ros_env, ros_node
         assert "live_scope" in page["sweep"] and "step" in page["sweep"], page["sweep"]
         assert "ARMED" in page["controller"], page["controller"]
         shot = browser.screenshot(tmp_path / "live_scope.png")
+        # still drawn after the screenshot: the window follows the streams' sample time, which a
+        # status message stamped on the wall clock (ControllerStatus in lockstep) must not move
+        assert browser.evaluate("ahisScope.tracesDrawn") >= 7
         assert shot.read_bytes().startswith(PNG_MAGIC) and shot.stat().st_size > 50_000
         exported = browser.evaluate("ahisScope.snapshotPng()")
         assert exported.startswith("data:image/png;base64,")

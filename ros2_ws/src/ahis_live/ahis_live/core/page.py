@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from urllib.parse import quote
 
 from ahis_common import limits as L
-from ahis_common.topics import topic
+from ahis_common.topics import TICK_PERIOD_S, topic
 
 FOXGLOVE_APP = "https://app.foxglove.dev"
 RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
@@ -50,6 +50,7 @@ def scope_config(trip_fraction: float, display_rate_hz: float | None) -> dict:
     dp = L.LIMIT_BY_NAME["differential_pressure"]
     return {
         "display_rate_hz": display_rate_hz,
+        "tick_period_s": TICK_PERIOD_S,    # places status values (stamped on the wall clock) by tick index
         "channels": {key: topic(key).name for key in
                      ("lvdt", "pressure", "motor_command", "disturbance_command", "controller_status",
                       "safety_status", "sweep_progress")},

@@ -68,21 +68,34 @@ const pct = (f) => `${Math.round(f * 100)} %`;
 const stampS = (h) => h.stamp.sec + h.stamp.nanosec * 1e-9;
 
 // ------------------------------------------------------------------ messages -> traces
+// Traces share the sample time of the 1 kHz streams (emulated seconds in lockstep, wall clock
+// on the real rig). Status messages are stamped on the wall clock, so the control law's value
+// is placed by its tick index instead: the latest LVDT sample ties a sequence to a time.
+const tie = { seq: NaN, t: NaN };
 function onMessage(topic, m) {
   const ch = state.cfg.channels;
-  const t = m.header ? stampS(m.header) : NaN;
+  let t = m.header ? stampS(m.header) : NaN;
+  let sampleTime = false;
   switch (topic) {
-    case ch.lvdt: tr.roll.push(t, m.roll_angle_rad * 1e3); tr.bounce.push(t, m.bounce_m * 1e3); break;
+    case ch.lvdt:
+      tr.roll.push(t, m.roll_angle_rad * 1e3); tr.bounce.push(t, m.bounce_m * 1e3);
+      tie.seq = m.sequence; tie.t = t; sampleTime = true; break;
     case ch.pressure:
-      tr.left.push(t, m.left_pa * 1e-5); tr.right.push(t, m.right_pa * 1e-5); tr.dp.push(t, m.differential_pa * 1e-5); break;
-    case ch.motor_command: tr.cmd.push(t, m.motor_speed_rad_s * 60 / (2 * Math.PI)); break;
+      tr.left.push(t, m.left_pa * 1e-5); tr.right.push(t, m.right_pa * 1e-5); tr.dp.push(t, m.differential_pa * 1e-5);
+      sampleTime = true; break;
+    case ch.motor_command: tr.cmd.push(t, m.motor_speed_rad_s * 60 / (2 * Math.PI)); sampleTime = true; break;
     case ch.controller_status:
-      state.controller = m; tr.law.push(t, m.unsaturated_command_rad_s * 60 / (2 * Math.PI)); break;
-    case ch.disturbance_command: tr.moment.push(t, m.roll_moment_nm); break;
+      state.controller = m;
+      if (Number.isFinite(tie.seq)) {
+        tr.law.push(tie.t + (m.last_sequence - tie.seq) * state.cfg.tick_period_s,
+                    m.unsaturated_command_rad_s * 60 / (2 * Math.PI));
+      }
+      break;
+    case ch.disturbance_command: tr.moment.push(t, m.roll_moment_nm); sampleTime = true; break;
     case ch.safety_status: state.safety = m; break;
     case ch.sweep_progress: state.progress = m; break;
   }
-  if (Number.isFinite(t) && topic !== ch.safety_status && topic !== ch.sweep_progress) {
+  if (sampleTime && Number.isFinite(t)) {
     state.endT = Number.isFinite(state.endT) ? Math.max(state.endT, t) : t;
     if (t < state.endT - 600) state.endT = t;       // the graph restarted with a new clock
   }
