@@ -27,7 +27,6 @@ import subprocess
 import sys
 import tempfile
 import time
-import urllib.request
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -112,7 +111,6 @@ def main() -> int:
                     extra.append(start_process(f"client{rep}", [sys.executable, __file__, "--client", url,
                                                                 "--seconds", str(args.seconds + 30)], log_dir, env=env))
                     time.sleep(3.0)   # subscribed, ROS subscriptions matched
-                    cpu_start = cpu_seconds(live.pid)   # (start-up excluded; message counts start at 0 with no graph ticking)
                 report = log_dir / f"timing_{rep}_{len(extra)}.json"
                 plant = start_process(f"plant{rep}{len(extra)}", specs["plant"].argv(
                     {"clock_mode": "realtime", "duration_s": args.seconds, "timing_report_file": str(report)}),
@@ -121,20 +119,13 @@ def main() -> int:
                 cpu0, t0 = (cpu_seconds(live.pid), time.monotonic()) if live else (0.0, 0.0)
                 time.sleep(max(1.0, args.seconds - 4.0))
                 share = (cpu_seconds(live.pid) - cpu0) / (time.monotonic() - t0) * 100 if live else None
-                per_msg = None
-                if live:
-                    # CPU per message taken: the plant misses ticks under load, so the share above
-                    # is at a lower message rate than the rig's; this scales it to the nominal rate
-                    status = json.loads(urllib.request.urlopen(url.replace("ws://", "http://") + "/status.json",
-                                                               timeout=10).read())
-                    taken = sum(t["received"] for t in status["topics"].values())
-                    per_msg = (cpu_seconds(live.pid) - cpu_start) / max(taken, 1) * 1e6
                 plant.popen.wait(timeout=args.seconds + 120)
                 rep_json = json.loads(report.read_text())
                 results[label].append({"p50": rep_json["period_error_us"]["p50"], "p99": rep_json["period_error_us"]["p99"],
-                                       "missed": rep_json["missed_ticks"], "cpu": share, "us_per_msg": per_msg})
+                                       "missed": rep_json["missed_ticks"], "ticks": rep_json["ticks"], "cpu": share})
                 load.append(os.getloadavg()[0])
-                stop_all(extra)
+                for proc in reversed(extra):      # the client first, so it reports before the server goes
+                    stop_all([proc])
                 if len(extra) > 1:
                     print(f"  (client received: {extra[1].output().strip().splitlines()[-1] if extra[1].output().strip() else '?'})")
     finally:
@@ -144,18 +135,16 @@ def main() -> int:
           f"alternating; load average during the runs {min(load):.1f}-{max(load):.1f} (1 min), 2 cores")
     for label, runs in results.items():
         for r in runs:
-            cpu = (f"   live view CPU {r['cpu']:.1f} % of a core, {r['us_per_msg']:.1f} us per message taken"
-                   if r["cpu"] is not None else "")
+            cpu = f"   live view CPU {r['cpu']:.1f} % of a core" if r["cpu"] is not None else ""
             print(f"  {label:18} tick period error p50 {r['p50']:8.1f} us  p99 {r['p99']:9.1f} us  "
-                  f"missed {r['missed']:6d}{cpu}")
+                  f"ticks {r['ticks']:6d} missed {r['missed']:6d}{cpu}")
     med = {k: statistics.median(r["p99"] for r in v) for k, v in results.items()}
     rng = {k: (min(r["p99"] for r in v), max(r["p99"] for r in v)) for k, v in results.items()}
     cpus = [r["cpu"] for r in results["with live view"]]
     print("  median p99: " + "   ".join(f"{k} {med[k]:.1f} us (range {rng[k][0]:.1f}-{rng[k][1]:.1f})" for k in med))
     print(f"  live view CPU: median {statistics.median(cpus):.1f} % of a core (range {min(cpus):.1f}-{max(cpus):.1f}); goal <= 5 %")
-    per = statistics.median(r["us_per_msg"] for r in results["with live view"])
-    nominal = 4 * 1000 + 50 + 20 + 10      # the page's four 1 kHz streams + controller, safety, progress status
-    print(f"  at the rig's nominal rate ({nominal} msg/s to take): {per:.1f} us/msg -> {per * nominal / 1e4:.1f} % of a core")
+    print("  (under load the plant misses ticks, so the streams the live view receives run below 1 kHz:"
+          " its share at the rig's full rate is higher than shown; measure on a quiet machine)")
     return 0
 
 

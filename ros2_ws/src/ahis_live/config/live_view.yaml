@@ -6,6 +6,6 @@ live_view:
   display_rate_hz: 100.0      # 1 kHz streams are offered at this rate (sample time); <topic>/full_rate has every sample
   topic_rates: ""             # per-topic display rates, e.g. "/sensors/pressure=50,/rig/adc=full"
   allowed_origins: "https://app.foxglove.dev"   # browser origins allowed besides the page's own (comma-separated)
-  pace_s: 0.01                # observer pacing: sleep after each batched take (ahis_common.ros.drained_subscription)
-  queue_depth: 2000           # best-effort reader queue per 1 kHz stream (samples); must hold pace_s worth
+  poll_rate_hz: 0.0           # readers polled this often by one thread; 0 = twice the highest display rate (10-500 Hz)
+  queue_depth: 2000           # full-rate reader queue per 1 kHz stream (samples); holds many poll periods
   url_file: ""                # write the page / WebSocket / Foxglove URLs here (JSON) once listening

@@ -10,7 +10,8 @@ observer's: best effort (the publishers never keep or resend a sample for it),
 so a slow viewer loses display samples, never loop samples. Display-only
 streams are read from a one-sample history by a polling thread at twice the
 display rate (DDS drops the samples in between, in C++); a full-rate channel
-takes every sample in batched, paced takes (ahis_common.ros.drained_subscription).
+or a status topic is read from a deep history by the same thread, every sample
+in order. No executor wakes up per message.
 In lockstep faster than 2x real time the polls see fewer samples than the
 display grid asks for (the display rate drops; full_rate has every sample).
 
@@ -33,7 +34,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ahis_common.paramfile import Field, load_parameters
-from ahis_common.ros import drained_subscription, qos_profile, run_node
+from ahis_common.ros import qos_profile, run_node
 from ahis_common.topics import TOPICS, Topic
 
 TOPICS_BY_NAME = {t.name: t for t in TOPICS.values()}
@@ -52,7 +53,8 @@ SCHEMA = {
                              check=lambda v: None if 0 < v <= 1000 else "must be in (0, 1000] Hz"),
     "topic_rates": Field("str", required=False, default=""),
     "allowed_origins": Field("str", required=False, default="https://app.foxglove.dev"),
-    "pace_s": Field("float", required=False, default=0.01, check=lambda v: None if 0 <= v <= 0.1 else "must be in [0, 0.1] s"),
+    "poll_rate_hz": Field("float", required=False, default=0.0,
+                          check=lambda v: None if 0 <= v <= 1000 else "must be in [0, 1000] Hz (0 = automatic)"),
     "queue_depth": Field("int", required=False, default=2000, check="positive"),
     "url_file": Field("str", required=False, default=""),
 }
@@ -62,13 +64,13 @@ DESCRIPTIONS = {
     "display_rate_hz": "rate [Hz, sample time] of the 1 kHz streams' display channels",
     "topic_rates": "per-topic display rates, 'TOPIC=HZ|full' comma-separated",
     "allowed_origins": "browser origins allowed besides the page's own, comma-separated",
-    "pace_s": "sleep after each batched take of a 1 kHz stream [s] (observer pacing)",
+    "poll_rate_hz": "how often the readers are polled [Hz]; 0 = twice the highest display rate, 10-500 Hz",
     "queue_depth": "best-effort reader queue per 1 kHz stream [samples]",
     "url_file": "write the page/WebSocket/Foxglove URLs (JSON) here once listening",
 }
 RANGES = {"port": IntegerRange(from_value=0, to_value=65535, step=1),
           "display_rate_hz": FloatingPointRange(from_value=0.001, to_value=1000.0, step=0.0),
-          "pace_s": FloatingPointRange(from_value=0.0, to_value=0.1, step=0.0),
+          "poll_rate_hz": FloatingPointRange(from_value=0.0, to_value=1000.0, step=0.0),
           "queue_depth": IntegerRange(from_value=1, to_value=100000, step=1)}
 
 
@@ -142,14 +144,16 @@ class LiveView(Node):
                              "(another live view running? choose --port)") from None
         self.urls = urls(p["address"], port)
         self.started = time.monotonic()
-        # Display-only readers of the 1 kHz streams live on a node no executor spins, with a
-        # history of one sample; a thread takes the latest one at twice the highest display rate.
-        # DDS overwrites the samples in between in C++, so the Python cost follows the display rate,
-        # not the 1 kHz stream rate (taking every sample cost ~35 us each, ~15 % of a core for the page).
+        # Every reader lives on a node no executor spins; one thread polls them at twice the highest
+        # display rate (an executor wake-up per message batch cost more than the messages' own work).
+        # Display-only readers of the 1 kHz streams have a history of one sample: DDS overwrites the
+        # samples in between in C++, so the Python cost follows the display rate, not the stream rate
+        # (taking every sample cost ~35 us each under load, ~15 % of a core for the page's streams).
         from rclpy.node import Node as _Node
         self.taps_node = _Node("live_view_taps", use_global_arguments=False)
         tick_rates = [r for t, r in plan.rates.items() if r is not None and is_tick_stream(TOPICS_BY_NAME[t])]
-        self.tap_period_s = 1.0 / min(500.0, max(10.0, 2.0 * max(tick_rates, default=100.0)))
+        poll_hz = p["poll_rate_hz"] or min(500.0, max(10.0, 2.0 * max(tick_rates, default=100.0)))
+        self.tap_period_s = 1.0 / poll_hz
         self._tap_lock = threading.Lock()
         self._stop = threading.Event()
         self._tap_thread = threading.Thread(target=self._poll_taps, name="live-view-taps", daemon=True)
@@ -191,40 +195,36 @@ class LiveView(Node):
 
     def _subscribe(self, s: _Stream, mode: str):
         t = s.topic
-        if not is_tick_stream(t):       # status topics: as published (latched ones replayed), every sample;
-            # paced like the streams: a display need not wake per 50 Hz status message
-            return drained_subscription(self, t.msg_class, t.name, lambda d: self._handle(s, d), qos_profile(t.qos),
-                                        raw=True, batch=5000, pace_s=self.params["pace_s"])
-        # an observer of a loop stream: best effort, so a reader that falls behind costs the
-        # publisher nothing (no acknowledgements, no resends) and loses display samples only
-        depth = 1 if mode == "tap" else self.params["queue_depth"]
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                         reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
-        if mode == "tap":
-            with self._tap_lock:
-                return self.taps_node.create_subscription(t.msg_class, t.name, lambda _m: None, qos, raw=True)
-        return drained_subscription(self, t.msg_class, t.name, lambda d: self._handle(s, d), qos, raw=True,
-                                    batch=5000, pace_s=self.params["pace_s"])
+        if not is_tick_stream(t):
+            qos = qos_profile(t.qos)     # status topics: as published (latched ones replayed), every sample
+        else:
+            # an observer of a loop stream: best effort, so a reader that falls behind costs the
+            # publisher nothing (no acknowledgements, no resends) and loses display samples only
+            depth = 1 if mode == "tap" else self.params["queue_depth"]
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                             reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+        with self._tap_lock:
+            return self.taps_node.create_subscription(t.msg_class, t.name, lambda _m: None, qos, raw=True)
 
     def _unsubscribe(self, s: _Stream) -> None:
-        if s.sub is None:
-            return
-        if s.mode == "tap":
+        if s.sub is not None:
             with self._tap_lock:
                 self.taps_node.destroy_subscription(s.sub)
-        else:
-            self.destroy_subscription(s.sub)
-        s.sub = None
+            s.sub = None
 
     def _poll_taps(self) -> None:
-        """Take the latest sample of every tapped stream, ``tap_period_s`` apart (own thread)."""
+        """Take what every subscription holds, ``tap_period_s`` apart (own thread, no executor).
+
+        A one-sample history ("tap") yields the latest sample; a deep one ("all") everything
+        since the last poll, in order (the queue holds ``queue_depth`` samples, ≫ one period).
+        """
         while not self._stop.wait(self.tap_period_s):
             with self._tap_lock:
                 for s in self.streams.values():
                     sub = s.sub
-                    if s.mode != "tap" or sub is None:
+                    if sub is None:
                         continue
-                    for _ in range(4):      # history depth 1: one sample, rarely a second in flight
+                    for _ in range(4 if s.mode == "tap" else 5000):
                         with sub.handle:
                             taken = sub.handle.take_message(sub.msg_type, True)
                         if taken is None:
