@@ -19,7 +19,6 @@ import time
 import pytest
 
 from ahis_bringup.graph import LIVE_VIEW
-from ahis_bringup.graphcheck import wait_for_nodes
 from ahis_common.ros import subscription, wait_for
 from ahis_common.topics import topic
 
@@ -87,8 +86,7 @@ def test_foxglove_client_receives_the_published_roll_angle_at_the_display_rate(l
     launcher.start(LIVE_VIEW.name, LIVE_VIEW.argv({"port": 0, "url_file": str(url_file),
                                                    "display_rate_hz": DISPLAY_HZ,
                                                    "topic_rates": f"/sensors/pressure={PRESSURE_HZ:g}"}))
-    assert not wait_for_nodes(ros_node, ["plant", "lvdt_sensor", "pressure_sensor", "roll_actuator", "live_view"],
-                              timeout_s=120), launcher.logs()
+    launcher.wait_ready()
     assert wait_for(url_file.exists, 60), launcher.logs()
     urls = json.loads(url_file.read_text())
     assert urls["websocket"].startswith("ws://127.0.0.1:")
