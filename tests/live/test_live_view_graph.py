@@ -85,7 +85,11 @@ def test_foxglove_client_receives_the_published_roll_angle_at_the_display_rate(l
     url_file = tmp_path / "live.json"
     launcher.start(LIVE_VIEW.name, LIVE_VIEW.argv({"port": 0, "url_file": str(url_file),
                                                    "display_rate_hz": DISPLAY_HZ,
-                                                   "topic_rates": f"/sensors/pressure={PRESSURE_HZ:g}"}))
+                                                   "topic_rates": f"/sensors/pressure={PRESSURE_HZ:g}",
+                                                   # polls at 5x the display rate: exact display rates up to
+                                                   # 5x real time of the lockstep plant (the default 2x is
+                                                   # exceeded by a lockstep graph on a quiet machine)
+                                                   "poll_rate_hz": 5.0 * DISPLAY_HZ}))
     launcher.wait_ready()
     assert wait_for(url_file.exists, 60), launcher.logs()
     urls = json.loads(url_file.read_text())
