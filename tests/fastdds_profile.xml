@@ -12,6 +12,18 @@
   QoS) is changed, so the tests run the same DDS set-up as `ahis up`.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <!-- Fast DDS's own log lines to stderr, not stdout: a transport error line on stdout broke
+       the JSON of `ahis status --json` in a graph test under load. -->
+  <log>
+    <use_default>FALSE</use_default>
+    <consumer>
+      <class>StdoutErrConsumer</class>
+      <property>
+        <name>stderr_threshold</name>
+        <value>Log::Kind::Warning</value>
+      </property>
+    </consumer>
+  </log>
   <profiles>
     <participant profile_name="ahis_tests_short_lease" is_default_profile="true">
       <rtps>
