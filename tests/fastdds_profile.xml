@@ -13,7 +13,7 @@
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <!-- Fast DDS's own log lines to stderr, not stdout: a transport error line on stdout broke
-       the JSON of `ahis status --json` in a graph test under load. -->
+       the JSON output of `ahis status` in a graph test under load. -->
   <log>
     <use_default>FALSE</use_default>
     <consumer>
