@@ -1,6 +1,7 @@
 """``bin/ahis live`` as a user runs it: URLs printed, page served, Ctrl-C stops it; bad input refused."""
 from __future__ import annotations
 
+import os
 import select
 import signal
 import socket
@@ -34,9 +35,10 @@ def read_until(proc: subprocess.Popen, needle: str, timeout_s: float) -> str:
     while needle not in out:
         assert proc.poll() is None, f"ahis live exited {proc.returncode}: {out}"
         assert time.monotonic() < deadline, f"no {needle!r} within {timeout_s} s: {out}"
-        ready, _w, _x = select.select([proc.stdout], [], [], 0.5)
+        # the file descriptor, not the text wrapper: select() cannot see lines the wrapper buffered
+        ready, _w, _x = select.select([proc.stdout.fileno()], [], [], 0.5)
         if ready:
-            out += proc.stdout.readline()
+            out += os.read(proc.stdout.fileno(), 65536).decode(errors="replace")
     return out
 
 
