@@ -225,6 +225,10 @@ def test_a_board_limit_fault_is_latched_by_the_firmware_and_reported_by_the_brid
     for s in subs:
         ros_node.destroy_subscription(s)
     assert seen["level"] == DiagnosticStatus.ERROR and "DEVICE FAULT LATCHED" in seen["message"]
+    # The firmware rewrites its statistics file every 100 ms; the bridge reports the fault from the
+    # very next ADC frame, so the file can still hold the state from before the fault.
+    wait_until(lambda: json.loads(stats.read_text())["fault"] != "none", TIMEOUT_S,
+               what="the fault in the firmware's statistics file")
     st = json.loads(stats.read_text())
     assert st["fault"] == "motor_limit"
     assert st["motor_dac"] == st["motor_zero_code"] and st["disturbance_dac"] == st["disturbance_zero_code"]
