@@ -34,7 +34,7 @@ STREAMS = ("adc", "motor_command", "disturbance_command", "truth", "lvdt", "pres
 def writer_core_rate(n: int = 60000) -> float:
     from rclpy.serialization import serialize_message
     from ahis_common.topics import topic
-    from ahis_sysid.core.bag import BagTopic, BagWriter
+    from ahis_sysid.bag import BagTopic, BagWriter
     data = serialize_message(topic("adc").msg_class())
     with tempfile.TemporaryDirectory() as d:
         w = BagWriter(d, "core", [BagTopic("/rig/adc", "ahis_msgs/msg/AdcFrame")])

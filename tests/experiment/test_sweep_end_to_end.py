@@ -14,7 +14,7 @@ import pytest
 from ahis_bringup.graph import available, graph
 from ahis_common.ros import call_service
 from ahis_common.topics import service
-from ahis_sysid.core import bag as bagcore
+from ahis_sysid import bag as bagcore
 from timeouts import SERVICE_CALL_S
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -82,15 +82,15 @@ def test_lockstep_sweep_on_the_emulated_plant_is_recorded_and_marked(launcher, r
     markers = bagcore.read_step_markers(bag_dir)
     assert len(markers) == len(freqs)
     for mk, f in zip(markers, freqs):
-        assert abs(mk["frequency_hz"] - f) <= 0.01 * f
-        seqs = range(mk["first_sequence"], mk["first_sequence"] + mk["sample_count"])
+        assert abs(mk.frequency_hz - f) <= 0.01 * f
+        seqs = range(mk.first_sequence, mk.first_sequence + mk.sample_count)
         # the roll actuator's command over the window: a steady sine of exactly `periods` periods
         # (the sweep manager's start ticks and the roll actuator's agree); 1e-6: float rounding
         w = np.array([dist[k] for k in seqs])                 # lockstep: no sample lost
         ws = np.abs(np.fft.rfft(w))
-        assert np.argmax(ws) == mk["periods"]
-        assert np.delete(ws, mk["periods"]).max() < 1e-6 * ws[mk["periods"]]
-        assert ws[mk["periods"]] * 2 / len(w) == pytest.approx(50.0, rel=1e-6)
+        assert np.argmax(ws) == mk.periods
+        assert np.delete(ws, mk.periods).max() < 1e-6 * ws[mk.periods]
+        assert ws[mk.periods] * 2 / len(w) == pytest.approx(50.0, rel=1e-6)
         # the measured roll responds at the excitation line, well above the noise floor (the 3-period
         # windows also hold the slow transient in bins 1-2, so the line need not be the maximum)
         # The sensor nodes are not in the lockstep wait (plant waits only for the roll actuator here): when
@@ -101,4 +101,4 @@ def test_lockstep_sweep_on_the_emulated_plant_is_recorded_and_marked(launcher, r
         assert len(have) >= 0.8 * len(seqs), f"{len(seqs) - len(have)} LVDT samples missing"
         y = np.interp(np.array(seqs), np.array(have), np.array([roll[k] for k in have]))
         spec = np.abs(np.fft.rfft(y - y.mean()))
-        assert spec[mk["periods"]] > 5 * np.median(spec)
+        assert spec[mk.periods] > 5 * np.median(spec)

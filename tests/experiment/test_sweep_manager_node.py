@@ -17,7 +17,7 @@ import pytest
 from ahis_bringup.graphcheck import wait_for_subscribers
 from ahis_common.ros import call_service, publisher
 from ahis_common.topics import service, topic
-from ahis_sysid.core import bag as bagcore
+from ahis_sysid import bag as bagcore
 
 from conftest import HELPERS
 from timeouts import DISCOVERY_S, SERVICE_CALL_S
@@ -77,7 +77,7 @@ def _dist_windows(bag_dir, markers):
     seq, val = np.array(seq), np.array(val)
     out = []
     for mk in markers:
-        sel = (seq >= mk["first_sequence"]) & (seq < mk["first_sequence"] + mk["sample_count"])
+        sel = (seq >= mk.first_sequence) & (seq < mk.first_sequence + mk.sample_count)
         out.append((seq[sel], val[sel]))
     return out
 
@@ -93,22 +93,22 @@ def test_stepped_sweep_marks_one_whole_period_window_per_frequency(rig, ros_node
     bag_dir = rig["bags"] / "sweep1"
 
     markers = bagcore.read_step_markers(bag_dir)
-    assert [m["step_index"] for m in markers] == [0, 1, 2]
+    assert [m.step_index for m in markers] == [0, 1, 2]
     for mk, f in zip(markers, freqs):
-        assert mk["kind"] == "stepped_sine" and mk["channel"] == "disturbance" and mk["periods"] == 3
-        assert abs(mk["frequency_hz"] - f) <= 0.01 * f                    # snapped by at most 1 %
-        assert mk["sample_count"] * mk["frequency_hz"] / FS == pytest.approx(3, abs=1e-9)  # exact whole periods
+        assert mk.kind == "stepped_sine" and mk.channel == "disturbance" and mk.periods == 3
+        assert abs(mk.frequency_hz - f) <= 0.01 * f                    # snapped by at most 1 %
+        assert mk.sample_count * mk.frequency_hz / FS == pytest.approx(3, abs=1e-9)  # exact whole periods
         # window times are AdcFrame stamps (k·1 ms here): start = first sample, end exclusive
-        assert mk["window_start_ns"] == mk["first_sequence"] * 1_000_000
-        assert mk["window_end_ns"] - mk["window_start_ns"] == mk["sample_count"] * 1_000_000
+        assert mk.window_start_ns == mk.first_sequence * 1_000_000
+        assert mk.window_end_ns - mk.window_start_ns == mk.sample_count * 1_000_000
     for mk, (seq, val) in zip(markers, _dist_windows(bag_dir, markers)):
-        assert list(seq) == list(range(mk["first_sequence"], mk["first_sequence"] + mk["sample_count"]))
+        assert list(seq) == list(range(mk.first_sequence, mk.first_sequence + mk.sample_count))
         spec = np.abs(np.fft.rfft(val))
         # the recorded excitation is a steady sine of the marker's frequency: all energy in bin `periods`
         # (1e-6: float rounding of the sine; leakage of a wrong window would be ~1e-2)
-        assert np.argmax(spec) == mk["periods"]
-        assert np.delete(spec, mk["periods"]).max() < 1e-6 * spec[mk["periods"]]
-        assert spec[mk["periods"]] * 2 / mk["sample_count"] == pytest.approx(40.0, rel=1e-6)
+        assert np.argmax(spec) == mk.periods
+        assert np.delete(spec, mk.periods).max() < 1e-6 * spec[mk.periods]
+        assert spec[mk.periods] * 2 / mk.sample_count == pytest.approx(40.0, rel=1e-6)
 
     from rosbags.rosbag2 import Reader
     meta = bagcore.read_metadata(bag_dir)
@@ -191,14 +191,14 @@ def test_multisine_and_drop_test_runs_mark_their_windows(rig, ros_node):
     assert resp.accepted, resp.message
     assert _wait_end(ros_node, "ms").state == "done"
     (mk,) = bagcore.read_step_markers(rig["bags"] / "ms")
-    assert mk["kind"] == "multisine" and mk["frequencies_hz"] == pytest.approx([1, 2, 3, 4, 5])
-    assert mk["sample_count"] == 2000
+    assert mk.kind == "multisine" and mk.frequencies_hz == pytest.approx([1, 2, 3, 4, 5])
+    assert mk.sample_count == 2000
     drop = call_service(ros_node, "drop_test", service("drop_test")[1].Request(
         hold_moment_nm=30.0, hold_time_s=0.5, record_time_s=0.7, run_name="drop"), timeout_s=SERVICE_CALL_S)
     assert drop.accepted, drop.message
     assert _wait_end(ros_node, "drop").state == "done"
     (dm,) = bagcore.read_step_markers(rig["bags"] / "drop")
-    assert dm["kind"] == "drop_test" and dm["sample_count"] == 700
+    assert dm.kind == "drop_test" and dm.sample_count == 700
     (seq, val), = _dist_windows(rig["bags"] / "drop", [dm])
     assert np.all(val == 0.0)                    # released for the whole recorded window
     assert len(seq) == 700
@@ -223,7 +223,7 @@ def test_motor_speed_channel_sets_the_mode_and_excites_through_the_compensator(l
     assert _wait_end(ros_node, "m1").state == "done"
     assert "mode integral" in fake.output()
     (mk,) = bagcore.read_step_markers(tmp_path / "m1")
-    assert mk["channel"] == "motor_speed" and mk["controller_mode"] == "integral" and mk["amplitude"] == 10.0
+    assert mk.channel == "motor_speed" and mk.controller_mode == "integral" and mk.amplitude == 10.0
     from rosbags.highlevel import AnyReader
     exc = {}
     with AnyReader([tmp_path / "m1"]) as reader:
@@ -231,7 +231,7 @@ def test_motor_speed_channel_sets_the_mode_and_excites_through_the_compensator(l
         for conn, _ts, raw in reader.messages(connections=conns):
             m = reader.deserialize(raw, conn.msgtype)
             exc[m.sequence] = m.excitation_rad_s
-    x = np.array([exc[k] for k in range(mk["first_sequence"], mk["first_sequence"] + mk["sample_count"])])
+    x = np.array([exc[k] for k in range(mk.first_sequence, mk.first_sequence + mk.sample_count)])
     spec = np.abs(np.fft.rfft(x))
     assert np.argmax(spec) == 2 and spec[2] * 2 / len(x) == pytest.approx(10.0, rel=1e-6)
 

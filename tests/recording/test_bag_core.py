@@ -6,8 +6,8 @@ import shutil
 import pytest
 
 from ahis_common.topics import recorded_topics, topic
-from ahis_sysid.core import bag as bagcore
-from ahis_sysid.core.bag import DELIMITER, BagExistsError, BagTopic, BagWriter
+from ahis_sysid import bag as bagcore
+from ahis_sysid.bag import DELIMITER, BagExistsError, BagReader, BagTopic, BagWriter
 
 rclpy_serialization = pytest.importorskip("rclpy.serialization")
 
@@ -170,4 +170,5 @@ def test_compressed_chunks_open_with_both_readers(tmp_path, compression):
     with AnyReader([tmp_path / "c"]) as reader:
         seqs = [reader.deserialize(raw, c.msgtype).sequence for c, _t, raw in reader.messages()]
     assert seqs == list(range(100))
-    assert [m.sequence for _t, _l, m in bagcore.read_messages(tmp_path / "c")] == list(range(100))
+    with BagReader(tmp_path / "c") as reader:
+        assert [m.sequence for _c, _t, m in reader.messages(decode=True)] == list(range(100))

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from ahis_common.topics import topic
-from ahis_sysid.core.bag import BagTopic, BagWriter
+from ahis_sysid.bag import BagTopic, BagWriter
 
 serialization = pytest.importorskip("rclpy.serialization")
 AHIS = Path(__file__).resolve().parents[2] / "bin" / "ahis"

@@ -11,7 +11,7 @@ import pytest
 from ahis_bringup.graphcheck import wait_for_subscribers
 from ahis_common.ros import call_service
 from ahis_common.topics import recorded_topics, service, topic
-from ahis_sysid.core import bag as bagcore
+from ahis_sysid import bag as bagcore
 
 from conftest import HELPERS
 from timeouts import DISCOVERY_S, SERVICE_CALL_S

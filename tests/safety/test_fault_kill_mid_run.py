@@ -8,7 +8,7 @@ sweep manager (branch sysid-rec).
   (/recorder/stop) and the bag holds every AdcFrame from the run's first to past
   the kill, without a gap.
 - recorder SIGKILLed: the sweep manager notices and aborts the run; the bag is
-  repaired (ahis_sysid.core.bag.repair, = ``ahis bag repair``) and holds every
+  repaired (ahis_sysid.bag.repair, = ``ahis bag repair``) and holds every
   AdcFrame from the first up to its last complete chunk, without a gap. What a
   SIGKILL can lose is what was not yet on disk: at most the recorder's flush
   period (recorder.yaml flush_period_s) before the kill; the test asserts that
@@ -31,7 +31,7 @@ from conftest import HELPERS
 from timeouts import DISCOVERY_S, SERVICE_CALL_S
 
 pytestmark = pytest.mark.ros
-bagcore = pytest.importorskip("ahis_sysid.core.bag")
+bagcore = pytest.importorskip("ahis_sysid.bag")
 
 
 @pytest.fixture

@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from ahis_sysid.core.bag_reader import read_bag
-from ahis_sysid.core.errors import BagError, StepDataError
+from ahis_sysid.bag import BagError, BagReader, message_definition
+from ahis_sysid.core.errors import StepDataError
 from ahis_sysid.core.frf import read_frf_csv
 from ahis_sysid.core.identify import identify_bag
-from ahis_sysid.core.synthetic_bag import (StepSpec, TopicSpec, encode_series, ros2msg_schema,
-                                           simulate_stepped_sine, write_bag, write_run_bag)
+from ahis_sysid.core.synthetic_bag import (StepSpec, TopicSpec, encode_series, simulate_stepped_sine, write_bag,
+                                           write_run_bag)
 from ahis_sysid.core.tf_fit import TransferFunction, fit_transfer_function
 
 REPO = Path(__file__).resolve().parents[2]
@@ -49,7 +49,7 @@ class TestBagReader:
         rows = []
         with open(path, "wb") as fh:
             w = Writer(fh)
-            schema = w.register_msgdef("ahis_msgs/msg/MotorSpeedCommand", ros2msg_schema("ahis_msgs/msg/MotorSpeedCommand"))
+            schema = w.register_msgdef("ahis_msgs/msg/MotorSpeedCommand", message_definition("ahis_msgs/msg/MotorSpeedCommand"))
             for k in range(300):
                 frame = "x" * int(rng.integers(0, 9))
                 row = dict(sec=int(rng.integers(0, 2**31)), nanosec=int(rng.integers(0, 10**9)), sequence=int(rng.integers(0, 2**62)),
@@ -60,9 +60,9 @@ class TestBagReader:
                     "sequence": row["sequence"], "motor_speed_rad_s": row["motor_speed_rad_s"],
                     "excitation_rad_s": row["excitation_rad_s"]}, log_time=k)
             w.finish()
-        got = read_bag(path, {"/rig/motor_speed_command": ["header.stamp.sec", "header.stamp.nanosec", "sequence",
-                                                           "motor_speed_rad_s", "excitation_rad_s"]})
-        s = got.series["/rig/motor_speed_command"].fields
+        with BagReader(path) as got:
+            s = got.series("/rig/motor_speed_command", ["header.stamp.sec", "header.stamp.nanosec", "sequence",
+                                                        "motor_speed_rad_s", "excitation_rad_s"]).fields
         assert s["sequence"].tolist() == [r["sequence"] for r in rows]          # integers exact
         assert s["header.stamp.nanosec"].tolist() == [r["nanosec"] for r in rows]
         assert s["excitation_rad_s"].tolist() == [r["excitation_rad_s"] for r in rows]
@@ -79,12 +79,12 @@ class TestBagReader:
         assert_allclose(values, run.response[:3000], rtol=0, atol=0)
         from rosbags.rosbag2 import Reader
         with Reader(bag) as r:
-            assert r.message_count == read_bag(bag, {}).message_count
+            assert r.message_count == BagReader(bag, []).message_count
 
     def test_missing_topic_and_field_are_errors_listing_what_exists(self, twin_bag):
         bag, _ = twin_bag
         with pytest.raises(BagError, match=r"no topic '/rig/nothing'.*topics: .*/sensors/lvdt"):
-            read_bag(bag, {"/rig/nothing": ["x"]})
+            BagReader(bag, []).series("/rig/nothing", ["x"])
         with pytest.raises(BagError, match=r"no numeric field 'roll_rad'.*fields: .*roll_angle_rad"):
             identify_bag(bag, IN, "/sensors/lvdt.roll_rad")
 
@@ -147,14 +147,13 @@ class TestBadBags:
     def test_step_with_a_gap_is_an_error_naming_step_and_topic(self, tmp_path):
         run = _twin_run([1.0, 2.0], settle_s=1.0)
         keep = np.ones(run.sequence.size, bool)
-        i0 = int(np.searchsorted(run.sequence, run.steps[1]["first_sequence"]))
+        i0 = int(np.searchsorted(run.sequence, run.steps[1].first_sequence))
         keep[i0 + 100:i0 + 110] = False   # 10 LVDT samples of step 1's window lost
         lvdt = encode_series("ahis_msgs/msg/LvdtReading", {"sequence": run.sequence[keep], "roll_angle_rad": run.response[keep]},
                              {"header.frame_id": ""})
         full = write_run_bag(tmp_path / "full", run)
-        from ahis_sysid.core.bag_reader import iter_raw_messages
         msgs, topics = [], []
-        for ch, t, data in iter_raw_messages(full):
+        for ch, t, data in BagReader(full).messages():
             if ch.topic not in topics:
                 topics.append(ch.topic)
             if ch.topic != "/sensors/lvdt":
@@ -174,13 +173,12 @@ class TestBadBags:
         replace the sample computed for that reading (the one a lockstep plant applied)."""
         run = _twin_run([1.0, 2.0], settle_s=1.0)
         full = write_run_bag(tmp_path / "full", run)
-        from ahis_sysid.core.bag_reader import iter_raw_messages
         msgs, topics = [], []
-        for ch, t, data in iter_raw_messages(full):
+        for ch, t, data in BagReader(full).messages():
             if ch.topic not in topics:
                 topics.append(ch.topic)
             msgs.append((topics.index(ch.topic), t, data))
-        i0 = int(np.searchsorted(run.sequence, run.steps[1]["first_sequence"]))
+        i0 = int(np.searchsorted(run.sequence, run.steps[1].first_sequence))
         dup = slice(i0 + 100, i0 + 110)   # 10 ticks of step 1's window sent again as zeros, 0.5 ms later
         zeros = encode_series("ahis_msgs/msg/LvdtReading",
                               {"sequence": run.sequence[dup], "roll_angle_rad": np.zeros(10)}, {"header.frame_id": ""})
@@ -202,7 +200,7 @@ class TestBadBags:
 
 
 def _type(bag, topic):
-    return read_bag(bag, {}).channels[topic].type_name
+    return BagReader(bag, []).channel(topic).type_name
 
 
 def _ahis(*args):

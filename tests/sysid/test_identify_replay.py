@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 from numpy.testing import assert_array_equal
 
-from ahis_sysid.core.bag_reader import read_bag
+from ahis_sysid.bag import BagReader
 from ahis_sysid.core.identify import identify_bag
 from ahis_sysid.core.synthetic_bag import StepSpec, TopicSpec, simulate_stepped_sine, write_bag, write_run_bag
 
@@ -27,7 +27,7 @@ def test_replayed_bag_rerecorded_gives_the_same_frf_table(ros_node, launcher, tm
                                 [StepSpec(f, 2, 0.5, 800.0) for f in (2.0, 4.0, 5.0)],
                                 input_scale=1e-3, output_scale=1e3, noise_std=2e-5)
     bag = write_run_bag(tmp_path / "original", run)
-    original = read_bag(bag, {}, count_topics=list(KEYS))
+    original = BagReader(bag, KEYS)
     expected = {t: original.channels[t].count for t in KEYS}
 
     received: dict[str, list[tuple[int, bytes]]] = {t: [] for t in KEYS}

@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ahis_sysid.core.bag import BagError, bag_info, read_step_markers, repair
+from ahis_sysid.bag import BagError, bag_info, read_step_markers, repair
 
 
 def register(sub) -> None:
@@ -35,12 +35,12 @@ def cmd_info(args) -> int:
     for name, type_name, count in info.topics:
         print(f"  {name:<{width}}  {count:>9}  {type_name}")
     if steps:
-        print(f"steps ({len(steps)}, {steps[0]['kind']} on {steps[0]['channel']}, run {steps[0]['run_name']}):")
+        print(f"steps ({len(steps)}, {steps[0].kind} on {steps[0].channel}, run {steps[0].run_name}):")
         print(f"  {'#':>4} {'f [Hz]':>10} {'amplitude':>10} {'periods':>7} {'samples':>8} {'first seq':>10} {'window [s]':>22}")
         for s in steps:
-            t0, t1 = s["window_start_ns"] / 1e9, s["window_end_ns"] / 1e9
-            print(f"  {s['step_index']:>4} {s['frequency_hz']:>10.5g} {s['amplitude']:>10.4g} {s['periods']:>7} "
-                  f"{s['sample_count']:>8} {s['first_sequence']:>10} {t0:>10.3f}-{t1:<11.3f}")
+            t0, t1 = s.window_start_ns / 1e9, s.window_end_ns / 1e9
+            print(f"  {s.step_index:>4} {s.frequency_hz:>10.5g} {s.amplitude:>10.4g} {s.periods:>7} "
+                  f"{s.sample_count:>8} {s.first_sequence:>10} {t0:>10.3f}-{t1:<11.3f}")
     elif not args.no_steps:
         print("steps: none")
     return 0

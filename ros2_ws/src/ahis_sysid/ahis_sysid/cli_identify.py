@@ -78,6 +78,7 @@ def selection_summary(selection) -> dict:
 # ---------------------------------------------------------------- identify
 
 def cmd_identify(args: argparse.Namespace) -> int:
+    from ahis_sysid.bag import BagError
     from ahis_sysid.core.errors import IdentificationError
     from ahis_sysid.core.frf import write_frf_csv
     from ahis_sysid.core.identify import identify_bag
@@ -87,7 +88,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
         ident = identify_bag(args.bag, args.input, args.output, reference_channel=args.reference,
                              units=args.units, skip_bad_steps=args.skip_bad_steps)
         fit, selection = (None, None) if args.no_fit else _fit_or_select(ident.table, args)
-    except (IdentificationError, FileNotFoundError) as exc:
+    except (IdentificationError, BagError, FileNotFoundError) as exc:
         return _fail("identify", exc)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -199,12 +200,12 @@ def _print_selection(selection) -> None:
 # ---------------------------------------------------------------- replay
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from ahis_sysid.core.errors import IdentificationError
+    from ahis_sysid.bag import BagError
     try:
         from ahis_sysid.replay import replay_bag
         count = replay_bag(args.bag, rate=args.rate, topics=args.topics,
                            wait_for_subscribers_s=args.wait_for_subscribers, quiet=args.json)
-    except IdentificationError as exc:
+    except BagError as exc:
         return _fail("replay", exc)
     if args.json:
         print(json.dumps({"bag": str(args.bag), "published": count}))

@@ -1,6 +1,6 @@
 """Replay of a bag on ROS: every message republished as its recorded CDR bytes, at its recorded time.
 
-The bag is read with :func:`ahis_sysid.core.bag_reader.iter_raw_messages`;
+The bag is read with :meth:`ahis_sysid.bag.BagReader.messages` (log-time order);
 each topic gets a publisher of its recorded type with the QoS of
 ``ahis_common.topics`` (the topic's own definition; reliable, depth 200 for
 unknown topics), and ``Publisher.publish(bytes)`` sends the bytes unchanged
@@ -16,8 +16,7 @@ import time
 from pathlib import Path
 from typing import Iterable, Optional
 
-from ahis_sysid.core.bag_reader import iter_raw_messages
-from ahis_sysid.core.errors import BagError
+from ahis_sysid.bag import BagError, BagReader
 
 
 def _msg_class(type_name: str):
@@ -35,7 +34,8 @@ def replay_bag(bag: str | Path, *, rate: float = 1.0, topics: Optional[Iterable[
     if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
         raise BagError(f"--rate must be a positive number, not {rate!r}")
     wanted = None if topics is None else list(topics)
-    messages = list(iter_raw_messages(bag, wanted))
+    with BagReader(bag, wanted) as reader:
+        messages = list(reader.messages())
     present = {ch.topic for ch, _t, _d in messages}
     if wanted:
         absent = [t for t in wanted if t not in present]

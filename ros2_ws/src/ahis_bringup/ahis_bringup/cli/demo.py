@@ -312,11 +312,12 @@ def identify(bag: str, inp: str, outp: str, folder: Path, poles: int | None, zer
     ``auto``: the orders chosen by ``tf_fit.select_order`` (poles 1–4) instead of ``poles``/``zeros``;
     the candidate table goes to ``folder/orders.md``.
     """
+    from ahis_sysid.bag import BagError
     from ahis_sysid.core.errors import IdentificationError
     folder.mkdir(parents=True, exist_ok=True)
     try:
         return _identify(bag, inp, outp, folder, poles, zeros, title, auto)
-    except IdentificationError as exc:
+    except (IdentificationError, BagError) as exc:
         raise DemoError(f"identification of {bag} failed: {exc}") from None
 
 
@@ -366,17 +367,17 @@ def drop_data(bag: str) -> dict:
     and the roll before the hold started (baseline [mrad]: in passive mode the actuator
     stays where the previous stage left it, which offsets the roll).
     """
-    from ahis_sysid.core.bag_reader import read_bag
-    data = read_bag(bag, {"/sensors/lvdt": ["sequence", "roll_angle_rad"],
-                          "/sensors/pressure": ["sequence", "differential_pa"],
-                          "/rig/disturbance_command": ["sequence", "roll_moment_nm"]},
-                    decode=["/experiment/step_marker"])
-    markers = data.decoded["/experiment/step_marker"]
+    from ahis_sysid.bag import STEP_MARKER_TOPIC, BagReader
+    fields = {"/sensors/lvdt": ["sequence", "roll_angle_rad"],
+              "/sensors/pressure": ["sequence", "differential_pa"],
+              "/rig/disturbance_command": ["sequence", "roll_moment_nm"]}
+    with BagReader(bag, [*fields, STEP_MARKER_TOPIC]) as reader:
+        markers = reader.step_markers()
+        lv, pr, dc = (reader.series(t, f) for t, f in fields.items())
     if not markers:
         raise DemoError(f"{bag}: no step marker (the window of the drop test is unknown)")
-    mk = markers[-1][1]
-    k0, n = int(mk.first_sequence), int(mk.sample_count)
-    lv, pr, dc = (data.series[t] for t in ("/sensors/lvdt", "/sensors/pressure", "/rig/disturbance_command"))
+    mk = markers[-1]
+    k0, n = mk.first_sequence, mk.sample_count
     seq = lv.fields["sequence"]
     sel = seq < k0 + n
     seq = seq[sel].astype(np.int64)

@@ -99,7 +99,7 @@ class LiveView(Node):
         from foxglove import Schema
 
         from ahis_safety.core.monitor import SafetyConfig
-        from ahis_sysid.core.bag import message_definition
+        from ahis_sysid.bag import message_definition
 
         path = self.declare_parameter("config_file", "").value
         defaults = load_parameters(path, SCHEMA, section="live_view") if path else {k: f.default for k, f in SCHEMA.items()}

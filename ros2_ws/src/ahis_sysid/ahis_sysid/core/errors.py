@@ -1,4 +1,7 @@
-"""Domain exceptions of the identification code (each message says what to fix)."""
+"""Domain exceptions of the identification code (each message says what to fix).
+
+Reading a bag raises ``ahis_sysid.bag.BagError``.
+"""
 from __future__ import annotations
 
 
@@ -17,6 +20,3 @@ class StepDataError(IdentificationError):
 class FitError(IdentificationError):
     """A transfer-function fit is not possible (orders, too few points, bad weights)."""
 
-
-class BagError(IdentificationError):
-    """A bag cannot be read, or lacks the topic/field/markers that were asked for."""

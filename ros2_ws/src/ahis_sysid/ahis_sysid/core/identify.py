@@ -26,12 +26,12 @@ from typing import Optional
 import numpy as np
 
 from ahis_common.model_units import RESEARCH_UNITS, UNIT_TO_SI
-from ahis_sysid.core.bag_reader import BagData, BagScan
-from ahis_sysid.core.errors import BagError, StepDataError
+from ahis_common.topics import topic
+from ahis_sysid.bag import STEP_MARKER_TOPIC, BagError, BagReader, StepMarker, TopicSeries
+from ahis_sysid.core.errors import IdentificationError, StepDataError
 from ahis_sysid.core.frf import FrfTable, StepPoint, extract_step, table_from_steps
 
-STEP_MARKER_TOPIC = "/experiment/step_marker"
-PROGRESS_TOPIC = "/experiment/progress"
+PROGRESS_TOPIC = topic("sweep_progress").name
 DEFAULT_TICK_S = 1e-3
 
 DEFAULT_FIELDS = {
@@ -77,7 +77,7 @@ def parse_channel(text: str) -> tuple[str, Optional[str]]:
     """``TOPIC[.FIELD]`` → (topic, field or None). Topic names hold no dots, so the first dot splits."""
     text = text.strip()
     if not text.startswith("/"):
-        raise BagError(f"channel {text!r} must be an absolute topic name, e.g. /sensors/lvdt.roll_angle_rad")
+        raise IdentificationError(f"channel {text!r} must be an absolute topic name, e.g. /sensors/lvdt.roll_angle_rad")
     topic, dot, fld = text.partition(".")
     return topic, (fld if dot else None)
 
@@ -100,7 +100,7 @@ def model_unit_of(field_name: str, units: str) -> str:
         return si_unit_of(field_name)
     if quantity is None:
         if units == "research":
-            raise BagError(f"field {field_name!r} is not one of the research's quantities "
+            raise IdentificationError(f"field {field_name!r} is not one of the research's quantities "
                            f"({', '.join(sorted(_QUANTITY_OF_FIELD))}); use --units si")
         return si_unit_of(field_name)
     return RESEARCH_UNITS[quantity[0]]
@@ -145,37 +145,29 @@ class BagIdentification:
         return [s.step_index for s in self.steps if s.status == "ok"]
 
 
-def _field_or_default(bag: BagData, topic: str, fld: Optional[str], path: Path) -> str:
+def _field_or_default(reader: BagReader, topic: str, fld: Optional[str]) -> str:
     if fld:
         return fld
-    ch = bag.channels.get(topic)
-    if ch is None:
-        raise BagError(f"{path}: no topic {topic!r} in the bag (topics: {', '.join(sorted(bag.channels))})")
+    ch = reader.channel(topic)
     default = DEFAULT_FIELDS.get(ch.type_name.replace("/msg/", "/"))
     if default is None:
-        raise BagError(f"{path}: name the field of {topic} ({ch.type_name}), e.g. {topic}.FIELD")
+        raise BagError(f"{reader.path}: name the field of {topic} ({ch.type_name}), e.g. {topic}.FIELD")
     return default
 
 
-def _markers(bag: BagData, path: Path) -> list:
-    raw = bag.decoded.get(STEP_MARKER_TOPIC, [])
-    if not raw:
-        raise BagError(f"{path}: no step markers on {STEP_MARKER_TOPIC} — was the bag recorded by a sweep "
+def _markers(reader: BagReader) -> list[StepMarker]:
+    markers = reader.step_markers(STEP_MARKER_TOPIC)
+    if not markers:
+        raise BagError(f"{reader.path}: no step markers on {STEP_MARKER_TOPIC} — was the bag recorded by a sweep "
                        "(bin/ahis sweep start)?")
-    by_index = {}
-    for _t, m in raw:
-        by_index[int(m.step_index)] = m   # a repeated marker: the last one wins
+    by_index = {m.step_index: m for m in markers}   # a repeated marker: the last one wins
     return [by_index[k] for k in sorted(by_index)]
 
 
-def _stamp_ns(t) -> int:
-    return int(t.sec) * 1_000_000_000 + int(t.nanosec)
-
-
-def _window(series, marker, label: str, what: str) -> tuple[Optional[np.ndarray], str]:
+def _window(series: TopicSeries, marker: StepMarker, label: str, what: str) -> tuple[Optional[np.ndarray], str]:
     """Samples of one field in the marker's window, or (None, reason)."""
-    first = int(marker.first_sequence)
-    n = int(marker.sample_count)
+    first = marker.first_sequence
+    n = marker.sample_count
     values = series.fields[what]
     if "sequence" in series.fields:
         seq = series.fields["sequence"]
@@ -197,7 +189,7 @@ def _window(series, marker, label: str, what: str) -> tuple[Optional[np.ndarray]
             return None, f"{label}: {series.topic} has {got} of the {n} samples of the window (ticks {first}…{first + n - 1})"
         window = values[lo:hi]
         return window, ""
-    t0, t1 = _stamp_ns(marker.window_start), _stamp_ns(marker.window_end)
+    t0, t1 = marker.window_start_ns, marker.window_end_ns
     stamps = series.fields["header.stamp.sec"].astype(np.int64) * 1_000_000_000 + series.fields["header.stamp.nanosec"]
     sel = (stamps >= t0) & (stamps < t1)
     got = int(np.count_nonzero(sel))
@@ -221,90 +213,86 @@ def identify_bag(bag_path: str | Path, input_channel: str, output_channel: str, 
 
     Raises
     ------
-    BagError (topic/field/markers absent), StepDataError (a step with too few samples,
+    IdentificationError (a malformed channel or units argument), BagError (topic/field/markers
+    absent), StepDataError (a step with too few samples,
     no whole period or a gap, unless ``skip_bad_steps``; in a truncated bag, the
     steps cut off are listed as missing instead).
     """
     path = Path(bag_path)
     if units not in ("auto", "research", "si"):
-        raise BagError(f"units must be auto, research or si, not {units!r}")
+        raise IdentificationError(f"units must be auto, research or si, not {units!r}")
     in_topic, in_field = parse_channel(input_channel)
     out_topic, out_field = parse_channel(output_channel)
     # one pass over the bag keeps the candidate topics; fields are picked once the types are known
     candidates = {in_topic, out_topic, STEP_MARKER_TOPIC, PROGRESS_TOPIC}
     candidates |= {parse_channel(reference_channel)[0]} if reference_channel else \
         {parse_channel(r)[0] for r in REFERENCE_BY_CHANNEL.values()}
-    scan = BagScan(path, candidates)
-    probe = BagData(path, scan.mcap_path, scan.channels, scan.message_count, scan.truncated,
-                    {}, {t: scan.decoded(t) for t in (STEP_MARKER_TOPIC, PROGRESS_TOPIC)}, scan.truncation_reason)
-    in_field = _field_or_default(probe, in_topic, in_field, path)
-    out_field = _field_or_default(probe, out_topic, out_field, path)
-    markers = _markers(probe, path)
-    if reference_channel is None:
-        kinds = {str(m.channel) for m in markers}
-        ref_text = REFERENCE_BY_CHANNEL.get(kinds.pop()) if len(kinds) == 1 else None
-        if ref_text is not None and parse_channel(ref_text)[0] not in probe.channels:
-            ref_text = None
-    else:
-        ref_text = reference_channel
-    ref = None
-    if ref_text is not None:
-        rt, rf = parse_channel(ref_text)
-        ref = ChannelSpec(rt, _field_or_default(probe, rt, rf, path))
+    with BagReader(path, candidates) as reader:
+        in_field = _field_or_default(reader, in_topic, in_field)
+        out_field = _field_or_default(reader, out_topic, out_field)
+        markers = _markers(reader)
+        if reference_channel is None:
+            kinds = {m.channel for m in markers}
+            ref_text = REFERENCE_BY_CHANNEL.get(kinds.pop()) if len(kinds) == 1 else None
+            if ref_text is not None and parse_channel(ref_text)[0] not in reader.channels:
+                ref_text = None
+        else:
+            ref_text = reference_channel
+        ref = None
+        if ref_text is not None:
+            rt, rf = parse_channel(ref_text)
+            ref = ChannelSpec(rt, _field_or_default(reader, rt, rf))
 
-    wanted: dict[str, set[str]] = {}
-    for spec in (ChannelSpec(in_topic, in_field), ChannelSpec(out_topic, out_field)) + ((ref,) if ref else ()):
-        wanted.setdefault(spec.topic, set()).add(spec.field)
-    for topic in wanted:
-        ch = probe.channels.get(topic)
-        if ch is None:
-            raise BagError(f"{path}: no topic {topic!r} in the bag (topics: {', '.join(sorted(probe.channels))})")
-        names = _numeric_fields(ch, path)
-        wanted[topic] |= {"sequence"} if "sequence" in names else set()
-        wanted[topic] |= {"header.stamp.sec", "header.stamp.nanosec"} & names
-    data = probe
-    data.series = {t: scan.series(t, sorted(f)) for t, f in wanted.items()}
+        wanted: dict[str, set[str]] = {}
+        for spec in (ChannelSpec(in_topic, in_field), ChannelSpec(out_topic, out_field)) + ((ref,) if ref else ()):
+            wanted.setdefault(spec.topic, set()).add(spec.field)
+        for name in wanted:
+            numeric = set(reader.numeric_fields(name))
+            wanted[name] |= {"sequence"} if "sequence" in numeric else set()
+            wanted[name] |= {"header.stamp.sec", "header.stamp.nanosec"} & numeric
+        series = {t: reader.series(t, sorted(f)) for t, f in wanted.items()}
+        expected = _expected_steps(reader)
+        truncated, truncation_reason, message_count = reader.truncated, reader.truncation_reason, reader.message_count
 
     input_unit = model_unit_of(in_field, units)
     output_unit = model_unit_of(out_field, units)
     in_scale = 1.0 / si_per_unit(input_unit)
     out_scale = 1.0 / si_per_unit(output_unit)
 
-    ts = _sample_period(data, out_topic)
+    ts = _sample_period(series[out_topic])
     in_spec, out_spec = ChannelSpec(in_topic, in_field), ChannelSpec(out_topic, out_field)
-    expected = _expected_steps(probe)
     outcomes: list[StepOutcome] = []
     for m in markers:
-        label = f"step {int(m.step_index)} ({float(m.frequency_hz):g} Hz)"
+        label = f"step {m.step_index} ({m.frequency_hz:g} Hz)"
         windows = {}
         problem = ""
         for spec in (in_spec, out_spec) + ((ref,) if ref else ()):
-            w, why = _window(data.series[spec.topic], m, label, spec.field)
+            w, why = _window(series[spec.topic], m, label, spec.field)
             if w is None:
                 problem = why
                 break
             windows[str(spec)] = w
         if problem:
-            if data.truncated and _cut_off(data, m, ts):
-                outcomes.append(StepOutcome(int(m.step_index), float(m.frequency_hz), "missing",
+            if truncated and _cut_off(series, m, ts):
+                outcomes.append(StepOutcome(m.step_index, m.frequency_hz, "missing",
                                             "the bag ends inside this step's window"))
                 continue
             if skip_bad_steps:
-                outcomes.append(StepOutcome(int(m.step_index), float(m.frequency_hz), "bad", problem))
+                outcomes.append(StepOutcome(m.step_index, m.frequency_hz, "bad", problem))
                 continue
             raise StepDataError(f"{path}: {problem}")
-        freqs = list(m.frequencies_hz) or [float(m.frequency_hz)]
+        freqs = list(m.frequencies_hz) or [m.frequency_hz]
         try:
             point = extract_step(windows[str(out_spec)] * out_scale, windows[str(in_spec)] * in_scale, ts,
                                  reference=None if ref is None else windows[str(ref)],
-                                 frequencies_hz=freqs, periods=int(m.periods) or None,
-                                 step_index=int(m.step_index))
+                                 frequencies_hz=freqs, periods=m.periods or None,
+                                 step_index=m.step_index)
         except StepDataError as exc:
             if skip_bad_steps:
-                outcomes.append(StepOutcome(int(m.step_index), float(m.frequency_hz), "bad", str(exc)))
+                outcomes.append(StepOutcome(m.step_index, m.frequency_hz, "bad", str(exc)))
                 continue
             raise StepDataError(f"{path}: {exc}") from None
-        outcomes.append(StepOutcome(int(m.step_index), float(m.frequency_hz), "ok", point=point))
+        outcomes.append(StepOutcome(m.step_index, m.frequency_hz, "ok", point=point))
     seen = {o.step_index for o in outcomes}
     if expected is not None:
         for k in range(expected):
@@ -318,23 +306,16 @@ def identify_bag(bag_path: str | Path, input_channel: str, output_channel: str, 
         raise StepDataError(f"{path}: no complete step gave an FRF point ({reasons or 'no steps'})")
     table = table_from_steps(good)
     result = BagIdentification(path, in_spec, out_spec, ref, input_unit, output_unit, table, outcomes,
-                               data.truncated, data.message_count, ts, expected)
-    if data.truncated:
-        result.notes.append(f"the bag is truncated ({data.truncation_reason}); complete steps: "
+                               truncated, message_count, ts, expected)
+    if truncated:
+        result.notes.append(f"the bag is truncated ({truncation_reason}); complete steps: "
                             f"{result.complete_steps}; missing: {result.missing_steps}")
     return result
 
 
-def _numeric_fields(ch, path: Path) -> set[str]:
-    from ahis_sysid.core.bag_reader import PRIMITIVES, _flatten, _norm, parse_ros2msg
-    leaves = _flatten(_norm(ch.type_name), parse_ros2msg(ch.type_name, ch.schema_data.decode()))
-    return {name for kind, name, arr in leaves if kind in PRIMITIVES and arr is None}
-
-
-def _sample_period(data: BagData, topic: str) -> float:
+def _sample_period(series: TopicSeries) -> float:
     """Ts from the sample stamps (header.stamp = sample time, ARCHITECTURE.md) per tick of sequence;
     the log times only when there are no stamps (they carry the recorder's or a replay's timing)."""
-    series = data.series[topic]
     if "sequence" in series.fields and len(series) > 2:
         seq = series.fields["sequence"].astype(np.int64)
         if "header.stamp.sec" in series.fields:
@@ -353,18 +334,18 @@ def _sample_period(data: BagData, topic: str) -> float:
     return DEFAULT_TICK_S
 
 
-def _expected_steps(probe: BagData) -> Optional[int]:
-    prog = probe.decoded.get(PROGRESS_TOPIC) or []
-    counts = [int(m.step_count) for _t, m in prog if int(getattr(m, "step_count", 0)) > 0]
+def _expected_steps(reader: BagReader) -> Optional[int]:
+    counts = [int(m.step_count) for _c, _t, m in reader.messages([PROGRESS_TOPIC], decode=True)
+              if int(getattr(m, "step_count", 0)) > 0]
     return max(counts) if counts else None
 
 
-def _cut_off(data: BagData, marker, ts: float) -> bool:
+def _cut_off(series: dict[str, TopicSeries], marker: StepMarker, ts: float) -> bool:
     """The window extends past the last recorded sample of some topic."""
-    last = int(marker.first_sequence) + int(marker.sample_count) - 1
-    for s in data.series.values():
+    last = marker.first_sequence + marker.sample_count - 1
+    for s in series.values():
         if "sequence" in s.fields and s.fields["sequence"].size and int(s.fields["sequence"].max()) < last:
             return True
-        if "sequence" not in s.fields and s.log_time_ns.size and s.log_time_ns.max() < _stamp_ns(marker.window_end) - ts * 1e9:
+        if "sequence" not in s.fields and s.log_time_ns.size and s.log_time_ns.max() < marker.window_end_ns - ts * 1e9:
             return True
     return False

@@ -1,13 +1,13 @@
 """Synthetic rosbag2-compatible MCAP bags of stepped-sine runs (for tests and benchmarks).
 
-The bags are written by the recorder's own writer (:mod:`ahis_sysid.core.bag`,
-issue 5): a directory ``<name>/`` with ``metadata.yaml`` (rosbag2 version 9) and
+The bags are written by the recorder's own writer (:class:`ahis_sysid.bag.BagWriter`):
+a directory ``<name>/`` with ``metadata.yaml`` (rosbag2 version 9) and
 ``<name>_0.mcap``: profile ``ros2``, schema encoding ``ros2msg``, message
-encoding ``cdr``. Messages
-are encoded by ``mcap_ros2``'s own encoder for one template per topic, and the
-per-sample numeric fields are then written into copies of that template at the
-offsets the reader computes (:mod:`ahis_sysid.core.bag_reader`) — fast, and the
-test suite checks the bytes against ``mcap_ros2``'s decoder.
+encoding ``cdr``. Messages are encoded by ``mcap_ros2``'s own encoder for one
+template per topic, and the per-sample numeric fields are then written into
+copies of that template at the offsets the reader finds
+(:class:`ahis_sysid.bag.MessageLayout`) — fast, and the test suite checks the
+bytes against ``mcap_ros2``'s decoder.
 
 :func:`simulate_stepped_sine` runs a continuous-time plant (ZOH-exact, as the
 emulator applies a command over [t_k, t_k+1)) through a stepped-sine schedule
@@ -16,71 +16,14 @@ and returns the samples and step markers.
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional, Sequence
 
 import numpy as np
-import yaml
 
-from ahis_sysid.core.bag_reader import PRIMITIVES, _flatten, _norm, _walk, parse_ros2msg
-
-ROOT = Path(__file__).resolve().parents[5]
-
-
-def _msg_dirs() -> list[Path]:
-    """Where .msg files live: the installed shares (AMENT_PREFIX_PATH), then the source tree."""
-    import os
-    dirs = []
-    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(":"):
-        if prefix:
-            dirs.append(Path(prefix) / "share")
-    venv = os.environ.get("VIRTUAL_ENV")
-    if venv:
-        dirs.append(Path(venv) / "share")
-    dirs.append(ROOT / "ros2_ws" / "src")
-    dirs.append(ROOT / ".venv" / "share")
-    return dirs
-
-
-def msg_text(type_name: str) -> str:
-    """The .msg text of ``pkg/Type`` (or ``pkg/msg/Type``)."""
-    pkg, _, name = _norm(type_name).partition("/")
-    for d in _msg_dirs():
-        path = d / pkg / "msg" / f"{name}.msg"
-        if path.is_file():
-            return path.read_text()
-    raise FileNotFoundError(f"no {name}.msg of package {pkg} under {', '.join(map(str, _msg_dirs()))}")
-
-
-def ros2msg_schema(type_name: str) -> str:
-    """rosbag2's ros2msg schema text: the root definition, then each dependency once."""
-    root = _norm(type_name)
-    text = msg_text(root)
-    seen: list[str] = []
-
-    def deps(owner: str, body: str) -> None:
-        for raw in body.splitlines():
-            line = raw.split("#", 1)[0].strip()
-            if not line:
-                continue
-            parts = line.split()
-            t = re.sub(r"\[.*\]$", "", parts[0])
-            t = re.sub(r"<=\d+$", "", t)
-            if t in PRIMITIVES or t in ("string", "wstring") or len(parts) < 2:
-                continue
-            full = "std_msgs/Header" if t == "Header" else (t if "/" in t else f"{owner.split('/')[0]}/{t}")
-            full = _norm(full)
-            if full not in seen and full != root:
-                seen.append(full)
-                deps(full, msg_text(full))
-
-    deps(root, text)
-    out = text.rstrip("\n") + "\n"
-    for dep in seen:
-        out += "=" * 80 + f"\nMSG: {dep}\n" + msg_text(dep).rstrip("\n") + "\n"
-    return out
+from ahis_common.topics import topic
+from ahis_sysid.bag import BagTopic, BagWriter, MessageLayout, StepMarker, message_definition
 
 
 @dataclass
@@ -90,10 +33,11 @@ class TopicSpec:
     qos_yaml: str = ""
 
 
-def _template(type_name: str, schema: str, constants: dict[str, Any]) -> bytes:
+def _encoder(type_name: str, schema: Optional[str] = None):
+    """``mcap_ros2``'s CDR encoder of a type (a nested dict → bytes)."""
     from mcap_ros2._dynamic import serialize_dynamic
-    enc = serialize_dynamic(_norm(type_name), schema)[_norm(type_name)]
-    return enc(_nested(constants))
+    short = type_name.replace("/msg/", "/")
+    return serialize_dynamic(short, schema or message_definition(type_name))[short]
 
 
 def _nested(flat: dict[str, Any]) -> dict[str, Any]:
@@ -110,11 +54,9 @@ def _nested(flat: dict[str, Any]) -> dict[str, Any]:
 def encode_series(type_name: str, columns: dict[str, np.ndarray], constants: Optional[dict[str, Any]] = None,
                   schema: Optional[str] = None) -> list[bytes]:
     """CDR bytes of N messages: numeric ``columns`` (dotted names) vary, ``constants`` are fixed."""
-    schema = schema or ros2msg_schema(type_name)
-    consts = dict(constants or {})
-    template = _template(type_name, schema, consts)
-    leaves = _flatten(_norm(type_name), parse_ros2msg(type_name, schema))
-    offsets, _ = _walk(leaves, template, set(columns))
+    schema = schema or message_definition(type_name)
+    template = _encoder(type_name, schema)(_nested(dict(constants or {})))
+    offsets, _ = MessageLayout(type_name, schema).offsets(template, columns)
     n = len(next(iter(columns.values())))
     rows = np.tile(np.frombuffer(template, np.uint8), (n, 1))
     for name, values in columns.items():
@@ -127,7 +69,7 @@ def encode_series(type_name: str, columns: dict[str, np.ndarray], constants: Opt
 def write_bag(directory: str | Path, topics: Sequence[TopicSpec],
               messages: Sequence[tuple[int, int, bytes]], *, truncate_at: Optional[float] = None,
               chunk_size: int = 256 * 1024) -> Path:
-    """Write a bag directory ``<name>/`` with the recorder's writer (:class:`ahis_sysid.core.bag.BagWriter`).
+    """Write a bag directory ``<name>/`` with the recorder's writer (:class:`ahis_sysid.bag.BagWriter`).
 
     Parameters
     ----------
@@ -137,7 +79,6 @@ def write_bag(directory: str | Path, topics: Sequence[TopicSpec],
         remove metadata.yaml (a recorder killed mid-run)
     """
     from ahis_common import topics as topic_defs
-    from ahis_sysid.core.bag import BagTopic, BagWriter
 
     directory = Path(directory)
     bag_topics = []
@@ -180,7 +121,7 @@ class SteppedSineRun:
     stamp_ns: np.ndarray
     excitation: np.ndarray        # the commanded input (N·m or rad/s)
     response: np.ndarray          # the measured output (SI)
-    steps: list[dict] = field(default_factory=list)   # StepMarker fields
+    steps: list[StepMarker] = field(default_factory=list)   # log_time_ns = window end
 
 
 def simulate_stepped_sine(num: Sequence[float], den: Sequence[float], steps: Sequence[StepSpec], *,
@@ -224,16 +165,30 @@ def simulate_stepped_sine(num: Sequence[float], den: Sequence[float], steps: Seq
     for m in markers:
         i0 = m.pop("first_index")
         n = m["sample_count"]
-        m.update(kind="stepped_sine", channel=channel, run_name="synthetic", controller_mode="passive",
-                 first_sequence=int(seq[i0]), window_start_ns=int(stamp[i0]),
-                 window_end_ns=int(stamp[i0] + round(n * ts * 1e9)),
-                 frequencies_hz=[m["frequency_hz"]])
-        run.steps.append(m)
+        end_ns = int(stamp[i0] + round(n * ts * 1e9))
+        run.steps.append(StepMarker(kind="stepped_sine", channel=channel, run_name="synthetic",
+                                    controller_mode="passive", first_sequence=int(seq[i0]),
+                                    window_start_ns=int(stamp[i0]), window_end_ns=end_ns,
+                                    frequencies_hz=(m["frequency_hz"],), log_time_ns=end_ns, **m))
     return run
 
 
 def _time(ns: int) -> dict:
     return {"sec": int(ns // 1_000_000_000), "nanosec": int(ns % 1_000_000_000)}
+
+
+def _spec(key: str) -> TopicSpec:
+    t = topic(key)
+    return TopicSpec(t.name, t.type_name)
+
+
+def _marker_message(m: StepMarker, stamp_ns: int) -> dict[str, Any]:
+    return {"header": {"stamp": _time(stamp_ns), "frame_id": ""}, "run_name": m.run_name, "kind": m.kind,
+            "channel": m.channel, "step_index": m.step_index, "frequency_hz": m.frequency_hz,
+            "amplitude": m.amplitude, "periods": m.periods,
+            "window_start": _time(m.window_start_ns), "window_end": _time(m.window_end_ns),
+            "first_sequence": m.first_sequence, "sample_count": m.sample_count,
+            "controller_mode": m.controller_mode, "frequencies_hz": list(m.frequencies_hz)}
 
 
 def write_run_bag(directory: str | Path, run: SteppedSineRun, *, channel: str = "disturbance",
@@ -245,56 +200,47 @@ def write_run_bag(directory: str | Path, run: SteppedSineRun, *, channel: str = 
     /sensors/lvdt.roll_angle_rad (output). motor_speed channel: /rig/motor_speed_command
     (motor_speed_rad_s = excitation_rad_s = the input) and the same output.
     ``extra_streams`` adds /rig/adc and /sensors/pressure (load for the benchmarks).
-    Step markers go on /experiment/step_marker at the end of each window.
+    Step markers go on the step-marker topic at the end of each window (+ ``marker_delay_ns``).
     """
-    from mcap_ros2._dynamic import serialize_dynamic
-
-    specs = [TopicSpec("/sensors/lvdt", "ahis_msgs/msg/LvdtReading")]
+    specs = [_spec("lvdt")]
     sec = (run.stamp_ns // 1_000_000_000).astype(np.int64)
     nsec = (run.stamp_ns % 1_000_000_000).astype(np.int64)
     hdr = {"header.stamp.sec": sec, "header.stamp.nanosec": nsec, "sequence": run.sequence}
-    streams = [encode_series("ahis_msgs/msg/LvdtReading",
+    streams = [encode_series(specs[0].type_name,
                              {**hdr, "roll_angle_rad": run.response,
                               "left_displacement_m": -0.36 * run.response, "right_displacement_m": 0.36 * run.response},
                              {"valid": True, "header.frame_id": ""})]
     if channel == "disturbance":
-        specs.append(TopicSpec("/rig/disturbance_command", "ahis_msgs/msg/DisturbanceCommand"))
-        streams.append(encode_series("ahis_msgs/msg/DisturbanceCommand", {**hdr, "roll_moment_nm": run.excitation},
+        specs.append(_spec("disturbance_command"))
+        streams.append(encode_series(specs[-1].type_name, {**hdr, "roll_moment_nm": run.excitation},
                                      {"profile": "sine", "header.frame_id": ""}))
     else:
-        specs.append(TopicSpec("/rig/motor_speed_command", "ahis_msgs/msg/MotorSpeedCommand"))
-        streams.append(encode_series("ahis_msgs/msg/MotorSpeedCommand",
+        specs.append(_spec("motor_command"))
+        streams.append(encode_series(specs[-1].type_name,
                                      {**hdr, "motor_speed_rad_s": run.excitation, "excitation_rad_s": run.excitation},
                                      {"header.frame_id": ""}))
     if extra_streams:
-        specs.append(TopicSpec("/rig/adc", "ahis_msgs/msg/AdcFrame"))
-        streams.append(encode_series("ahis_msgs/msg/AdcFrame",
+        specs.append(_spec("adc"))
+        streams.append(encode_series(specs[-1].type_name,
                                      {**hdr, "lvdt_left_v": run.response, "lvdt_right_v": -run.response},
                                      {"header.frame_id": "", "pressure_left_v": 2.0, "pressure_right_v": 2.0,
                                       "saturated_channels": 0}))
-        specs.append(TopicSpec("/sensors/pressure", "ahis_msgs/msg/PressureReading"))
-        streams.append(encode_series("ahis_msgs/msg/PressureReading", {**hdr, "differential_pa": run.response},
+        specs.append(_spec("pressure"))
+        streams.append(encode_series(specs[-1].type_name, {**hdr, "differential_pa": run.response},
                                      {"header.frame_id": "", "left_pa": 1e6, "right_pa": 1e6, "valid": True}))
     marker_index = len(specs)
-    specs.append(TopicSpec("/experiment/step_marker", "ahis_msgs/msg/StepMarker"))
-    enc = serialize_dynamic("ahis_msgs/StepMarker", ros2msg_schema("ahis_msgs/msg/StepMarker"))["ahis_msgs/StepMarker"]
+    specs.append(_spec("step_marker"))
+    enc = _encoder(specs[-1].type_name)
     events: list[tuple[int, int, int, bytes]] = []
     for ti, rows in enumerate(streams):
         for j, data in enumerate(rows):
             events.append((int(run.stamp_ns[j]), ti, j, data))
     for m in run.steps:
-        t = m["window_end_ns"] + marker_delay_ns
-        data = enc({"header": {"stamp": _time(t), "frame_id": ""}, "run_name": m["run_name"], "kind": m["kind"],
-                    "channel": m["channel"], "step_index": m["step_index"], "frequency_hz": m["frequency_hz"],
-                    "amplitude": m["amplitude"], "periods": m["periods"],
-                    "window_start": _time(m["window_start_ns"]), "window_end": _time(m["window_end_ns"]),
-                    "first_sequence": m["first_sequence"], "sample_count": m["sample_count"],
-                    "controller_mode": m["controller_mode"], "frequencies_hz": list(m["frequencies_hz"])})
-        events.append((t, marker_index, 10 ** 12, data))
+        t = m.window_end_ns + marker_delay_ns
+        events.append((t, marker_index, 10 ** 12, enc(_marker_message(m, t))))
     progress_index = len(specs)
-    specs.append(TopicSpec("/experiment/progress", "ahis_msgs/msg/SweepProgress"))
-    penc = serialize_dynamic("ahis_msgs/SweepProgress",
-                             ros2msg_schema("ahis_msgs/msg/SweepProgress"))["ahis_msgs/SweepProgress"]
+    specs.append(_spec("sweep_progress"))
+    penc = _encoder(specs[-1].type_name)
     t_start = int(run.stamp_ns[0]) if run.stamp_ns.size else 0
     events.append((t_start, progress_index, -1, penc({
         "header": {"stamp": _time(t_start), "frame_id": ""}, "run_name": "synthetic", "kind": "stepped_sine",

@@ -5,7 +5,7 @@ the start, so discovery is done before a recording begins; messages are
 written only while a recording is active. Services ``/recorder/start``
 (StartRecording) and ``/recorder/stop`` (StopRecording). SIGINT/SIGTERM
 finalise an open bag (summary, footer, metadata.yaml). The writing itself is
-ahis_sysid.core.bag.
+ahis_sysid.bag.BagWriter.
 
 Log time = reception time (rmw ``received_timestamp``), publish time = the
 publisher's ``source_timestamp``, as rosbag2 records them. Latched state
@@ -27,7 +27,7 @@ from rclpy.qos import QoSProfile
 from ahis_common.paramfile import Field, load_parameters
 from ahis_common.ros import drained_subscription, qos_profile, run_node, service_server
 from ahis_common.topics import recorded_topics, topic
-from ahis_sysid.core.bag import BagError, BagTopic, BagWriter
+from ahis_sysid.bag import BagError, BagTopic, BagWriter
 
 SCHEMA = {
     "bag_root": Field("str", required=False, default="",
