@@ -1,10 +1,11 @@
 """MCAP records: a chunked writer with a fast message path, and a record scanner (no rclpy).
 
-Writer: the ``mcap`` library's ``Writer`` builds a record object per message
-(about 10–20 µs each here), too slow for one Python thread to record the rig's
-streams with a wide margin, so :class:`McapWriter` packs each Message record
-with one ``struct`` call into the open chunk's buffer and keeps the message
-index as plain tuples; every other record (header, schemas, channels, chunk,
+Writer: the ``mcap`` library's ``Writer`` (1.6.0, pinned) would do for the
+layout, and its public ``flush()`` closes the open chunk, but it builds a record
+object per message (about 10–20 µs each here), too slow for one Python thread
+to record the rig's streams with a wide margin. :class:`McapWriter` packs each
+Message record with one ``struct`` call into the open chunk's buffer and keeps
+the message index as plain tuples; every other record (header, schemas, channels, chunk,
 message indexes, chunk indexes, statistics, summary offsets, footer) is written
 with the ``mcap`` library's own record classes, so the layout is the spec's:
 

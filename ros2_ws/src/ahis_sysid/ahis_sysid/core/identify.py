@@ -101,7 +101,7 @@ def model_unit_of(field_name: str, units: str) -> str:
     if quantity is None:
         if units == "research":
             raise IdentificationError(f"field {field_name!r} is not one of the research's quantities "
-                           f"({', '.join(sorted(_QUANTITY_OF_FIELD))}); use --units si")
+                                      f"({', '.join(sorted(_QUANTITY_OF_FIELD))}); use --units si")
         return si_unit_of(field_name)
     return RESEARCH_UNITS[quantity[0]]
 
@@ -214,9 +214,8 @@ def identify_bag(bag_path: str | Path, input_channel: str, output_channel: str, 
     Raises
     ------
     IdentificationError (a malformed channel or units argument), BagError (topic/field/markers
-    absent), StepDataError (a step with too few samples,
-    no whole period or a gap, unless ``skip_bad_steps``; in a truncated bag, the
-    steps cut off are listed as missing instead).
+    absent), StepDataError (a step with too few samples, no whole period or a gap, unless
+    ``skip_bad_steps``; in a truncated bag, the steps cut off are listed as missing instead).
     """
     path = Path(bag_path)
     if units not in ("auto", "research", "si"):
