@@ -239,3 +239,25 @@ def test_pid_derivative_terms_amplify_sensor_noise_far_more_than_integral():
     u_pid = np.array([pid.update(v) for v in noise_mrad])[1000:]
     u_int = np.array([integ.update(v) for v in noise_mrad])[1000:]
     assert np.std(u_pid) > 10 * np.std(u_int)
+
+
+def test_dropped_samples_destabilise_the_idle_armed_loop_unless_the_estimator_steps_through_gaps():
+    """Issue 14's idle rig at 10.8 bar: 35 % of the frames dropped in bursts (the separate layout
+    under load). Stepping the estimator once per frame received makes its model time lag the
+    plant's and the loop diverges; stepping it through each gap keeps the idle loop quiet.
+    Delay alone (25 ms, the measured p99) does not. Bounds: the safety monitor's warning level
+    (80 % of the 28 bar limit) — the diverging run passes it within 10 s, the others stay two
+    orders of magnitude below it (0.04-0.3 bar in benchmarks/loop_delay_drop_study.py)."""
+    from ahis_common import limits as L
+    from ahis_lqg.core.transport_faults import idle_armed_run
+    warn = L.WARN_FRACTION * L.limit_value("differential_pressure")
+    lagging = idle_armed_run(10.0, drop_fraction=0.35, burst_ticks=20, predict_through=False)
+    stepped = idle_armed_run(10.0, drop_fraction=0.35, burst_ticks=20, predict_through=True)
+    delayed = idle_armed_run(10.0, delay_ticks=25)
+    # a backlog answered at its newest reading only, every reading taken into the estimator
+    backlog = idle_armed_run(10.0, answer_every=10)
+    assert backlog.differential_pressure_peak_pa < 0.1 * warn
+    assert lagging.dropped_ticks > 0.25 * 10_000
+    assert lagging.differential_pressure_peak_pa > warn
+    assert stepped.differential_pressure_peak_pa < 0.1 * warn
+    assert delayed.differential_pressure_peak_pa < 0.1 * warn

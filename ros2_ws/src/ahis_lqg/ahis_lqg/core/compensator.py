@@ -237,6 +237,29 @@ class Compensator:
         self._last_law_output = law_out
         return applied, requested, saturated, nan
 
+    def observe(self, y: float = math.nan) -> None:
+        """A tick whose command is not sent: the estimators take the measurement ``y`` (model
+        units; NaN: none) and step with the command the plant holds meanwhile (the last applied).
+
+        For gaps in the reading sequence (:meth:`predict_through`) and for readings a caller
+        does not answer: without it an estimator steps once per command it sends, not once per
+        tick, and its model time falls behind the plant's (with 35 % of samples dropped in
+        bursts the idle armed loop goes unstable: benchmarks/loop_delay_drop_study.py).
+        """
+        finite = math.isfinite(y)
+        for law in self.laws.values():
+            if law is not None:
+                if finite:
+                    law.update(y)
+                else:
+                    law.predict_only()
+                law.advance(self._last_applied)
+
+    def predict_through(self, missed_ticks: int) -> None:
+        """Ticks whose measurement never arrived (a gap in the sequence): :meth:`observe` without one."""
+        for _ in range(max(0, int(missed_ticks))):
+            self.observe()
+
     def _excitation_on(self) -> bool:
         """Excitation reaches the plant when armed, or in passive mode (open-loop identification)."""
         return not self.tripped and (self.armed or self.mode == "passive")
@@ -249,6 +272,10 @@ class Compensator:
         exc_applied = excitation_rad_s if (self._excitation_on() and not nan) else 0.0
         return TickResult(applied * self.cmd_scale, exc_applied, requested * self.cmd_scale,
                           saturated, nan, applied)
+
+    def observe_si(self, roll_angle_rad: float) -> None:
+        """:meth:`observe` with the measurement in SI [rad]."""
+        self.observe(roll_angle_rad / self.roll_scale)
 
     @property
     def state_estimate(self) -> np.ndarray:

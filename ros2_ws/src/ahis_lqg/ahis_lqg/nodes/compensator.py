@@ -24,6 +24,10 @@ from ahis_plant_sim.core.profiles import ProfileError, ProfileSpec, make_profile
 from ahis_msgs.msg import ControllerStatus, MotorSpeedCommand
 from rclpy.node import Node
 
+MAX_PREDICTED_GAP_TICKS = 100
+"""Longest gap in the reading sequence the estimator is stepped through: 100 ms, the plant's
+command watchdog (plant.yaml); it bounds the catch-up work of one reading to a few ms."""
+
 SCHEMA = {
     "mode": Field("str", required=False, default="passive", choices=core.MODES),
     "preset": Field("str", required=False, default="moderate"),
@@ -94,7 +98,11 @@ class CompensatorNode(Node):
         rx_wall_ns = time.time_ns()
         seq = int(msg.sequence)
         if self.last_seq is not None and seq > self.last_seq + 1:
-            self.missed += seq - self.last_seq - 1
+            gap = seq - self.last_seq - 1
+            self.missed += gap
+            # the estimator steps once per TICK, not once per reading (core.Compensator.observe);
+            # past the plant's command watchdog the loop has stopped anyway
+            self.comp.predict_through(min(gap, MAX_PREDICTED_GAP_TICKS))
         stamp_ns = stamp_to_ns(msg.header.stamp)
         t_s = stamp_ns * 1e-9
         exc = 0.0
