@@ -86,7 +86,7 @@ def test_scope_page_draws_a_running_sweep_in_headless_chromium(ros_env, ros_node
         browser = Chromium(urls["page"], width=1400, height=900)
         # the default 10 s window filled with samples (lockstep: emulated seconds, however fast the machine)
         browser.wait_for("window.ahisScope && ahisScope.tracesDrawn >= 7 && ahisScope.spanS >= 9", 300)
-        page = browser.evaluate("JSON.stringify({samples: ahisScope.samples, per: ahisScope.perTopic,"
+        page = browser.evaluate("JSON.stringify({samples: ahisScope.samples, per: ahisScope.perTopic, span: ahisScope.spanS,"
                                 " errors: ahisScope.decodeErrors, drawn: ahisScope.tracesDrawn,"
                                 " count: document.getElementById('sample-count').dataset.count,"
                                 " sweep: document.getElementById('sweep').textContent,"
@@ -95,8 +95,9 @@ def test_scope_page_draws_a_running_sweep_in_headless_chromium(ros_env, ros_node
         page = json.loads(page)
         for key in ("lvdt", "pressure", "motor_command", "disturbance_command", "controller_status", "safety_status"):
             assert page["per"].get(topic(key).name, 0) > 0, (key, page)
-        # 10 s of emulated time at the 100 Hz display rate, on each of lvdt and pressure
-        assert page["per"][topic("lvdt").name] >= 900
+        # the window's span of emulated time (9-10 s) at the 100 Hz display rate; 10 % slack because the
+        # live view drops display samples (never loop samples) when it falls behind
+        assert page["per"][topic("lvdt").name] >= 0.9 * 100.0 * min(page["span"], 10.0), page
         assert 0 < int(page["count"]) <= page["samples"]        # the shown counter is updated once per frame
         assert page["errors"] == 0, "every message decoded from its advertised schema"
         assert "live_scope" in page["sweep"] and "step" in page["sweep"], page["sweep"]
