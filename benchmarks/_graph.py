@@ -8,24 +8,31 @@ import time
 from pathlib import Path
 
 from ahis_bringup.domain import lease_domain
-from ahis_bringup.graph import graph
+from ahis_bringup.graph import graph, processes
 from ahis_bringup.procs import start_process, stop_all
 
 
-def run_plant(plant_params: dict, others: tuple[str, ...], timeout_s: float) -> dict:
-    """Run the plant (with ``duration_s`` set) plus ``others``; return its timing report."""
+def run_plant(plant_params: dict, others: tuple[str, ...], timeout_s: float, layout: str = "separate") -> dict:
+    """Run the plant (with ``duration_s`` set) plus ``others`` in ``layout``; return its timing report.
+
+    Composed: one rig_loop process (the plant's end ends it); separate: the others first, then the plant.
+    """
     lease = lease_domain()
     env = dict(os.environ, ROS_DOMAIN_ID=str(lease.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     specs = {s.name: s for s in graph("emulated")}
     log_dir = Path(tempfile.mkdtemp(prefix="ahis_bench_"))
     report = log_dir / "timing.json"
     procs = []
+    plant_over = {**plant_params, "timing_report_file": str(report)}
     try:
-        for name in others:
-            procs.append(start_process(name, specs[name].argv(), log_dir, env=env))
-        time.sleep(3.0)   # let the others start (the plant then waits on the graph itself)
-        plant = start_process("plant", specs["plant"].argv({**plant_params, "timing_report_file": str(report)}),
-                              log_dir, env=env)
+        if layout == "composed":
+            (ps,) = processes(tuple(specs[n] for n in (*others, "plant")), "composed", {"plant": plant_over})
+            plant = start_process(ps.name, ps.argv, log_dir, env=env)
+        else:
+            for name in others:
+                procs.append(start_process(name, specs[name].argv(), log_dir, env=env))
+            time.sleep(3.0)   # let the others start (the plant then waits on the graph itself)
+            plant = start_process("plant", specs["plant"].argv(plant_over), log_dir, env=env)
         procs.append(plant)
         deadline = time.monotonic() + timeout_s
         while plant.popen.poll() is None and time.monotonic() < deadline:

@@ -21,12 +21,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=30.0, help="emulated seconds per run")
     ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--layout", choices=("composed", "separate"), default="composed")
     args = ap.parse_args()
     factors, missed = [], []
     for _ in range(args.repeats):
         rep = run_plant({"clock_mode": "lockstep", "duration_s": args.seconds,
                          "lockstep_wait_for": "[disturbance_command]", "lockstep_min_subscribers": 3},
-                        ("lvdt_sensor", "pressure_sensor", "roll_actuator"), timeout_s=60 + 100 * args.seconds)
+                        ("lvdt_sensor", "pressure_sensor", "roll_actuator"), timeout_s=60 + 100 * args.seconds, layout=args.layout)
         factors.append(rep["realtime_factor"])
         missed.append(rep["missed_deadlines"])
     print(f"lockstep graph, {args.seconds:g} emulated s per run, {args.repeats} run(s): "

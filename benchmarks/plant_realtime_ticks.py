@@ -21,9 +21,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--alone", action="store_true", help="run the plant without the other nodes")
+    ap.add_argument("--layout", choices=("composed", "separate"), default="composed")
     args = ap.parse_args()
     others = () if args.alone else ("lvdt_sensor", "pressure_sensor", "roll_actuator")
-    rep = run_plant({"clock_mode": "realtime", "duration_s": args.seconds}, others, timeout_s=60 + 2 * args.seconds)
+    rep = run_plant({"clock_mode": "realtime", "duration_s": args.seconds}, others, timeout_s=60 + 2 * args.seconds, layout=args.layout)
     pe, la = rep["period_error_us"], rep["lateness_us"]
     print(f"realtime ticks over {args.seconds:g} s ({rep['ticks']} ticks, {'plant alone' if args.alone else 'with sensors + roll actuator'}):")
     print(f"  period error p50 {pe['p50']:.1f} us, p99 {pe['p99']:.1f} us (goal <= 100 us), max {pe['max']:.0f} us")

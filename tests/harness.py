@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
 from ahis_bringup.domain import lease_domain
-from ahis_bringup.graph import NodeSpec, graph
+from ahis_bringup.graph import NodeSpec, graph, processes
 from ahis_bringup.procs import ManagedProcess, start_process, stop_all
 from timeouts import NODE_READY_S, STOP_GRACE_S
 
@@ -164,6 +164,19 @@ class Launcher:
             lines.append(f"----- log tail of {owner.proc.name} ({owner.proc.log_path}) -----\n"
                          f"{owner.proc.output()[-LOG_TAIL_CHARS:]}")
         return "\n".join(lines)
+
+    def graph(self, names: Sequence[str], layout: str = "separate", graph_name: str = "emulated",
+              overrides: dict[str, dict[str, object]] | None = None) -> dict[str, ManagedProcess]:
+        """Start the nodes ``names`` of a graph in ``layout`` (ahis_bringup.graph.processes).
+
+        Returns node name → its process; in the composed layout the loop's nodes share one.
+        """
+        specs = tuple(s for s in graph(graph_name) if s.name in names)
+        out: dict[str, ManagedProcess] = {}
+        for ps in processes(specs, layout, overrides or {}):
+            proc = self.start(ps.name, ps.argv, nodes=ps.nodes)
+            out.update({n: proc for n in ps.nodes})
+        return out
 
     def stop_all(self, grace_s: float = STOP_GRACE_S) -> None:
         stop_all(self.procs, grace_s=grace_s)

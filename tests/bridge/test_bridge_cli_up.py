@@ -31,11 +31,11 @@ def test_up_graph_real_runs_the_bridge_on_the_fake_device_tty(launcher, ros_env,
         assert up.returncode == 0, up.stdout + up.stderr
         st = run(["status", "--json"], env)
         status = json.loads(st.stdout)
-        started = {p["name"] for p in status["processes"]}
+        started = {n for p in status["processes"] for n in p["nodes"]}   # a container hosts several
         assert "rig_bridge" in started and "plant" not in started
         assert "rig_bridge" in status["nodes"]
         assert ["/rig/adc", "ahis_msgs/msg/AdcFrame"] in status["topics"]
-        log = Path(next(p["log"] for p in status["processes"] if p["name"] == "rig_bridge"))
+        log = Path(next(p["log"] for p in status["processes"] if "rig_bridge" in p["nodes"]))
         wait_until(lambda: "frames flowing" in log.read_text(), 60, what="the bridge's 'frames flowing' log line")
         assert str(link) in log.read_text()
     finally:

@@ -253,8 +253,8 @@ def test_ahis_up_graph_real_runs_the_bridge_on_the_firmwares_pty(launcher, ros_e
         out = run("status", "--json").stdout
         # Fast DDS may print a transport error line on stdout before the JSON on a loaded machine.
         status = json.loads(out[out.index("\n{") + 1:] if not out.startswith("{") else out)
-        assert "rig_bridge" in {p["name"] for p in status["processes"]}
-        bridge_log = Path(next(p["log"] for p in status["processes"] if p["name"] == "rig_bridge"))
+        assert "rig_bridge" in {n for p in status["processes"] for n in p["nodes"]}
+        bridge_log = Path(next(p["log"] for p in status["processes"] if "rig_bridge" in p["nodes"]))
         wait_until(lambda: "frames flowing" in bridge_log.read_text(), 120, what="the bridge's 'frames flowing'")
         # The graph's compensator answers through the bridge: the firmware takes its command frames.
         wait_until(lambda: stats.exists() and json.loads(stats.read_text())["commands_accepted"] > 100, 120,

@@ -48,8 +48,9 @@ def test_up_status_down(ros_env, tmp_path):
         st = run(["status", "--json"], env=env)
         assert st.returncode == 0, st.stderr
         status = json.loads(st.stdout)
-        started = {p["name"] for p in status["processes"]}
+        started = {n for p in status["processes"] for n in p["nodes"]}   # a container hosts several
         assert started and all(p["alive"] for p in status["processes"])
+        assert "rig_loop" in {p["name"] for p in status["processes"]}   # the default layout is composed
         assert started <= set(status["nodes"])
     finally:
         down = run(["down"], env=env)

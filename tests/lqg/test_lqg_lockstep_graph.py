@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import rclpy
 
-from ahis_bringup.graph import available, graph
+from ahis_bringup.graph import LAYOUTS, available, graph
 from ahis_common.ros import call_service, stamp_to_ns, subscription
 from ahis_common.topics import service as service_of
 from ahis_lqg.core import presets
@@ -34,11 +34,11 @@ def _specs_available() -> bool:
 
 
 @pytest.mark.skipif(not _specs_available(), reason="plant nodes not merged into this branch yet")
-def test_lockstep_resonant_roll_lqg_below_passive_aggressive_below_moderate(launcher, ros_node):
-    launcher.node("compensator")
-    launcher.node("lvdt_sensor")
-    launcher.node("roll_actuator")
-    launcher.node("plant", clock_mode="lockstep", duration_s=3 * SEGMENT_S + 2.0)
+@pytest.mark.parametrize("layout", LAYOUTS)
+def test_lockstep_resonant_roll_lqg_below_passive_aggressive_below_moderate(launcher, ros_node, layout):
+    # the plant's end ends the rig_loop container (compensator included) in the composed layout, and a
+    # loaded probe lags the lockstep plant by seconds: run well past the last segment, teardown stops it
+    launcher.graph(NEEDED, layout, overrides={"plant": {"clock_mode": "lockstep", "duration_s": 3 * SEGMENT_S + 60.0}})
     launcher.wait_ready(list(NEEDED))
     readings: list[tuple[float, float]] = []
     sub = subscription(ros_node, "lvdt", lambda m: readings.append((stamp_to_ns(m.header.stamp) * 1e-9,

@@ -95,3 +95,13 @@ def test_every_kind_is_accepted_with_sensible_fields(tmp_path):
     for kind in PROFILE_KINDS:
         p = make_profile(ProfileSpec(kind, amplitude=1.0, **fields.get(kind, {})), LIMIT)
         assert np.all(np.isfinite(p.values(T[:100])))
+
+
+@pytest.mark.parametrize("spec", [ProfileSpec("none", offset=5.0),
+                                  ProfileSpec("sine", amplitude=120, offset=-10, frequency_hz=2.3, ramp_s=0.7),
+                                  ProfileSpec("sine", amplitude=80, frequency_hz=0.4)])
+def test_scalar_value_matches_the_vectorised_values(spec):
+    p = make_profile(spec, LIMIT)
+    t = np.concatenate([[-0.5, 0.0], np.linspace(0.001, 3.0, 301)])
+    # scalar math vs numpy: equal to rounding (1e-12 of the amplitude)
+    assert [p.value(float(x)) for x in t] == pytest.approx(list(p.values(t)), abs=1e-9)

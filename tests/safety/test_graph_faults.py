@@ -1,8 +1,11 @@
-"""Faults on the emulated rig graph (real plant, sensors, compensator, safety monitor; real time).
+"""Faults on the emulated rig graph (real plant, sensors, compensator, safety monitor; real time),
+in both layouts (ahis_bringup.graph.LAYOUTS) where the fault exists in both.
 
-- Killing the compensator mid-run: the plant's command watchdog stops the motor
-  within its watchdog time, PlantTruth says why, and the safety monitor trips on
+- Killing the compensator mid-run (separate layout): the plant's command watchdog stops the
+  motor within its watchdog time, PlantTruth says why, and the safety monitor trips on
   the lost command stream.
+- Killing the rig-loop container (composed layout): the plant goes with it (no frame after
+  the kill), and the safety monitor, in its own process, trips on the lost streams.
 - An aggressive controller pushed into saturation at the roll resonance: the
   monitor trips, and no PlantTruth message ever shows a quantity at or past its
   RIG.md §6 limit.
@@ -16,6 +19,7 @@ import time
 import pytest
 import rclpy
 
+from ahis_bringup.graph import LAYOUTS
 from ahis_common import limits as L
 from ahis_common.ros import call_service, subscription
 from ahis_common.topics import service, topic
@@ -31,7 +35,7 @@ WATCHDOG_S = 0.1   # plant.yaml command_watchdog_s
 
 
 @pytest.fixture
-def graph_up(launcher, ros_node, request, tmp_path):
+def graph_up(launcher, ros_node, request, tmp_path, layout):
     overrides = {}
     stale_s = getattr(request, "param", None)
     if stale_s:   # a longer stale timeout: the test is about limits, not about a loaded machine's stalls
@@ -41,7 +45,7 @@ def graph_up(launcher, ros_node, request, tmp_path):
         cfg.write_text("\n".join(f"  stale_timeout_s: {stale_s}" if line.strip().startswith("stale_timeout_s:")
                                  else line for line in text.splitlines()) + "\n")
         overrides["safety_monitor"] = {"config_file": str(cfg)}
-    procs = {n: launcher.node(n, **overrides.get(n, {})) for n in NODES}
+    procs = launcher.graph(NODES, layout, overrides=overrides)
     launcher.wait_ready(NODES)
     truths, statuses = [], []
     subs = [subscription(ros_node, "truth", truths.append), subscription(ros_node, "safety_status", statuses.append)]
@@ -67,6 +71,7 @@ def _arm(ros_node, mode="passive", preset=""):
     assert r.success, r.message
 
 
+@pytest.mark.parametrize("layout", ["separate"])   # composed: the compensator cannot die alone
 @pytest.mark.parametrize("graph_up", [1.0], indirect=True)   # the plant's watchdog is measured, not the monitor's
 def test_killing_the_compensator_stops_the_motor_within_the_watchdog_time(graph_up, ros_node):
     procs, truths, statuses, spin = graph_up
@@ -96,16 +101,44 @@ def test_killing_the_compensator_stops_the_motor_within_the_watchdog_time(graph_
                "the motor at rest")
 
 
+@pytest.mark.parametrize("layout", ["composed"])
 @pytest.mark.parametrize("graph_up", [1.0], indirect=True)
-def test_armed_controller_driven_toward_the_end_stop_trips_before_any_limit_in_plant_truth(graph_up, ros_node):
+def test_killing_the_rig_loop_container_takes_the_plant_with_it_and_trips_the_monitor(graph_up, ros_node):
+    procs, truths, statuses, spin = graph_up
+    assert procs["plant"] is procs["compensator"], "composed: one process"
+    _arm(ros_node)
+    r = call_service(ros_node, "set_excitation", service("set_excitation")[1].Request(
+        profile="sine", amplitude=50.0, frequency_hz=1.0), timeout_s=30)
+    assert r.success, r.message
+    wait_until(lambda: abs(truths[-1].motor_speed_command_rad_s) > 1.0, 60, spin, "the compensator commanding")
+    os.kill(procs["plant"].pid, signal.SIGKILL)
+    procs["plant"].popen.wait(timeout=10)
+    wait_until(lambda: statuses[-1].tripped, 30, spin, "the safety trip on the lost streams")
+    n_after = len(truths)
+    t_end = time.monotonic() + 1.0
+    while time.monotonic() < t_end:
+        spin()
+    # a killed process publishes nothing: what arrives after the trip was sent before the kill
+    late = truths[n_after:]
+    assert all(t.sequence <= truths[n_after - 1].sequence for t in late), "frames after the kill"
+    assert "stale" in statuses[-1].trip_reason or "lost" in statuses[-1].trip_reason, statuses[-1].trip_reason
+    print(f"\nrig_loop SIGKILL -> safety: {statuses[-1].trip_reason!r}")
+
+
+@pytest.mark.parametrize("layout", LAYOUTS)
+@pytest.mark.parametrize("graph_up", [1.0], indirect=True)
+def test_armed_compensator_driven_toward_the_end_stop_trips_before_any_limit_in_plant_truth(graph_up, ros_node):
     """The largest excitation the compensator accepts, slow enough to run the actuator past its travel.
 
-    (A saturated command alone no longer trips: the compensator clamps below the flow trip
+    (A saturated command alone does not trip: the compensator clamps below the flow trip
     level, tests/safety/test_safety_core.py. At 0.3 Hz the clamp speed integrates to
     ±125 mm, beyond the ±100 mm end stop, so the displacement prediction must trip.)
+    Passive mode, armed: the excitation reaches the motor unopposed. A feedback law would
+    oppose it (an LQG that samples every tick cancels most of a 0.3 Hz motor excitation,
+    which would make this test depend on how well the loop runs, not on the monitor).
     """
     procs, truths, statuses, spin = graph_up
-    _arm(ros_node, "lqg", "aggressive")
+    _arm(ros_node)
     r = call_service(ros_node, "set_excitation", service("set_excitation")[1].Request(
         profile="sine", amplitude=L.MAX_CONTROLLER_MOTOR_SPEED_RAD_S, frequency_hz=0.3, ramp_s=1.0), timeout_s=SERVICE_CALL_S)
     assert r.success, r.message

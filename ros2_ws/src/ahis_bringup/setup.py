@@ -24,6 +24,7 @@ setup(
     entry_points={
         "console_scripts": [
             "ahis = ahis_bringup.cli.main:main",
+            "rig_loop = ahis_bringup.rig_loop:main",
         ],
     },
 )

@@ -1,7 +1,17 @@
-"""The rig graph's configurations: which nodes run, with which configuration files.
+"""The rig graph's configurations: which nodes run, with which configuration files, in which processes.
 
-One definition used by ``ahis up``, the launch files (for full ROS installs)
-and the tests, so all three start the same executables with the same files.
+One definition used by ``ahis up``, the demo, the benchmarks, the launch files (for
+full ROS installs) and the tests, so all start the same nodes with the same files.
+
+Two layouts (:data:`LAYOUTS`):
+
+- ``composed`` (default): the nodes of the 1 kHz loop (:data:`LOOP_NODES`: the plant or the
+  rig bridge, both sensors, the roll actuator, the compensator) run as separate rclpy nodes
+  in ONE process, the rig-loop container (``ahis_bringup/rig_loop.py``), with in-process
+  delivery between them (``ahis_common.ros.InProcessBus``); every other node (safety
+  monitor, recorder, sweep manager) in its own process. The safety monitor stays outside
+  on purpose: it must not share fate with what it guards.
+- ``separate``: every node in its own process (each node's console script, as ``ros2 run``).
 """
 from __future__ import annotations
 
@@ -18,38 +28,70 @@ class NodeSpec:
     executable: str
     config: str | None = None  # file in the package's share/config/, passed as -p config_file:=
     parameters: dict[str, object] = field(default_factory=dict)
+    component: str | None = None  # "module:Class" of the node, for a container (loop nodes)
 
     def config_path(self) -> Path | None:
         return share_dir(self.package) / "config" / self.config if self.config else None
 
-    def argv(self, overrides: dict[str, object] | None = None) -> list[str]:
-        """Command line of this node, as ``ros2 run`` with ``--ros-args`` would give it."""
+    def ros_args(self, overrides: dict[str, object] | None = None) -> list[str]:
+        """``--ros-args`` of this node: its name, its config file, its parameters and ``overrides``."""
         params = dict(self.parameters)
         cfg = self.config_path()
         if cfg is not None:
             params.setdefault("config_file", str(cfg))
         params.update(overrides or {})
-        argv = [str(executable_path(self.package, self.executable)), "--ros-args", "-r", f"__node:={self.name}"]
+        args = ["--ros-args", "-r", f"__node:={self.name}"]
         for key, value in params.items():
             if isinstance(value, bool):
                 value = "true" if value else "false"
-            argv += ["-p", f"{key}:={value}"]
-        return argv
+            args += ["-p", f"{key}:={value}"]
+        return args
+
+    def argv(self, overrides: dict[str, object] | None = None) -> list[str]:
+        """Command line of this node, as ``ros2 run`` with ``--ros-args`` would give it."""
+        return [str(executable_path(self.package, self.executable)), *self.ros_args(overrides)]
+
+
+@dataclass(frozen=True)
+class ProcessSpec:
+    """One process of a layout: its name (also the log file's), command line and the nodes in it."""
+
+    name: str
+    argv: tuple[str, ...]
+    nodes: tuple[str, ...]
+
+
+CONTAINER_NAME = "rig_loop"
+"""The composed layout's loop process (ahis_bringup's ``rig_loop`` executable)."""
+NODE_FLAG = "--node"
+"""Starts one node's section on the container's command line: ``--node module:Class --ros-args ...``."""
+LAYOUTS = ("composed", "separate")
+DEFAULT_LAYOUT = "composed"
+LOOP_NODES = ("plant", "rig_bridge", "lvdt_sensor", "pressure_sensor", "roll_actuator", "compensator")
+"""Nodes in the 1 kHz tick; the composed layout puts them into one process."""
+TICK_OWNERS = ("plant", "rig_bridge")
+"""Nodes that own the tick (publish AdcFrame k): built last in the container."""
 
 
 EMULATED = (
-    NodeSpec("plant", "ahis_plant_sim", "plant", "plant.yaml"),
-    NodeSpec("lvdt_sensor", "ahis_plant_sim", "lvdt_sensor", "sensors.yaml"),
-    NodeSpec("pressure_sensor", "ahis_plant_sim", "pressure_sensor", "sensors.yaml"),
-    NodeSpec("roll_actuator", "ahis_plant_sim", "roll_actuator", "roll_actuator.yaml"),
-    NodeSpec("compensator", "ahis_lqg", "compensator", "compensator.yaml"),
+    NodeSpec("plant", "ahis_plant_sim", "plant", "plant.yaml",
+             component="ahis_plant_sim.nodes.plant:PlantNode"),
+    NodeSpec("lvdt_sensor", "ahis_plant_sim", "lvdt_sensor", "sensors.yaml",
+             component="ahis_plant_sim.nodes.lvdt_sensor:LvdtSensorNode"),
+    NodeSpec("pressure_sensor", "ahis_plant_sim", "pressure_sensor", "sensors.yaml",
+             component="ahis_plant_sim.nodes.pressure_sensor:PressureSensorNode"),
+    NodeSpec("roll_actuator", "ahis_plant_sim", "roll_actuator", "roll_actuator.yaml",
+             component="ahis_plant_sim.nodes.roll_actuator:RollActuatorNode"),
+    NodeSpec("compensator", "ahis_lqg", "compensator", "compensator.yaml",
+             component="ahis_lqg.nodes.compensator:CompensatorNode"),
     NodeSpec("safety_monitor", "ahis_safety", "safety_monitor", "safety.yaml"),
     NodeSpec("recorder", "ahis_sysid", "recorder", "recorder.yaml"),
     NodeSpec("sweep_manager", "ahis_sysid", "sweep_manager", "sweep_manager.yaml"),
 )
 """The emulated rig: the plant node stands in for the hardware."""
 
-REAL = (NodeSpec("rig_bridge", "ahis_rig_bridge", "rig_bridge", "rig_bridge.yaml"),) + tuple(
+REAL = (NodeSpec("rig_bridge", "ahis_rig_bridge", "rig_bridge", "rig_bridge.yaml",
+                 component="ahis_rig_bridge.nodes.rig_bridge:RigBridge"),) + tuple(
     s for s in EMULATED if s.name != "plant")
 """The physical rig: the rig bridge (serial link to the microcontroller) replaces the plant node."""
 
@@ -65,6 +107,36 @@ def graph(name: str) -> tuple[NodeSpec, ...]:
         return GRAPHS[name]
     except KeyError:
         raise KeyError(f"unknown graph {name!r}; known: {', '.join(GRAPHS)}") from None
+
+
+def layout_check(layout: str) -> str:
+    if layout not in LAYOUTS:
+        raise KeyError(f"unknown layout {layout!r}; known: {', '.join(LAYOUTS)}")
+    return layout
+
+
+def processes(specs: tuple[NodeSpec, ...], layout: str = DEFAULT_LAYOUT,
+              overrides: dict[str, dict[str, object]] | None = None) -> list[ProcessSpec]:
+    """The processes that run ``specs`` in ``layout``, with per-node parameter ``overrides``.
+
+    Composed: one :data:`CONTAINER_NAME` process for the loop nodes among ``specs`` (the
+    tick owner built last), then one process per other node. Each node keeps its own
+    ``--ros-args`` (name, config file, parameters) in both layouts.
+    """
+    overrides = overrides or {}
+    layout_check(layout)
+    loop = [s for s in specs if s.name in LOOP_NODES and s.component] if layout == "composed" else []
+    out: list[ProcessSpec] = []
+    if loop:
+        loop.sort(key=lambda s: s.name in TICK_OWNERS)   # stable: the tick owner last
+        argv = [str(executable_path("ahis_bringup", CONTAINER_NAME))]
+        for s in loop:
+            argv += [NODE_FLAG, s.component, *s.ros_args(overrides.get(s.name))]
+        out.append(ProcessSpec(CONTAINER_NAME, tuple(argv), tuple(s.name for s in loop)))
+    for s in specs:
+        if s not in loop:
+            out.append(ProcessSpec(s.name, tuple(s.argv(overrides.get(s.name))), (s.name,)))
+    return out
 
 
 def available(specs: tuple[NodeSpec, ...]) -> tuple[NodeSpec, ...]:

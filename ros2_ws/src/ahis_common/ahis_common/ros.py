@@ -3,10 +3,13 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
 import time
+import traceback
 import uuid
 from dataclasses import dataclass
-from typing import Callable, Optional
+from pathlib import Path
+from typing import Callable, Optional, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -29,24 +32,234 @@ def qos_profile(spec: QosSpec) -> QoSProfile:
     )
 
 
+# -- in-process delivery (the composed layout) ---------------------------------------------
+
+class InProcessBus:
+    """Synchronous in-process delivery between the nodes of one rclpy context.
+
+    The composed layout (one process holding the loop's nodes, see
+    :func:`run_container`) enables one bus per context. Then :func:`publisher` gives an
+    :class:`InProcessPublisher`: ``publish(msg)`` writes the message to DDS (outside
+    readers see the same names, types and QoS as in the separate layout) and then calls
+    every in-process subscriber of that topic with the same message object, in the
+    publisher's thread, in registration order — what rclcpp's intra-process manager does.
+    So the node that owns the tick (the plant or the rig bridge) runs the whole chain
+    plant → sensors → compensator → plant for tick k inside its own publish call.
+
+    Rules that follow from this:
+
+    - An in-process subscriber gets a topic ONLY in-process once the topic has an
+      in-process publisher (no double delivery): its DDS subscription is not created, or
+      is destroyed by :meth:`seal`. Outside publishers of such a topic (a stock
+      ``ros2 topic pub /rig/motor_speed_command``, a test's fake compensator) do not reach
+      the composed subscribers; to drive the loop from outside, run the separate layout.
+    - The message object is shared and publishers reuse theirs: a subscriber must not keep
+      it after its callback returns (copy what it needs).
+    - Callbacks run in the publisher's thread, not the executor's: state they share with
+      the node's executor callbacks (services, timers) needs a lock or an atomic hand-off.
+    - An exception in an in-process callback is logged (with its node's name) and counted;
+      it does not reach the publisher, so a broken consumer cannot kill the tick thread
+      (its missing output is what the watchdogs are for).
+    """
+
+    def __init__(self) -> None:
+        self.subscribers: dict[str, list[tuple[Node, Callable]]] = {}
+        self.publishers: dict[str, list["InProcessPublisher"]] = {}
+        self._dds_subs: list[tuple[Node, str, object]] = []
+        self.callback_errors = 0
+
+    def has_publisher(self, name: str) -> bool:
+        return bool(self.publishers.get(name))
+
+    def deliver(self, name: str, msg) -> None:
+        for node, callback in self.subscribers.get(name, ()):
+            try:
+                callback(msg)
+            except Exception:  # noqa: BLE001 - see the class docstring
+                self.callback_errors += 1
+                if self.callback_errors <= 10:
+                    node.get_logger().error(f"in-process callback on {name} failed:\n{traceback.format_exc()}")
+
+    def seal(self) -> None:
+        """Drop the DDS subscriptions of in-process subscribers whose topic now has an in-process publisher."""
+        keep = []
+        for node, name, sub in self._dds_subs:
+            if self.has_publisher(name):
+                node.destroy_subscription(sub)
+            else:
+                keep.append((node, name, sub))
+        self._dds_subs = keep
+
+    def stream_publishers(self) -> list:
+        """The rclpy publishers of the in-process topics (for :func:`wait_for_observers`)."""
+        return [p.dds for pubs in self.publishers.values() for p in pubs]
+
+
+class InProcessPublisher:
+    """An rclpy publisher that also delivers in-process (see :class:`InProcessBus`)."""
+
+    def __init__(self, dds, bus: InProcessBus) -> None:
+        self.dds = dds
+        self._bus = bus
+        self._name = dds.topic_name
+        self._subs = bus.subscribers.setdefault(self._name, [])
+
+    def publish(self, msg) -> None:
+        self.dds.publish(msg)
+        if self._subs:
+            self._bus.deliver(self._name, msg)
+
+    def __getattr__(self, item):   # topic_name, wait_for_all_acked, get_subscription_count, ...
+        return getattr(self.dds, item)
+
+
+_BUSES: dict[int, InProcessBus] = {}
+_BUSES_LOCK = threading.Lock()
+
+
+def enable_in_process(context=None) -> InProcessBus:
+    """Turn on in-process delivery for every node of ``context`` (default: rclpy's global one)."""
+    from rclpy.utilities import get_default_context
+    ctx = context if context is not None else get_default_context()
+    with _BUSES_LOCK:
+        return _BUSES.setdefault(id(ctx), InProcessBus())
+
+
+def in_process_bus(node: Node) -> Optional[InProcessBus]:
+    """The bus of ``node``'s context, or None in the separate layout."""
+    return _BUSES.get(id(node.context)) if _BUSES else None
+
+
 def publisher(node: Node, key: str):
-    """Publisher for the topic ``key`` of ahis_common.topics (name, type, QoS from there)."""
+    """Publisher for the topic ``key`` of ahis_common.topics (name, type, QoS from there).
+
+    In the composed layout (:func:`enable_in_process`) the publisher also delivers to the
+    in-process subscribers of the topic (:class:`InProcessBus`).
+    """
     t: Topic = topic(key)
-    return node.create_publisher(t.msg_class, t.name, qos_profile(t.qos))
+    pub = node.create_publisher(t.msg_class, t.name, qos_profile(t.qos))
+    bus = in_process_bus(node)
+    if bus is None:
+        return pub
+    wrapped = InProcessPublisher(pub, bus)
+    bus.publishers.setdefault(t.name, []).append(wrapped)
+    return wrapped
+
+
+FAST_HEARTBEAT_PROFILE = "fastdds_loop_writers.xml"
+
+
+def use_fast_heartbeats() -> None:
+    """Make this process's DDS writers heartbeat every 10 ms (call before ``rclpy.init``).
+
+    For the process that owns the tick in LOCKSTEP: :func:`wait_for_observers` returns when
+    readers have acknowledged, and readers acknowledge in answer to heartbeats (Fast DDS
+    default: every 3 s, measured as ~3 s per wait). Not in real time: the extra heartbeat
+    work in Fast DDS's threads contends with the tick thread's writes (measured: 16 % vs
+    6 % missed ticks on a loaded machine). Fast DDS reads one profile file: when one is set
+    already (FASTDDS_/FASTRTPS_DEFAULT_PROFILES_FILE, e.g. the tests' short-lease profile),
+    this process gets that file with the writer profile added (:func:`merged_profile`),
+    unless that file defines a default writer profile of its own.
+    """
+    import os
+    own = Path(__file__).with_name(FAST_HEARTBEAT_PROFILE)
+    user = os.environ.get("FASTDDS_DEFAULT_PROFILES_FILE") or os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE")
+    path = merged_profile(Path(user), own) if user else own
+    os.environ["FASTDDS_DEFAULT_PROFILES_FILE"] = os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(path)
+
+
+_FASTDDS_NS = "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"
+
+
+def merged_profile(user: Path, writer_profile: Path) -> Path:
+    """``user``'s Fast DDS profile file plus the default ``data_writer`` of ``writer_profile``.
+
+    Returns ``user`` itself when it already has a default data_writer profile or cannot be
+    read as a profile file; else a new file in the temp directory.
+    """
+    import tempfile
+    import xml.etree.ElementTree as ET
+    ET.register_namespace("", _FASTDDS_NS)
+    tag = lambda name: f"{{{_FASTDDS_NS}}}{name}"  # noqa: E731
+    try:
+        tree = ET.parse(user)
+    except (OSError, ET.ParseError):
+        return user
+    root = tree.getroot()
+    profiles = root if root.tag == tag("profiles") else root.find(tag("profiles"))
+    if profiles is None:
+        return user
+    if any(w.get("is_default_profile") == "true" for w in profiles.iter(tag("data_writer"))):
+        return user
+    for writer in ET.parse(writer_profile).getroot().iter(tag("data_writer")):
+        profiles.append(writer)
+    fd, out = tempfile.mkstemp(prefix="ahis-fastdds-", suffix=".xml")
+    with os.fdopen(fd, "wb") as fh:
+        tree.write(fh, encoding="UTF-8", xml_declaration=True)
+    return Path(out)
+
+
+def count_subscribers(node: Node, key: str) -> int:
+    """Subscribers of the topic ``key``: DDS ones plus, in the composed layout, in-process ones."""
+    name = topic(key).name
+    bus = in_process_bus(node)
+    return node.count_subscribers(name) + (len(bus.subscribers.get(name, ())) if bus is not None else 0)
+
+
+def wait_for_observers(node: Node, timeout_s: float) -> bool:
+    """Block until every matched reader acknowledged what the loop published (lockstep back-pressure).
+
+    Reliable KEEP_LAST writers overwrite samples a reader has not acknowledged once it lags
+    by more than the history depth; a lockstep plant that runs faster than an outside
+    observer (the recorder) calls this every N ticks, N well below the depth of
+    ``topics.STREAM_QOS``, so the observer can lag but loses nothing. Composed layout: the
+    stream publishers of every node on the bus; separate layout: ``node``'s own.
+    Returns False when some reader did not acknowledge within ``timeout_s`` (one deadline
+    for all publishers: the loop must not stall longer than that, or the sweep manager
+    declares the plant lost).
+    """
+    from rclpy.duration import Duration
+    bus = in_process_bus(node)
+    pubs = bus.stream_publishers() if bus is not None else list(node.publishers)
+    deadline = time.monotonic() + timeout_s
+    for pub in pubs:
+        if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE and pub.get_subscription_count() > 0:
+            left = deadline - time.monotonic()
+            if left <= 0 or not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                return False
+    return True
 
 
 def subscription(node: Node, key: str, callback: Callable, raw: bool = False, drain: int = 0,
-                 pace_s: float = 0.0, **kwargs):
-    """Subscription to the topic ``key`` with its defined type and QoS (``drain``, ``pace_s``: see below)."""
+                 pace_s: float = 0.0, batched: bool = False, **kwargs):
+    """Subscription to the topic ``key`` with its defined type and QoS (``drain``, ``pace_s``,
+    ``batched``: see :func:`drained_subscription`).
+
+    Composed layout: a plain (not raw, no message info) subscription is also registered on
+    the in-process bus; once the topic has an in-process publisher it gets the topic only
+    from there (its DDS subscription is not created, or is removed by
+    :meth:`InProcessBus.seal`). Returns the DDS subscription, or None when there is none.
+    """
     t = topic(key)
+    bus = in_process_bus(node)
+    if bus is not None and not raw and not kwargs and len(_parameters(callback)) < 2:
+        if batched:   # in-process delivery is synchronous: every batch is one message
+            callback = (lambda cb: lambda msg: cb((msg,)))(callback)
+        bus.subscribers.setdefault(t.name, []).append((node, callback))
+        if bus.has_publisher(t.name):
+            return None
+        sub = node.create_subscription(t.msg_class, t.name, callback, qos_profile(t.qos))
+        bus._dds_subs.append((node, t.name, sub))
+        return sub
     if drain:
         return drained_subscription(node, t.msg_class, t.name, callback, qos_profile(t.qos), raw=raw,
-                                    batch=drain, pace_s=pace_s, **kwargs)
+                                    batch=drain, pace_s=pace_s, batched=batched, **kwargs)
     return node.create_subscription(t.msg_class, t.name, callback, qos_profile(t.qos), raw=raw, **kwargs)
 
 
 def drained_subscription(node: Node, msg_class, name: str, callback: Callable, qos: QoSProfile,
-                         raw: bool = False, batch: int = 1000, pace_s: float = 0.0, **kwargs):
+                         raw: bool = False, batch: int = 1000, pace_s: float = 0.0, batched: bool = False,
+                         **kwargs):
     """A subscription whose executor callback also handles what is already queued on it.
 
     One executor wake-up (wait-set rebuild, wait, dispatch) costs far more in rclpy than
@@ -62,10 +275,29 @@ def drained_subscription(node: Node, msg_class, name: str, callback: Callable, q
     (ahis_common.topics) must hold what arrives meanwhile; services of the node wait
     up to ``pace_s`` per paced subscription. ``sub.take_queued()`` handles what is queued now,
     outside the executor (a watchdog calls it before deciding a stream is silent).
+
+    ``batched``: ``callback`` takes the tuple of messages of one wake-up instead (oldest
+    first, no info), so a node in the loop can answer only the newest of a backlog.
     """
-    import inspect
-    with_info = len(inspect.signature(callback).parameters) >= 2
     holder: list = []
+    if batched:
+        def take_batch(first=None) -> None:
+            sub = holder[0]
+            msgs = [] if first is None else [first]
+            while len(msgs) < batch:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, raw)
+                if taken is None:
+                    break
+                msgs.append(taken[0])
+            if msgs:
+                callback(tuple(msgs))
+
+        sub = node.create_subscription(msg_class, name, take_batch, qos, raw=raw, **kwargs)
+        holder.append(sub)
+        sub.take_queued = take_batch
+        return sub
+    with_info = len(_parameters(callback)) >= 2
 
     def take_queued() -> None:
         sub = holder[0]
@@ -92,6 +324,11 @@ def drained_subscription(node: Node, msg_class, name: str, callback: Callable, q
     holder.append(sub)
     sub.take_queued = take_queued   # for a node that must be up to date before it judges (a watchdog)
     return sub
+
+
+def _parameters(callback: Callable) -> list:
+    import inspect
+    return list(inspect.signature(callback).parameters)
 
 
 def service_server(node: Node, key: str, callback: Callable, **kwargs):
@@ -209,15 +446,62 @@ def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None,
         status = 2
     finally:
         if node is not None:
-            close = getattr(node, "close", None)
-            if callable(close):
-                try:
-                    close()
-                except Exception as exc:  # noqa: BLE001 - report, still shut down
-                    print(f"error while closing {node.get_name()}: {exc}", file=sys.stderr, flush=True)
+            _close(node)
             node.destroy_node()
         rclpy.try_shutdown()
     return status
+
+
+def run_container(factories: Sequence[Callable[[], Node]], args: Optional[list[str]] = None,
+                  executor_factory: Callable[[], object] = SingleThreadedExecutor) -> int:
+    """``main()`` of a composed process: several nodes, one context, in-process delivery.
+
+    ``factories`` build the nodes in order (each with its own name, parameters, services
+    and topics, e.g. ``lambda: PlantNode(cli_args=[...], use_global_arguments=False)``).
+    Build the node that owns the tick LAST: its subscriptions then find their in-process
+    publishers already there, and nothing is published before the others subscribe. One
+    executor spins every node (services, parameters, timers, outside subscriptions); the
+    loop itself runs in the tick owner's publish calls (:class:`InProcessBus`). Errors and
+    shutdown as :func:`run_node`; ``close()`` runs for every built node, last built first.
+    """
+    rclpy.init(args=args if args is not None else sys.argv[:1])
+    bus = enable_in_process()
+    nodes: list[Node] = []
+    status = 0
+    try:
+        for factory in factories:
+            nodes.append(factory())
+        bus.seal()
+        executor = executor_factory()
+        for node in nodes:
+            executor.add_node(node)
+        for node in nodes:
+            announce_ready(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ParameterFileError, ValueError) as exc:
+        built = ", ".join(n.get_name() for n in nodes) or "none"
+        print(f"[container, nodes built: {built}] configuration error: {exc}", file=sys.stderr, flush=True)
+        status = 2
+    finally:
+        for node in reversed(nodes):
+            _close(node)
+        for node in reversed(nodes):
+            node.destroy_node()
+        with _BUSES_LOCK:
+            _BUSES.clear()
+        rclpy.try_shutdown()
+    return status
+
+
+def _close(node: Node) -> None:
+    close = getattr(node, "close", None)
+    if callable(close):
+        try:
+            close()
+        except Exception as exc:  # noqa: BLE001 - report, still shut down
+            print(f"error while closing {node.get_name()}: {exc}", file=sys.stderr, flush=True)
 
 
 def wait_for(predicate: Callable[[], bool], timeout_s: float, node: Optional[Node] = None,

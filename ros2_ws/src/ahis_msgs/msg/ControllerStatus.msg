@@ -12,6 +12,7 @@ float64 compute_time_s                # last tick: estimator update + control la
 float64 compute_time_max_s            # since the last status message
 float64 latency_s                     # last measurement stamp -> command publish (wall clock)
 uint64 missed_samples                 # gaps in the measurement sequence
+uint64 backlog_readings               # readings queued behind a newer one: taken by the estimator, not answered
 uint64 nan_measurements               # non-finite measurements answered with a zero command
 bool stale_measurement                # no measurement within the watchdog time
 uint64 last_sequence

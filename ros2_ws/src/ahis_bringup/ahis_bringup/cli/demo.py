@@ -47,6 +47,8 @@ def register(sub) -> None:
                        description=__doc__.split("\n\n")[0])
     p.add_argument("--plant", choices=("identified", "physical"), default="identified",
                    help="emulated plant: the identified twin (RIG.md §8, default) or the first-principles model")
+    p.add_argument("--layout", choices=("composed", "separate"), default="composed",
+                   help="composed: the loop's nodes in one rig_loop process (default); separate: a process per node")
     p.add_argument("--out", default=None, help="report folder (default runs/demo-<timestamp>)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--full", action="store_true", help="the research's 0.1 Hz grid, 0.1–10 Hz (long)")
@@ -126,8 +128,9 @@ class Progress:
 class Graph:
     """The emulated rig graph as real processes; always stopped by :meth:`stop`."""
 
-    def __init__(self, out: Path, plant_model: str, seed: int) -> None:
+    def __init__(self, out: Path, plant_model: str, seed: int, layout: str = "composed") -> None:
         self.out = out
+        self.layout = layout
         self.plant_model = plant_model
         self.seed = seed
         self.procs = []
@@ -138,7 +141,7 @@ class Graph:
     def start(self, timeout_s: float) -> None:
         import rclpy
 
-        from ahis_bringup.graph import available, graph
+        from ahis_bringup.graph import available, graph, processes
         from ahis_bringup.graphcheck import wait_for_nodes
         from ahis_bringup.procs import start_process
         from ahis_common.ros import subscription
@@ -155,8 +158,8 @@ class Graph:
             if spec.name == "safety_monitor":
                 over["safety_monitor"] = {"config_file": str(self._safety_config(spec.config_path()))}
         log_dir = self.out / "logs"
-        for spec in ready:
-            self.procs.append(start_process(spec.name, spec.argv(over.get(spec.name, {})), log_dir))
+        for ps in processes(ready, self.layout, over):
+            self.procs.append(start_process(ps.name, ps.argv, log_dir))
         rclpy.init(args=[])
         self.node = rclpy.create_node("ahis_demo")
         subscription(self.node, "safety_status", self._on_safety)
@@ -431,7 +434,7 @@ def cmd_demo(args) -> int:
           f"({'multisine' if plan.multisine else 'stepped sine'}); "
           f"{fmt_duration(plan.total_time_s())} of emulated experiments", file=sys.stderr)
     old_term = signal.signal(signal.SIGTERM, lambda *_a: (_ for _ in ()).throw(KeyboardInterrupt()))
-    g = Graph(out, args.plant, args.seed)
+    g = Graph(out, args.plant, args.seed, args.layout)
     t_start = time.monotonic()
     try:
         results = _workflow(g, plan, out, args, t_start)

@@ -19,6 +19,8 @@ def run_dir() -> Path:
 def register(sub) -> None:
     p = sub.add_parser("up", help="start the rig graph (default: the emulated rig)")
     p.add_argument("--graph", default="emulated", help="graph configuration (default: emulated)")
+    p.add_argument("--layout", choices=("composed", "separate"), default="composed",
+                   help="composed: the loop's nodes in one rig_loop process (default); separate: a process per node")
     p.add_argument("--clock", choices=("realtime", "lockstep"), default=None,
                    help="plant clock mode (default: the plant's config file)")
     p.add_argument("-p", "--param", action="append", default=[], metavar="NODE.NAME=VALUE",
@@ -75,7 +77,7 @@ def parse_overrides(items: list[str]) -> dict[str, dict[str, str]]:
 def cmd_up(args) -> int:
     import rclpy
 
-    from ahis_bringup.graph import available, graph
+    from ahis_bringup.graph import available, graph, processes
     from ahis_bringup.graphcheck import wait_for_nodes
     from ahis_common.errors import UsageError
 
@@ -99,18 +101,17 @@ def cmd_up(args) -> int:
     if missing:
         print(f"warning: not installed yet, not started: {', '.join(missing)}")
     log_dir = run_dir() / "logs" / time.strftime("%Y%m%d-%H%M%S")
-    procs = []
-    for spec in ready:
-        node_over = dict(overrides.get(spec.name, {}))
-        if args.clock and spec.name == "plant":
-            node_over.setdefault("clock_mode", args.clock)
-        if spec.name == "live_view":
-            (run_dir() / "live_view.json").unlink(missing_ok=True)   # a killed earlier one's
-            node_over.setdefault("url_file", str(run_dir() / "live_view.json"))
-        procs.append(start_process(spec.name, spec.argv(node_over), log_dir))
-    state = {"graph": args.graph, "domain_id": int(os.environ.get("ROS_DOMAIN_ID", "0")),
+    if args.clock:
+        overrides.setdefault("plant", {}).setdefault("clock_mode", args.clock)
+    if any(spec.name == "live_view" for spec in ready):
+        (run_dir() / "live_view.json").unlink(missing_ok=True)   # a killed earlier one's
+        overrides.setdefault("live_view", {}).setdefault("url_file", str(run_dir() / "live_view.json"))
+    layout = processes(ready, args.layout, overrides)
+    procs = [start_process(ps.name, ps.argv, log_dir) for ps in layout]
+    state = {"graph": args.graph, "layout": args.layout, "domain_id": int(os.environ.get("ROS_DOMAIN_ID", "0")),
              "log_dir": str(log_dir), "started": time.time(),
-             "processes": [{"name": p.name, "pid": p.pid, "log": str(p.log_path)} for p in procs]}
+             "processes": [{"name": p.name, "pid": p.pid, "log": str(p.log_path), "nodes": list(ps.nodes)}
+                           for p, ps in zip(procs, layout)]}
     run_dir().mkdir(parents=True, exist_ok=True)
     (run_dir() / STATE_FILE).write_text(json.dumps(state, indent=2))
 
@@ -122,9 +123,10 @@ def cmd_up(args) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
     dead = [p for p in procs if not p.alive()]
-    for p in procs:
-        mark = "up" if p.alive() and p.name not in missing_nodes else "FAILED"
-        print(f"  {p.name:<16} pid {p.pid:<8} {mark:<7} log {p.log_path}")
+    for p, ps in zip(procs, layout):
+        mark = "up" if p.alive() and not set(ps.nodes) & set(missing_nodes) else "FAILED"
+        nodes = f" (nodes {', '.join(ps.nodes)})" if len(ps.nodes) > 1 else ""
+        print(f"  {p.name:<16} pid {p.pid:<8} {mark:<7} log {p.log_path}{nodes}")
     if dead or missing_nodes:
         for p in dead:
             tail = "\n    ".join(p.output().strip().splitlines()[-8:])
@@ -137,7 +139,7 @@ def cmd_up(args) -> int:
         urls = wait_for_urls(run_dir() / "live_view.json", None, 30.0)
         if urls:
             print_urls(urls, prefix="  ")
-    print(f"graph '{args.graph}' up on ROS domain {state['domain_id']} "
+    print(f"graph '{args.graph}' ({args.layout} layout) up on ROS domain {state['domain_id']} "
           f"(discovery {os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'default')}); 'bin/ahis down' stops it")
     return 0
 
@@ -176,13 +178,14 @@ def cmd_status(args) -> int:
     state = _read_state()
     procs = []
     if state:
-        procs = [{"name": p["name"], "pid": p["pid"], "alive": _alive(p["pid"]), "log": p["log"]}
+        procs = [{"name": p["name"], "pid": p["pid"], "alive": _alive(p["pid"]), "log": p["log"],
+                  "nodes": p.get("nodes", [p["name"]])}
                  for p in state["processes"]]
     rclpy.init(args=[])
     node = rclpy.create_node("ahis_cli_status")
     try:
         # discovery takes a moment: give the nodes 'up' started (and still running) up to 15 s to appear
-        wait_for_nodes(node, [p["name"] for p in procs if p["alive"]], timeout_s=max(args.settle, 15.0))
+        wait_for_nodes(node, [n for p in procs if p["alive"] for n in p["nodes"]], timeout_s=max(args.settle, 15.0))
         snap = snapshot(node, settle_s=args.settle)
     finally:
         node.destroy_node()

@@ -29,6 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "live": ("ahis_bringup.cli.live", "live view: Foxglove WebSocket and a browser scope (read-only)"),
     "simulate": ("ahis_studies.cli", "time-domain simulation studies with peak-value tables"),
     "demo": ("ahis_bringup.cli.demo", "the research workflow end to end on the emulated rig"),
+    "bench": ("ahis_bringup.cli.bench", "loop benchmarks as JSON (bench loop / bench lockstep)"),
 }
 
 

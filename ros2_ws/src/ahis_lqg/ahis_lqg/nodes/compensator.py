@@ -13,6 +13,7 @@ stops everything.
 from __future__ import annotations
 
 import math
+import threading
 import time
 
 from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S
@@ -24,6 +25,10 @@ from ahis_plant_sim.core.profiles import ProfileError, ProfileSpec, make_profile
 from ahis_msgs.msg import ControllerStatus, MotorSpeedCommand
 from rclpy.node import Node
 
+WALL_STAMP_MIN_NS = 10**18
+"""Stamps past this (2001-09-09) are wall clock (real time); lockstep stamps are emulated time from 0."""
+MAX_READING_AGE_NS = 100_000_000
+"""Real time: a reading older than this (the plant's command watchdog, plant.yaml) is not answered."""
 MAX_PREDICTED_GAP_TICKS = 100
 """Longest gap in the reading sequence the estimator is stepped through: 100 ms, the plant's
 command watchdog (plant.yaml); it bounds the catch-up work of one reading to a few ms."""
@@ -49,12 +54,17 @@ SCHEMA = {
 
 
 class CompensatorNode(Node):
-    def __init__(self) -> None:
-        super().__init__("compensator")
+    def __init__(self, **node_options) -> None:
+        """``node_options``: rclpy Node keywords (a container passes ``cli_args``, ``use_global_arguments``)."""
+        super().__init__("compensator", **node_options)
         path = self.declare_parameter("config_file", "").value
         self.cfg = load_parameters(path, SCHEMA, section="compensator") if path else \
             {k: f.default for k, f in SCHEMA.items()}
         self.ts = TICK_PERIOD_S
+        # composed layout: on_readings runs in the plant's tick thread (in-process delivery),
+        # services and the status timer in the executor's; this lock keeps the law, the
+        # excitation and the counters consistent between them (re-entrant: services call on_status)
+        self._lock = threading.RLock()
         self.config_error = ""
         lqg, info = None, {"preset": ""}
         try:
@@ -67,9 +77,10 @@ class CompensatorNode(Node):
         mode = self.cfg["mode"]
         if mode != "passive" and not (mode == "lqg" and lqg is None):
             self.comp.set_mode(mode)
+        self._out = MotorSpeedCommand()
         self.pub_cmd = publisher(self, "motor_command")
         self.pub_status = publisher(self, "controller_status")
-        self.sub_lvdt = subscription(self, "lvdt", self.on_reading, drain=100)
+        self.sub_lvdt = subscription(self, "lvdt", self.on_readings, drain=100, batched=True)
         self.sub_safety = subscription(self, "safety_status", self.on_safety)
         self.srv_mode = service_server(self, "set_mode", self.on_set_mode)
         self.srv_arm = service_server(self, "arm", self.on_arm)
@@ -82,6 +93,9 @@ class CompensatorNode(Node):
         self.last_stamp_s = 0.0
         self.last_rx_wall = None
         self.missed = 0
+        self.backlog_skipped = 0      # readings taken by the estimator only, not answered
+        self.too_old = 0              # ... of which the newest of its batch, older than MAX_READING_AGE_NS
+        self._too_old_reported = 0
         self.compute_s = 0.0
         self.compute_max_s = 0.0
         self.latency_s = 0.0
@@ -92,17 +106,49 @@ class CompensatorNode(Node):
                                f"command clamp ±{self.comp.max_motor_speed_rad_s:.1f} rad/s")
 
     # ------------------------------------------------------------- stream
-    def on_reading(self, msg) -> None:
-        # subscribed with drain: readings queued up on a loaded machine are taken in the
-        # same executor wake-up (rclpy's per-callback cost exceeds the tick itself)
+    def on_readings(self, msgs) -> None:
+        """The readings of one wake-up, oldest first: a backlog (queued while this process was
+        descheduled) updates the estimator with every reading, and only the newest is answered
+        with a command; the plant held the last command meanwhile, and a command computed for
+        an old reading would arrive later still."""
+        with self._lock:
+            for msg in msgs[:-1]:
+                if self._sequence_step(msg):
+                    self.comp.observe_si(msg.roll_angle_rad if msg.valid else math.nan)
+                    self.backlog_skipped += 1
+            newest = msgs[-1]
+            if self._sequence_step(newest):
+                if self._too_old(newest):
+                    self.comp.observe_si(newest.roll_angle_rad if newest.valid else math.nan)
+                    self.backlog_skipped += 1
+                    self.too_old += 1
+                else:
+                    self._on_reading(newest)
+
+    def _too_old(self, msg) -> bool:
+        """A wall-clock-stamped (real-time) reading older than MAX_READING_AGE_S: a command for it
+        would act on a state long gone. Not answered: the plant's command watchdog stops the motor."""
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        return stamp_ns > WALL_STAMP_MIN_NS and time.time_ns() - stamp_ns > MAX_READING_AGE_NS
+
+    def _sequence_step(self, msg) -> bool:
+        """Account for a gap before ``msg``; False for a reading older than the last one handled."""
+        seq = int(msg.sequence)
+        if self.last_seq is not None:
+            if seq <= self.last_seq:
+                return False
+            if seq > self.last_seq + 1:
+                gap = seq - self.last_seq - 1
+                self.missed += gap
+                # the estimator steps once per TICK, not per reading; a gap longer than the
+                # watchdog is a stale stream anyway
+                self.comp.predict_through(min(gap, MAX_PREDICTED_GAP_TICKS))
+        self.last_seq = seq
+        return True
+
+    def _on_reading(self, msg) -> None:
         rx_wall_ns = time.time_ns()
         seq = int(msg.sequence)
-        if self.last_seq is not None and seq > self.last_seq + 1:
-            gap = seq - self.last_seq - 1
-            self.missed += gap
-            # the estimator steps once per TICK, not once per reading (core.Compensator.observe);
-            # past the plant's command watchdog the loop has stopped anyway
-            self.comp.predict_through(min(gap, MAX_PREDICTED_GAP_TICKS))
         stamp_ns = stamp_to_ns(msg.header.stamp)
         t_s = stamp_ns * 1e-9
         exc = 0.0
@@ -115,7 +161,7 @@ class CompensatorNode(Node):
         res = self.comp.tick_si(roll, exc)
         self.compute_s = time.perf_counter() - t0
         self.compute_max_s = max(self.compute_max_s, self.compute_s)
-        out = MotorSpeedCommand()
+        out = self._out      # one message reused: in-process readers must not keep it (ahis_common.ros)
         out.header.stamp = msg.header.stamp
         out.sequence = seq
         out.motor_speed_rad_s = res.motor_speed_rad_s
@@ -124,12 +170,16 @@ class CompensatorNode(Node):
         now_ns = time.time_ns()
         # realtime: stamp is wall time; lockstep: stamp is emulated time, so use receipt → publish
         self.latency_s = (now_ns - stamp_ns) * 1e-9 if abs(now_ns - stamp_ns) < 10e9 else (now_ns - rx_wall_ns) * 1e-9
-        self.last_seq, self.last_stamp_s, self.last_rx_wall = seq, t_s, time.monotonic()
+        self.last_stamp_s, self.last_rx_wall = t_s, time.monotonic()
         self.last_result = res
         if self.stale:
             self.stale = False
 
     def on_safety(self, msg) -> None:
+        with self._lock:
+            self._on_safety(msg)
+
+    def _on_safety(self, msg) -> None:
         was = self.comp.tripped
         self.comp.trip(bool(msg.tripped))
         if msg.tripped and not was:
@@ -139,13 +189,26 @@ class CompensatorNode(Node):
 
     # ----------------------------------------------------------- services
     def on_set_mode(self, request, response):
+        # the design (Riccati solutions, a file read) runs outside the lock: the tick must not wait for it
         mode, preset = request.mode.strip(), request.preset.strip()
+        designed: tuple | Exception | None = None
+        if mode == "lqg" and preset and preset != self.preset:
+            try:
+                designed = core.lqg_law_for(preset, self.ts, self.cfg["q33"], self.cfg["noise"])
+            except (ParameterFileError, ValueError) as exc:
+                designed = exc
+        with self._lock:
+            return self._on_set_mode(mode, designed, response)
+
+    def _on_set_mode(self, mode: str, designed, response):
         law = None
         try:
             if mode not in core.MODES:
                 raise core.CompensatorError(f"unknown mode {mode!r}; known: {', '.join(core.MODES)}")
-            if mode == "lqg" and preset and preset != self.preset:
-                law, info = core.lqg_law_for(preset, self.ts, self.cfg["q33"], self.cfg["noise"])
+            if isinstance(designed, Exception):
+                raise designed
+            if designed is not None:
+                law, info = designed
             elif mode == "lqg" and self.comp.laws["lqg"] is None:
                 raise core.CompensatorError(f"no valid lqg law ({self.config_error or 'none loaded'}); "
                                             "give a preset or a parameter file")
@@ -167,6 +230,10 @@ class CompensatorNode(Node):
         return response
 
     def on_arm(self, request, response):
+        with self._lock:
+            return self._on_arm(request, response)
+
+    def _on_arm(self, request, response):
         try:
             if request.data and self.config_error and self.comp.mode in ("passive", "lqg") \
                     and self.comp.laws["lqg"] is None:
@@ -182,6 +249,10 @@ class CompensatorNode(Node):
         return response
 
     def on_set_excitation(self, request, response):
+        with self._lock:
+            return self._on_set_excitation(request, response)
+
+    def _on_set_excitation(self, request, response):
         try:
             spec = ProfileSpec(request.profile, request.amplitude, request.offset, request.frequency_hz,
                                request.start_hz, request.stop_hz, request.duration_s,
@@ -211,6 +282,10 @@ class CompensatorNode(Node):
 
     # ------------------------------------------------------------- status
     def on_status(self) -> None:
+        with self._lock:
+            self._on_status()
+
+    def _on_status(self) -> None:
         if self.last_rx_wall is not None and time.monotonic() - self.last_rx_wall > self.cfg["watchdog_s"]:
             if not self.stale:
                 self.stale = True
@@ -218,6 +293,11 @@ class CompensatorNode(Node):
                 zero.header.stamp = stamp_from_ns(time.time_ns())
                 zero.sequence = self.last_seq or 0
                 self.pub_cmd.publish(zero)  # lost sensor stream -> zero motor speed, reported
+        if self.too_old != self._too_old_reported:
+            self._too_old_reported = self.too_old
+            self.get_logger().warning(f"{self.too_old} readings arrived older than "
+                                      f"{MAX_READING_AGE_NS * 1e-6:g} ms and were not answered "
+                                      "(this process cannot keep up with the stream)", throttle_duration_sec=5.0)
         s = ControllerStatus()
         s.header.stamp = self.get_clock().now().to_msg()
         s.mode, s.preset, s.armed = self.comp.mode, self.preset, self.comp.armed
@@ -231,6 +311,7 @@ class CompensatorNode(Node):
         self.compute_max_s = 0.0
         s.latency_s = self.latency_s
         s.missed_samples = self.missed
+        s.backlog_readings = self.backlog_skipped
         s.nan_measurements = self.comp.nan_count
         s.stale_measurement = self.stale
         s.last_sequence = self.last_seq or 0

@@ -126,7 +126,18 @@ class Profile:
         return x + sp.offset
 
     def value(self, t: float) -> float:
-        """Profile value at profile time ``t`` [s]."""
+        """Profile value at profile time ``t`` [s] (scalar paths for the kinds a 1 kHz tick
+        meets most: a numpy call per tick costs more than the rest of the roll actuator's tick)."""
+        sp = self.spec
+        if sp.profile == "none":
+            return float(sp.offset)
+        if sp.profile == "sine":
+            if t < 0:
+                return float(sp.offset)
+            x = sp.amplitude * math.sin(2 * math.pi * sp.frequency_hz * t)
+            if sp.ramp_s > 0 and t < sp.ramp_s:
+                x *= 0.5 * (1 - math.cos(math.pi * t / sp.ramp_s))
+            return float(x + sp.offset)
         return float(self.values(np.array(t)))
 
 

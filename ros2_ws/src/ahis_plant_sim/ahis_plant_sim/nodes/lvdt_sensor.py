@@ -10,8 +10,9 @@ from ahis_plant_sim.core.sensors import load_sensor_config
 
 
 class LvdtSensorNode(Node):
-    def __init__(self) -> None:
-        super().__init__("lvdt_sensor")
+    def __init__(self, **node_options) -> None:
+        """``node_options``: rclpy Node keywords (a container passes ``cli_args``, ``use_global_arguments``)."""
+        super().__init__("lvdt_sensor", **node_options)
         from ahis_plant_sim.core.parameters import package_config_dir
         path = self.declare_parameter("config_file", str(package_config_dir() / "sensors.yaml")).value
         self.config = load_sensor_config(path)

@@ -5,9 +5,12 @@ MotorSpeedCommand and DisturbanceCommand. The physics is ahis_plant_sim.core.rig
 
 - realtime: a dedicated thread ticks at 1 kHz on the steady clock (time.monotonic_ns)
   with absolute deadlines: sleep until ``realtime_spin_s`` before the deadline, then spin
-  on the clock. Frame k is the state at t_k; commands are latest-value-held and apply
-  from the next step. A late tick catches the physics up (skipped sequence numbers are
-  the missed ticks). No logging and no message construction in the loop.
+  on the clock. Frame k is the state at t_k, stamped with t_k's wall time; commands are
+  latest-value-held and apply from the next step. A late tick publishes every frame it
+  owes, back to back (a real rig's board samples on its own clock and the host reads
+  the backlog: a late host delays commands, it does not lose samples); only a stall of
+  more than ``MAX_CATCH_UP_TICKS`` skips frames (the missed ticks). No logging and no
+  message construction in the loop.
 - lockstep: frame k is published, then the plant waits for the commands with
   sequence == k of every stream in ``lockstep_wait_for`` or ``lockstep_timeout_s``
   (a missed deadline, last value held), steps, and publishes k+1; stamp = k·Ts.
@@ -30,7 +33,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from ahis_common.paramfile import Field
-from ahis_common.ros import publisher, run_node, subscription
+from ahis_common.ros import count_subscribers, publisher, run_node, subscription, use_fast_heartbeats, wait_for_observers
 from ahis_common.topics import TICK_PERIOD_S, topic
 from ahis_plant_sim.core.parameters import load_rig_parameters
 from ahis_plant_sim.core.rig import PLANT_MODELS, RigEmulator
@@ -61,6 +64,9 @@ SCHEMA = {
     "lockstep_start_delay_s": Field("float", check="nonnegative"),
     "lockstep_min_subscribers": Field("int", check="nonnegative"),
     "realtime_spin_s": Field("float", check="nonnegative"),
+    "tick_priority": Field("int", required=False, default=0,
+                           check=lambda v: None if 0 <= v <= 99 else "must be 0 (normal scheduling) or a SCHED_FIFO priority 1..99",
+                           doc="realtime: SCHED_FIFO priority of the tick thread, 0 = normal"),
     "timing_report_file": Field("str", required=False, default=""),
 }
 OVERRIDABLE = tuple(k for k in SCHEMA if k not in ("rig_parameters_file", "sensors_file"))
@@ -70,11 +76,29 @@ FINISH_LINGER_S = 0.5
 """After the last tick of a ``duration_s`` run: let reliable transport deliver, then exit."""
 FINISH_ACK_TIMEOUT_S = 30.0
 """...and wait at most this long per publisher for readers' acknowledgements."""
+BACKPRESSURE_TICKS = 2000
+"""Lockstep: every this many ticks, wait until every outside reader acknowledged the streams
+(``ahis_common.ros.wait_for_observers``, ~10 ms with ``use_fast_heartbeats``): well under
+``topics.STREAM_QOS``'s 5000-sample history, so a writer never overwrites a sample a reader
+has not acknowledged; rarely enough that the waits cost a few per cent of the tick rate."""
+BACKPRESSURE_TIMEOUT_S = 1.0
+"""...at most this long in all (a SIGKILLed reader lingers in discovery for seconds; the sweep
+manager declares the plant lost after 3 s without frames)."""
+MAX_CATCH_UP_TICKS = 20
+"""Realtime: a tick later than this many periods skips the frames beyond (the physics still
+steps through them; the compensator steps its estimator through the gap): a longer burst
+delays every frame after it, and a separate-layout graph that cannot keep up with 1 kHz
+would fall further behind with each one."""
+LOCKSTEP_SLICE_S = 0.005
+"""Composed lockstep: ticks whose commands arrive in-process run back to back in one executor
+callback for at most this long, then the executor serves services, parameters and the safety
+status before the loop continues."""
 
 
 class PlantNode(Node):
-    def __init__(self) -> None:
-        super().__init__("plant")
+    def __init__(self, **node_options) -> None:
+        """``node_options``: rclpy Node keywords (a container passes ``cli_args``, ``use_global_arguments``)."""
+        super().__init__("plant", **node_options)
         cfg, path = load_node_config(self, "plant.yaml", SCHEMA, OVERRIDABLE)
         self.cfg = cfg
         rig = load_rig_parameters(relative_to(path, cfg["rig_parameters_file"]))
@@ -89,9 +113,13 @@ class PlantNode(Node):
         self.k = 0
         self.missed_deadlines = 0
         self.missed_ticks = 0
+        self.late_ticks = 0
         self.finished = False
         self._have_motor = self._have_moment = False
         self._waiting = False
+        self._publishing = False
+        self._continue_timer = None
+        self.backpressure_timeouts = 0
         self._commanded = False
         self._last_motor_k = 0
         self._last_motor_ns = 0
@@ -131,6 +159,7 @@ class PlantNode(Node):
             self._start_poll_timer = self.create_timer(0.02, self._poll_start, clock=self._steady)
         else:
             sys.setswitchinterval(2e-4)   # the executor thread must not hold the GIL for 5 ms
+            self._set_tick_priority(-1)   # this (the executor's) thread
             self._thread = threading.Thread(target=self._realtime_loop, name="plant_tick", daemon=True)
             self._thread.start()
             self._finish_poll = self.create_timer(0.1, self._poll_finished, clock=self._steady)
@@ -145,7 +174,7 @@ class PlantNode(Node):
         self._commanded = True
         self._last_motor_k = self.k
         self._last_motor_ns = time.monotonic_ns()
-        if self._waiting:
+        if self._waiting and not self._publishing:   # in-process: _publish_and_wait goes on
             self._maybe_advance()
 
     def _on_disturbance_command(self, msg) -> None:
@@ -154,7 +183,7 @@ class PlantNode(Node):
                 return
             self._have_moment = True
         self.emu.set_roll_moment_command(msg.roll_moment_nm)
-        if self._waiting:
+        if self._waiting and not self._publishing:
             self._maybe_advance()
 
     def _on_safety_status(self, msg) -> None:
@@ -216,7 +245,7 @@ class PlantNode(Node):
     # -- lockstep -----------------------------------------------------------------
     def _poll_start(self) -> None:
         missing = [key for key in self.wait_for if self.count_publishers(topic(key).name) < 1]
-        short = self.count_subscribers(topic("adc").name) < self.cfg["lockstep_min_subscribers"]
+        short = count_subscribers(self, "adc") < self.cfg["lockstep_min_subscribers"]
         now = time.monotonic()
         if missing or short:
             if now - self._start_wait_began < START_WAIT_LIMIT_S:
@@ -234,16 +263,37 @@ class PlantNode(Node):
         if self.wait_for:
             self._timeout_timer = self.create_timer(self.cfg["lockstep_timeout_s"], self._on_timeout,
                                                     clock=self._steady)
+            self._continue_timer = self.create_timer(0.0, self._continue, clock=self._steady)
+            self._continue_timer.cancel()
             self._publish_and_wait()
         else:
             self._free_run_timer = self.create_timer(0.0, self._free_run, clock=self._steady)
 
     def _publish_and_wait(self) -> None:
-        self._have_motor = not self._await_motor
-        self._have_moment = not self._await_moment
-        self._waiting = True
-        self._timeout_timer.reset()
-        self._publish(self.k * 1_000_000)
+        """Publish frame k and wait for its commands; ticks whose commands came in-process
+        (composed layout: they arrive inside the publish call) run on in this loop."""
+        slice_end = time.monotonic() + LOCKSTEP_SLICE_S
+        while True:
+            self._have_motor = not self._await_motor
+            self._have_moment = not self._await_moment
+            self._waiting = True
+            self._publishing = True
+            try:
+                self._publish(self.k * 1_000_000)
+            finally:
+                self._publishing = False
+            if not (self._have_motor and self._have_moment):
+                self._timeout_timer.reset()    # the commands come from DDS (separate layout)
+                return
+            if not self._advance_lockstep():
+                return
+            if time.monotonic() >= slice_end:
+                self._continue_timer.reset()
+                return
+
+    def _continue(self) -> None:
+        self._continue_timer.cancel()
+        self._publish_and_wait()
 
     def _maybe_advance(self) -> None:
         if self._have_motor and self._have_moment:
@@ -255,28 +305,61 @@ class PlantNode(Node):
             self._step_lockstep()
 
     def _step_lockstep(self) -> None:
+        if self._advance_lockstep():
+            self._publish_and_wait()
+
+    def _advance_lockstep(self) -> bool:
+        """Step past tick k; False when the loop must return to the executor (finished, or a
+        composed slice is used up: the continue timer resumes it)."""
         self._waiting = False
         self._advance()
+        if self.k % BACKPRESSURE_TICKS == 0:
+            self._backpressure()
         if self.finished:
             self._timeout_timer.cancel()
             self._finish()
-        else:
-            self._publish_and_wait()
+            return False
+        return True
+
+    def _backpressure(self) -> None:
+        if not wait_for_observers(self, BACKPRESSURE_TIMEOUT_S):
+            self.backpressure_timeouts += 1
+            self.get_logger().warning("lockstep: a reader did not acknowledge the streams within "
+                                      f"{BACKPRESSURE_TIMEOUT_S:g} s; going on (it may lose samples)",
+                                      throttle_duration_sec=10.0)
 
     def _free_run(self) -> None:
         self._publish(self.k * 1_000_000)
         self._advance()
+        if self.k % BACKPRESSURE_TICKS == 0:
+            self._backpressure()
         if self.finished:
             self._free_run_timer.cancel()
             self._finish()
 
     # -- realtime ---------------------------------------------------------------------
+    def _set_tick_priority(self, offset: int = 0) -> None:
+        """SCHED_FIFO for the calling thread at ``tick_priority`` + ``offset`` (as ros2_control's
+        controller manager does): on a loaded machine a normal-priority tick thread is descheduled
+        for tens of ms and ticks are skipped. The executor thread gets one level less: it shares the
+        GIL with the tick thread, and a descheduled GIL holder would stall the tick just the same."""
+        prio = self.cfg["tick_priority"]
+        if prio <= 0:
+            return
+        import os
+        try:
+            os.sched_setscheduler(threading.get_native_id(), os.SCHED_FIFO, os.sched_param(max(1, prio + offset)))
+        except (AttributeError, OSError) as exc:
+            self.get_logger().warning(f"tick_priority {prio}: SCHED_FIFO refused ({exc}); normal scheduling")
+
     def _realtime_loop(self) -> None:
+        self._set_tick_priority()
         period = 1_000_000
         spin = int(self.cfg["realtime_spin_s"] * 1e9)
         starts, lates, cap = self._tick_start_ns, self._tick_late_ns, self._tick_start_ns.size
         mono, sleep, wall = time.monotonic_ns, time.sleep, time.time_ns
         deadline = mono() + period
+        wall_minus_mono = wall() - mono()   # frames are stamped with their sample instant's wall time
         n = 0
         while not self._stop.is_set():
             remaining = deadline - mono()
@@ -290,15 +373,27 @@ class PlantNode(Node):
             lates[n % cap] = late
             n += 1
             self._n_recorded = n
-            if late >= period:            # missed ticks: keep the physics on the wall clock
-                extra = late // period
-                self.missed_ticks += extra
-                for _ in range(extra):
+            owed = 1 + late // period      # this tick's frame and those of the periods it overran
+            if owed > MAX_CATCH_UP_TICKS:  # keep the physics on the wall clock, skip the frames
+                skip = owed - MAX_CATCH_UP_TICKS
+                self.missed_ticks += skip
+                for _ in range(skip):
                     self._advance()
-                deadline += extra * period
-            self._publish(wall())
-            self._advance()
-            deadline += period
+                deadline += skip * period
+                owed = MAX_CATCH_UP_TICKS
+            if owed > 1:
+                self.late_ticks += owed - 1
+            try:
+                for _ in range(owed):
+                    self._publish(deadline + wall_minus_mono)
+                    self._advance()
+                    deadline += period
+                    if self.finished:
+                        break
+            except Exception:   # noqa: BLE001 - SIGINT shuts the context down before close() stops this thread
+                if self.context.ok():
+                    raise
+                break
             if self.finished:
                 break
 
@@ -322,12 +417,13 @@ class PlantNode(Node):
         extra = (f" in {stats['wall_s']:.2f} s wall ({stats['realtime_factor']:.2f}x real time)"
                  if self.lockstep and stats.get("realtime_factor") else "")
         self.get_logger().info(f"finished after {self.k} ticks ({self.k * TICK_PERIOD_S:g} s emulated){extra}, "
-                               f"missed deadlines {self.missed_deadlines}, missed ticks {self.missed_ticks}")
+                               f"missed deadlines {self.missed_deadlines}, missed ticks {self.missed_ticks}, "
+                               f"late ticks {self.late_ticks}")
         self.context.try_shutdown()
 
     # -- end ------------------------------------------------------------------------------
     def timing_statistics(self) -> dict:
-        """Realtime: tick period error and lateness percentiles [µs], missed ticks.
+        """Realtime: tick period error and lateness percentiles [µs], missed (skipped) and late (caught-up) ticks.
         Lockstep: emulated seconds per wall second from tick 0 to the last tick."""
         if self.lockstep:
             wall = (self._lockstep_t1 or time.monotonic()) - self._lockstep_t0 if self._lockstep_t0 else 0.0
@@ -341,7 +437,7 @@ class PlantNode(Node):
             return {"ticks": n}
         err = np.abs(np.diff(starts) - 1_000_000) / 1e3
         late = self._tick_late_ns[:n] / 1e3
-        return {"ticks": int(n), "missed_ticks": int(self.missed_ticks),
+        return {"ticks": int(n), "missed_ticks": int(self.missed_ticks), "late_ticks": int(self.late_ticks),
                 "period_error_us": {"p50": float(np.percentile(err, 50)), "p99": float(np.percentile(err, 99)),
                                     "max": float(err.max())},
                 "lateness_us": {"p50": float(np.percentile(late, 50)), "p99": float(np.percentile(late, 99)),
@@ -356,7 +452,25 @@ class PlantNode(Node):
             Path(report).write_text(json.dumps(self.timing_statistics(), indent=2))
 
 
+def lockstep_requested(cli_args: list[str]) -> bool:
+    """Whether these arguments run the plant in lockstep (``-p clock_mode:=lockstep``, or its
+    config file says so): known before rclpy starts, for :func:`ahis_common.ros.use_fast_heartbeats`."""
+    modes = [a.split(":=", 1)[1] for a in cli_args if a.startswith("clock_mode:=")]
+    if modes:
+        return modes[-1] == "lockstep"     # the last -p wins, as in ROS
+    cfg = next((a.split(":=", 1)[1] for a in cli_args if a.startswith("config_file:=")), None)
+    try:
+        from ahis_plant_sim.core.parameters import package_config_dir
+        text = Path(cfg or package_config_dir() / "plant.yaml").read_text()
+    except OSError:
+        return False
+    return any(line.split("#")[0].split(":", 1)[-1].strip() == "lockstep"
+               for line in text.splitlines() if line.strip().startswith("clock_mode:"))
+
+
 def main(args: list[str] | None = None) -> int:
+    if lockstep_requested(list(sys.argv if args is None else args)):
+        use_fast_heartbeats()   # lockstep back-pressure (BACKPRESSURE_TICKS)
     return run_node(PlantNode, args)   # timers on the steady clock: SingleThreadedExecutor
 
 

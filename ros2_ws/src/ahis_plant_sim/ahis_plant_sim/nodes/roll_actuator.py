@@ -35,8 +35,9 @@ def spec_from_request(req) -> ProfileSpec:
 
 
 class RollActuatorNode(Node):
-    def __init__(self) -> None:
-        super().__init__("roll_actuator")
+    def __init__(self, **node_options) -> None:
+        """``node_options``: rclpy Node keywords (a container passes ``cli_args``, ``use_global_arguments``)."""
+        super().__init__("roll_actuator", **node_options)
         cfg, _ = load_node_config(self, "roll_actuator.yaml", SCHEMA)
         self.limit_nm = cfg["max_roll_moment_nm"]
         self._active: Profile = NO_PROFILE

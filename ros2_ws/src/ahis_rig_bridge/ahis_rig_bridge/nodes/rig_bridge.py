@@ -50,8 +50,9 @@ delay a command callback by up to five ticks."""
 
 
 class RigBridge(Node):
-    def __init__(self) -> None:
-        super().__init__("rig_bridge")
+    def __init__(self, **node_options) -> None:
+        """``node_options``: rclpy Node keywords (a container passes ``cli_args``, ``use_global_arguments``)."""
+        super().__init__("rig_bridge", **node_options)
         sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
         self.declare_parameter("config_file", "")
         self.declare_parameter("device", "")

@@ -1,0 +1,81 @@
+"""rig_loop: the composed layout's container — the 1 kHz loop's nodes in one process.
+
+Command line (what :func:`ahis_bringup.graph.processes` writes)::
+
+    rig_loop [--ros-args <global args>] \\
+        --node ahis_lqg.nodes.compensator:CompensatorNode --ros-args -r __node:=compensator -p ... \\
+        --node ahis_plant_sim.nodes.plant:PlantNode --ros-args -r __node:=plant -p ...
+
+Each ``--node`` section builds one rclpy node from ``module:Class`` with that section's
+arguments only (``cli_args``, ``use_global_arguments=False``), so every node keeps its own
+name, config file and ``-p`` overrides exactly as its own process would. The nodes share
+one context and the in-process bus (``ahis_common.ros.run_container``): the tick owner,
+built last, runs plant → sensors → compensator → plant in its own publish calls.
+"""
+from __future__ import annotations
+
+import importlib
+import sys
+from typing import Callable, Sequence
+
+from ahis_bringup.graph import NODE_FLAG
+
+GIL_SWITCH_INTERVAL_S = 2e-4
+"""The tick thread and the executor thread share the GIL; with Python's 5 ms default a
+service callback could hold the tick back by five periods."""
+
+
+class ContainerUsageError(ValueError):
+    pass
+
+
+def split_sections(argv: Sequence[str]) -> tuple[list[str], list[tuple[str, list[str]]]]:
+    """(the container's own arguments, [(module:Class, node cli_args), ...]) of ``argv`` (no argv[0])."""
+    own: list[str] = []
+    sections: list[tuple[str, list[str]]] = []
+    current: list[str] | None = None
+    i = 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg == NODE_FLAG:
+            if i + 1 >= len(argv) or ":" not in argv[i + 1]:
+                raise ContainerUsageError(f"{NODE_FLAG} needs module:Class, got "
+                                          f"{argv[i + 1] if i + 1 < len(argv) else 'nothing'!r}")
+            current = []
+            sections.append((argv[i + 1], current))
+            i += 2
+            continue
+        (own if current is None else current).append(arg)
+        i += 1
+    if not sections:
+        raise ContainerUsageError(f"no nodes given (expected {NODE_FLAG} module:Class --ros-args ...)")
+    return own, sections
+
+
+def node_factory(component: str, cli_args: list[str]) -> Callable[[], object]:
+    module, _, cls = component.partition(":")
+    try:
+        node_class = getattr(importlib.import_module(module), cls)
+    except (ImportError, AttributeError) as exc:
+        raise ContainerUsageError(f"cannot load node {component!r}: {exc}") from None
+    return lambda: node_class(cli_args=list(cli_args), use_global_arguments=False)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from ahis_common.ros import run_container, use_fast_heartbeats
+    argv = list(sys.argv if argv is None else argv)
+    try:
+        own, sections = split_sections(argv[1:])
+        factories = [node_factory(c, a) for c, a in sections]
+    except ContainerUsageError as exc:
+        print(f"rig_loop: {exc}", file=sys.stderr, flush=True)
+        return 2
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
+    from ahis_plant_sim.nodes.plant import lockstep_requested
+    if any(c.endswith(":PlantNode") and lockstep_requested(a) for c, a in sections):
+        use_fast_heartbeats()   # the plant's lockstep back-pressure covers every writer in here
+    return run_container(factories, args=[argv[0], *own])
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,66 @@
+"""ahis_bringup.graph layouts and the rig_loop container's command line (no ROS graph started)."""
+from __future__ import annotations
+
+import pytest
+
+from ahis_bringup import graph as G
+from ahis_bringup.rig_loop import ContainerUsageError, split_sections
+
+
+def _installed() -> bool:
+    try:
+        G.executable_path("ahis_bringup", G.CONTAINER_NAME)
+        return True
+    except FileNotFoundError:
+        return False
+
+
+pytestmark = pytest.mark.skipif(not _installed(), reason="workspace not built (bin/setup)")
+
+
+@pytest.mark.parametrize("graph_name, owner", [("emulated", "plant"), ("real", "rig_bridge")])
+def test_composed_layout_puts_the_loop_in_one_process_with_the_tick_owner_last(graph_name, owner):
+    specs = G.graph(graph_name)
+    procs = G.processes(specs, "composed", {owner: {"seed": 3}} if owner == "plant" else {})
+    container = procs[0]
+    assert container.name == G.CONTAINER_NAME
+    assert set(container.nodes) == {owner, "lvdt_sensor", "pressure_sensor", "roll_actuator", "compensator"}
+    assert container.nodes[-1] == owner
+    assert [p.nodes for p in procs[1:]] == [("safety_monitor",), ("recorder",), ("sweep_manager",)]
+    own, sections = split_sections(list(container.argv[1:]))
+    assert own == []
+    by_name = {}
+    for component, args in sections:
+        assert args[:3] == ["--ros-args", "-r", args[2]]
+        by_name[args[2].split(":=")[1]] = (component, args)
+    assert set(by_name) == set(container.nodes)
+    # each node keeps exactly the arguments its own process would get
+    for spec in specs:
+        if spec.name in by_name:
+            assert by_name[spec.name][1] == spec.ros_args({"seed": 3} if spec.name == "plant" else None)
+
+
+def test_separate_layout_is_a_process_per_node_with_the_console_scripts():
+    specs = G.graph("emulated")
+    procs = G.processes(specs, "separate")
+    assert [p.nodes for p in procs] == [(s.name,) for s in specs]
+    assert [list(p.argv) for p in procs] == [s.argv() for s in specs]
+
+
+def test_unknown_layout_and_bad_container_arguments_are_refused():
+    with pytest.raises(KeyError, match="composed, separate"):
+        G.processes(G.graph("emulated"), "merged")
+    with pytest.raises(ContainerUsageError, match="no nodes"):
+        split_sections(["--ros-args", "--log-level", "debug"])
+    with pytest.raises(ContainerUsageError, match="module:Class"):
+        split_sections(["--node", "plant"])
+
+
+def test_the_plant_knows_its_clock_mode_from_its_arguments_before_rclpy_starts(tmp_path):
+    from ahis_plant_sim.nodes.plant import lockstep_requested
+    assert lockstep_requested(["--ros-args", "-p", "clock_mode:=lockstep"])
+    assert not lockstep_requested(["--ros-args", "-p", "clock_mode:=realtime"])
+    assert not lockstep_requested(["--ros-args"])                      # the installed plant.yaml: realtime
+    cfg = tmp_path / "plant.yaml"
+    cfg.write_text("clock_mode: lockstep   # test\n")
+    assert lockstep_requested(["--ros-args", "-p", f"config_file:={cfg}"])

@@ -1,0 +1,130 @@
+"""The rig loop in real time in the default (composed) layout: nothing missed, nothing lost (issue 14).
+
+- A few seconds of the real-time loop recorded by the recorder (its own process): every
+  1 kHz stream in the bag has every sequence number of the span it covers (a sample-gap
+  test: a skipped tick or a dropped sample shows as a gap; no timing is asserted).
+- LQG moderate armed on the real-time emulated graph for 30 s, no disturbance, then with a
+  roll-moment sine at the twin's resonance: the compensator stays armed, the safety monitor
+  never trips, the differential pressure stays below the monitor's warning level (80 % of
+  the RIG.md §6 limit) and the compensator misses no sample.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+import rclpy
+
+from ahis_bringup.bench import STREAMS, bag_sample_counts
+from ahis_bringup.graph import DEFAULT_LAYOUT
+from ahis_common import limits as L
+from ahis_common.ros import call_service, subscription
+from ahis_common.topics import service
+from harness import wait_until
+
+pytestmark = pytest.mark.ros
+pytest.importorskip("ahis_plant_sim.nodes.plant")
+pytest.importorskip("ahis_lqg.nodes.compensator")
+
+LOOP = ("plant", "lvdt_sensor", "pressure_sensor", "roll_actuator", "compensator")
+F_RES_HZ = 2.1        # the identified twin's roll resonance (RIG.md §8)
+ARMED_S = 30.0
+
+
+def _spin(node, seconds: float) -> None:
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.02)
+
+
+def test_composed_realtime_loop_records_every_sample(launcher, ros_node, tmp_path):
+    procs = launcher.graph(LOOP + ("recorder",), "composed",
+                           overrides={"plant": {"clock_mode": "realtime"}, "recorder": {"bag_root": str(tmp_path)}})
+    assert procs["plant"] is procs["lvdt_sensor"]
+    launcher.wait_ready(list(LOOP) + ["recorder"])
+    req = service("record_start")[1].Request(name="composed_gaps")
+    deadline = time.monotonic() + 60
+    while True:
+        r = call_service(ros_node, "record_start", req, timeout_s=60)
+        if r.success or time.monotonic() > deadline:
+            break
+        _spin(ros_node, 0.5)
+    assert r.success, r.message
+    _spin(ros_node, 4.0)
+    stop = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=60)
+    assert stop.success, stop.message
+    counts = bag_sample_counts(stop.bag_path or r.bag_path)
+    counts.pop("missed_deadlines")
+    print("\n" + ", ".join(f"{k}: {rec}/{exp}" for k, (rec, exp) in counts.items()))
+    for name in STREAMS:
+        recorded, expected = counts[name]
+        assert expected > 3000, f"{name}: only {expected} samples in 4 s"
+        assert recorded == expected, f"{name}: {expected - recorded} of {expected} samples missing"
+
+
+@pytest.fixture
+def armed_rig(launcher, ros_node):
+    """The real-time emulated graph (default layout) with the safety monitor, LQG moderate armed."""
+    names = LOOP + ("safety_monitor",)
+    launcher.graph(names, DEFAULT_LAYOUT, overrides={"plant": {"clock_mode": "realtime"}})
+    launcher.wait_ready(list(names))
+    seen = {"dp_peak": 0.0, "pressure": 0, "tripped": None, "disarmed": 0}
+    status: list = []
+
+    def on_pressure(m) -> None:
+        seen["pressure"] += 1
+        seen["dp_peak"] = max(seen["dp_peak"], abs(m.differential_pa))
+
+    def on_safety(m) -> None:
+        if m.tripped and seen["tripped"] is None:
+            seen["tripped"] = m.trip_reason
+
+    def on_status(m) -> None:
+        status.append(m)
+
+    subs = [subscription(ros_node, "pressure", on_pressure), subscription(ros_node, "safety_status", on_safety),
+            subscription(ros_node, "controller_status", on_status)]
+    spin = lambda: rclpy.spin_once(ros_node, timeout_sec=0.02)  # noqa: E731
+    wait_until(lambda: status and status[-1].last_sequence > 500 and seen["pressure"] > 500, 90, spin,
+               "readings at the compensator and the pressure stream")
+    r = call_service(ros_node, "set_mode", service("set_mode")[1].Request(mode="lqg", preset="moderate"), timeout_s=60)
+    assert r.success, r.message
+    r = call_service(ros_node, "arm", service("arm")[1].Request(data=True), timeout_s=30)
+    assert r.success, r.message
+    wait_until(lambda: status[-1].armed, 30, spin, "the armed status")
+    seen["dp_peak"] = 0.0
+    yield status, seen
+    for s in subs:
+        ros_node.destroy_subscription(s)
+
+
+def _hold_armed(ros_node, status, seen, seconds: float) -> None:
+    first = status[-1]
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        rclpy.spin_once(ros_node, timeout_sec=0.02)
+        assert seen["tripped"] is None, f"safety tripped after {seconds - (end - time.monotonic()):.1f} s: {seen['tripped']}"
+    window = [s for s in status if s.last_sequence > first.last_sequence]
+    last = window[-1]
+    warn = L.WARN_FRACTION * L.limit_value("differential_pressure")
+    print(f"\n{seconds:g} s armed: {last.last_sequence - first.last_sequence} ticks, missed "
+          f"{last.missed_samples - first.missed_samples}, peak |Δp| {seen['dp_peak'] / 1e5:.2f} bar "
+          f"(warning {warn / 1e5:.1f} bar), latency p50 {np.median([s.latency_s for s in window]) * 1e6:.0f} µs")
+    assert all(s.armed for s in window), "disarmed during the run"
+    assert last.last_sequence - first.last_sequence > 0.9 * seconds * 1000
+    assert seen["dp_peak"] < warn, f"|Δp| reached {seen['dp_peak'] / 1e5:.2f} bar"
+    assert last.missed_samples == first.missed_samples, f"{last.missed_samples - first.missed_samples} samples missed"
+
+
+def test_lqg_moderate_armed_idle_rig_stays_armed_quiet_and_complete_for_30_s(armed_rig, ros_node):
+    status, seen = armed_rig
+    _hold_armed(ros_node, status, seen, ARMED_S)
+
+
+def test_lqg_moderate_armed_with_a_resonant_roll_moment_stays_armed_for_30_s(armed_rig, ros_node):
+    status, seen = armed_rig
+    r = call_service(ros_node, "set_disturbance", service("set_disturbance")[1].Request(
+        profile="sine", amplitude=30.0, frequency_hz=F_RES_HZ, ramp_s=1.0), timeout_s=30)
+    assert r.success, r.message
+    _hold_armed(ros_node, status, seen, ARMED_S)
