@@ -84,11 +84,11 @@ has not acknowledged; rarely enough that the waits cost a few per cent of the ti
 BACKPRESSURE_TIMEOUT_S = 1.0
 """...at most this long in all (a SIGKILLed reader lingers in discovery for seconds; the sweep
 manager declares the plant lost after 3 s without frames)."""
-MAX_CATCH_UP_TICKS = 20
+MAX_CATCH_UP_TICKS = 100
 """Realtime: a tick later than this many periods skips the frames beyond (the physics still
-steps through them; the compensator steps its estimator through the gap): a longer burst
-delays every frame after it, and a separate-layout graph that cannot keep up with 1 kHz
-would fall further behind with each one."""
+steps through them; the compensator steps its estimator through the gap): 100 ms is the
+plant's command watchdog, past which the loop has stopped anyway, and a longer burst would
+only delay every frame after it."""
 LOCKSTEP_SLICE_S = 0.005
 """Composed lockstep: ticks whose commands arrive in-process run back to back in one executor
 callback for at most this long, then the executor serves services, parameters and the safety
