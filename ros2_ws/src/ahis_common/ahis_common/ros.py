@@ -39,12 +39,15 @@ class InProcessBus:
 
     The composed layout (one process holding the loop's nodes, see
     :func:`run_container`) enables one bus per context. Then :func:`publisher` gives an
-    :class:`InProcessPublisher`: ``publish(msg)`` writes the message to DDS (outside
-    readers see the same names, types and QoS as in the separate layout) and then calls
-    every in-process subscriber of that topic with the same message object, in the
-    publisher's thread, in registration order — what rclcpp's intra-process manager does.
-    So the node that owns the tick (the plant or the rig bridge) runs the whole chain
-    plant → sensors → compensator → plant for tick k inside its own publish call.
+    :class:`InProcessPublisher`: ``publish(msg)`` calls every in-process subscriber of
+    that topic with the same message object, in the publisher's thread, in registration
+    order — what rclcpp's intra-process manager does — and then writes the message to DDS
+    (outside readers see the same names, types and QoS as in the separate layout). So the
+    node that owns the tick (the plant or the rig bridge) runs the whole chain plant →
+    sensors → compensator → plant for tick k inside its own publish call, and the command
+    reaches the plant before any of the tick's DDS writes (≈ 25-35 µs each with outside
+    readers, benchmarks/composed_tick_profile.py): they are not in the measurement →
+    command path.
 
     Rules that follow from this:
 
@@ -105,9 +108,9 @@ class InProcessPublisher:
         self._subs = bus.subscribers.setdefault(self._name, [])
 
     def publish(self, msg) -> None:
-        self.dds.publish(msg)
         if self._subs:
             self._bus.deliver(self._name, msg)
+        self.dds.publish(msg)
 
     def __getattr__(self, item):   # topic_name, wait_for_all_acked, get_subscription_count, ...
         return getattr(self.dds, item)

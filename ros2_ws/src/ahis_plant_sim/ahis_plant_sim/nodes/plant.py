@@ -33,7 +33,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from ahis_common.paramfile import Field
-from ahis_common.ros import count_subscribers, publisher, run_node, subscription, use_fast_heartbeats, wait_for_observers
+from ahis_common.ros import count_subscribers, in_process_bus, publisher, run_node, subscription, use_fast_heartbeats, wait_for_observers
 from ahis_common.topics import TICK_PERIOD_S, topic
 from ahis_plant_sim.core.parameters import load_rig_parameters
 from ahis_plant_sim.core.rig import PLANT_MODELS, RigEmulator
@@ -64,7 +64,7 @@ SCHEMA = {
     "lockstep_start_delay_s": Field("float", check="nonnegative"),
     "lockstep_min_subscribers": Field("int", check="nonnegative"),
     "realtime_spin_s": Field("float", check="nonnegative"),
-    "tick_priority": Field("int", required=False, default=0,
+    "tick_priority": Field("int", required=False, default=50,
                            check=lambda v: None if 0 <= v <= 99 else "must be 0 (normal scheduling) or a SCHED_FIFO priority 1..99",
                            doc="realtime: SCHED_FIFO priority of the tick thread, 0 = normal"),
     "timing_report_file": Field("str", required=False, default=""),
@@ -159,7 +159,11 @@ class PlantNode(Node):
             self._start_poll_timer = self.create_timer(0.02, self._poll_start, clock=self._steady)
         else:
             sys.setswitchinterval(2e-4)   # the executor thread must not hold the GIL for 5 ms
-            self._set_tick_priority(-1)   # this (the executor's) thread
+            if in_process_bus(self) is not None:
+                # composed: this (the executor's) thread carries only services, timers and the
+                # safety status; alone, it would also take 2 kHz of DDS commands at real-time
+                # priority and starve the separate sensor processes on two cores
+                self._set_tick_priority(-1)
             self._thread = threading.Thread(target=self._realtime_loop, name="plant_tick", daemon=True)
             self._thread.start()
             self._finish_poll = self.create_timer(0.1, self._poll_finished, clock=self._steady)
@@ -341,8 +345,9 @@ class PlantNode(Node):
     def _set_tick_priority(self, offset: int = 0) -> None:
         """SCHED_FIFO for the calling thread at ``tick_priority`` + ``offset`` (as ros2_control's
         controller manager does): on a loaded machine a normal-priority tick thread is descheduled
-        for tens of ms and ticks are skipped. The executor thread gets one level less: it shares the
-        GIL with the tick thread, and a descheduled GIL holder would stall the tick just the same."""
+        for tens of ms and ticks are skipped. In the composed layout the executor thread gets one
+        level less: it shares the GIL with the tick thread, and a descheduled GIL holder would stall
+        the tick just the same."""
         prio = self.cfg["tick_priority"]
         if prio <= 0:
             return
