@@ -36,3 +36,7 @@ ABSENT_SERVICE_S = 10.0
 """How long a test looks for a server that may legitimately be missing from the graph (the
 fuzz test's table lists such services as not tested); all nodes are ready by then, so a
 present server is found in well under this."""
+
+ARM_RETRY_S = 10.0
+"""A compensator that refuses to arm because its roll readings paused past its watchdog (stale)
+is asked again until this long: the separate layout's DDS path lags like that under load."""

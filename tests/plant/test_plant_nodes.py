@@ -183,3 +183,25 @@ def test_plant_rejects_a_bad_parameter_override_and_a_bad_file(launcher, ros_nod
     assert q.popen.returncode == 2
     line = next(i for i, ln in enumerate(bad.read_text().splitlines(), 1) if ln.startswith("k_t:"))
     assert f"{bad}:{line}: key 'k_t': must be > 0" in q.output()
+
+
+def test_plant_parameters_are_declared_typed_and_refuse_changes_they_cannot_apply(launcher, ros_node):
+    """What ``ros2 param set /plant seed abc`` and ``ros2 param describe /plant seed`` do, through
+    rclpy's own parameter client (the /plant/set_parameters and describe_parameters services)."""
+    from rcl_interfaces.msg import ParameterType
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    launcher.node("plant", clock_mode="lockstep", seed=11)      # lockstep, nothing awaited: it waits at tick 0
+    client = AsyncParameterClient(ros_node, "plant")
+    assert client.wait_for_services(timeout_sec=DISCOVERY_S), "the plant's parameter services"
+
+    def answer(future):
+        _spin_until(ros_node, future.done, SERVICE_CALL_S, "a parameter service answer")
+        return future.result()
+    for name, value in (("seed", "abc"), ("seed", -5), ("lockstep_timeout_s", -1.0), ("clock_mode", "bogus_mode")):
+        [res] = answer(client.set_parameters([Parameter(name, value=value)])).results
+        assert not res.successful and res.reason, (name, value)
+    [desc] = answer(client.describe_parameters(["seed"])).descriptors
+    assert desc.name == "seed" and desc.type == ParameterType.PARAMETER_INTEGER and desc.read_only
+    [value] = answer(client.get_parameters(["seed"])).values
+    assert value.integer_value == 11

@@ -17,7 +17,8 @@ import threading
 import time
 
 from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S
-from ahis_common.paramfile import Field, ParameterFileError, load_parameters
+from ahis_common.paramfile import Field, ParameterFileError
+from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import publisher, service_server, stamp_from_ns, stamp_to_ns, subscription, run_node
 from ahis_common.topics import TICK_PERIOD_S
 from ahis_lqg.core import compensator as core
@@ -34,22 +35,23 @@ MAX_PREDICTED_GAP_TICKS = 100
 command watchdog (plant.yaml); it bounds the catch-up work of one reading to a few ms."""
 
 SCHEMA = {
-    "mode": Field("str", required=False, default="passive", choices=core.MODES),
-    "preset": Field("str", required=False, default="moderate"),
-    "q33": Field("float", required=False, default=1.0, check="positive"),
-    "noise": Field("str", required=False, default="sensor", choices=("sensor", "printed")),
-    "pid_kp": Field("float", required=False, default=1.0),
-    "pid_ki": Field("float", required=False, default=10.0),
-    "pid_kd": Field("float", required=False, default=0.1),
-    "integral_ki": Field("float", required=False, default=1.0),
-    "plant_sign": Field("float", required=False, default=-1.0, choices=(-1.0, 1.0)),
-    "bumpless_s": Field("float", required=False, default=0.1, check="nonnegative"),
-    "watchdog_s": Field("float", required=False, default=0.05, check="positive"),
-    "status_rate_hz": Field("float", required=False, default=50.0, check="positive"),
+    "mode": Field("str", required=False, default="passive", choices=core.MODES, doc="mode at start (RIG.md §7); change it with /compensator/set_mode"),
+    "preset": Field("str", required=False, default="moderate", doc="LQG design preset at start (RIG.md §7.3)"),
+    "q33": Field("float", required=False, default=1.0, check="positive", doc="LQR weight on the third state (RIG.md eq. 7.5)"),
+    "noise": Field("str", required=False, default="sensor", choices=("sensor", "printed"), doc="Kalman noise covariances: from the sensor model or as printed in the research"),
+    "pid_kp": Field("float", required=False, default=1.0, doc="PID proportional gain [rad/s per rad]"),
+    "pid_ki": Field("float", required=False, default=10.0, doc="PID integral gain [rad/s per rad s]"),
+    "pid_kd": Field("float", required=False, default=0.1, doc="PID derivative gain [rad/s per rad/s]"),
+    "integral_ki": Field("float", required=False, default=1.0, doc="integral-only controller gain [rad/s per rad s]"),
+    "plant_sign": Field("float", required=False, default=-1.0, choices=(-1.0, 1.0), doc="sign of motor speed -> roll (RIG.md §8)"),
+    "bumpless_s": Field("float", required=False, default=0.1, check="nonnegative", doc="ramp time of a mode change [s]"),
+    "watchdog_s": Field("float", required=False, default=0.05, check="positive", doc="no roll reading this long: stale, disarm [s] (writable at run time)"),
+    "status_rate_hz": Field("float", required=False, default=50.0, check="positive", doc="/compensator/status rate [Hz]"),
     "max_motor_speed_rad_s": Field("float", required=False, default=0.0, check=lambda v: None if
                                    0 <= v <= MAX_CONTROLLER_MOTOR_SPEED_RAD_S else
                                    f"must be in [0, {MAX_CONTROLLER_MOTOR_SPEED_RAD_S:.6g}] rad/s "
-                                   "(0 = ahis_common.limits.MAX_CONTROLLER_MOTOR_SPEED_RAD_S)"),
+                                   "(0 = ahis_common.limits.MAX_CONTROLLER_MOTOR_SPEED_RAD_S)",
+                                   doc="command clamp [rad/s]; 0 = the rig's controller limit (RIG.md §6)"),
 }
 
 
@@ -57,9 +59,8 @@ class CompensatorNode(Node):
     def __init__(self, **node_options) -> None:
         """``node_options``: rclpy Node keywords (a container passes ``cli_args``, ``use_global_arguments``)."""
         super().__init__("compensator", **node_options)
-        path = self.declare_parameter("config_file", "").value
-        self.cfg = load_parameters(path, SCHEMA, section="compensator") if path else \
-            {k: f.default for k, f in SCHEMA.items()}
+        # watchdog_s is read at every status tick: a ROS parameter set takes effect at once
+        self.cfg = load_node_configuration(self, SCHEMA, section="compensator", writable={"watchdog_s": None}).values
         self.ts = TICK_PERIOD_S
         # composed layout: on_readings runs in the plant's tick thread (in-process delivery),
         # services and the status timer in the executor's; this lock keeps the law, the

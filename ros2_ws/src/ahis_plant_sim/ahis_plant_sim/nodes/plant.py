@@ -69,7 +69,6 @@ SCHEMA = {
                            doc="realtime: SCHED_FIFO priority of the tick thread, 0 = normal"),
     "timing_report_file": Field("str", required=False, default=""),
 }
-OVERRIDABLE = tuple(k for k in SCHEMA if k not in ("rig_parameters_file", "sensors_file"))
 START_WAIT_LIMIT_S = 10.0
 """Lockstep: start anyway (with a warning) when the awaited publishers are missing this long."""
 FINISH_LINGER_S = 0.5
@@ -99,7 +98,7 @@ class PlantNode(Node):
     def __init__(self, **node_options) -> None:
         """``node_options``: rclpy Node keywords (a container passes ``cli_args``, ``use_global_arguments``)."""
         super().__init__("plant", **node_options)
-        cfg, path = load_node_config(self, "plant.yaml", SCHEMA, OVERRIDABLE)
+        cfg, path = load_node_config(self, "plant.yaml", SCHEMA)
         self.cfg = cfg
         rig = load_rig_parameters(relative_to(path, cfg["rig_parameters_file"]))
         sensors = load_sensor_config(relative_to(path, cfg["sensors_file"]))
@@ -159,11 +158,7 @@ class PlantNode(Node):
             self._start_poll_timer = self.create_timer(0.02, self._poll_start, clock=self._steady)
         else:
             sys.setswitchinterval(2e-4)   # the executor thread must not hold the GIL for 5 ms
-            if in_process_bus(self) is not None:
-                # composed: this (the executor's) thread carries only services, timers and the
-                # safety status; alone, it would also take 2 kHz of DDS commands at real-time
-                # priority and starve the separate sensor processes on two cores
-                self._set_tick_priority(-1)
+            self._set_tick_priority(-1)   # this (the executor's) thread
             self._thread = threading.Thread(target=self._realtime_loop, name="plant_tick", daemon=True)
             self._thread.start()
             self._finish_poll = self.create_timer(0.1, self._poll_finished, clock=self._steady)
@@ -344,12 +339,20 @@ class PlantNode(Node):
     # -- realtime ---------------------------------------------------------------------
     def _set_tick_priority(self, offset: int = 0) -> None:
         """SCHED_FIFO for the calling thread at ``tick_priority`` + ``offset`` (as ros2_control's
-        controller manager does): on a loaded machine a normal-priority tick thread is descheduled
-        for tens of ms and ticks are skipped. In the composed layout the executor thread gets one
-        level less: it shares the GIL with the tick thread, and a descheduled GIL holder would stall
-        the tick just the same."""
+        controller manager does), in the composed layout, where the whole loop runs in that thread:
+        on a loaded machine a normal-priority tick thread is descheduled for tens of ms and ticks
+        are skipped. The executor thread gets one level less: it shares the GIL with the tick
+        thread, and a descheduled GIL holder would stall the tick just the same."""
         prio = self.cfg["tick_priority"]
         if prio <= 0:
+            return
+        if in_process_bus(self) is None:
+            # separate layout: the rest of the loop runs in other processes at normal priority,
+            # and a real-time plant process starves them on two cores (measured: the compensator
+            # process 100 ms behind, stale sensor streams)
+            if offset == 0:
+                self.get_logger().info(f"tick_priority {prio} applies in the composed layout only; "
+                                       "normal scheduling")
             return
         import os
         try:

@@ -65,7 +65,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from ahis_common import limits as L
 from ahis_common.model_units import DRIVE_POLE_RAD_S
@@ -80,6 +80,14 @@ MEASURED = ("axial_load", "motor_torque", "differential_pressure")
 
 class SafetyConfigError(ValueError):
     """The safety monitor's configuration is inconsistent."""
+
+
+def trip_fraction_error(value: float) -> str | None:
+    """Why ``value`` cannot be the trip fraction, or None."""
+    if L.CONTROLLER_COMMAND_FRACTION < value <= 1.0:
+        return None
+    return (f"must be in ({L.CONTROLLER_COMMAND_FRACTION}, 1] (above the compensator's command clamp, "
+            f"ahis_common.limits.CONTROLLER_COMMAND_FRACTION, so saturation is not a trip), got {value}")
 
 
 @dataclass(frozen=True)
@@ -102,11 +110,9 @@ class SafetyConfig:
     """k_p: upper bound of the quasi-static ΔP per actuator travel (module note)."""
 
     def __post_init__(self) -> None:
-        if not (L.CONTROLLER_COMMAND_FRACTION < self.trip_fraction <= 1.0):
-            raise SafetyConfigError(
-                f"trip_fraction must be in ({L.CONTROLLER_COMMAND_FRACTION}, 1] (above the compensator's command "
-                f"clamp, ahis_common.limits.CONTROLLER_COMMAND_FRACTION, so saturation is not a trip), "
-                f"got {self.trip_fraction}")
+        err = trip_fraction_error(self.trip_fraction)
+        if err:
+            raise SafetyConfigError(f"trip_fraction {err}")
         if not (0.0 <= self.prediction_horizon_s <= 1.0):
             raise SafetyConfigError(f"prediction_horizon_s must be in [0, 1] s, got {self.prediction_horizon_s}")
         if self.pressure_slope_window < 2:
@@ -178,7 +184,8 @@ class SafetyMonitor:
         self.names = [lim.name for lim in L.LIMITS]
         self.limits = {lim.name: lim.limit for lim in L.LIMITS}
         self.warn = {lim.name: lim.warn for lim in L.LIMITS}
-        self.trip_level = {lim.name: self.config.trip_fraction * lim.limit for lim in L.LIMITS}
+        self.trip_level: dict[str, float] = {}
+        self.set_trip_fraction(self.config.trip_fraction)
         self.trip: Trip | None = None
         self.run_name = ""
         self._displacement_m = 0.0
@@ -304,6 +311,11 @@ class SafetyMonitor:
         self._peaks = dict.fromkeys(self.names, 0.0)
         self._displacement_m = 0.0
         self._update_command_quantities()
+
+    def set_trip_fraction(self, fraction: float) -> None:
+        """Trip at ``fraction`` of each limit from now on (a running monitor's setting, e.g. a ROS parameter)."""
+        self.config = replace(self.config, trip_fraction=fraction)   # SafetyConfigError when out of range
+        self.trip_level = {lim.name: fraction * lim.limit for lim in L.LIMITS}
 
     def reset(self, now_s: float) -> ResetAnswer:
         """The reset service: clear the latch if it is safe (see the module's reset policy)."""

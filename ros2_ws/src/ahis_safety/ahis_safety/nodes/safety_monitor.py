@@ -18,14 +18,16 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
-from ahis_common.paramfile import Field, load_parameters
+from ahis_common.paramfile import Field
+from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import publisher, run_node, service_server, stamp_from_ns, stamp_to_ns, subscription
 from ahis_common.topics import topic
 from ahis_safety.core.diagnostics import diagnostic_entries
-from ahis_safety.core.monitor import SafetyConfig, SafetyConfigError, SafetyMonitor, Trip
+from ahis_safety.core.monitor import SafetyConfig, SafetyConfigError, SafetyMonitor, Trip, trip_fraction_error
 
 SCHEMA = {
-    "trip_fraction": Field("float", check="positive", doc="trip at this fraction of each limit"),
+    "trip_fraction": Field("float", check=trip_fraction_error,
+                           doc="trip at this fraction of each limit (writable at run time)"),
     "prediction_horizon_s": Field("float", check="nonnegative"),
     "pressure_slope_window": Field("int", check="positive"),
     "stale_timeout_s": Field("float", check="positive"),
@@ -44,12 +46,11 @@ RUNNING_STATES = ("starting", "settling", "recording")
 
 
 class SafetyMonitorNode(Node):
-    def __init__(self) -> None:
-        super().__init__("safety_monitor")
-        path = self.declare_parameter("config_file", "").value
-        if not path:
-            raise ValueError("parameter config_file is required (ahis_safety/config/safety.yaml)")
-        cfg = load_parameters(path, SCHEMA, section="safety_monitor")
+    def __init__(self, **node_options) -> None:
+        super().__init__("safety_monitor", **node_options)
+        conf = load_node_configuration(self, SCHEMA, section="safety_monitor", required=True,
+                                       writable={"trip_fraction": lambda v: self.core.set_trip_fraction(v)})
+        cfg, path = conf.values, conf.source
         try:
             self.core = SafetyMonitor(SafetyConfig(
                 trip_fraction=cfg["trip_fraction"], prediction_horizon_s=cfg["prediction_horizon_s"],

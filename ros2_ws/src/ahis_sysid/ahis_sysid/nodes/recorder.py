@@ -24,7 +24,8 @@ from pathlib import Path
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
-from ahis_common.paramfile import Field, load_parameters
+from ahis_common.paramfile import Field
+from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import drained_subscription, qos_profile, run_node, service_server
 from ahis_common.topics import recorded_topics, topic
 from ahis_sysid.bag import BagError, BagTopic, BagWriter
@@ -51,19 +52,11 @@ def default_bag_root() -> Path:
     return (Path(root) if root else Path.cwd()) / "runs" / "bags"
 
 
-def load_config(path: str) -> dict:
-    return load_parameters(path, SCHEMA, section="recorder")
-
-
 class Recorder(Node):
     def __init__(self):
         super().__init__("recorder")
-        self.declare_parameter("config_file", "")
-        self.declare_parameter("bag_root", "")
-        path = self.get_parameter("config_file").value
-        cfg = load_config(path) if path else {k: f.default for k, f in SCHEMA.items()}
-        override = self.get_parameter("bag_root").value
-        self.bag_root = Path(override or cfg["bag_root"] or default_bag_root()).expanduser()
+        cfg = load_node_configuration(self, SCHEMA, section="recorder").values
+        self.bag_root = Path(cfg["bag_root"] or default_bag_root()).expanduser()
         self.cfg = cfg
         self.writer: BagWriter | None = None
         self.active_topics: set[str] = set()

@@ -35,7 +35,8 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
 from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S, MAX_ROLL_MOMENT_NM
-from ahis_common.paramfile import Field, load_parameters
+from ahis_common.paramfile import Field
+from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import publisher, run_node, service_client, service_server, stamp_from_ns, stamp_to_ns, subscription
 from ahis_common.topics import TICK_RATE_HZ, service, topic
 from ahis_sysid.core.sweep_plan import (
@@ -94,11 +95,8 @@ class Run:
 class SweepManager(Node):
     def __init__(self):
         super().__init__("sweep_manager")
-        self.declare_parameter("config_file", "")
-        path = self.get_parameter("config_file").value
-        if not path:
-            raise ValueError("parameter config_file is required (ahis_sysid share/config/sweep_manager.yaml)")
-        cfg = load_parameters(path, SCHEMA, section="sweep_manager")
+        conf = load_node_configuration(self, SCHEMA, section="sweep_manager", required=True)
+        cfg, path = conf.values, conf.source
         self.cfg = cfg
         dist_max = min(cfg["disturbance_max_nm"], MAX_ROLL_MOMENT_NM)
         if cfg["disturbance_default_nm"] > dist_max:

@@ -1,0 +1,162 @@
+"""A node's configuration as its declared ROS parameters.
+
+The node's YAML file (ROS parameter ``config_file``) gives every key its value, a
+``-p KEY:=VALUE`` (``--ros-args``) overrides it, and the node's schema
+(:mod:`ahis_common.paramfile`) validates the result. Every scalar key of the schema is
+then a declared ROS parameter with its own typed :class:`ParameterDescriptor`
+(description and constraints from the schema's ``Field``), so ``ros2 param get`` and
+``ros2 param describe`` show what the node runs with.
+
+Keys the node can apply while running are writable: a set request is validated by the
+same ``Field`` (type, finite, range, choices) and refused with the reason, and a good
+value is handed to the node's apply function. Every other key is read-only, and rclpy
+refuses a set with "read-only": a seed, a model file or a clock mode changed after the
+node started would change nothing, and on a hydraulic rig a set that answers "successful"
+and does nothing is a hazard. Undeclared names are refused (rclpy's default).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable, Mapping, Optional
+
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType, ParameterValue, SetParametersResult
+from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.node import Node
+
+from ahis_common.paramfile import Field, ParameterFileError, load_parameters, validate
+
+_TYPES = {"float": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
+          "bool": ParameterType.PARAMETER_BOOL, "str": ParameterType.PARAMETER_STRING,
+          "list": ParameterType.PARAMETER_DOUBLE_ARRAY}
+"""Schema kinds with a ROS parameter type; ``matrix`` keys stay in the file only, ``any`` keys are dynamically typed."""
+
+Apply = Optional[Callable[[Any], None]]
+"""Called with a writable key's new value; None: the node reads ``.values`` when it needs the key."""
+
+
+def descriptor(key: str, spec: Field, read_only: bool = True) -> ParameterDescriptor:
+    """The ROS descriptor of one schema key (its own object: rclpy writes the name into it)."""
+    constraints = []
+    if spec.check == "positive":
+        constraints.append("> 0")
+    elif spec.check == "nonnegative":
+        constraints.append(">= 0")
+    elif callable(spec.check):
+        constraints.append("checked by the node (see its configuration file)")
+    if spec.choices:
+        constraints.append("one of " + ", ".join(map(str, spec.choices)))
+    d = ParameterDescriptor(name=key, description=spec.doc or key, read_only=read_only,
+                            additional_constraints="; ".join(constraints))
+    if spec.kind in _TYPES:
+        d.type = _TYPES[spec.kind]
+    else:
+        d.dynamic_typing = True
+    return d
+
+
+def _initial(value: Any, spec: Field) -> Any:
+    if spec.kind == "list":
+        return ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=[float(v) for v in value])
+    if spec.kind == "any" and value in ([], ""):
+        return None         # an empty list has no ROS type; -p may still give one
+    return value
+
+
+def _from_ros(value: Any, spec: Field, file_value: Any) -> Any:
+    """A declared value in the file's terms: ``-p wait_for:=a,b`` or ``none`` for a list-valued ``any`` key."""
+    if spec.kind == "list":
+        return [float(v) for v in value]
+    if spec.kind == "any" and isinstance(file_value, list):
+        if value is None:
+            return []
+        if isinstance(value, str):
+            return [] if value.strip().lower() in ("", "none") else [v.strip() for v in value.split(",")]
+        return list(value)
+    if spec.kind == "any" and value is None:
+        return file_value
+    return value
+
+
+def _declare(node: Node, key: str, value: Any, spec: Field, read_only: bool) -> Any:
+    try:
+        return node.declare_parameter(key, _initial(value, spec), descriptor(key, spec, read_only)).value
+    except InvalidParameterTypeException as exc:
+        if spec.kind != "float":
+            raise ParameterFileError("ROS parameter", None, f"{key}: {str(exc).rsplit(':', 1)[0]}") from None
+    # an integer given for a floating-point key (-p duration_s:=10) is that number; anything
+    # else is refused. Read the given value through a loose declaration, then declare it typed.
+    given = node.declare_parameter(key, None, ParameterDescriptor(name=key, dynamic_typing=True)).value
+    node.undeclare_parameter(key)
+    if isinstance(given, bool) or not isinstance(given, int):
+        raise ParameterFileError("ROS parameter", None, f"{key}: expected a number, got {given!r}")
+    return node.declare_parameter(key, float(given), descriptor(key, spec, read_only), ignore_override=True).value
+
+
+class DeclaredConfiguration:
+    """The validated configuration of ``node`` (``.values``), declared as its ROS parameters.
+
+    ``cfg``: the file's validated values; ``writable``: key → apply function for keys the
+    node can change while running. Raises ParameterFileError for a bad override
+    (wrong type, out of range): the node must not start with it.
+    """
+
+    def __init__(self, node: Node, schema: Mapping[str, Any], cfg: dict[str, Any], source: str,
+                 writable: Optional[Mapping[str, Apply]] = None) -> None:
+        self.node, self.schema, self.source = node, schema, source
+        self.writable = dict(writable or {})
+        unknown = set(self.writable) - set(schema)
+        if unknown:
+            raise KeyError(f"writable keys not in the schema: {sorted(unknown)}")
+        merged = dict(cfg)
+        for key, spec in schema.items():
+            if isinstance(spec, Mapping) or spec.kind == "matrix" or cfg.get(key) is None:
+                continue
+            merged[key] = _from_ros(_declare(node, key, cfg[key], spec, key not in self.writable), spec, cfg[key])
+        changed = sorted(k for k in merged if merged[k] != cfg.get(k))
+        self.values = (validate(merged, schema, f"{source} (with ROS parameters {', '.join(changed)})")
+                       if changed else merged)
+        node.add_on_set_parameters_callback(self._check)
+        node.add_post_set_parameters_callback(self._apply)
+
+    def _check(self, params) -> SetParametersResult:
+        merged = dict(self.values)
+        for p in params:
+            if p.name in self.writable:
+                merged[p.name] = p.value
+        try:
+            validate(merged, self.schema, "ROS parameter")
+        except ParameterFileError as exc:
+            return SetParametersResult(successful=False, reason=exc.reason)
+        return SetParametersResult(successful=True)
+
+    def _apply(self, params) -> None:
+        for p in params:
+            if p.name in self.writable:
+                value = _from_ros(p.value, self.schema[p.name], self.values[p.name])
+                self.values[p.name] = value
+                apply = self.writable[p.name]
+                if apply is not None:
+                    apply(value)
+                self.node.get_logger().info(f"parameter {p.name} = {value!r} (set at run time)")
+
+
+def declare_config_file(node: Node, default: str | Path = "") -> str:
+    return node.declare_parameter(
+        "config_file", str(default),
+        ParameterDescriptor(name="config_file", type=ParameterType.PARAMETER_STRING, read_only=True,
+                            description="the node's YAML configuration file (its keys are the other parameters)")).value
+
+
+def load_node_configuration(node: Node, schema: Mapping[str, Any], default_file: str | Path = "",
+                            section: str | None = None, required: bool = False,
+                            writable: Optional[Mapping[str, Apply]] = None) -> DeclaredConfiguration:
+    """Read ``config_file`` (or ``default_file``; without either: the schema's defaults, or an
+    error when ``required``), apply ``-p`` overrides, validate, declare (see the module docstring)."""
+    path = declare_config_file(node, default_file)
+    if path:
+        cfg = load_parameters(path, schema, section=section)
+    elif required:
+        raise ParameterFileError("<parameter config_file>", None, f"no config_file given ({node.get_name()} needs one)")
+    else:
+        cfg = validate({}, schema, "<schema defaults>")
+    return DeclaredConfiguration(node, schema, cfg, path or "<schema defaults>", writable)

@@ -1,0 +1,146 @@
+"""A node's configuration is its declared ROS parameters (ahis_common.ros_parameters, issue 16).
+
+Real rclpy nodes in this process on an isolated context; parameter sets go through rclpy's
+own SetParameters path (``Node.set_parameters``, what the ``/node/set_parameters`` service
+that ``ros2 param set`` calls runs).
+"""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture
+def make_node(ros_env, monkeypatch):
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"):
+        if key in ros_env:
+            monkeypatch.setenv(key, ros_env[key])
+    ctx = Context()
+    rclpy.init(context=ctx)
+    nodes = []
+
+    def make(name: str, *params: str, cls=Node):
+        args = ["--ros-args"] + [a for p in params for a in ("-p", p)]
+        node = cls(name, context=ctx, cli_args=args, use_global_arguments=False) if cls is Node else \
+            cls(context=ctx, cli_args=args, use_global_arguments=False)
+        nodes.append(node)
+        return node
+    yield make
+    for n in nodes:
+        n.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+
+
+SCHEMA_TEXT = """\
+demo:
+  seed: 3
+  gain: 0.5
+  mode: slow
+  rate_hz: 100.0
+"""
+
+
+def _schema():
+    from ahis_common.paramfile import Field
+    return {"seed": Field("int", check="nonnegative", doc="random seed"),
+            "gain": Field("float", check="positive", doc="gain [1]"),
+            "mode": Field("str", choices=("slow", "fast"), doc="mode"),
+            "rate_hz": Field("float", check=lambda v: None if 1 <= v <= 1000 else "must be in [1, 1000] Hz",
+                             doc="rate [Hz]")}
+
+
+def _declared(node, tmp_path, writable=None):
+    from ahis_common.ros_parameters import load_node_configuration
+    f = tmp_path / "demo.yaml"
+    f.write_text(SCHEMA_TEXT)
+    return load_node_configuration(node, _schema(), f, section="demo", writable=writable)
+
+
+def test_every_key_is_a_typed_described_parameter_with_its_own_descriptor(make_node, tmp_path):
+    from rcl_interfaces.msg import ParameterType
+    node = make_node("demo")
+    conf = _declared(node, tmp_path)
+    assert conf.values == {"seed": 3, "gain": 0.5, "mode": "slow", "rate_hz": 100.0}
+    descs = {d.name: d for d in node.describe_parameters(["seed", "gain", "mode", "rate_hz", "config_file"])}
+    # each its own object: a shared descriptor made every name read back as the last declared
+    assert set(descs) == {"seed", "gain", "mode", "rate_hz", "config_file"}
+    assert descs["seed"].type == ParameterType.PARAMETER_INTEGER and descs["seed"].description == "random seed"
+    assert descs["gain"].type == ParameterType.PARAMETER_DOUBLE and ">" in descs["gain"].additional_constraints
+    assert "slow, fast" in descs["mode"].additional_constraints
+    assert all(d.read_only for d in descs.values())
+    assert node.get_parameter("seed").value == 3
+
+
+def test_overrides_apply_and_bad_ones_stop_the_start_with_the_key(make_node, tmp_path):
+    from ahis_common.paramfile import ParameterFileError
+    node = make_node("demo", "seed:=7", "gain:=2")      # an integer for a float key is that number
+    conf = _declared(node, tmp_path)
+    assert conf.values["seed"] == 7 and conf.values["gain"] == 2.0 and isinstance(conf.values["gain"], float)
+    for bad, words in (("seed:=abc", ("seed", "INTEGER")), ("seed:=-5", ("seed", ">= 0")),
+                       ("mode:=bogus_mode", ("mode", "slow")), ("rate_hz:=5000.0", ("rate_hz", "1000")),
+                       ("gain:=.nan", ("gain", "finite"))):
+        with pytest.raises(ParameterFileError) as err:
+            _declared(make_node("demo_bad", bad), tmp_path)
+        assert all(w in str(err.value) for w in words), (bad, str(err.value))
+
+
+def test_read_only_keys_refuse_a_set_and_keep_their_value(make_node, tmp_path):
+    from rclpy.parameter import Parameter
+    node = make_node("demo")
+    conf = _declared(node, tmp_path)
+    [res] = node.set_parameters([Parameter("seed", value=9)])
+    assert not res.successful and "read-only" in res.reason
+    assert node.get_parameter("seed").value == 3 and conf.values["seed"] == 3
+    from rclpy.exceptions import ParameterNotDeclaredException
+    with pytest.raises(ParameterNotDeclaredException):              # undeclared: refused (rclpy default)
+        node.set_parameters([Parameter("not_a_key", value=1.0)])
+
+
+def test_writable_keys_are_validated_by_the_schema_and_applied(make_node, tmp_path):
+    from rclpy.parameter import Parameter
+    node = make_node("demo")
+    applied = []
+    conf = _declared(node, tmp_path, writable={"rate_hz": applied.append, "gain": None})
+    for value, words in ((math.nan, "finite"), (5000.0, "[1, 1000]"), (-1.0, None)):
+        name = "gain" if words is None else "rate_hz"
+        [res] = node.set_parameters([Parameter(name, value=value)])
+        assert not res.successful, (name, value)
+        assert words is None or words in res.reason, res.reason
+    [res] = node.set_parameters([Parameter("rate_hz", value="fast")])
+    assert not res.successful                                        # wrong type: rclpy refuses
+    assert applied == [] and conf.values["rate_hz"] == 100.0
+    [res] = node.set_parameters([Parameter("rate_hz", value=250.0)])
+    assert res.successful, res.reason
+    assert applied == [250.0] and conf.values["rate_hz"] == 250.0 and node.get_parameter("rate_hz").value == 250.0
+
+
+def test_compensator_watchdog_and_safety_trip_fraction_change_at_run_time(make_node, ros_env):
+    """The real nodes: a good value takes effect, a bad one is refused with the core's reason."""
+    from ahis_common.paths import share_dir
+    from ahis_lqg.nodes.compensator import CompensatorNode
+    from ahis_safety.nodes.safety_monitor import SafetyMonitorNode
+    from rclpy.parameter import Parameter
+    comp = make_node("compensator", f"config_file:={share_dir('ahis_lqg') / 'config' / 'compensator.yaml'}",
+                     cls=CompensatorNode)
+    [res] = comp.set_parameters([Parameter("watchdog_s", value=0.2)])
+    assert res.successful and comp.cfg["watchdog_s"] == 0.2
+    [res] = comp.set_parameters([Parameter("watchdog_s", value=-0.2)])
+    assert not res.successful and comp.cfg["watchdog_s"] == 0.2
+    [res] = comp.set_parameters([Parameter("preset", value="aggressive")])
+    assert not res.successful and "read-only" in res.reason         # /compensator/set_mode does that
+    mon = make_node("safety_monitor", f"config_file:={share_dir('ahis_safety') / 'config' / 'safety.yaml'}",
+                    cls=SafetyMonitorNode)
+    before = dict(mon.core.trip_level)
+    [res] = mon.set_parameters([Parameter("trip_fraction", value=0.5)])
+    assert not res.successful and "above the compensator's command clamp" in res.reason
+    assert mon.core.trip_level == before
+    [res] = mon.set_parameters([Parameter("trip_fraction", value=0.95)])
+    assert res.successful, res.reason
+    assert mon.core.config.trip_fraction == 0.95
+    assert all(mon.core.trip_level[n] == pytest.approx(0.95 * mon.core.limits[n]) for n in before)
