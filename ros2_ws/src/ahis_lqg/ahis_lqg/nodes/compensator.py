@@ -28,8 +28,12 @@ from rclpy.node import Node
 
 WALL_STAMP_MIN_NS = 10**18
 """Stamps past this (2001-09-09) are wall clock (real time); lockstep stamps are emulated time from 0."""
-MAX_READING_AGE_NS = 100_000_000
-"""Real time: a reading older than this (the plant's command watchdog, plant.yaml) is not answered."""
+MAX_READING_AGE_NS = 250_000_000
+"""Real time: a reading older than this (wall clock against its stamp) is not answered. Above the
+plant's own lag: after a stall the plant publishes the frames it owes, up to 100 ms late
+(MAX_CATCH_UP_TICKS), and the DDS path of the separate layout adds tens of ms under load; a
+reading older than that means this process is far behind, and the plant's 100 ms command
+watchdog is what stops the motor then."""
 MAX_PREDICTED_GAP_TICKS = 100
 """Longest gap in the reading sequence the estimator is stepped through: 100 ms, the plant's
 command watchdog (plant.yaml); it bounds the catch-up work of one reading to a few ms."""
@@ -127,7 +131,7 @@ class CompensatorNode(Node):
                     self._on_reading(newest)
 
     def _too_old(self, msg) -> bool:
-        """A wall-clock-stamped (real-time) reading older than MAX_READING_AGE_S: a command for it
+        """A wall-clock-stamped (real-time) reading older than MAX_READING_AGE_NS: a command for it
         would act on a state long gone. Not answered: the plant's command watchdog stops the motor."""
         stamp_ns = stamp_to_ns(msg.header.stamp)
         return stamp_ns > WALL_STAMP_MIN_NS and time.time_ns() - stamp_ns > MAX_READING_AGE_NS
