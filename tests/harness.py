@@ -189,6 +189,17 @@ class Launcher:
         return "\n".join(parts)
 
 
+SHUTDOWN_FAULTS = ("Traceback", "context is invalid", "Failed to publish", "Unable to convert call argument",
+                   "error while closing", "InvalidHandle", "ExternalShutdownException")
+"""Log text of a node torn down under its own callbacks or threads (rclpy's context shut down
+before the node's close() ran): none of it may appear in a cleanly stopped node's log."""
+
+
+def shutdown_faults(log_text: str) -> list[str]:
+    """The lines of a process's log that hold one of :data:`SHUTDOWN_FAULTS`."""
+    return [line.strip() for line in log_text.splitlines() if any(f in line for f in SHUTDOWN_FAULTS)]
+
+
 def wait_until(predicate: Callable[[], bool], timeout_s: float, spin: Callable[[], None] | None = None,
                what: str = "condition") -> None:
     deadline = time.monotonic() + timeout_s

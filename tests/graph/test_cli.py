@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from harness import shutdown_faults
+
 REPO = Path(__file__).resolve().parents[2]
 AHIS = REPO / "bin" / "ahis"
 
@@ -56,7 +58,14 @@ def test_up_status_down(ros_env, tmp_path):
         down = run(["down"], env=env)
         _kill_leftovers(env)  # never leave a graph in the session's domain, whatever 'down' did
     assert down.returncode == 0 and "stopped" in down.stdout
+    assert "SIGKILL" not in down.stdout, down.stdout      # every node ended within the grace period
     for p in status["processes"]:
         assert not Path(f"/proc/{p['pid']}").exists() or "Z" in Path(f"/proc/{p['pid']}/stat").read_text().split()[2]
+        # 'down' is not their parent (no exit status to read): the log says each node stopped on
+        # SIGINT through its runner (ahis_common.ros.run_node) and was not torn down under itself
+        log = Path(p["log"]).read_text(errors="replace")
+        for node in p["nodes"]:
+            assert f"[{node}]: SIGINT: stopping" in log, f"{p['name']}: no stop line for {node}:\n{log[-2000:]}"
+        assert not shutdown_faults(log), f"{p['name']}: {shutdown_faults(log)[:5]}"
     again = run(["down"], env=env)
     assert "no graph is up" in again.stdout

@@ -88,11 +88,7 @@ def start_process(name: str, argv: Sequence[str], log_dir: Path,
 
 
 def stop_all(procs: Sequence[ManagedProcess], grace_s: float = 5.0) -> None:
-    """Stop processes in reverse start order; all get one SIGINT first, then the waits.
-
-    One: a second SIGINT lands in the node's clean-up (``close()``, ``destroy_node``) as a
-    KeyboardInterrupt and cuts it short.
-    """
+    """Stop processes in reverse start order; all get one SIGINT first, then the waits."""
     for p in reversed(procs):
         p.send(signal.SIGINT)
     deadline = time.monotonic() + grace_s

@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import os
+import signal
+import socket
 import sys
 import threading
 import time
@@ -15,6 +17,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from ahis_common.paramfile import ParameterFileError
 from ahis_common.topics import QosSpec, Topic, service, topic
@@ -421,35 +424,135 @@ def announce_ready(node: Node):
     return pub
 
 
+SHUTDOWN_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+WIND_DOWN_S = 4.0
+"""How long the executor keeps spinning after a stop request for nodes that wind down
+(:func:`run_node`, ``wind_down``): below the 5 s that ``ahis down`` and the test harness
+allow between SIGINT and SIGKILL."""
+LINGER_S = 0.5
+"""After every close(): how long the nodes' writers stay for their readers to acknowledge the
+last samples (a zero command, a final status) before they are destroyed. A sample published
+just before its writer goes can miss a reader that is still taking the stream; with Fast DDS's
+default heartbeat period (3 s) an acknowledgement often takes longer than this, so the wait
+is mostly a bounded grace for the readers, not a guarantee."""
+EXECUTOR_STOP_S = 2.0
+"""How long to wait for executor callbacks still running (a multi-threaded executor's) to end."""
+
+
+class StopRequest:
+    """The one stop request of a process's nodes: SIGINT, SIGTERM, or a node's own
+    (:func:`request_shutdown`). Setting it wakes the executor (a guard condition of the
+    first node), so the spin loop sees it at once even when no callback is due."""
+
+    def __init__(self) -> None:
+        self.reason = ""
+        self._event = threading.Event()
+        self._lock = threading.Lock()
+        self._guard = None
+
+    def attach(self, node: Node) -> None:
+        with self._lock:
+            self._guard = node.create_guard_condition(lambda: None)
+            if self._event.is_set():
+                self._guard.trigger()
+
+    def detach(self) -> None:
+        """Before the nodes are destroyed: later requests only set the flag."""
+        with self._lock:
+            self._guard = None
+
+    def set(self, reason: str) -> None:
+        with self._lock:
+            if not self._event.is_set():
+                self.reason = reason
+                self._event.set()
+            if self._guard is not None:
+                self._guard.trigger()
+
+    def is_set(self) -> bool:
+        return self._event.is_set()
+
+
+class _SignalWatcher:
+    """SIGINT and SIGTERM become a :class:`StopRequest`, while rclpy's context stays valid.
+
+    rclpy's own handlers shut the context down inside the signal handler, under the nodes'
+    running callbacks and threads (their next publish fails). Here the process's Python
+    handler does nothing itself: the main thread may be blocked in the executor's wait
+    (C code, where Python handlers do not run), so the signal number also goes to a wake-up
+    socket (``signal.set_wakeup_fd``) that a thread reads and turns into the stop request.
+    """
+
+    def __init__(self, stop: StopRequest) -> None:
+        self._stop = stop
+        self._read, self._write = socket.socketpair()
+        self._write.setblocking(False)
+        self._previous = {sig: signal.signal(sig, self._on_signal) for sig in SHUTDOWN_SIGNALS}
+        self._previous_fd = signal.set_wakeup_fd(self._write.fileno(), warn_on_full_buffer=False)
+        self._thread = threading.Thread(target=self._watch, name="ahis-stop-signals", daemon=True)
+        self._thread.start()
+
+    @staticmethod
+    def _on_signal(_signum, _frame) -> None:
+        pass   # the watcher thread acts on it (see the class docstring)
+
+    def _watch(self) -> None:
+        while True:
+            try:
+                data = self._read.recv(16)
+            except OSError:
+                return
+            if not data:
+                return
+            for signum in data:
+                if signum in SHUTDOWN_SIGNALS:
+                    self._stop.set(signal.Signals(signum).name)
+
+    def restore(self) -> None:
+        signal.set_wakeup_fd(self._previous_fd)
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._write.close()      # the watcher's recv returns b""
+        self._thread.join(timeout=1.0)
+        self._read.close()
+
+
+_STOPS: dict[int, StopRequest] = {}
+
+
+def request_shutdown(node: Node, reason: str) -> None:
+    """End the process's spin as a signal would (close() runs, then the context goes).
+
+    For a node that decides to stop by itself (the plant after ``duration_s``). A node not
+    run by :func:`run_node` / :func:`run_container` gets its context shut down instead.
+    """
+    stop = _STOPS.get(id(node.context))
+    if stop is not None:
+        stop.set(reason)
+    else:
+        node.context.try_shutdown()
+
+
 def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None,
              executor_factory: Callable[[], object] = SingleThreadedExecutor) -> int:
     """The whole ``main()`` of a node: init, build, announce readiness, spin, clean shutdown.
 
-    SIGINT and SIGTERM end the spin (rclpy's handlers); the node's optional
-    ``close()`` runs before it is destroyed, so files are finalised and
-    outputs zeroed. A :class:`ParameterFileError` or ``ValueError`` raised while
-    building the node is printed as one line and gives exit status 2.
+    Shutdown, on SIGINT, SIGTERM or :func:`request_shutdown`, in this order, with rclpy's
+    context valid throughout (rclpy's own signal handlers are not installed):
+
+    1. the spin loop ends (the executor is woken at once; no callback is cut short);
+    2. a node's optional ``wind_down()`` is called (the executor still spins, so its services
+       and clients work) and returns None or a callable that says when it is done; the executor
+       spins until then, at most :data:`WIND_DOWN_S`;
+    3. the executor stops (running callbacks end); each node's optional ``close()`` runs — it
+       stops the node's own threads and may still publish (outputs zeroed, bags finalised);
+    4. the writers linger (:data:`LINGER_S`) for their readers' acknowledgements; nodes are
+       destroyed, the context is shut down. Exit status 0.
+
+    A :class:`ParameterFileError` or ``ValueError`` raised while building the node is printed
+    as one line and gives exit status 2.
     """
-    rclpy.init(args=args if args is not None else sys.argv)
-    node = None
-    status = 0
-    try:
-        node = factory()
-        executor = executor_factory()
-        executor.add_node(node)
-        announce_ready(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ParameterFileError, ValueError) as exc:
-        print(f"[{getattr(node, 'get_name', lambda: 'node')()}] configuration error: {exc}", file=sys.stderr, flush=True)
-        status = 2
-    finally:
-        if node is not None:
-            _close(node)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
+    return _run([factory], args if args is not None else sys.argv, executor_factory, composed=False)
 
 
 def run_container(factories: Sequence[Callable[[], Node]], args: Optional[list[str]] = None,
@@ -462,37 +565,109 @@ def run_container(factories: Sequence[Callable[[], Node]], args: Optional[list[s
     publishers already there, and nothing is published before the others subscribe. One
     executor spins every node (services, parameters, timers, outside subscriptions); the
     loop itself runs in the tick owner's publish calls (:class:`InProcessBus`). Errors and
-    shutdown as :func:`run_node`; ``close()`` runs for every built node, last built first.
+    shutdown as :func:`run_node`; ``close()`` runs for every built node, last built first
+    (the tick owner stops its tick before the nodes it calls are closed).
     """
-    rclpy.init(args=args if args is not None else sys.argv[:1])
-    bus = enable_in_process()
+    return _run(list(factories), args if args is not None else sys.argv[:1], executor_factory, composed=True)
+
+
+def _run(factories: list[Callable[[], Node]], args: list[str], executor_factory: Callable[[], object],
+         composed: bool) -> int:
+    stop = StopRequest()
+    signals = _SignalWatcher(stop)   # before init: a signal during start-up also ends cleanly
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    from rclpy.utilities import get_default_context
+    _STOPS[id(get_default_context())] = stop
+    bus = enable_in_process() if composed else None
     nodes: list[Node] = []
-    status = 0
+    executor = None
     try:
-        for factory in factories:
-            nodes.append(factory())
-        bus.seal()
+        try:
+            for factory in factories:
+                nodes.append(factory())
+        except (ParameterFileError, ValueError) as exc:
+            if composed:
+                where = f"container, nodes built: {', '.join(n.get_name() for n in nodes) or 'none'}"
+            else:
+                where = "node"
+            print(f"[{where}] configuration error: {exc}", file=sys.stderr, flush=True)
+            return 2
+        if bus is not None:
+            bus.seal()
         executor = executor_factory()
         for node in nodes:
             executor.add_node(node)
+        stop.attach(nodes[0])
         for node in nodes:
             announce_ready(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ParameterFileError, ValueError) as exc:
-        built = ", ".join(n.get_name() for n in nodes) or "none"
-        print(f"[container, nodes built: {built}] configuration error: {exc}", file=sys.stderr, flush=True)
-        status = 2
+        while not stop.is_set():
+            executor.spin_once()
+        for node in nodes:
+            node.get_logger().info(f"{stop.reason}: stopping")
+        _wind_down(executor, nodes)
+    except ExternalShutdownException:
+        pass   # the context was shut down from outside this runner: close() cannot publish
     finally:
+        stop.detach()
+        if executor is not None:
+            _stop_executor(executor)
         for node in reversed(nodes):
             _close(node)
+        _linger(nodes)
         for node in reversed(nodes):
             node.destroy_node()
-        with _BUSES_LOCK:
-            _BUSES.clear()
+        if composed:
+            with _BUSES_LOCK:
+                _BUSES.clear()
+        _STOPS.clear()
         rclpy.try_shutdown()
-    return status
+        signals.restore()
+    return 0
+
+
+def _stop_executor(executor) -> None:
+    """No callback starts any more and those still running have ended (for close()).
+
+    rclpy Jazzy's ``Executor.shutdown`` does not wait for running callbacks (its wait is
+    skipped) and leaves a MultiThreadedExecutor's queued callbacks to run; both are done
+    here through the executor's thread pool and work tracker.
+    """
+    pool = getattr(executor, "_executor", None)
+    if pool is not None:
+        pool.shutdown(wait=False, cancel_futures=True)
+    tracker = getattr(executor, "_work_tracker", None)
+    if tracker is not None:
+        tracker.wait(EXECUTOR_STOP_S)
+    executor.shutdown(timeout_sec=0)
+
+
+def _wind_down(executor, nodes: Sequence[Node]) -> None:
+    pending = []
+    for node in nodes:
+        wind_down = getattr(node, "wind_down", None)
+        done = wind_down() if callable(wind_down) else None
+        if done is not None:
+            pending.append(done)
+    deadline = time.monotonic() + WIND_DOWN_S
+    while pending and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+        pending = [done for done in pending if not done()]
+
+
+def _linger(nodes: Sequence[Node]) -> None:
+    """Wait (at most :data:`LINGER_S` in all) until every matched reliable reader acknowledged."""
+    from rclpy.duration import Duration
+    deadline = time.monotonic() + LINGER_S
+    for node in nodes:
+        for pub in node.publishers:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return
+            if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE and pub.get_subscription_count() > 0:
+                try:
+                    pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+                except Exception:  # noqa: BLE001 - a publisher destroyed by its node's close()
+                    pass
 
 
 def _close(node: Node) -> None:

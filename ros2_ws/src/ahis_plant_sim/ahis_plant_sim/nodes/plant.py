@@ -33,7 +33,8 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from ahis_common.paramfile import Field
-from ahis_common.ros import count_subscribers, publisher, run_node, subscription, use_fast_heartbeats, wait_for_observers
+from ahis_common.ros import (count_subscribers, publisher, request_shutdown, run_node, subscription, use_fast_heartbeats,
+                              wait_for_observers)
 from ahis_common.topics import TICK_PERIOD_S, topic
 from ahis_plant_sim.core.parameters import load_rig_parameters
 from ahis_plant_sim.core.rig import PLANT_MODELS, RigEmulator
@@ -76,6 +77,8 @@ FINISH_LINGER_S = 0.5
 """After the last tick of a ``duration_s`` run: let reliable transport deliver, then exit."""
 FINISH_ACK_TIMEOUT_S = 30.0
 """...and wait at most this long per publisher for readers' acknowledgements."""
+SHUTDOWN_STOP_REASON = "shutdown: the plant node stopped"
+"""PlantTruth.stop_reason of the last sample a stopped plant publishes (motor-speed command 0)."""
 BACKPRESSURE_TICKS = 2000
 """Lockstep: every this many ticks, wait until every outside reader acknowledged the streams
 (``ahis_common.ros.wait_for_observers``, ~10 ms with ``use_fast_heartbeats``): well under
@@ -166,6 +169,8 @@ class PlantNode(Node):
 
     # -- commands ---------------------------------------------------------------
     def _on_motor_command(self, msg) -> None:
+        if self._stop.is_set():
+            return        # closed: the motor-speed command stays at zero
         if self._await_motor:
             if not self._waiting or msg.sequence != self.k or self._have_motor:
                 return    # stale or duplicate: only the command for this tick counts
@@ -178,6 +183,8 @@ class PlantNode(Node):
             self._maybe_advance()
 
     def _on_disturbance_command(self, msg) -> None:
+        if self._stop.is_set():
+            return
         if self._await_moment:
             if not self._waiting or msg.sequence != self.k or self._have_moment:
                 return
@@ -211,6 +218,15 @@ class PlantNode(Node):
         f.lvdt_left_v, f.lvdt_right_v, f.pressure_left_v, f.pressure_right_v = v
         f.saturated_channels = emu.sensors.saturated_channels
         self._pub_adc.publish(f)
+        self._publish_truth(sec, nsec)
+        if self._pub_clock is not None:
+            c = self._clock_msg
+            c.clock.sec = sec
+            c.clock.nanosec = nsec
+            self._pub_clock.publish(c)
+
+    def _publish_truth(self, sec: int, nsec: int) -> None:
+        emu, t = self.emu, self._truth
         tr = emu.truth
         t.header.stamp.sec = sec
         t.header.stamp.nanosec = nsec
@@ -229,11 +245,6 @@ class PlantNode(Node):
         t.rejected_commands = emu.rejected_commands
         t.missed_deadlines = self.missed_deadlines
         self._pub_truth.publish(t)
-        if self._pub_clock is not None:
-            c = self._clock_msg
-            c.clock.sec = sec
-            c.clock.nanosec = nsec
-            self._pub_clock.publish(c)
 
     def _advance(self) -> None:
         self._update_stop()
@@ -383,17 +394,12 @@ class PlantNode(Node):
                 owed = MAX_CATCH_UP_TICKS
             if owed > 1:
                 self.late_ticks += owed - 1
-            try:
-                for _ in range(owed):
-                    self._publish(deadline + wall_minus_mono)
-                    self._advance()
-                    deadline += period
-                    if self.finished:
-                        break
-            except Exception:   # noqa: BLE001 - SIGINT shuts the context down before close() stops this thread
-                if self.context.ok():
-                    raise
-                break
+            for _ in range(owed):
+                self._publish(deadline + wall_minus_mono)
+                self._advance()
+                deadline += period
+                if self.finished:
+                    break
             if self.finished:
                 break
 
@@ -419,7 +425,7 @@ class PlantNode(Node):
         self.get_logger().info(f"finished after {self.k} ticks ({self.k * TICK_PERIOD_S:g} s emulated){extra}, "
                                f"missed deadlines {self.missed_deadlines}, missed ticks {self.missed_ticks}, "
                                f"late ticks {self.late_ticks}")
-        self.context.try_shutdown()
+        request_shutdown(self, "finished")
 
     # -- end ------------------------------------------------------------------------------
     def timing_statistics(self) -> dict:
@@ -444,9 +450,16 @@ class PlantNode(Node):
                                 "max": float(late.max())}}
 
     def close(self) -> None:
+        """Stop the tick, zero the motor-speed command and say so in a last PlantTruth (a run
+        that ended by itself after ``duration_s`` published its last tick already)."""
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)
+        if not self.finished:
+            self.emu.set_motor_speed_command(0.0)
+            self.emu.stop_reason = SHUTDOWN_STOP_REASON
+            stamp_ns = self.k * 1_000_000 if self.lockstep else time.time_ns()
+            self._publish_truth(*divmod(stamp_ns, 1_000_000_000))
         report = self.cfg.get("timing_report_file")
         if report:
             Path(report).write_text(json.dumps(self.timing_statistics(), indent=2))

@@ -187,8 +187,6 @@ class RigBridge(Node):
             except LinkLost as exc:
                 self._on_link_lost(str(exc))
             except Exception as exc:  # noqa: BLE001 - the I/O thread must not die silently
-                if not self.context.ok():
-                    break              # shutting down (SIGINT): the publishers are gone
                 self.get_logger().error(f"rig bridge I/O error: {exc!r}", throttle_duration_sec=1.0)
 
     def _try_open(self) -> bool:
@@ -309,19 +307,14 @@ class RigBridge(Node):
         return st
 
     def _publish_status(self) -> None:
-        if not self.context.ok():
-            return
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [self.status()]
-        try:
-            self._pub_diag.publish(arr)
-        except Exception:  # noqa: BLE001 - context torn down between the check and the call
-            if self.context.ok():
-                raise
+        self._pub_diag.publish(arr)
 
     def close(self) -> None:
-        """Zero the outputs (STOP), stop the I/O thread, close the tty."""
+        """Zero the outputs (STOP), stop the I/O thread, close the tty (ahis_common.ros.run_node
+        calls this before the context goes, so the I/O thread may still publish until joined)."""
         with self._lock:
             self.gate.link_lost("bridge shutting down")
             self._write_command()

@@ -134,9 +134,6 @@ class SweepManager(Node):
         service_server(self, "sweep_status", self.on_status, callback_group=self.group)
         service_server(self, "drop_test", self.on_drop_test, callback_group=self.group)
         self.create_timer(1.0 / cfg["progress_rate_hz"], self.publish_progress, callback_group=self.group)
-        import signal
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self._on_signal)
         self.get_logger().info("sweep manager ready")
 
     # ------------------------------------------------------------ inputs
@@ -462,29 +459,22 @@ class SweepManager(Node):
             return
         self.progress_pub.publish(self._progress_msg(run))
 
-    def _on_signal(self, signum, _frame) -> None:
-        """SIGINT/SIGTERM: end a running experiment cleanly, then shut down.
-
-        Replaces rclpy's handlers (which would invalidate the context at once,
-        so the excitation could not be zeroed nor the bag closed): the run is
-        stopped while the executor still spins, then the context is shut down.
-        """
+    def wind_down(self):
+        """SIGINT/SIGTERM (``ahis_common.ros.run_node``, the executor still spinning): end a
+        running experiment as a stop request would (excitation zeroed, markers sent, bag
+        closed by the recorder); returns what says when that is done."""
         with self.lock:
             run = self.run
-            if run is not None:
-                run.stop_reason = f"stopped: sweep manager shut down (signal {signum})"
-                self.lock.notify_all()
-        threading.Thread(target=self._shutdown_after_run, daemon=True).start()
-
-    def _shutdown_after_run(self) -> None:
+            if run is None:
+                return None
+            run.stop_reason = "stopped: sweep manager shut down"
+            self.lock.notify_all()
         thread = self.thread
-        if thread is not None:
-            thread.join(timeout=4 * self.cfg["service_timeout_s"])
-        import rclpy
-        rclpy.try_shutdown(context=self.context)
+        return lambda: thread is None or not thread.is_alive()
 
     def close(self) -> None:
-        """End of spin: a run still active here cannot call services any more; say so."""
+        """The executor has stopped: a run still active here (its wind-down took too long)
+        cannot call services any more; it is told to stop and given a moment."""
         with self.lock:
             run = self.run
             if run is not None:

@@ -1,0 +1,75 @@
+"""ahis_common.ros.run_node's shutdown order, on a helper node process (tests/helpers/stopping_node.py).
+
+SIGINT, SIGTERM, or the node's own ``request_shutdown``: the spin ends while rclpy's context
+is still valid, ``wind_down()`` runs with the executor still spinning, then ``close()`` stops
+the node's publishing thread and still publishes; exit status 0, nothing in the log of a
+node torn down under its own thread (``harness.SHUTDOWN_FAULTS``).
+"""
+from __future__ import annotations
+
+import signal
+
+import pytest
+import rclpy
+
+from ahis_common.ros import subscription
+from conftest import HELPERS
+from harness import shutdown_faults, wait_until
+from timeouts import DISCOVERY_S, NODE_READY_S, PROCESS_EXIT_S
+
+pytestmark = pytest.mark.ros
+
+
+def _spin(node) -> None:
+    rclpy.spin_once(node, timeout_sec=0.02)
+
+
+def _final_frame(ros_node, frames: list, proc) -> object:
+    wait_until(lambda: not proc.alive(), PROCESS_EXIT_S, lambda: _spin(ros_node), "the helper to exit")
+    wait_until(lambda: frames and frames[-1].header.frame_id == "closed", DISCOVERY_S, lambda: _spin(ros_node),
+               "the frame close() publishes")
+    return frames[-1]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_winds_down_spinning_then_closes_with_the_context_still_valid(launcher, ros_node, sig):
+    frames: list = []
+    sub = subscription(ros_node, "adc", frames.append, drain=5000)
+    try:
+        proc = launcher.python("stopping_node", HELPERS / "stopping_node.py")
+        launcher.wait_ready(["stopping_node"], timeout_s=NODE_READY_S)
+        wait_until(lambda: len(frames) > 100, DISCOVERY_S, lambda: _spin(ros_node), "frames from the tick thread")
+        proc.send(sig)
+        last = _final_frame(ros_node, frames, proc)
+    finally:
+        ros_node.destroy_subscription(sub)
+    log = proc.output()
+    assert proc.popen.returncode == 0, log
+    assert not shutdown_faults(log), log
+    assert f"{sig.name}: stopping" in log
+    assert last.lvdt_left_v >= 5, "the timer did not run during the wind-down"
+
+
+def test_a_signal_while_the_node_is_being_built_ends_the_run_cleanly_once_built(launcher, ros_node):
+    proc = launcher.python("stopping_node", HELPERS / "stopping_node.py", "--slow-start")
+    wait_until(lambda: "building" in proc.output(), NODE_READY_S, what="the helper's constructor")
+    proc.send(signal.SIGTERM)
+    wait_until(lambda: not proc.alive(), PROCESS_EXIT_S, lambda: _spin(ros_node), "the helper to exit")
+    log = proc.output()
+    assert proc.popen.returncode == 0 and not shutdown_faults(log), log
+    assert "SIGTERM: stopping" in log and "closed:" in log    # built, spun down, closed: not killed
+
+
+def test_a_node_that_asks_for_its_own_shutdown_is_closed_like_on_a_signal(launcher, ros_node):
+    frames: list = []
+    sub = subscription(ros_node, "adc", frames.append, drain=5000)
+    try:
+        proc = launcher.python("stopping_node", HELPERS / "stopping_node.py", "--stop-after", "500")
+        launcher.wait_ready(["stopping_node"], timeout_s=NODE_READY_S)
+        last = _final_frame(ros_node, frames, proc)
+    finally:
+        ros_node.destroy_subscription(sub)
+    log = proc.output()
+    assert proc.popen.returncode == 0 and not shutdown_faults(log), log
+    assert "done: stopping" in log
+    assert last.lvdt_left_v >= 5

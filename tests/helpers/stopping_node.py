@@ -1,0 +1,70 @@
+"""Test helper process: a node that exercises ahis_common.ros.run_node's shutdown order.
+
+- a tick thread publishes AdcFrame on /rig/adc back to back (as the plant's real-time tick
+  thread does), a 100 Hz timer publishes too;
+- ``wind_down()`` waits for five more timer callbacks (the executor must still spin);
+- ``close()`` stops the tick thread, then publishes one last AdcFrame with frame_id "closed"
+  and ``lvdt_left_v`` = the timer callbacks seen during the wind-down.
+
+Arguments: ``--slow-start`` sleeps 3 s in the constructor after printing "building";
+``--stop-after N`` asks for its own shutdown (``request_shutdown``) after N timer callbacks.
+"""
+import sys
+import threading
+import time
+
+from rclpy.node import Node
+
+from ahis_common.ros import publisher, request_shutdown, run_node
+from ahis_common.topics import topic
+
+
+class StoppingNode(Node):
+    def __init__(self, slow_start: bool, stop_after: int) -> None:
+        super().__init__("stopping_node")
+        if slow_start:
+            print("building", flush=True)
+            time.sleep(3.0)
+        self.pub = publisher(self, "adc")
+        self.msg = topic("adc").msg_class()
+        self.stop_after = stop_after
+        self.timer_calls = 0
+        self.winding_down_from: int | None = None
+        self.create_timer(0.01, self.on_timer)
+        self._stop = threading.Event()
+        self._lock = threading.Lock()
+        self.thread = threading.Thread(target=self.tick, daemon=True)
+        self.thread.start()
+
+    def tick(self) -> None:
+        seq = 0
+        while not self._stop.is_set():
+            with self._lock:
+                self.msg.sequence = seq
+                self.pub.publish(self.msg)
+            seq += 1
+            time.sleep(0.0005)
+
+    def on_timer(self) -> None:
+        self.timer_calls += 1
+        if self.stop_after and self.timer_calls == self.stop_after:
+            request_shutdown(self, "done")
+
+    def wind_down(self):
+        self.winding_down_from = self.timer_calls
+        return lambda: self.timer_calls >= self.winding_down_from + 5
+
+    def close(self) -> None:
+        self._stop.set()
+        self.thread.join(timeout=2.0)
+        with self._lock:
+            self.msg.header.frame_id = "closed"
+            self.msg.lvdt_left_v = float(self.timer_calls - (self.winding_down_from or self.timer_calls))
+            self.pub.publish(self.msg)
+        print(f"closed: {self.msg.lvdt_left_v:g} timer callbacks during the wind-down", flush=True)
+
+
+if __name__ == "__main__":
+    argv = sys.argv[1:]
+    stop_after = int(argv[argv.index("--stop-after") + 1]) if "--stop-after" in argv else 0
+    raise SystemExit(run_node(lambda: StoppingNode("--slow-start" in argv, stop_after)))
