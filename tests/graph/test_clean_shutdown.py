@@ -3,9 +3,10 @@
 The whole emulated graph and the live view run in one layout; then every process gets the
 signal, one at a time, while the rest keep running. Each must exit with 0 within ``EXIT_S``,
 and its log must hold no traceback nor one of rclpy's shut-down-too-early messages
-(``harness.SHUTDOWN_FAULTS``). The plant (or the rig-loop container holding it) has the
-compensator's excitation as its motor-speed command: the last PlantTruth it publishes says
-motor-speed command 0, stopped for shutdown. The recorder is recording when its signal
+(``harness.SHUTDOWN_FAULTS``). The plant (or the rig-loop container holding it) gets the
+compensator's excitation as its motor-speed command (checked in lockstep, where the plant
+waits for every command): the last PlantTruth it publishes says motor-speed command 0,
+stopped for shutdown. The recorder is recording when its signal
 comes: the bag is finalised (metadata.yaml written, no repair needed) with what it got.
 
 Variants: each layout with each signal; the tick owner signalled first (SIGINT) or last
@@ -139,8 +140,6 @@ def test_the_rig_bridge_writes_zero_motor_speed_and_stop_to_its_device_on_sigint
         except (OSError, ValueError):
             return {}
 
-    frames: list = []
-    sub = subscription(ros_node, "adc", frames.append)
     pub = publisher(ros_node, "motor_command")
     cmd = MotorSpeedCommand(motor_speed_rad_s=30.0)
     timer = ros_node.create_timer(0.01, lambda: pub.publish(cmd))   # within the bridge's command watchdog
@@ -151,11 +150,10 @@ def test_the_rig_bridge_writes_zero_motor_speed_and_stop_to_its_device_on_sigint
         bridge.send(signal.SIGINT)
         wait_until(lambda: not bridge.alive(), EXIT_S, spin, "rig_bridge to exit after SIGINT")
         wait_until(lambda: device().get("commands_applied", 0) > 0 and
-                   device().get("last_command_flags", 0) & fr.CMD_FLAG_STOP, 5.0, spin,
-                   "the device's statistics after the bridge's last command")
+                   device().get("last_command_flags", 0) & fr.CMD_FLAG_STOP, EXIT_S, spin,
+                   "the device's statistics (written every 0.1 s) after the bridge's last command")
     finally:
         ros_node.destroy_timer(timer)
-        ros_node.destroy_subscription(sub)
         ros_node.destroy_publisher(pub)
     assert bridge.popen.returncode == 0 and not shutdown_faults(bridge.output()), bridge.output()[-3000:]
     last = device()
