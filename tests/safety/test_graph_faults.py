@@ -21,7 +21,8 @@ import rclpy
 
 from ahis_bringup.graph import LAYOUTS
 from ahis_common import limits as L
-from ahis_common.ros import call_service, stamp_to_ns, subscription
+from ahis_common.ros import call_service, subscription
+from ahis_plant_sim.nodes.plant import MAX_CATCH_UP_TICKS
 from ahis_common.topics import service, topic
 from harness import wait_until
 from timeouts import ARM_RETRY_S, DESIGN_CALL_S, SERVICE_CALL_S
@@ -88,19 +89,21 @@ def test_killing_the_compensator_stops_the_motor_within_the_watchdog_time(graph_
     assert r.success, r.message
     wait_until(lambda: abs(truths[-1].motor_speed_command_rad_s) > 1.0, 60, spin, "the compensator commanding")
     assert not statuses[-1].tripped, statuses[-1].trip_reason
-    kill_ns = time.time_ns()
     os.kill(procs["compensator"].pid, signal.SIGKILL)
     n_before = len(truths)
     wait_until(lambda: any(t.safety_stop for t in truths[n_before:]), 30, spin, "the plant's stop")
     i_stop = n_before + next(i for i, t in enumerate(truths[n_before:]) if t.safety_stop)
     stop = truths[i_stop]
+    # the compensator's last command: the last tick whose received command differs from the one before
+    # (the 1 Hz sine excitation changes every command; after the kill the plant holds the last value)
+    i_last = max(i for i in range(1, i_stop + 1)
+                 if truths[i].motor_speed_command_rad_s != truths[i - 1].motor_speed_command_rad_s)
+    stop_after_ticks = stop.sequence - truths[i_last].sequence
     assert "watchdog" in stop.stop_reason or "safety" in stop.stop_reason, stop.stop_reason
-    # the first stopped frame's sample instant (real time: wall-clock stamps) no later than the
-    # watchdog time after the kill (the last command came before it) + 20 ms: the plant checks
-    # every tick, and a frame published late in a catch-up burst keeps its own sample instant
-    stop_after_s = (stamp_to_ns(stop.header.stamp) - kill_ns) * 1e-9
-    assert stop_after_s <= WATCHDOG_S + 0.02, (stop_after_s, stop.stop_reason)
-    stop_after_ticks = round(stop_after_s * 1000)
+    # emulated ticks from the last command to the stop: the watchdog time (wall clock, measured on
+    # receipt), + the frames a late plant publishes at once to catch up (MAX_CATCH_UP_TICKS: ticks
+    # that cost no wall time), + 20 ticks (the plant checks each tick)
+    assert stop_after_ticks <= WATCHDOG_S * 1000 + MAX_CATCH_UP_TICKS + 20, (stop_after_ticks, stop.stop_reason)
     wait_until(lambda: statuses[-1].tripped, 30, spin, "the safety trip")
     print(f"\ncompensator SIGKILL -> plant stop after {stop_after_ticks} ticks: {stop.stop_reason!r}; "
           f"safety: {statuses[-1].trip_reason!r}")
