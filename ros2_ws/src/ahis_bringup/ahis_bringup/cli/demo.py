@@ -257,6 +257,50 @@ class Graph:
             self.spin(0.5)
         raise DemoError(f"compensator refused to arm: {msg}")
 
+    CENTRE_TOLERANCE_RAD = 2e-3
+    CENTRE_MAX_S = 30.0
+
+    def centre(self) -> float:
+        """Bring the body back to level before an experiment; returns the roll found [rad].
+
+        The stepped sines of the command sweep end each step at whatever phase the next one
+        starts, so the actuator (an integrator of the motor speed) ends displaced: on the default
+        grid by 7.7 mm, a static roll of 26 mrad. Arming an LQG on that offset drives the command
+        into its clamp from the first tick, and the saturated loop oscillates until the monitor
+        trips. The research's integral baseline (compensator mode ``integral``, stable on the
+        twin) levels the body slowly and without saturating; then the compensator goes back to
+        passive. Emulated time, at most CENTRE_MAX_S.
+        """
+        from ahis_common.ros import subscription
+        from ahis_common.topics import service
+        roll: list[float] = []
+        sub = subscription(self.node, "lvdt", lambda m: roll.append(float(m.roll_angle_rad)) if m.valid else None)
+        try:
+            self.spin(0.5)
+            if not roll:
+                raise DemoError("no roll reading to level the body on")
+            found = roll[-1]
+            if abs(found) <= self.CENTRE_TOLERANCE_RAD:
+                return found
+            request = service("set_mode")[1].Request
+            r = self.call("set_mode", request(mode="integral", preset=""))
+            if not r.success:
+                raise DemoError(f"levelling refused: {r.message}")
+            waited = 0.0
+            try:
+                while waited < self.CENTRE_MAX_S and not (abs(roll[-1]) <= self.CENTRE_TOLERANCE_RAD / 2):
+                    self.wait_emulated(0.5)
+                    waited += 0.5
+            finally:
+                r = self.call("set_mode", request(mode="passive", preset=""))
+                if not r.success:
+                    raise DemoError(f"passive mode refused after levelling: {r.message}")
+            print(f"  levelled the body: roll {found * 1e3:.1f} mrad -> {roll[-1] * 1e3:.1f} mrad in {waited:g} s "
+                  "(integral baseline)", file=sys.stderr)
+            return found
+        finally:
+            self.node.destroy_subscription(sub)
+
     def stop(self) -> None:
         from ahis_bringup.procs import stop_all
         if self.node is not None:
@@ -540,6 +584,7 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
         name = "disturbance_roll_open" if s == "open loop" else f"disturbance_roll_{s}"
         prog.stage(f"{'open' if s == 'open loop' else 'closed'}-loop sweep: roll moment → roll"
                    + ("" if s == "open loop" else f", LQG {s}"))
+        g.centre()
         bag, emu, wall = run_experiment(g, prog, 1 + 2 * j, "sweep_start", _sweep_request(
             plan, "disturbance", plan.disturbance_amplitude_nm, mode, preset, name))
         res["runs"][name] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}

@@ -67,7 +67,7 @@ SCHEMA = {
     "realtime_spin_s": Field("float", check="nonnegative"),
     "tick_priority": Field("int", required=False, default=50,
                            check=lambda v: None if 0 <= v <= 99 else "must be 0 (normal scheduling) or a SCHED_FIFO priority 1..99",
-                           doc="realtime: SCHED_FIFO priority of the tick thread, 0 = normal"),
+                           doc="realtime, composed layout: SCHED_FIFO priority of the tick thread, 0 = normal"),
     "timing_report_file": Field("str", required=False, default=""),
 }
 START_WAIT_LIMIT_S = 10.0
