@@ -1,7 +1,8 @@
 """End of a CI run: totals of bin/test's phases and the tests that needed a rerun.
 
 Usage: ``summary.py REPORT_DIR STATUS`` (REPORT_DIR: bin/test's AHIS_TEST_REPORT_DIR; STATUS:
-bin/test's exit status). Prints the rerun tests by name and one closing line
+bin/test's exit status). Prints the rerun tests by name, each with its first try's failure
+(pytest's ``E`` lines), and one closing line
 ``total: N passed, N failed, N skipped``; exits 5 when bin/test succeeded but no test passed
 (pytest's "no tests collected" must not pass silently), else 0 (the caller keeps bin/test's
 own status).
@@ -30,12 +31,31 @@ def reruns(report: Path) -> list[str]:
     return sorted(set(path.read_text().split())) if path.exists() else []
 
 
+def rerun_errors(report: Path, per_test: int = 12) -> list[str]:
+    """Each rerun test's first-try failure, shortened to its header and pytest's ``E`` lines."""
+    path = report / "rerun_failures.txt"
+    if not path.exists():
+        return []
+    out: list[str] = []
+    kept = 0
+    for line in path.read_text(errors="replace").splitlines():
+        if line.startswith("===== "):
+            out.append(line[6:])
+            kept = 0
+        elif line.startswith("E ") and kept < per_test:
+            out.append("  " + line)
+            kept += 1
+    return out
+
+
 def main(argv: list[str]) -> int:
     report, status = Path(argv[1]), int(argv[2])
     count, rerun = totals(report), reruns(report)
     print(f"\n[.ci/run] tests that needed a rerun: {len(rerun)}")
     for nodeid in rerun:
         print(f"  RERUN {nodeid}")
+    for line in rerun_errors(report):
+        print(f"    {line}")
     print(f"[.ci/run] bin/test exit status {status}")
     print(f"total: {count['passed']} passed, {count['failed'] + count['errors']} failed, {count['skipped']} skipped")
     if status == 0 and count["passed"] == 0:

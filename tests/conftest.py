@@ -66,6 +66,10 @@ def pytest_runtest_logreport(report) -> None:
         return
     with open(Path(report_dir) / "reruns.txt", "a") as f:
         f.write(f"{report.nodeid}\n")
+    # the failure that caused the rerun: pytest prints only the rerun's outcome, and a rerun that
+    # passes would otherwise hide why the first try failed
+    with open(Path(report_dir) / "rerun_failures.txt", "a") as f:
+        f.write(f"===== {report.nodeid} ({report.when})\n{report.longreprtext}\n")
 
 
 @pytest.hookimpl(tryfirst=True, hookwrapper=True)

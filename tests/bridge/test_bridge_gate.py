@@ -88,3 +88,26 @@ def test_an_untripped_status_without_a_trip_does_not_clear_the_latch():
     g.link_restored()
     assert g.safety_status(False) is False
     assert g.link_stop_latched
+
+
+def test_paired_commands_carry_the_older_sequence_while_the_disturbance_stream_is_live():
+    g = CommandGate(command_timeout_s=0.05, pair_commands=True)
+    g.link_restored()
+    g.motor_command(10.0, 7, now=0.0)
+    assert g.output(now=0.0).sequence == 7            # no roll-moment stream yet: the motor's own
+    g.disturbance_command(300.0, now=0.0, sequence=7)
+    g.motor_command(11.0, 8, now=0.001)
+    assert g.output(now=0.001).sequence == 7          # sample 8's roll moment has not come
+    g.disturbance_command(310.0, now=0.001, sequence=8)
+    out = g.output(now=0.001)
+    assert out.sequence == 8 and (out.motor_speed_rad_s, out.roll_moment_nm) == (11.0, 310.0)
+    g.motor_command(12.0, 9, now=0.1)                 # the roll-moment stream stopped: the motor's own again
+    assert g.output(now=0.1).sequence == 9
+
+
+def test_unpaired_commands_carry_the_motor_sequence_whatever_the_disturbance_stream_does():
+    g = CommandGate(command_timeout_s=0.05)
+    g.link_restored()
+    g.disturbance_command(300.0, now=0.0, sequence=3)
+    g.motor_command(10.0, 9, now=0.0)
+    assert g.output(now=0.0).sequence == 9

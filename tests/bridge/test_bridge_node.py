@@ -191,3 +191,11 @@ def test_a_bad_config_file_is_refused_at_start_naming_file_and_line(launcher, tm
     wait_until(lambda: not proc.alive(), TIMEOUT_S, what="the bridge to exit on a bad config")
     assert proc.popen.returncode == 2
     assert f"{bad}:" in proc.output() and "command_timeout_s" in proc.output() and "must be > 0" in proc.output()
+
+
+def test_a_bad_parameter_is_refused_at_start_with_the_reason(launcher):
+    spec = next(s for s in graph("real") if s.name == "rig_bridge")
+    proc = launcher.node(spec, stamp_source="sideways")
+    wait_until(lambda: not proc.alive(), TIMEOUT_S, what="the bridge to exit on a bad parameter")
+    assert proc.popen.returncode == 2
+    assert "stamp_source" in proc.output() and "must be one of host, device" in proc.output(), proc.output()

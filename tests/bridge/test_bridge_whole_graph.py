@@ -14,6 +14,7 @@ import pytest
 
 from ahis_bringup.graph import available, graph
 from ahis_bringup.procs import executable_path
+from ahis_plant_sim.core.twin import MOMENT_TO_ROLL
 from harness import wait_until
 
 pytestmark = pytest.mark.ros
@@ -21,6 +22,12 @@ pytestmark = pytest.mark.ros
 TIMEOUT_S = 120.0
 FREQUENCIES_HZ = [1.0, 2.2, 4.0]      # below, at and above the identified roll resonance (RIG.md §8, ~2.1 Hz)
 AMPLITUDE_NM = 400.0                   # well inside the rig limits; 400 N·m = 408 DAC counts of the servo command
+# Each step settles until the roll mode's free transient (left by the previous step) has decayed to
+# e^-5 < 1 %: the w->y poles s^2 + 1.547 s + 176.7 (RIG.md §8) decay as e^(-0.77 t), 6.5 s. The sweep's
+# 2 s default leaves ~20 % of the 2.2 Hz resonance ringing in the 4 Hz record, whose response is 5x
+# smaller, so two runs whose steps start at different phases disagree far beyond the noise.
+_ROLL_DECAY_PER_S = MOMENT_TO_ROLL.den[1] / 2.0
+SETTLE_TIME_S = 5.0 / _ROLL_DECAY_PER_S
 SEED = 5
 
 
@@ -43,7 +50,7 @@ def _run_sweep(launcher, ros_node, graph_name: str, bag_root, extra: dict[str, d
         procs.append(launcher.node(spec, **params))
     launcher.wait_ready([s.name for s in specs])
     req = StartSweep.Request(kind="stepped_sine", channel="disturbance", frequencies_hz=FREQUENCIES_HZ,
-                             amplitude=AMPLITUDE_NM, settle_time_s=2.0, settle_cycles=3, record_periods=4,
+                             amplitude=AMPLITUDE_NM, settle_time_s=SETTLE_TIME_S, settle_cycles=3, record_periods=4,
                              controller_mode="passive", run_name=f"bridge_{graph_name}")
     deadline = time.monotonic() + TIMEOUT_S
     while True:   # refused until the sweep manager has discovered its services and the first AdcFrames
@@ -73,10 +80,6 @@ def _run_sweep(launcher, ros_node, graph_name: str, bag_root, extra: dict[str, d
     return resp.bag_path or state["progress"].bag_path
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "known, not yet understood: in the final fresh-clone run the bridge graph's LAST step (4 Hz) came out "
-    "at 0.25x and 0.48x the emulated graph's magnitude in two tries (1 and 2.2 Hz within 0.4 %); the "
-    "suspicion is a last window cut short when the bag closes - see the session-3 closing note"))
 def test_sweep_through_the_bridge_identifies_the_same_model_as_the_emulated_plant(launcher, ros_node, tmp_path):
     missing = _missing()
     if missing:
@@ -91,7 +94,10 @@ def test_sweep_through_the_bridge_identifies_the_same_model_as_the_emulated_plan
                                    "--model", "identified", "--seed", str(SEED), "--lockstep", "0.5",
                                    "--watchdog", "5"], nodes=())
     wait_until(link.exists, TIMEOUT_S, what="fake device's pty link")
-    bridge = {"device": str(link), "stamp_source": "device", "link_timeout_s": 5.0, "command_timeout_s": 5.0}
+    # pair_commands: the device applies sample k's motor and roll-moment commands together, as the
+    # lockstep plant does (lockstep_wait_for); else the roll moment lands a variable tick later.
+    bridge = {"device": str(link), "stamp_source": "device", "link_timeout_s": 5.0, "command_timeout_s": 5.0,
+              "pair_commands": True}
     real_bag = _run_sweep(launcher, ros_node, "real", tmp_path / "bags_real", {"rig_bridge": bridge})
     emu_bag = _run_sweep(launcher, ros_node, "emulated", tmp_path / "bags_emulated",
                          {"plant": {"seed": SEED, "clock_mode": "lockstep"}})
@@ -100,12 +106,13 @@ def test_sweep_through_the_bridge_identifies_the_same_model_as_the_emulated_plan
     real = identify_bag(real_bag, *channels).table
     emu = identify_bag(emu_bag, *channels).table
     assert list(real.freq_hz) == pytest.approx(list(emu.freq_hz))
-    # Tolerances: the 30 dB sensor noise over 4 recorded periods (the emulated run's own scatter is
-    # ~1-2 %), the 1 N·m DAC step on a 400 N·m excitation (0.25 %), and the bridge's extra 1-3 ms of
-    # command transport, at most 4 Hz · 3 ms · 360° ≈ 4.3° of phase. So: 10 % in magnitude, 8° in phase.
+    # Tolerances: both graphs run in emulated time with each sample's commands applied together, so
+    # what differs is the 30 dB sensor noise's realisation over 4 recorded periods and the 1 N·m DAC
+    # step on a 400 N·m excitation (0.25 %): measured <= 0.05 % and 0.1 deg apart, under a CPU hog.
+    # 3 % and 1 deg leave a wide margin and still catch a command applied one tick late (1.4 deg at 4 Hz).
     ratio = np.abs(real.response) / np.abs(emu.response)
     dphase = np.degrees(np.angle(real.response / emu.response))
     for f, r, e, q, d in zip(real.freq_hz, np.abs(real.response), np.abs(emu.response), ratio, dphase):
         print(f"w->roll at {f:.2f} Hz: |H| bridge {r:.5g}, emulated {e:.5g}, ratio {q:.4f}, phase diff {d:+.2f} deg")
-    assert np.all(np.abs(ratio - 1.0) < 0.10), f"magnitude ratio real/emulated {ratio}"
-    assert np.all(np.abs(dphase) < 8.0), f"phase difference real - emulated {dphase} deg"
+    assert np.all(np.abs(ratio - 1.0) < 0.03), f"magnitude ratio real/emulated {ratio}"
+    assert np.all(np.abs(dphase) < 1.0), f"phase difference real - emulated {dphase} deg"

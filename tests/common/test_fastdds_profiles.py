@@ -24,6 +24,8 @@ def test_merged_profile_keeps_the_participant_profile_and_adds_the_fast_writer()
     assert [p.get("profile_name") for p in root.iter(f"{{{NS['f']}}}participant")] == \
         [p.get("profile_name") for p in original.iter(f"{{{NS['f']}}}participant")]
     assert _heartbeat_ns(root) == _heartbeat_ns(ET.parse(WRITER_PROFILE).getroot()) == [10_000_000]
+    # every process of a graph merges the same two files: they share one merged file, none is left per process
+    assert ros.merged_profile(TEST_PROFILE, WRITER_PROFILE) == merged
 
 
 def test_a_file_with_its_own_default_writer_is_used_as_it_is(tmp_path):

@@ -22,6 +22,7 @@ import pytest
 
 from ahis_bringup.graph import graph
 from ahis_bringup.procs import executable_path
+from ahis_common.topics import TICK_PERIOD_S
 from ahis_rig_bridge.core import framing as fr
 from harness import wait_until
 
@@ -55,10 +56,6 @@ def _events(log: Path) -> list[dict]:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason=(
-    "the same sweep runner as the bridge whole-graph test, which is xfail for its last step coming out at "
-    "0.25-0.48x; this test failed twice in a row (with its rerun) in one fresh-clone run on 2026-12-18 after "
-    "passing in the one before, failure text not kept - see the session-5 closing note (issue 20)"))
 def test_sweep_through_the_firmware_identifies_the_same_model_as_through_the_fake_device(
         launcher, ros_node, tmp_path, firmware_build):
     missing = _whole._missing()
@@ -69,7 +66,7 @@ def test_sweep_through_the_firmware_identifies_the_same_model_as_through_the_fak
     # Both in emulated time (lockstep) so the comparison survives a loaded machine; the bridge
     # stamps device time (k·Ts) and gets timeouts long enough for a slow graph, as in the
     # bridge's whole-graph test. The firmware's own watchdog stays at its 50 ms of device time.
-    bridge_params = {"stamp_source": "device", "link_timeout_s": 5.0, "command_timeout_s": 5.0}
+    bridge_params = {"stamp_source": "device", "link_timeout_s": 5.0, "command_timeout_s": 5.0, "pair_commands": True}
     fw_proc, link, log, stats = _start_firmware(launcher, firmware_build, tmp_path, "--lockstep", "0.5")
     fw_bag = _whole._run_sweep(launcher, ros_node, "real", tmp_path / "bags_firmware",
                                {"rig_bridge": dict(bridge_params, device=str(link))})
@@ -92,18 +89,20 @@ def test_sweep_through_the_firmware_identifies_the_same_model_as_through_the_fak
     fw = identify_bag(fw_bag, *channels).table
     fake = identify_bag(fake_bag, *channels).table
     assert list(fw.freq_hz) == pytest.approx(list(fake.freq_hz))
-    # Tolerances: both runs see the same seeded emulator, amplifiers and converters, so what differs
-    # is the 30 dB sensor noise's realisation over 4 recorded periods (the emulated runs' own scatter
-    # is ~1-2 %) and the firmware's timing: it applies a command from the tick after it arrives
-    # (RIG_BRIDGE_PROTOCOL.md §4), one tick later than the lockstep fake device, 4 Hz · 1 ms · 360°
-    # = 1.4° at the top frequency. The bridge test's bounds (10 %, 8°) cover both with margin.
+    # Both runs see the same seeded emulator, amplifiers and converters, in emulated time with each
+    # sample's commands applied together; what differs is the 30 dB sensor noise's realisation over
+    # 4 recorded periods and the firmware's timing: it applies a command from the tick after it
+    # arrives (RIG_BRIDGE_PROTOCOL.md §4), one tick later than the lockstep fake device, a phase lag
+    # of 360° · f · Ts. Measured: magnitudes within 0.02 %, phases within 0.02° of that lag, under a
+    # CPU hog. 3 % and 0.5° leave a wide margin and still catch a second tick of delay (1.4° at 4 Hz).
+    one_tick_deg = -360.0 * np.asarray(fw.freq_hz) * TICK_PERIOD_S
     ratio = np.abs(fw.response) / np.abs(fake.response)
     dphase = np.degrees(np.angle(fw.response / fake.response))
     for f, a, b, q, d in zip(fw.freq_hz, np.abs(fw.response), np.abs(fake.response), ratio, dphase):
         print(f"w->roll at {f:.2f} Hz: |H| firmware {a:.5g}, fake device {b:.5g}, ratio {q:.4f}, "
-              f"phase diff {d:+.2f} deg")
-    assert np.all(np.abs(ratio - 1.0) < 0.10), f"magnitude ratio firmware/fake device {ratio}"
-    assert np.all(np.abs(dphase) < 8.0), f"phase difference firmware - fake device {dphase} deg"
+              f"phase diff {d:+.2f} deg (one tick: {-360.0 * f * TICK_PERIOD_S:+.2f} deg)")
+    assert np.all(np.abs(ratio - 1.0) < 0.03), f"magnitude ratio firmware/fake device {ratio}"
+    assert np.all(np.abs(dphase - one_tick_deg) < 0.5), f"phase difference firmware - fake device {dphase} deg"
 
 
 def test_killing_the_bridge_zeroes_the_firmware_outputs_within_its_watchdog(

@@ -22,7 +22,7 @@ import rclpy
 from ahis_bringup.graph import LAYOUTS
 from ahis_common import limits as L
 from ahis_common.ros import call_service, subscription
-from ahis_plant_sim.nodes.plant import MAX_CATCH_UP_TICKS
+from ahis_common.topics import MAX_CATCH_UP_TICKS
 from ahis_common.topics import service, topic
 from harness import wait_until
 from timeouts import ARM_RETRY_S, DESIGN_CALL_S, SERVICE_CALL_S
@@ -32,7 +32,16 @@ pytest.importorskip("ahis_plant_sim.nodes.plant")
 pytest.importorskip("ahis_lqg.nodes.compensator")
 
 NODES = ("plant", "lvdt_sensor", "pressure_sensor", "roll_actuator", "compensator", "safety_monitor")
-WATCHDOG_S = 0.1   # plant.yaml command_watchdog_s
+
+
+def _plant_watchdog_s() -> float:
+    from ahis_bringup.procs import share_dir
+    from ahis_common.paramfile import load_parameters
+    from ahis_plant_sim.nodes.plant import SCHEMA
+    return load_parameters(share_dir("ahis_plant_sim") / "config" / "plant.yaml", SCHEMA)["command_watchdog_s"]
+
+
+WATCHDOG_S = _plant_watchdog_s()   # the graph's plants run with their installed plant.yaml
 
 
 @pytest.fixture

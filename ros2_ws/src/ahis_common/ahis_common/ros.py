@@ -183,6 +183,7 @@ def merged_profile(user: Path, writer_profile: Path) -> Path:
     Returns ``user`` itself when it already has a default data_writer profile or cannot be
     read as a profile file; else a new file in the temp directory.
     """
+    import hashlib
     import tempfile
     import xml.etree.ElementTree as ET
     ET.register_namespace("", _FASTDDS_NS)
@@ -199,10 +200,15 @@ def merged_profile(user: Path, writer_profile: Path) -> Path:
         return user
     for writer in ET.parse(writer_profile).getroot().iter(tag("data_writer")):
         profiles.append(writer)
-    fd, out = tempfile.mkstemp(prefix="ahis-fastdds-", suffix=".xml")
-    with os.fdopen(fd, "wb") as fh:
-        tree.write(fh, encoding="UTF-8", xml_declaration=True)
-    return Path(out)
+    # named by content, so every process of a graph shares one file instead of leaving one each
+    data = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    out = Path(tempfile.gettempdir()) / f"ahis-fastdds-{hashlib.sha256(data).hexdigest()[:16]}.xml"
+    if not out.exists():
+        fd, tmp = tempfile.mkstemp(prefix="ahis-fastdds-", suffix=".tmp", dir=out.parent)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, out)   # atomic: a process starting beside this one never reads half a file
+    return out
 
 
 def count_subscribers(node: Node, key: str) -> int:

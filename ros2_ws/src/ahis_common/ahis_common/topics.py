@@ -18,6 +18,12 @@ from typing import Any
 TICK_RATE_HZ = 1000.0
 """The rig's sample and control rate (RIG.md §1: 1 ms timer interrupt)."""
 TICK_PERIOD_S = 1.0 / TICK_RATE_HZ
+MAX_CATCH_UP_TICKS = 100
+"""Real time: the most frames a late plant (or bridge) publishes at once to catch up; a tick later
+than this skips the frames beyond (the physics still steps through them, the compensator steps
+its estimator through the gap). 100 ms is the plant's command watchdog, past which the loop has
+stopped anyway, and a longer burst would only delay every frame after it. So a frame of the
+tick stream is at most this many periods late when it is published."""
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S
 from ahis_common.paramfile import Field, ParameterFileError
 from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import publisher, service_server, stamp_from_ns, stamp_to_ns, subscription, run_node
-from ahis_common.topics import TICK_PERIOD_S
+from ahis_common.topics import MAX_CATCH_UP_TICKS, TICK_PERIOD_S
 from ahis_lqg.core import compensator as core
 from ahis_plant_sim.core.profiles import ProfileError, ProfileSpec, make_profile, start_tick
 from ahis_msgs.msg import ControllerStatus, MotorSpeedCommand
@@ -28,12 +28,12 @@ from rclpy.node import Node
 
 WALL_STAMP_MIN_NS = 10**18
 """Stamps past this (2001-09-09) are wall clock (real time); lockstep stamps are emulated time from 0."""
-MAX_READING_AGE_NS = 250_000_000
-"""Real time: a reading older than this (wall clock against its stamp) is not answered. Above the
-plant's own lag: after a stall the plant publishes the frames it owes, up to 100 ms late
-(MAX_CATCH_UP_TICKS), and the DDS path of the separate layout adds tens of ms under load; a
-reading older than that means this process is far behind, and the plant's 100 ms command
-watchdog is what stops the motor then."""
+DDS_LAG_MARGIN_NS = 150_000_000
+"""What the separate layout's DDS path adds to a reading's age on a loaded machine (tens of ms measured)."""
+MAX_READING_AGE_NS = int(MAX_CATCH_UP_TICKS * TICK_PERIOD_S * 1e9) + DDS_LAG_MARGIN_NS
+"""Real time: a reading older than this (wall clock against its stamp) is not answered. A late plant
+publishes frames up to MAX_CATCH_UP_TICKS periods late, and DDS adds its lag; a reading older than
+both means this process is far behind, and the plant's command watchdog is what stops the motor then."""
 MAX_PREDICTED_GAP_TICKS = 100
 """Longest gap in the reading sequence the estimator is stepped through: 100 ms, the plant's
 command watchdog (plant.yaml); it bounds the catch-up work of one reading to a few ms."""

@@ -35,7 +35,7 @@ from rclpy.node import Node
 from ahis_common.paramfile import Field
 from ahis_common.ros import (count_subscribers, in_process_bus, publisher, request_shutdown, run_node, subscription,
                               use_fast_heartbeats, wait_for_observers)
-from ahis_common.topics import TICK_PERIOD_S, topic
+from ahis_common.topics import MAX_CATCH_UP_TICKS, TICK_PERIOD_S, topic
 from ahis_plant_sim.core.parameters import load_rig_parameters
 from ahis_plant_sim.core.rig import PLANT_MODELS, RigEmulator
 from ahis_plant_sim.core.sensors import load_sensor_config
@@ -86,11 +86,6 @@ has not acknowledged; rarely enough that the waits cost a few per cent of the ti
 BACKPRESSURE_TIMEOUT_S = 1.0
 """...at most this long in all (a SIGKILLed reader lingers in discovery for seconds; the sweep
 manager declares the plant lost after 3 s without frames)."""
-MAX_CATCH_UP_TICKS = 100
-"""Realtime: a tick later than this many periods skips the frames beyond (the physics still
-steps through them; the compensator steps its estimator through the gap): 100 ms is the
-plant's command watchdog, past which the loop has stopped anyway, and a longer burst would
-only delay every frame after it."""
 LOCKSTEP_SLICE_S = 0.005
 """Composed lockstep: ticks whose commands arrive in-process run back to back in one executor
 callback for at most this long, then the executor serves services, parameters and the safety

@@ -12,7 +12,13 @@ Rules (ARCHITECTURE.md "Safety"; RIG_BRIDGE_PROTOCOL.md):
   never re-arms anything itself;
 - every motor command is clamped to ±MAX_MOTOR_SPEED_RAD_S (ahis_common.limits);
   non-finite values are rejected (counted, the previous value is not renewed, so
-  the watchdog zeros the output if only bad values arrive).
+  the watchdog zeros the output if only bad values arrive);
+- ``pair_commands`` (emulated-time runs against a lockstep device): a command frame
+  carries the sequence of the older of the two commands while the disturbance stream
+  is live, so a device that waits for the frame answering sample k applies the motor
+  and the roll-moment command of k together, as the plant's lockstep does. Off (real
+  time): the frame carries the motor command's sequence, which the device's
+  command-lag check reads, and a slow disturbance stream cannot make it stale.
 
 Pure: times are passed in (seconds, any monotonic clock).
 """
@@ -31,17 +37,19 @@ class GateOutput:
     motor_enabled: bool
     stop: bool
     reasons: tuple[str, ...]       # why the motor is held at zero (empty: following commands)
-    sequence: int                  # sequence of the motor command applied (or last seen)
+    sequence: int                  # the frame's sequence: the motor command's (paired: the older command's)
 
 
 @dataclass
 class CommandGate:
     command_timeout_s: float
     max_motor_speed_rad_s: float = MAX_MOTOR_SPEED_RAD_S
+    pair_commands: bool = False
     motor_rad_s: float = 0.0
     moment_nm: float = 0.0
     motor_seq: int = 0
     motor_time: float | None = None
+    moment_seq: int = 0
     moment_time: float | None = None
     tripped: bool = False
     trip_reason: str = ""
@@ -69,11 +77,11 @@ class CommandGate:
         self.motor_rad_s, self.motor_seq, self.motor_time = speed_rad_s, int(sequence), now
         return None
 
-    def disturbance_command(self, moment_nm: float, now: float) -> str | None:
+    def disturbance_command(self, moment_nm: float, now: float, sequence: int = 0) -> str | None:
         if not math.isfinite(moment_nm):
             self.rejected_commands += 1
             return f"roll moment command {moment_nm!r} N·m is not finite; ignored"
-        self.moment_nm, self.moment_time = moment_nm, now
+        self.moment_nm, self.moment_seq, self.moment_time = moment_nm, int(sequence), now
         return None
 
     def safety_status(self, tripped: bool, reason: str = "") -> bool:
@@ -129,6 +137,8 @@ class CommandGate:
         if moment_stale or self.link_stop_latched or not self.link_up:
             moment = 0.0
         enabled = not reasons
+        sequence = min(self.motor_seq, self.moment_seq) if self.pair_commands and not moment_stale \
+            and self.motor_time is not None else self.motor_seq
         return GateOutput(motor_speed_rad_s=self.motor_rad_s if enabled else 0.0, roll_moment_nm=moment,
                           motor_enabled=enabled, stop=bool(reasons) and reasons != ["no motor command yet"],
-                          reasons=tuple(reasons), sequence=self.motor_seq)
+                          reasons=tuple(reasons), sequence=sequence)

@@ -14,10 +14,8 @@ reset: ``/rig_bridge/reset_link_stop`` (std_srvs/Trigger) or the operator's
 safety reset (SafetyStatus tripped → not tripped after the loss). The bridge
 never re-arms anything.
 
-Parameters: ``config_file`` (rig_bridge.yaml), ``device`` (overrides the file's),
-``link_timeout_s`` / ``command_timeout_s`` (> 0 overrides the file's), ``stamp_source``:
-``host`` (default: device sample time on the host clock) or ``device`` (the device's
-own time since its start, e.g. a lockstep fake device's emulated k·Ts).
+Parameters: ``config_file`` (rig_bridge.yaml, required) and the declared parameters of
+:data:`PARAMETERS` (``ros2 param describe /rig_bridge NAME``), which override or add to the file.
 """
 from __future__ import annotations
 
@@ -29,8 +27,9 @@ from dataclasses import replace
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
-from ahis_common.paramfile import ParameterFileError
+from ahis_common.paramfile import Field, ParameterFileError, validate
 from ahis_common.ros import publisher, run_node, service_server, stamp_from_ns, subscription
+from ahis_common.ros_parameters import DeclaredConfiguration, declare_config_file
 from ahis_common.topics import topic
 
 from ahis_rig_bridge.config import load_bridge_config
@@ -48,32 +47,38 @@ GIL_SWITCH_INTERVAL_S = 0.0005
 """The I/O thread and the executor share the GIL; Python's default 5 ms hand-over would
 delay a command callback by up to five ticks."""
 
+PARAMETERS = {
+    "device": Field("str", required=False, default="", doc="the device's tty (empty: the config file's)"),
+    "link_timeout_s": Field("float", required=False, default=0.0, check="nonnegative",
+                            doc="no valid frame for this long -> link lost [s] (0: the config file's)"),
+    "command_timeout_s": Field("float", required=False, default=0.0, check="nonnegative",
+                               doc="no motor command for this long -> zero motor speed [s] (0: the config file's)"),
+    "stamp_source": Field("str", required=False, default="host", choices=("host", "device"),
+                          doc="AdcFrame stamps: host = the device's sample time on the host clock; "
+                              "device = the device's own time since its start (a lockstep device's k*Ts)"),
+    "pair_commands": Field("bool", required=False, default=False,
+                           doc="a command frame carries the older of the motor and roll-moment commands' sequences "
+                               "(for a lockstep device: both commands of a sample applied together; real time: off)"),
+}
+"""The bridge's own parameters, beside its config file (ahis_common.ros_parameters: typed, read-only)."""
+
 
 class RigBridge(Node):
     def __init__(self, **node_options) -> None:
         """``node_options``: rclpy Node keywords (a container passes ``cli_args``, ``use_global_arguments``)."""
         super().__init__("rig_bridge", **node_options)
         sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
-        self.declare_parameter("config_file", "")
-        self.declare_parameter("device", "")
-        self.declare_parameter("link_timeout_s", 0.0)
-        self.declare_parameter("command_timeout_s", 0.0)
-        self.declare_parameter("stamp_source", "host")
-        path = self.get_parameter("config_file").value
+        path = declare_config_file(self)
         if not path:
             raise ParameterFileError("<parameter config_file>", None, "no config_file given (rig_bridge.yaml)")
         self.cfg = load_bridge_config(path)
-        overrides = {k: float(self.get_parameter(k).value) for k in ("link_timeout_s", "command_timeout_s")}
-        for key, value in overrides.items():
-            if value < 0 or value != value:
-                raise ValueError(f"parameter {key} must be > 0 (or 0 = the config file's), got {value}")
-        self.cfg = replace(self.cfg, **{k: v for k, v in overrides.items() if v > 0})
-        self.stamp_source = str(self.get_parameter("stamp_source").value)
-        if self.stamp_source not in ("host", "device"):
-            raise ValueError(f"parameter stamp_source must be 'host' or 'device', got {self.stamp_source!r}")
-        self.device = self.get_parameter("device").value or self.cfg.device
+        params = DeclaredConfiguration(self, PARAMETERS, validate({}, PARAMETERS, "<rig_bridge defaults>"),
+                                       "<rig_bridge parameters>").values
+        self.cfg = replace(self.cfg, **{k: params[k] for k in ("link_timeout_s", "command_timeout_s") if params[k] > 0})
+        self.stamp_source = params["stamp_source"]
+        self.device = params["device"] or self.cfg.device
         self.scaling = self.cfg.scaling
-        self.gate = CommandGate(self.cfg.command_timeout_s)
+        self.gate = CommandGate(self.cfg.command_timeout_s, pair_commands=params["pair_commands"])
         self.decoder = fr.StreamDecoder(expect=fr.ADC_FRAME)
         self.link = SerialLink(self.device, self.cfg.baud)
         self.clock = DeviceClock(self.cfg.stamp_resync_s)
@@ -85,6 +90,7 @@ class RigBridge(Node):
         self.commands_written = 0
         self.command_write_drops = 0
         self._last_write = 0.0
+        self._written_seq = -1                 # the last command frame's sequence (pair_commands: write each once)
         self._last_frame_mono = 0.0
         self._seq_epoch = 0
         self._last_dev_seq: int | None = None
@@ -108,15 +114,15 @@ class RigBridge(Node):
         with self._lock:
             err = self.gate.motor_command(float(msg.motor_speed_rad_s), int(msg.sequence), time.monotonic())
             if err is None:
-                self._write_command()
+                self._write_command(new_only=self.gate.pair_commands)
         if err:
             self.get_logger().error(err, throttle_duration_sec=1.0)
 
     def _on_disturbance(self, msg) -> None:
         with self._lock:
-            err = self.gate.disturbance_command(float(msg.roll_moment_nm), time.monotonic())
-            if err is None:
-                self._write_command()   # the roll moment reaches the device at its next tick too
+            err = self.gate.disturbance_command(float(msg.roll_moment_nm), time.monotonic(), int(msg.sequence))
+            if err is None:   # the roll moment reaches the device at its next tick too
+                self._write_command(new_only=self.gate.pair_commands)
         if err:
             self.get_logger().error(err, throttle_duration_sec=1.0)
 
@@ -139,12 +145,16 @@ class RigBridge(Node):
         self._publish_status()
         return response
 
-    def _write_command(self) -> None:
-        """Write the gate's output as a command frame (caller holds the lock)."""
+    def _write_command(self, new_only: bool = False) -> None:
+        """Write the gate's output as a command frame (caller holds the lock); ``new_only``: only
+        when its sequence is newer than the last frame's (paired commands: once both have come)."""
         if not self.link.is_open:
             return
         now = time.monotonic()
         out = self.gate.output(now)
+        if new_only and out.sequence <= self._written_seq:
+            return
+        self._written_seq = out.sequence
         md, _ = self.scaling.motor_drive.to_counts(out.motor_speed_rad_s)
         dd, _ = self.scaling.disturbance.to_counts(out.roll_moment_nm)
         flags = (fr.CMD_FLAG_MOTOR_ENABLE if out.motor_enabled else 0) | (fr.CMD_FLAG_STOP if out.stop else 0)
@@ -205,6 +215,7 @@ class RigBridge(Node):
         self.decoder.flush()
         self.decoder.restart_sequence()
         self.clock.reset()
+        self._written_seq = -1
         self._last_dev_seq = None
         self.state = "connecting"
         self.state_reason = f"{self.device} opened, waiting for frames"
