@@ -25,8 +25,9 @@ def make_node(ros_env, monkeypatch):
     rclpy.init(context=ctx)
     nodes = []
 
-    def make(name: str, *params: str, cls=Node):
+    def make(name: str, *params: str, cls=Node, params_file=None):
         args = ["--ros-args"] + [a for p in params for a in ("-p", p)]
+        args += ["--params-file", str(params_file)] if params_file else []
         node = cls(name, context=ctx, cli_args=args, use_global_arguments=False) if cls is Node else \
             cls(context=ctx, cli_args=args, use_global_arguments=False)
         nodes.append(node)
@@ -88,6 +89,35 @@ def test_overrides_apply_and_bad_ones_stop_the_start_with_the_key(make_node, tmp
         with pytest.raises(ParameterFileError) as err:
             _declared(make_node("demo_bad", bad), tmp_path)
         assert all(w in str(err.value) for w in words), (bad, str(err.value))
+
+
+def _with_params_file(make_node, tmp_path, text: str):
+    from ahis_common.ros_parameters import node_arguments
+    f = tmp_path / "params.yaml"
+    f.write_text(text)
+    node = make_node("demo", params_file=f)
+    with node_arguments(["--ros-args", "--params-file", str(f)]):   # as the container builds a node
+        return f, node, _declared(node, tmp_path)
+
+
+def test_a_params_file_sets_the_declared_parameters(make_node, tmp_path):
+    _f, node, conf = _with_params_file(make_node, tmp_path, "demo:\n  ros__parameters:\n    seed: 11\n    mode: fast\n"
+                                                            "/**:\n  ros__parameters:\n    use_sim_time: false\n")
+    assert conf.values["seed"] == 11 and conf.values["mode"] == "fast" and conf.values["gain"] == 0.5
+    assert node.get_parameter("seed").value == 11
+
+
+@pytest.mark.parametrize("body, line, words", [
+    ("    seed: 11\n    gain: -2.0\n", 4, ["gain", "must be > 0"]),
+    ("    mode: sideways\n", 3, ["mode", "must be one of slow, fast"]),
+    ("    seeed: 4\n", 3, ["seeed", "not a parameter of demo"]),
+])
+def test_a_bad_params_file_stops_the_start_naming_file_line_and_key(make_node, tmp_path, body, line, words):
+    from ahis_common.paramfile import ParameterFileError
+    with pytest.raises(ParameterFileError) as err:
+        _with_params_file(make_node, tmp_path, "demo:\n  ros__parameters:\n" + body)
+    assert str(err.value).startswith(f"{tmp_path / 'params.yaml'}:{line}: "), str(err.value)
+    assert all(w in str(err.value) for w in words), str(err.value)
 
 
 def test_read_only_keys_refuse_a_set_and_keep_their_value(make_node, tmp_path):

@@ -205,3 +205,26 @@ def test_plant_parameters_are_declared_typed_and_refuse_changes_they_cannot_appl
     assert desc.name == "seed" and desc.type == ParameterType.PARAMETER_INTEGER and desc.read_only
     [value] = answer(client.get_parameters(["seed"])).values
     assert value.integer_value == 11
+
+
+def test_plant_takes_a_standard_params_file_and_refuses_a_bad_one_naming_its_line(launcher, ros_node, tmp_path):
+    """``ros2 run ahis_plant_sim plant --ros-args --params-file FILE``, as a launch file passes it."""
+    from rclpy.parameter_client import AsyncParameterClient
+    from ahis_bringup.graph import graph
+    spec = next(s for s in graph("emulated") if s.name == "plant")
+    good = tmp_path / "good.yaml"
+    good.write_text("plant:\n  ros__parameters:\n    clock_mode: lockstep\n    seed: 13\n")
+    launcher.start("plant", spec.argv() + ["--params-file", str(good)])
+    client = AsyncParameterClient(ros_node, "plant")
+    assert client.wait_for_services(timeout_sec=DISCOVERY_S), "the plant's parameter services"
+    future = client.get_parameters(["seed", "clock_mode"])
+    _spin_until(ros_node, future.done, SERVICE_CALL_S, "a parameter service answer")
+    seed, mode = future.result().values
+    assert (seed.integer_value, mode.string_value) == (13, "lockstep")
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("plant:\n  ros__parameters:\n    seed: 13\n    command_watchdog_s: -0.1\n")
+    q = launcher.start("plant_bad", spec.argv() + ["--params-file", str(bad)], nodes=())
+    _spin_until(ros_node, lambda: q.popen.poll() is not None, PROCESS_EXIT_S, "the plant to exit")
+    assert q.popen.returncode == 2
+    assert f"{bad}:4: key 'command_watchdog_s': must be > 0" in q.output(), q.output()

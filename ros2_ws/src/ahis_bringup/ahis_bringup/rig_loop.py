@@ -58,7 +58,12 @@ def node_factory(component: str, cli_args: list[str]) -> Callable[[], object]:
         node_class = getattr(importlib.import_module(module), cls)
     except (ImportError, AttributeError) as exc:
         raise ContainerUsageError(f"cannot load node {component!r}: {exc}") from None
-    return lambda: node_class(cli_args=list(cli_args), use_global_arguments=False)
+    from ahis_common.ros_parameters import node_arguments
+
+    def build():
+        with node_arguments(cli_args):
+            return node_class(cli_args=list(cli_args), use_global_arguments=False)
+    return build
 
 
 def main(argv: list[str] | None = None) -> int:

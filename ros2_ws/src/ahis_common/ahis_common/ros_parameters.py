@@ -13,17 +13,25 @@ value is handed to the node's apply function. Every other key is read-only, and 
 refuses a set with "read-only": a seed, a model file or a clock mode changed after the
 node started would change nothing, and on a hydraulic rig a set that answers "successful"
 and does nothing is a hazard. Undeclared names are refused (rclpy's default).
+
+A standard ``--ros-args --params-file FILE`` (``node_name: {ros__parameters: {...}}``, or
+``/**``) sets the same declared parameters; its section for the node is checked against
+the schema first, so a bad value or an unknown key stops the node with
+``FILE:line: key ...: reason``, as a bad config file does.
 """
 from __future__ import annotations
 
+import sys
+import threading
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Callable, Mapping, Optional
+from typing import Any, Callable, Iterator, Mapping, Optional, Sequence
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, ParameterValue, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 
-from ahis_common.paramfile import Field, ParameterFileError, load_parameters, validate
+from ahis_common.paramfile import Field, ParameterFileError, load_parameters, read_yaml, validate
 
 _TYPES = {"float": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
           "bool": ParameterType.PARAMETER_BOOL, "str": ParameterType.PARAMETER_STRING,
@@ -77,6 +85,57 @@ def _from_ros(value: Any, spec: Field, file_value: Any) -> Any:
     return value
 
 
+_NODE_ARGS = threading.local()
+
+
+@contextmanager
+def node_arguments(cli_args: Sequence[str]) -> Iterator[None]:
+    """Build a node inside this when it gets its own ``cli_args`` (a container), not the process's."""
+    _NODE_ARGS.value = list(cli_args)
+    try:
+        yield
+    finally:
+        _NODE_ARGS.value = None
+
+
+def params_files(args: Sequence[str]) -> list[Path]:
+    """The ``--params-file`` arguments of the ``--ros-args`` sections of ``args``."""
+    out, in_ros = [], False
+    for i, arg in enumerate(args):
+        if arg == "--ros-args":
+            in_ros = True
+        elif arg == "--":
+            in_ros = False
+        elif in_ros and arg == "--params-file" and i + 1 < len(args):
+            out.append(Path(args[i + 1]))
+    return out
+
+
+def check_params_files(node: Node, schema: Mapping[str, Any], files: Sequence[Path]) -> None:
+    """Validate the sections of ``files`` that apply to ``node`` (its name, its full name, ``/**``)
+    against ``schema``; raises ParameterFileError naming the file and line."""
+    names = {node.get_name(), node.get_fully_qualified_name(), node.get_fully_qualified_name().lstrip("/")}
+    for path in files:
+        data, located = read_yaml(path)
+        if not isinstance(data, dict):
+            raise ParameterFileError(path, located.line, "a params file must map node names to {ros__parameters: ...}")
+        for name, section in data.items():
+            wildcard = name in ("/**", "**")
+            if not (wildcard or name in names):
+                continue
+            loc = located.children[name]
+            if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
+                raise ParameterFileError(path, loc.line, f"section '{name}' must hold a ros__parameters mapping")
+            params, loc = section["ros__parameters"], loc.children["ros__parameters"]
+            keys = {k for k in params if k != "config_file" and (not wildcard or k in schema)}
+            unknown = sorted(k for k in keys if not isinstance(schema.get(k), Field))
+            if unknown:
+                raise ParameterFileError(path, loc.children[unknown[0]].line,
+                                         f"key '{unknown[0]}': not a parameter of {node.get_name()} "
+                                         f"(known: {', '.join(k for k, v in schema.items() if isinstance(v, Field))})")
+            validate({k: params[k] for k in keys}, {k: schema[k] for k in keys}, path, loc)
+
+
 def _declare(node: Node, key: str, value: Any, spec: Field, read_only: bool) -> Any:
     try:
         return node.declare_parameter(key, _initial(value, spec), descriptor(key, spec, read_only)).value
@@ -107,6 +166,8 @@ class DeclaredConfiguration:
         unknown = set(self.writable) - set(schema)
         if unknown:
             raise KeyError(f"writable keys not in the schema: {sorted(unknown)}")
+        args = getattr(_NODE_ARGS, "value", None)
+        check_params_files(node, schema, params_files(sys.argv if args is None else args))
         merged = dict(cfg)
         for key, spec in schema.items():
             if isinstance(spec, Mapping) or spec.kind == "matrix" or cfg.get(key) is None:
