@@ -90,8 +90,8 @@ def _arm(ros_node, mode="passive", preset=""):
 
 @pytest.mark.parametrize("layout", ["separate"])   # composed: the compensator cannot die alone
 # The plant's watchdog is measured, not the monitor's: the monitor's stale timeout is long enough that
-# the separate layout's command stream, which pauses for over 1 s under a CPU hog (3 of 4 runs, issue
-# 14), does not trip it before the kill; after the kill it must still trip on the lost stream.
+# the separate layout's command stream, which the monitor saw silent for over 1 s under a CPU hog
+# (issue 14), does not trip it before the kill; after the kill it must still trip on the lost stream.
 @pytest.mark.parametrize("graph_up", [5.0], indirect=True)
 def test_killing_the_compensator_stops_the_motor_within_the_watchdog_time(graph_up, ros_node):
     procs, truths, statuses, spin = graph_up
