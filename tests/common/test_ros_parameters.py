@@ -101,7 +101,7 @@ def _with_params_file(make_node, tmp_path, text: str):
 
 
 def test_a_params_file_sets_the_declared_parameters(make_node, tmp_path):
-    _f, node, conf = _with_params_file(make_node, tmp_path, "demo:\n  ros__parameters:\n    seed: 11\n    mode: fast\n"
+    _f, node, conf = _with_params_file(make_node, tmp_path, "demo:\n  ros__parameters:\n    seed: 11\n    mode: fast\n    use_sim_time: false\n"
                                                             "/**:\n  ros__parameters:\n    use_sim_time: false\n")
     assert conf.values["seed"] == 11 and conf.values["mode"] == "fast" and conf.values["gain"] == 0.5
     assert node.get_parameter("seed").value == 11

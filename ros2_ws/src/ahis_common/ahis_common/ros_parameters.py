@@ -127,8 +127,9 @@ def check_params_files(node: Node, schema: Mapping[str, Any], files: Sequence[Pa
             if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
                 raise ParameterFileError(path, loc.line, f"section '{name}' must hold a ros__parameters mapping")
             params, loc = section["ros__parameters"], loc.children["ros__parameters"]
-            keys = {k for k in params if k != "config_file" and (not wildcard or k in schema)}
-            unknown = sorted(k for k in keys if not isinstance(schema.get(k), Field))
+            keys = {k for k in params if isinstance(schema.get(k), Field)}
+            # a named section may also set what the node declared already (config_file, use_sim_time)
+            unknown = [] if wildcard else sorted(k for k in params if k not in keys and not node.has_parameter(k))
             if unknown:
                 raise ParameterFileError(path, loc.children[unknown[0]].line,
                                          f"key '{unknown[0]}': not a parameter of {node.get_name()} "
