@@ -38,9 +38,9 @@ def _missing() -> list[str]:
 
 
 def _run_sweep(launcher, ros_node, graph_name: str, bag_root, extra: dict[str, dict]) -> str:
-    """Start a graph, run the disturbance sweep passive, return the bag path; stop the graph."""
-    from ahis_common.ros import call_service
-    from ahis_msgs.srv import GetSweepStatus, StartSweep
+    """Start a graph, run the disturbance sweep passive (the Sweep action), return the bag path; stop the graph."""
+    from ahis_common.topics import action
+    from ahis_sysid.experiment_client import run_experiment
     specs = graph(graph_name)
     procs = []
     for spec in specs:
@@ -49,35 +49,23 @@ def _run_sweep(launcher, ros_node, graph_name: str, bag_root, extra: dict[str, d
             params["bag_root"] = str(bag_root)
         procs.append(launcher.node(spec, **params))
     launcher.wait_ready([s.name for s in specs])
-    req = StartSweep.Request(kind="stepped_sine", channel="disturbance", frequencies_hz=FREQUENCIES_HZ,
-                             amplitude=AMPLITUDE_NM, settle_time_s=SETTLE_TIME_S, settle_cycles=3, record_periods=4,
-                             controller_mode="passive", run_name=f"bridge_{graph_name}")
+    goal = action("sweep")[1].Goal(kind="stepped_sine", channel="disturbance", frequencies_hz=FREQUENCIES_HZ,
+                                   amplitude=AMPLITUDE_NM, settle_time_s=SETTLE_TIME_S, settle_cycles=3, record_periods=4,
+                                   controller_mode="passive", run_name=f"bridge_{graph_name}")
     deadline = time.monotonic() + TIMEOUT_S
     while True:   # refused until the sweep manager has discovered its services and the first AdcFrames
-        resp = call_service(ros_node, "sweep_start", req, timeout_s=TIMEOUT_S)
-        waiting = "not available" in resp.message or "no AdcFrames" in resp.message
-        if resp.accepted or not waiting or time.monotonic() > deadline:
+        result = run_experiment(ros_node, "sweep", goal, server_timeout_s=TIMEOUT_S, stall_timeout_s=TIMEOUT_S)
+        waiting = result.state == "refused" and ("not available" in result.message or "no AdcFrames" in result.message)
+        if not waiting or time.monotonic() > deadline:
             break
         time.sleep(1.0)
-    assert resp.accepted, resp.message
-    state = {"progress": None}
-
-    def done() -> bool:
-        st = call_service(ros_node, "sweep_status", GetSweepStatus.Request(), timeout_s=TIMEOUT_S)
-        state["progress"] = st.progress
-        return st.progress.state in ("done", "aborted", "failed")
-
-    deadline = time.monotonic() + 10 * resp.expected_duration_s + TIMEOUT_S
-    while not done():
-        assert time.monotonic() < deadline, f"{graph_name}: sweep did not finish: {state['progress']}"
-        time.sleep(1.0)
-    assert state["progress"].state == "done", f"{graph_name}: {state['progress'].state}: {state['progress'].message}"
+    assert result.state == "done", f"{graph_name}: {result.state}: {result.message}"
     for p in procs:
         assert p.alive(), f"{graph_name}: {p.name} exited during the sweep"
     for p in procs:
         p.stop(grace_s=5.0)
     launcher.procs[:] = [p for p in launcher.procs if p not in procs]
-    return resp.bag_path or state["progress"].bag_path
+    return result.bag_path
 
 
 def test_sweep_through_the_bridge_identifies_the_same_model_as_the_emulated_plant(launcher, ros_node, tmp_path):

@@ -174,3 +174,22 @@ def test_compensator_watchdog_and_safety_trip_fraction_change_at_run_time(make_n
     assert res.successful, res.reason
     assert mon.core.config.trip_fraction == 0.95
     assert all(mon.core.trip_level[n] == pytest.approx(0.95 * mon.core.limits[n]) for n in before)
+
+
+def test_a_bounded_key_is_a_ranged_parameter_and_values_outside_are_refused(make_node, tmp_path):
+    from ahis_common.paramfile import Field, ParameterFileError
+    from ahis_common.ros_parameters import load_node_configuration
+    schema = {"rate_hz": Field("float", bounds=(1.0, 500.0), doc="rate [Hz]"), "depth": Field("int", bounds=(1, 10))}
+    f = tmp_path / "b.yaml"
+    f.write_text("rate_hz: 100.0\ndepth: 4\n")
+    node = make_node("bounded")
+    conf = load_node_configuration(node, schema, f)
+    assert conf.values == {"rate_hz": 100.0, "depth": 4}
+    rate, depth = node.describe_parameters(["rate_hz", "depth"])
+    assert (rate.floating_point_range[0].from_value, rate.floating_point_range[0].to_value) == (1.0, 500.0)
+    assert (depth.integer_range[0].from_value, depth.integer_range[0].to_value) == (1, 10)
+    with pytest.raises(ParameterFileError, match=r"key 'depth': must be in \[1, 10\], got 11"):
+        load_node_configuration(make_node("bounded", "depth:=11"), schema, f)
+    f.write_text("rate_hz: 600.0\ndepth: 4\n")
+    with pytest.raises(ParameterFileError, match=rf"{f}:1: key 'rate_hz': must be in \[1, 500\], got 600.0"):
+        load_node_configuration(make_node("bounded2"), schema, f)

@@ -251,3 +251,83 @@ def test_shutting_the_manager_down_mid_run_zeroes_the_excitation_and_closes_the_
         time.sleep(0.1)
     assert "profile none" in fake.output().strip().splitlines()[-1]
     assert bagcore.read_metadata(tmp_path / "shutdown")["message_count"] > 0
+
+
+def _goal(key, **fields):
+    from ahis_common.topics import action
+    return action(key)[1].Goal(**fields)
+
+
+def _run_action(ros_node, key, goal, **kwargs):
+    """The action, retried while the manager has not yet seen the clock source's first frames."""
+    from ahis_sysid.experiment_client import run_experiment
+    deadline = time.monotonic() + 60
+    while True:
+        result = run_experiment(ros_node, key, goal, server_timeout_s=DISCOVERY_S, **kwargs)
+        if result.state != "refused" or "no AdcFrames" not in result.message or time.monotonic() > deadline:
+            return result
+        time.sleep(0.2)
+
+
+def test_the_sweep_action_sends_progress_as_feedback_and_the_closed_bag_as_result(rig, ros_node):
+    feedback = []
+    result = _run_action(ros_node, "sweep", _goal("sweep", frequencies_hz=[4.0, 8.0], settle_time_s=0.2, settle_cycles=1,
+                                                  record_periods=2, run_name="act1"), on_feedback=feedback.append)
+    assert result.state == "done", result.message
+    assert (result.run_name, result.bag_path) == ("act1", str(rig["bags"] / "act1"))
+    assert (result.steps_recorded, result.step_count) == (2, 2) and result.elapsed_s > 0
+    assert feedback and feedback[-1].state == "done" and feedback[-1].percent == 100.0
+    percents = [p.percent for p in feedback]
+    assert percents == sorted(percents) and {p.state for p in feedback} >= {"settling", "recording"}
+    assert {p.step_index for p in feedback} == {0, 1} and all(p.bag_path == result.bag_path for p in feedback)
+    assert len(bagcore.read_metadata(rig["bags"] / "act1")["topics_with_message_count"]) > 0
+
+    drop = _run_action(ros_node, "drop_test", _goal("drop_test", hold_time_s=0.3, record_time_s=0.4, run_name="act_drop"))
+    assert drop.state == "done" and drop.steps_recorded == 1, drop.message
+
+
+def test_a_cancelled_sweep_action_closes_its_bag_and_says_so(rig, ros_node):
+    import rclpy
+    from rclpy.action import ActionClient
+    from ahis_common.topics import action
+    from action_msgs.msg import GoalStatus
+    name, cls = action("sweep")
+    client = ActionClient(ros_node, cls, name)
+    assert client.wait_for_server(timeout_sec=DISCOVERY_S)
+    recording = []
+    sent = client.send_goal_async(_goal("sweep", frequencies_hz=[2.0, 3.0, 4.0], settle_time_s=0.2, settle_cycles=1,
+                                        record_periods=4, run_name="act_cancel"),
+                                  feedback_callback=lambda m: recording.append(m.feedback.progress))
+    deadline = time.monotonic() + 60
+    while not sent.done() and time.monotonic() < deadline:
+        rclpy.spin_once(ros_node, timeout_sec=0.05)
+    handle = sent.result()
+    assert handle.accepted
+    while not any(p.state == "recording" and p.step_index == 1 for p in recording):   # the first step is marked
+        assert time.monotonic() < deadline + 120, [p.state for p in recording[-3:]]
+        rclpy.spin_once(ros_node, timeout_sec=0.05)
+    handle.cancel_goal_async()
+    result = handle.get_result_async()
+    while not result.done():
+        assert time.monotonic() < deadline + 240
+        rclpy.spin_once(ros_node, timeout_sec=0.05)
+    client.destroy()
+    assert result.result().status == GoalStatus.STATUS_CANCELED
+    res = result.result().result
+    assert res.state == "cancelled" and "cancelled after 1 of 3 steps" in res.message, res.message
+    assert res.steps_recorded == 1 and res.bag_path == str(rig["bags"] / "act_cancel")
+    # closed with what it recorded: finalised, and its one marked window is there
+    assert bagcore.read_metadata(rig["bags"] / "act_cancel")["message_count"] > 0
+    with bagcore.BagReader(rig["bags"] / "act_cancel") as reader:
+        assert [m.frequency_hz for m in reader.step_markers()] == [2.0]
+    assert "profile none" in rig["fake"].output().strip().splitlines()[-1]
+
+
+def test_a_bad_goal_is_refused_with_the_reason_and_the_manager_keeps_running(rig, ros_node):
+    bad = _run_action(ros_node, "sweep", _goal("sweep", amplitude=float("nan")))
+    assert bad.state == "refused" and "finite" in bad.message and not bad.bag_path
+    drop = _run_action(ros_node, "drop_test", _goal("drop_test", hold_moment_nm=-1e5))
+    assert drop.state == "refused" and "limit" in drop.message
+    ok = _run_action(ros_node, "sweep", _goal("sweep", frequencies_hz=[5.0], settle_time_s=0.2, settle_cycles=1,
+                                              record_periods=2, run_name="act_after_bad"))
+    assert ok.state == "done", ok.message

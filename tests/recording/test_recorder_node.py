@@ -125,3 +125,36 @@ def test_sigkill_mid_run_then_repair_gives_every_message_up_to_the_last_chunk(la
     assert report.counts["/rig/adc"] == 3000 and report.counts["/sensors/lvdt"] == 3000
     seqs = _sequences(bag_dir)
     assert seqs["/rig/adc"] == list(range(3000))
+
+
+def test_with_use_sim_time_the_log_times_follow_clock(launcher, ros_node, tmp_path):
+    """``use_sim_time:=true``: log time = /clock at reception (ros2 bag record --use-sim-time), so a bag
+    of an experiment in emulated time spans the experiment's time, not the wall time it took."""
+    import rclpy
+    from ahis_common.ros import publisher
+    launcher.node("recorder", bag_root=str(tmp_path), use_sim_time=True)
+    launcher.wait_ready(["recorder"])
+    assert wait_for_subscribers(ros_node, topic("adc").name, timeout_s=DISCOVERY_S)
+    clock_pub, adc_pub = publisher(ros_node, "clock"), publisher(ros_node, "adc")
+    assert wait_for_subscribers(ros_node, topic("clock").name, timeout_s=DISCOVERY_S)   # the recorder's TimeSource
+    _record_start(ros_node, "sim")
+    clock, frame = topic("clock").msg_class(), topic("adc").msg_class()
+    step_s, n = 10, 20                    # 10 s of /clock per frame, published every 20 ms of wall time
+    wall0 = time.monotonic()
+    for k in range(n):
+        clock.clock.sec = 1000 + step_s * k
+        clock_pub.publish(clock)
+        time.sleep(0.01)                  # the recorder's clock has this tick before the frame
+        frame.sequence = k
+        adc_pub.publish(frame)
+        rclpy.spin_once(ros_node, timeout_sec=0.01)
+    wall_s = time.monotonic() - wall0
+    time.sleep(0.5)
+    stop = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=SERVICE_CALL_S)
+    assert stop.success, stop.message
+    with bagcore.BagReader(tmp_path / "sim", [topic("adc").name]) as reader:
+        log_s = reader.series(topic("adc").name, ["sequence"]).log_time_ns * 1e-9
+    assert len(log_s) == n
+    # each frame carries the /clock of its own tick, or the one before when it overtook it
+    assert log_s.min() >= 1000 - 1e-6 and log_s.max() <= 1000 + step_s * (n - 1) + 1e-6
+    assert log_s.max() - log_s.min() >= step_s * (n - 3), (log_s, wall_s)   # not the ~0.5 s of wall time

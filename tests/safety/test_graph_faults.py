@@ -79,13 +79,13 @@ def _arm(ros_node, mode="passive", preset=""):
         assert r.success, r.message
     # a compensator that has not answered a reading for its watchdog time refuses to arm (stale);
     # on a loaded machine the separate layout's DDS path lags like that for a moment: ask again
-    deadline = time.monotonic() + ARM_RETRY_S
-    while True:
-        r = call_service(ros_node, "arm", service("arm")[1].Request(data=True), timeout_s=SERVICE_CALL_S)
-        if r.success or "stale" not in r.message or time.monotonic() > deadline:
-            break
-        time.sleep(0.2)
-    assert r.success, r.message
+    answer = {}
+
+    def answered() -> bool:
+        answer["r"] = call_service(ros_node, "arm", service("arm")[1].Request(data=True), timeout_s=SERVICE_CALL_S)
+        return answer["r"].success or "stale" not in answer["r"].message
+    wait_until(answered, ARM_RETRY_S, lambda: time.sleep(0.2), "the compensator to answer arm with other than stale")
+    assert answer["r"].success, answer["r"].message
 
 
 @pytest.mark.parametrize("layout", ["separate"])   # composed: the compensator cannot die alone
@@ -148,7 +148,9 @@ def test_killing_the_rig_loop_container_takes_the_plant_with_it_and_trips_the_mo
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
-@pytest.mark.parametrize("graph_up", [1.0], indirect=True)
+# the monitor's stale timeout long enough that a sensor stream the separate layout leaves silent for
+# over 1 s (seen at the monitor on a quiet machine, issue 14) does not end the run before a limit can
+@pytest.mark.parametrize("graph_up", [5.0], indirect=True)
 def test_armed_compensator_driven_toward_the_end_stop_stops_before_any_limit_in_plant_truth(graph_up, ros_node):
     """The largest excitation the compensator accepts, slow enough to run the actuator past its travel.
 

@@ -3,7 +3,7 @@
 <package format="3">
   <name>ahis_msgs</name>
   <version>0.1.0</version>
-  <description>Interfaces of the active-HIS rig graph: raw rig I/O, calibrated readings, controller, experiment and safety status, and the experiment services.</description>
+  <description>Interfaces of the active-HIS rig graph: raw rig I/O, calibrated readings, controller, experiment and safety status, and the experiment services and actions.</description>
   <maintainer email="rig-software@ahis.example.org">AHIS rig software team</maintainer>
   <license>Apache-2.0</license>
 
@@ -11,6 +11,7 @@
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
   <depend>std_msgs</depend>
   <depend>builtin_interfaces</depend>
+  <depend>action_msgs</depend>
   <exec_depend>rosidl_default_runtime</exec_depend>
   <member_of_group>rosidl_interface_packages</member_of_group>
 

@@ -223,8 +223,8 @@ def lockstep(seconds: float, layout: str = "composed") -> dict[str, Any]:
         g.start(timeout_s=120)
         g.arm()
         comp = compfile.write(preset_design("moderate", ts=1e-3), out / "moderate.yaml")
-        req = demo._sweep_request(plan, "disturbance", plan.disturbance_amplitude_nm, "lqg", str(comp), "bench")
-        bag, emulated_s, wall_s = demo.run_experiment(g, demo.Progress(plan, 1), 0, "sweep_start", req)
+        goal = demo._sweep_goal(plan, "disturbance", plan.disturbance_amplitude_nm, "lqg", str(comp), "bench")
+        bag, emulated_s, wall_s = demo.run_experiment(g, demo.Progress(plan, 1), 0, "sweep", goal)
         g.spin(0.5)
     finally:
         g.stop()

@@ -37,7 +37,8 @@ class Field:
 
     kind: ``float``, ``int``, ``bool``, ``str``, ``list`` (of floats), ``matrix``
     (list of lists of floats) or ``any``. ``check`` is one of ``None``,
-    ``"positive"``, ``"nonnegative"``, or a callable returning an error text or None.
+    ``"positive"``, ``"nonnegative"``, or a callable returning an error text or None;
+    ``bounds`` a closed range of a number.
     """
 
     kind: str = "float"
@@ -46,6 +47,8 @@ class Field:
     check: Union[None, str, Callable[[Any], str | None]] = None
     choices: tuple[Any, ...] = ()
     doc: str = ""
+    bounds: tuple[float, float] | None = None
+    """Closed range [low, high] of a number (also a ROS parameter's FloatingPointRange / IntegerRange)."""
 
 
 Schema = Mapping[str, Union[Field, "Schema"]]
@@ -123,6 +126,8 @@ def _convert(key: str, spec: Field, value: Any) -> tuple[Any, str | None]:
             return None, f"key '{key}': must be > 0, got {num!r}"
         if spec.check == "nonnegative" and not num >= 0:
             return None, f"key '{key}': must be >= 0, got {num!r}"
+        if spec.bounds is not None and not spec.bounds[0] <= num <= spec.bounds[1]:
+            return None, f"key '{key}': must be in [{spec.bounds[0]:g}, {spec.bounds[1]:g}], got {num!r}"
         return num, None
     if kind == "bool":
         if not isinstance(value, bool):

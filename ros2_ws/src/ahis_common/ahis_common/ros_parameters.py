@@ -27,8 +27,9 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping, Optional, Sequence
 
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType, ParameterValue, SetParametersResult
-from rclpy.exceptions import InvalidParameterTypeException
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, ParameterValue,
+                                SetParametersResult)
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 
 from ahis_common.paramfile import Field, ParameterFileError, load_parameters, read_yaml, validate
@@ -55,6 +56,10 @@ def descriptor(key: str, spec: Field, read_only: bool = True) -> ParameterDescri
         constraints.append("one of " + ", ".join(map(str, spec.choices)))
     d = ParameterDescriptor(name=key, description=spec.doc or key, read_only=read_only,
                             additional_constraints="; ".join(constraints))
+    if spec.bounds is not None and spec.kind == "float":
+        d.floating_point_range = [FloatingPointRange(from_value=float(spec.bounds[0]), to_value=float(spec.bounds[1]))]
+    elif spec.bounds is not None and spec.kind == "int":
+        d.integer_range = [IntegerRange(from_value=int(spec.bounds[0]), to_value=int(spec.bounds[1]), step=1)]
     if spec.kind in _TYPES:
         d.type = _TYPES[spec.kind]
     else:
@@ -140,6 +145,12 @@ def check_params_files(node: Node, schema: Mapping[str, Any], files: Sequence[Pa
 def _declare(node: Node, key: str, value: Any, spec: Field, read_only: bool) -> Any:
     try:
         return node.declare_parameter(key, _initial(value, spec), descriptor(key, spec, read_only)).value
+    except InvalidParameterValueException as exc:   # an override outside the descriptor's range
+        if spec.bounds is None:
+            raise ParameterFileError("ROS parameter", None, f"key '{key}': {exc}") from None
+        given = node.declare_parameter(key, None, ParameterDescriptor(name=key, dynamic_typing=True)).value
+        raise ParameterFileError("ROS parameter", None, f"key '{key}': must be in [{spec.bounds[0]:g}, "
+                                 f"{spec.bounds[1]:g}], got {given!r}") from None
     except InvalidParameterTypeException as exc:
         if spec.kind != "float":
             raise ParameterFileError("ROS parameter", None, f"{key}: {str(exc).rsplit(':', 1)[0]}") from None

@@ -168,6 +168,23 @@ SERVICES: dict[str, tuple[str, str]] = {
 }
 
 
+# Actions: name -> type, the long-running experiments (progress as feedback, cancel).
+ACTIONS: dict[str, tuple[str, str]] = {
+    "sweep": ("/experiment/sweep", "ahis_msgs/action/Sweep"),
+    "drop_test": ("/experiment/drop", "ahis_msgs/action/DropTest"),
+}
+
+
+def action(key: str) -> tuple[str, type]:
+    """(ROS name, generated action class) of an action by key."""
+    try:
+        name, type_name = ACTIONS[key]
+    except KeyError:
+        raise KeyError(f"unknown action key {key!r}; known: {', '.join(ACTIONS)}") from None
+    pkg, _, cls = type_name.split("/")
+    return name, getattr(importlib.import_module(f"{pkg}.action"), cls)
+
+
 def service(key: str) -> tuple[str, type]:
     """(ROS name, generated service class) of a service by key."""
     try:

@@ -1,16 +1,17 @@
 """``ahis sweep start|status|stop`` and ``ahis drop-test``: talk to the sweep manager.
 
-``--wait`` follows the run's progress (a bar on stderr), then prints the bag
-path on stdout; the exit status is 0 when the run completed, 1 when it was
-aborted or failed (the reason on stderr). Ctrl-C while waiting stops the run.
+Without ``--wait`` the run is started through the service (/experiment/start,
+/experiment/drop_test) and the bag path printed at once. ``--wait`` runs it as the action
+(/experiment/sweep, /experiment/drop): its progress as a bar on stderr, then the bag path on
+stdout; the exit status is 0 when the run completed, 1 when it was refused, aborted or failed
+(the reason on stderr). Ctrl-C while waiting cancels the run; its bag is closed with what
+was recorded, and the exit status is 130.
 """
 from __future__ import annotations
 
 import math
 import sys
 import time
-
-END_STATES = ("done", "aborted", "failed")
 
 
 def register(sub) -> None:
@@ -55,7 +56,8 @@ def register(sub) -> None:
 
 
 def _wait_args(p) -> None:
-    p.add_argument("--wait", action="store_true", help="follow the progress, then print the bag path")
+    p.add_argument("--wait", action="store_true",
+                   help="run it as the action: follow its progress, then print the bag path (Ctrl-C cancels)")
     p.add_argument("--timeout", type=float, default=15.0, help="seconds to wait for the sweep manager [15]")
 
 
@@ -89,30 +91,34 @@ def _service_class(key):
     return service(key)[1]
 
 
+def _request_fields(args, sweep: bool) -> dict:
+    if sweep:
+        return dict(kind=args.kind, channel=args.channel, frequencies_hz=list(args.freqs), start_hz=args.start,
+                    stop_hz=args.stop, step_hz=args.step, amplitude=args.amplitude, settle_time_s=args.settle_time,
+                    settle_cycles=max(0, args.settle_cycles), record_periods=max(0, args.periods),
+                    controller_mode=args.controller_mode, controller_preset=args.preset, run_name=args.name)
+    return dict(hold_moment_nm=args.hold_moment, hold_time_s=args.hold_time, record_time_s=args.record_time,
+                controller_mode=args.controller_mode, controller_preset=args.preset, run_name=args.name)
+
+
 def cmd_sweep_start(args) -> int:
-    req = _service_class("sweep_start").Request(
-        kind=args.kind, channel=args.channel, frequencies_hz=list(args.freqs), start_hz=args.start,
-        stop_hz=args.stop, step_hz=args.step, amplitude=args.amplitude, settle_time_s=args.settle_time,
-        settle_cycles=max(0, args.settle_cycles), record_periods=max(0, args.periods),
-        controller_mode=args.controller_mode, controller_preset=args.preset, run_name=args.name)
     if args.settle_cycles < 0 or args.periods < 0:
         print("ahis sweep start: --settle-cycles and --periods must be >= 0", file=sys.stderr)
         return 2
-    return _start(req, "sweep_start", args)
+    return _start(_request_fields(args, sweep=True), "sweep_start", "sweep", args)
 
 
 def cmd_drop_test(args) -> int:
-    req = _service_class("drop_test").Request(
-        hold_moment_nm=args.hold_moment, hold_time_s=args.hold_time, record_time_s=args.record_time,
-        controller_mode=args.controller_mode, controller_preset=args.preset, run_name=args.name)
-    return _start(req, "drop_test", args)
+    return _start(_request_fields(args, sweep=False), "drop_test", "drop_test", args)
 
 
-def _start(req, key, args) -> int:
+def _start(fields: dict, service_key: str, action_key: str, args) -> int:
     node = _node()
     try:
+        if args.wait:
+            return _run_action(node, action_key, fields, args.timeout)
         try:
-            resp = _call(node, key, req, args.timeout)
+            resp = _call(node, service_key, _service_class(service_key).Request(**fields), args.timeout)
         except TimeoutError as exc:
             print(f"ahis: {exc}", file=sys.stderr)
             return 1
@@ -120,12 +126,44 @@ def _start(req, key, args) -> int:
             print(f"ahis: {resp.message}", file=sys.stderr)
             return 1
         print(resp.message, file=sys.stderr)
-        if not args.wait:
-            print(resp.bag_path)
-            return 0
-        return _follow(node, resp.run_name, resp.bag_path, args.timeout)
+        print(resp.bag_path)
+        return 0
     finally:
         _close(node)
+
+
+def _run_action(node, key: str, fields: dict, timeout: float) -> int:
+    from ahis_common.topics import action
+    from ahis_sysid.experiment_client import ExperimentError, run_experiment
+    tty = sys.stderr.isatty()
+    shown = {"at": 0.0, "bag": ""}
+
+    def show(p) -> None:
+        shown["bag"] = p.bag_path or shown["bag"]
+        now = time.monotonic()
+        if tty or now - shown["at"] > 5.0 or p.state in ("done", "aborted", "failed"):
+            sys.stderr.write(_bar(p) + ("" if tty else "\n"))
+            sys.stderr.flush()
+            shown["at"] = now
+    try:
+        result = run_experiment(node, key, action(key)[1].Goal(**fields), on_feedback=show, server_timeout_s=timeout)
+    except ExperimentError as exc:
+        print(f"\nahis: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: the run was cancelled; its bag {shown['bag'] or '(none)'} holds what was recorded",
+              file=sys.stderr)
+        return 130
+    sys.stderr.write("\n")
+    if result.state != "done":
+        print(f"ahis: run {result.run_name or '(not started)'} {result.state}: {result.message}", file=sys.stderr)
+        if result.bag_path:
+            print(result.bag_path)
+        return 1
+    print(f"run {result.run_name}: {result.message} ({result.steps_recorded} of {result.step_count} steps, "
+          f"{result.elapsed_s:.1f} s experiment time)", file=sys.stderr)
+    print(result.bag_path)
+    return 0
 
 
 def _bar(p, width: int = 30) -> str:
@@ -140,42 +178,6 @@ def _fmt(seconds: float) -> str:
         return "?"
     m, s = divmod(int(round(seconds)), 60)
     return f"{m:d}:{s:02d}"
-
-
-def _follow(node, run_name: str, bag_path: str, timeout: float) -> int:
-    tty = sys.stderr.isatty()
-    last_line = 0.0
-    progress = None
-    try:
-        while True:
-            try:
-                progress = _call(node, "sweep_status", _service_class("sweep_status").Request(), timeout).progress
-            except TimeoutError as exc:
-                print(f"\nahis: lost the sweep manager: {exc}", file=sys.stderr)
-                return 1
-            if progress.run_name == run_name:
-                now = time.monotonic()
-                if tty or now - last_line > 5.0 or progress.state in END_STATES:
-                    sys.stderr.write(_bar(progress) + ("" if tty else "\n"))
-                    sys.stderr.flush()
-                    last_line = now
-                if progress.state in END_STATES:
-                    break
-            time.sleep(0.25)
-    except KeyboardInterrupt:
-        print("\ninterrupted: stopping the run", file=sys.stderr)
-        try:
-            _call(node, "sweep_stop", _service_class("sweep_stop").Request(reason="interrupted (Ctrl-C) on the CLI"), 30)
-        except TimeoutError as exc:
-            print(f"ahis: {exc}", file=sys.stderr)
-        return 130
-    sys.stderr.write("\n")
-    if progress.state != "done":
-        print(f"ahis: run {run_name} {progress.state}: {progress.message}", file=sys.stderr)
-        print(bag_path)
-        return 1
-    print(bag_path)
-    return 0
 
 
 def cmd_sweep_status(args) -> int:

@@ -153,7 +153,7 @@ class Graph:
             raise DemoError(f"not installed: {', '.join(missing)} (run bin/setup)")
         over = {"plant": {"clock_mode": "lockstep", "plant_model": self.plant_model, "seed": self.seed,
                           "lockstep_wait_for": "[motor_command, disturbance_command]"},
-                "recorder": {"bag_root": str(self.out / "bags")}}
+                "recorder": {"bag_root": str(self.out / "bags"), "use_sim_time": True}}   # stamped in emulated time
         for spec in ready:
             if spec.name == "safety_monitor":
                 over["safety_monitor"] = {"config_file": str(self._safety_config(spec.config_path()))}
@@ -264,10 +264,9 @@ class Graph:
         """Bring the body back to level before an experiment; returns the roll found [rad].
 
         The stepped sines of the command sweep end each step at whatever phase the next one
-        starts, so the actuator (an integrator of the motor speed) ends displaced: on the default
-        grid by 7.7 mm, a static roll of 26 mrad. Arming an LQG on that offset drives the command
-        into its clamp from the first tick, and the saturated loop oscillates until the monitor
-        trips. The research's integral baseline (compensator mode ``integral``, stable on the
+        starts, so the actuator (an integrator of the motor speed) can end displaced by several
+        mm, a static roll of tens of mrad, and an LQG armed on such an offset drives its command
+        into the clamp from the first tick and oscillates. The research's integral baseline (compensator mode ``integral``, stable on the
         twin) levels the body slowly and without saturating; then the compensator goes back to
         passive. Emulated time, at most CENTRE_MAX_S.
         """
@@ -312,42 +311,26 @@ class Graph:
         stop_all(self.procs, grace_s=8.0)
 
 
-def run_experiment(g: Graph, prog: Progress, exp_index: int, key: str, request) -> tuple[str, float, float]:
-    """Start a sweep / drop test, follow it to its end; (bag path, emulated s, wall s)."""
-    from ahis_common.topics import service
-    deadline = time.monotonic() + 120
-    while True:
-        resp = g.call(key, request)
-        if resp.accepted or time.monotonic() > deadline or "AdcFrame" not in resp.message:
-            break
-        g.spin(0.5)
-    if not resp.accepted:
-        raise DemoError(f"{key} refused: {resp.message}")
+def run_experiment(g: Graph, prog: Progress, exp_index: int, key: str, goal) -> tuple[str, float, float]:
+    """Run a sweep / drop test as its action (``key``: ``sweep`` or ``drop_test``), following its
+    feedback to its end; (bag path, emulated s, wall s)."""
+    from ahis_sysid.experiment_client import ExperimentError, run_experiment as run_action
     t0 = time.monotonic()
-    status_req = service("sweep_status")[1].Request()
-    last_progress_wall, last_elapsed = time.monotonic(), -1.0
-    p = None
+    deadline = t0 + 120
     try:
-        while True:
-            p = g.call("sweep_status", status_req).progress
-            if p.run_name == resp.run_name:
-                prog.run_update(p, time.monotonic() - t0, exp_index)
-                if p.state in ("done", "aborted", "failed"):
-                    break
-                if p.elapsed_s != last_elapsed:
-                    last_elapsed, last_progress_wall = p.elapsed_s, time.monotonic()
-            if time.monotonic() - last_progress_wall > 120:
-                raise DemoError(f"run {resp.run_name} made no progress for 120 s (plant stalled?)")
-            g.spin(0.3)
-    except KeyboardInterrupt:
-        with contextlib.suppress(Exception):
-            g.call("sweep_stop", service("sweep_stop")[1].Request(reason="ahis demo interrupted"), 10)
-        raise
+        while True:   # refused until the sweep manager has seen the clock source's first frames
+            result = run_action(g.node, key, goal, on_feedback=lambda p: prog.run_update(p, time.monotonic() - t0,
+                                                                                          exp_index))
+            if result.state != "refused" or time.monotonic() > deadline or "AdcFrame" not in result.message:
+                break
+            g.spin(0.5)
+    except ExperimentError as exc:
+        raise DemoError(str(exc)) from None
     wall = time.monotonic() - t0
-    prog.run_done(p.elapsed_s, wall)
-    if p.state != "done":
-        raise DemoError(f"run {resp.run_name} {p.state}: {p.message}")
-    return resp.bag_path, float(p.elapsed_s), wall
+    prog.run_done(result.elapsed_s, wall)
+    if result.state != "done":
+        raise DemoError(f"run {result.run_name or key} {result.state}: {result.message}")
+    return result.bag_path, float(result.elapsed_s), wall
 
 
 # ------------------------------------------------------------------ identification
@@ -500,13 +483,13 @@ def _grid_text(plan: DemoPlan) -> str:
     return text if d == g else f"{text} (command → roll), {len(d)} in {d[0]:.3g}–{d[-1]:.3g} Hz (roll moment → roll)"
 
 
-def _sweep_request(plan: DemoPlan, channel: str, amplitude: float, mode: str, preset: str, name: str):
-    from ahis_common.topics import service
+def _sweep_goal(plan: DemoPlan, channel: str, amplitude: float, mode: str, preset: str, name: str):
+    from ahis_common.topics import action
     t = plan.timing
     # stepped sines from the highest frequency down: the lightly damped roll mode (ζ ≈ 0.05, decay
     # time ≈ 1.5 s) rings after the resonant steps; going down, each step follows one with a smaller
     # response, so the ringing it inherits is small against its own (seen: +4.7 dB at 3.5 Hz going up)
-    return service("sweep_start")[1].Request(
+    return action("sweep")[1].Goal(
         kind="multisine" if plan.multisine else "stepped_sine", channel=channel,
         frequencies_hz=sorted(plan.grid_hz if channel == "motor_speed" else plan.dist_grid_hz, reverse=True), amplitude=float(amplitude), settle_time_s=float(t.settle_time_s),
         settle_cycles=int(t.settle_cycles), record_periods=int(t.periods), controller_mode=mode,
@@ -514,7 +497,7 @@ def _sweep_request(plan: DemoPlan, channel: str, amplitude: float, mode: str, pr
 
 
 def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict:
-    from ahis_common.topics import service
+    from ahis_common.topics import action
     from ahis_lqg.core.design import from_tf
     from ahis_lqg.core.modelfile import channels_from
     from ahis_lqg.core import presets
@@ -534,7 +517,7 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
 
     # 1. command → roll
     prog.stage("open-loop sweep: motor-speed command → roll (compensator passive)")
-    bag, emu, wall = run_experiment(g, prog, 0, "sweep_start", _sweep_request(
+    bag, emu, wall = run_experiment(g, prog, 0, "sweep", _sweep_goal(
         plan, "motor_speed", plan.command_amplitude_rad_s, "passive", "", "command_roll_open"))
     res["runs"]["command_roll_open"] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}
     ident_c, fit_c = identify(bag, MOTOR, LVDT, out / "identification" / "command_roll", 4, 1,
@@ -585,7 +568,7 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
         prog.stage(f"{'open' if s == 'open loop' else 'closed'}-loop sweep: roll moment → roll"
                    + ("" if s == "open loop" else f", LQG {s}"))
         g.centre()
-        bag, emu, wall = run_experiment(g, prog, 1 + 2 * j, "sweep_start", _sweep_request(
+        bag, emu, wall = run_experiment(g, prog, 1 + 2 * j, "sweep", _sweep_goal(
             plan, "disturbance", plan.disturbance_amplitude_nm, mode, preset, name))
         res["runs"][name] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}
         if s == "open loop":
@@ -603,10 +586,10 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
         prog.stage(f"drop test ({s})")
         g.wait_emulated(plan.drop_settle_s)
         name = "drop_" + tag
-        req = service("drop_test")[1].Request(hold_moment_nm=plan.drop_hold_moment_nm, hold_time_s=plan.drop_hold_s,
-                                              record_time_s=plan.drop_record_s, controller_mode=mode,
-                                              controller_preset=preset, run_name=name)
-        bag, emu, wall = run_experiment(g, prog, 2 + 2 * j, "drop_test", req)
+        goal = action("drop_test")[1].Goal(hold_moment_nm=plan.drop_hold_moment_nm, hold_time_s=plan.drop_hold_s,
+                                           record_time_s=plan.drop_record_s, controller_mode=mode,
+                                           controller_preset=preset, run_name=name)
+        bag, emu, wall = run_experiment(g, prog, 2 + 2 * j, "drop_test", goal)
         res["runs"][name] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}
         dd = drop_data(bag)
         t, roll, dp = dd["t"], dd["roll_mrad"], dd["dp_bar"]

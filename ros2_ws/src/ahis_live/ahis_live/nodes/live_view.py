@@ -29,11 +29,11 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ahis_common.paramfile import Field, load_parameters
+from ahis_common.paramfile import Field
+from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import qos_profile, run_node
 from ahis_common.topics import TOPICS, Topic
 
@@ -47,31 +47,24 @@ from ahis_live.core.page import scope_config, urls
 WEB_DIR = Path(__file__).resolve().parents[1] / "web"
 
 SCHEMA = {
-    "address": Field("str", required=False, default="127.0.0.1"),
-    "port": Field("int", required=False, default=8765, check=lambda v: None if 0 <= v <= 65535 else "must be in [0, 65535]"),
-    "display_rate_hz": Field("float", required=False, default=100.0,
-                             check=lambda v: None if 0 < v <= 1000 else "must be in (0, 1000] Hz"),
-    "topic_rates": Field("str", required=False, default=""),
-    "allowed_origins": Field("str", required=False, default="https://app.foxglove.dev"),
-    "poll_rate_hz": Field("float", required=False, default=0.0,
-                          check=lambda v: None if 0 <= v <= 1000 else "must be in [0, 1000] Hz (0 = automatic)"),
-    "queue_depth": Field("int", required=False, default=2000, check="positive"),
-    "url_file": Field("str", required=False, default=""),
+    "address": Field("str", required=False, default="127.0.0.1",
+                     doc="bind address of the page and WebSocket (127.0.0.1 unless exposed on purpose)"),
+    "port": Field("int", required=False, default=8765, bounds=(0, 65535),
+                  doc="TCP port of the page and the Foxglove WebSocket (0 = any free port)"),
+    "display_rate_hz": Field("float", required=False, default=100.0, bounds=(0.001, 1000.0),
+                             doc="rate [Hz, sample time] of the 1 kHz streams' display channels"),
+    "topic_rates": Field("str", required=False, default="",
+                         doc="per-topic display rates, 'TOPIC=HZ|full' comma-separated"),
+    "allowed_origins": Field("str", required=False, default="https://app.foxglove.dev",
+                             doc="browser origins allowed besides the page's own, comma-separated"),
+    "poll_rate_hz": Field("float", required=False, default=0.0, bounds=(0.0, 1000.0),
+                          doc="how often the readers are polled [Hz]; 0 = twice the highest display rate, 10-500 Hz"),
+    "queue_depth": Field("int", required=False, default=2000, bounds=(1, 100000),
+                         doc="best-effort reader queue per 1 kHz stream [samples]"),
+    "url_file": Field("str", required=False, default="",
+                      doc="write the page/WebSocket/Foxglove URLs (JSON) here once listening"),
 }
-DESCRIPTIONS = {
-    "address": "bind address of the page and WebSocket (127.0.0.1 unless exposed on purpose)",
-    "port": "TCP port of the page and the Foxglove WebSocket (0 = any free port)",
-    "display_rate_hz": "rate [Hz, sample time] of the 1 kHz streams' display channels",
-    "topic_rates": "per-topic display rates, 'TOPIC=HZ|full' comma-separated",
-    "allowed_origins": "browser origins allowed besides the page's own, comma-separated",
-    "poll_rate_hz": "how often the readers are polled [Hz]; 0 = twice the highest display rate, 10-500 Hz",
-    "queue_depth": "best-effort reader queue per 1 kHz stream [samples]",
-    "url_file": "write the page/WebSocket/Foxglove URLs (JSON) here once listening",
-}
-RANGES = {"port": IntegerRange(from_value=0, to_value=65535, step=1),
-          "display_rate_hz": FloatingPointRange(from_value=0.001, to_value=1000.0, step=0.0),
-          "poll_rate_hz": FloatingPointRange(from_value=0.0, to_value=1000.0, step=0.0),
-          "queue_depth": IntegerRange(from_value=1, to_value=100000, step=1)}
+"""The live view's parameters (ahis_common.ros_parameters: declared, typed, ranged, read-only)."""
 
 
 @dataclass
@@ -101,14 +94,7 @@ class LiveView(Node):
         from ahis_safety.core.monitor import SafetyConfig
         from ahis_sysid.bag import message_definition
 
-        path = self.declare_parameter("config_file", "").value
-        defaults = load_parameters(path, SCHEMA, section="live_view") if path else {k: f.default for k, f in SCHEMA.items()}
-        p = {}
-        for name, value in defaults.items():
-            desc = ParameterDescriptor(description=DESCRIPTIONS[name], read_only=True)
-            if name in RANGES:
-                (desc.integer_range if isinstance(RANGES[name], IntegerRange) else desc.floating_point_range).append(RANGES[name])
-            p[name] = self.declare_parameter(name, value, desc).value
+        p = load_node_configuration(self, SCHEMA, section="live_view").values
         self.params = p
         plan = rate_plan(p["display_rate_hz"], p["topic_rates"])       # RateSpecError: a ValueError, exit 2
         policy = OriginPolicy(p["address"], parse_origins(p["allowed_origins"]))

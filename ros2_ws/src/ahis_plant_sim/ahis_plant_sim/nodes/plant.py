@@ -201,8 +201,9 @@ class PlantNode(Node):
         else:
             self.emu.stop_reason = ""
 
-    def _publish(self, stamp_ns: int) -> None:
-        """Frame k (the state at t_k), its truth, and /clock in lockstep."""
+    def publish_frame(self, stamp_ns: int) -> None:
+        """Frame k (the state at t_k), its truth, and /clock in lockstep: the first half of a tick
+        (the tick thread's, or whatever owns the loop's timing, e.g. a benchmark)."""
         emu, f, t = self.emu, self._frame, self._truth
         sec, nsec = divmod(stamp_ns, 1_000_000_000)
         v = emu.sample()
@@ -240,7 +241,8 @@ class PlantNode(Node):
         t.missed_deadlines = self.missed_deadlines
         self._pub_truth.publish(t)
 
-    def _advance(self) -> None:
+    def advance(self) -> None:
+        """The second half of a tick: the stop logic, then the emulator over [t_k, t_k+1)."""
         self._update_stop()
         self.emu.step()
         self.k += 1
@@ -284,7 +286,7 @@ class PlantNode(Node):
             self._waiting = True
             self._publishing = True
             try:
-                self._publish(self.k * 1_000_000)
+                self.publish_frame(self.k * 1_000_000)
             finally:
                 self._publishing = False
             if not (self._have_motor and self._have_moment):
@@ -317,7 +319,7 @@ class PlantNode(Node):
         """Step past tick k; False when the loop must return to the executor (finished, or a
         composed slice is used up: the continue timer resumes it)."""
         self._waiting = False
-        self._advance()
+        self.advance()
         if self.k % BACKPRESSURE_TICKS == 0:
             self._backpressure()
         if self.finished:
@@ -334,8 +336,8 @@ class PlantNode(Node):
                                       throttle_duration_sec=10.0)
 
     def _free_run(self) -> None:
-        self._publish(self.k * 1_000_000)
-        self._advance()
+        self.publish_frame(self.k * 1_000_000)
+        self.advance()
         if self.k % BACKPRESSURE_TICKS == 0:
             self._backpressure()
         if self.finished:
@@ -392,14 +394,14 @@ class PlantNode(Node):
                 skip = owed - MAX_CATCH_UP_TICKS
                 self.missed_ticks += skip
                 for _ in range(skip):
-                    self._advance()
+                    self.advance()
                 deadline += skip * period
                 owed = MAX_CATCH_UP_TICKS
             if owed > 1:
                 self.late_ticks += owed - 1
             for _ in range(owed):
-                self._publish(deadline + wall_minus_mono)
-                self._advance()
+                self.publish_frame(deadline + wall_minus_mono)
+                self.advance()
                 deadline += period
                 if self.finished:
                     break

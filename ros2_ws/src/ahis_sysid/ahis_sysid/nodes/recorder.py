@@ -8,7 +8,10 @@ finalise an open bag (summary, footer, metadata.yaml). The writing itself is
 ahis_sysid.bag.BagWriter.
 
 Log time = reception time (rmw ``received_timestamp``), publish time = the
-publisher's ``source_timestamp``, as rosbag2 records them. Latched state
+publisher's ``source_timestamp``, as rosbag2 records them. With ``use_sim_time:=true``
+the log time is the node's ROS time at reception instead (/clock, which a lockstep plant
+publishes), as ``ros2 bag record --use-sim-time`` stamps: a bag of an experiment run in
+emulated time then spans the experiment's time, and a replay keeps its timing. Latched state
 topics (``latched_replay``, default /safety/status): the last message received
 before the start is written at the start, as rosbag2 would receive it on
 subscribing. Step markers are latched too but are events of one run, so they
@@ -21,6 +24,7 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
@@ -58,6 +62,7 @@ class Recorder(Node):
         cfg = load_node_configuration(self, SCHEMA, section="recorder").values
         self.bag_root = Path(cfg["bag_root"] or default_bag_root()).expanduser()
         self.cfg = cfg
+        self.sim_time = bool(self.get_parameter("use_sim_time").value)
         self.writer: BagWriter | None = None
         self.active_topics: set[str] = set()
         self.latched: dict[str, tuple[bytes, int, int]] = {}
@@ -73,13 +78,17 @@ class Recorder(Node):
             self.subs.append((sub, cb))
         service_server(self, "record_start", self.on_start)
         service_server(self, "record_stop", self.on_stop)
-        self.create_timer(cfg["flush_period_s"], self.on_flush)
-        self.get_logger().info(f"recorder ready; bags in {self.bag_root}")
+        # on the steady clock: a killed recorder's bag must be complete up to the last flush period of
+        # wall time, whatever /clock does (use_sim_time; a stopped plant stops it)
+        self.create_timer(cfg["flush_period_s"], self.on_flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(f"recorder ready; bags in {self.bag_root}"
+                               + ("; log times on /clock (use_sim_time)" if self.sim_time else ""))
 
     def _callback(self, name: str, latched: bool):
         def callback(data: bytes, info) -> None:
-            recv = int(info.get("received_timestamp", 0)) or time.time_ns()
-            sent = int(info.get("source_timestamp", 0)) or recv
+            wall = int(info.get("received_timestamp", 0)) or time.time_ns()
+            recv = self.get_clock().now().nanoseconds if self.sim_time else wall
+            sent = int(info.get("source_timestamp", 0)) or wall
             if latched:
                 self.latched[name] = (data, recv, sent)
             w = self.writer

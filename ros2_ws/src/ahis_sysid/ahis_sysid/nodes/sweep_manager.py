@@ -7,8 +7,11 @@ never a wall timer), publish a StepMarker per recorded window, stop the
 recorder. Plans come from ahis_sysid.core.sweep_plan (whole periods in whole
 samples).
 
-Services: /experiment/start (StartSweep), /experiment/stop, /experiment/status,
-/experiment/drop_test. Progress on /experiment/progress.
+Actions: /experiment/sweep (Sweep.action) and /experiment/drop (DropTest.action), with the
+run's SweepProgress as feedback and cancel (the run ends as a stop request ends it, its bag
+closed with what was recorded). Services for the command line, running the same code:
+/experiment/start (StartSweep), /experiment/stop, /experiment/status, /experiment/drop_test.
+Progress on /experiment/progress.
 
 A run ends early — excitation set to zero (profile ``none``), recorder stopped
 so the bag is finalised, status ``aborted`` with the reason — on a stop
@@ -16,7 +19,7 @@ request, a safety trip (SafetyStatus.tripped), AdcFrames stopping for
 ``adc_timeout_s`` of wall time, or a service the run needs disappearing.
 
 Each run executes in its own thread that blocks on experiment-time
-conditions fed by the AdcFrame callback; services and clients use a
+conditions fed by the AdcFrame callback; services, actions and clients use a
 reentrant callback group on a multi-threaded executor so that the thread
 and the service handlers can call other nodes' services synchronously.
 """
@@ -29,6 +32,7 @@ import time
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.duration import Duration
 from rclpy.executors import MultiThreadedExecutor
@@ -38,7 +42,7 @@ from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S, MAX_ROLL_MOMENT
 from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import publisher, run_node, service_client, service_server, stamp_from_ns, stamp_to_ns, subscription
-from ahis_common.topics import TICK_RATE_HZ, service, topic
+from ahis_common.topics import TICK_RATE_HZ, action, service, topic
 from ahis_sysid.core.sweep_plan import (
     ChannelLimits, DropTestRequest, PlanRules, SweepRequest, SweepRequestError, plan_drop_test, plan_sweep,
 )
@@ -62,8 +66,9 @@ SCHEMA = {
 
 
 STAMP_MEMORY = 60_000
-MARKER_ACK_TIMEOUT_S = 5.0
 """AdcFrame stamps kept by sequence (60 s at 1 kHz): windows are marked with their exact frames."""
+MARKER_ACK_TIMEOUT_S = 5.0
+END_STATES = ("done", "aborted", "failed")
 
 
 class RunAborted(Exception):
@@ -89,6 +94,7 @@ class Run:
     start_ns: int | None = None
     stop_reason: str = ""
     message: str = ""
+    markers: int = 0                             # step windows marked so far
     needed: list = field(default_factory=list)   # (key, client) that must stay available
 
 
@@ -131,6 +137,11 @@ class SweepManager(Node):
         service_server(self, "sweep_stop", self.on_stop, callback_group=self.group)
         service_server(self, "sweep_status", self.on_status, callback_group=self.group)
         service_server(self, "drop_test", self.on_drop_test, callback_group=self.group)
+        self.action_servers = [
+            ActionServer(self, action(key)[1], action(key)[0], lambda goal, start=start, key=key: self._execute(goal, start, key),
+                         goal_callback=lambda _goal: GoalResponse.ACCEPT,
+                         cancel_callback=lambda _goal: CancelResponse.ACCEPT, callback_group=self.group)
+            for key, start in (("sweep", self._start_sweep), ("drop_test", self._start_drop_test))]
         self.create_timer(1.0 / cfg["progress_rate_hz"], self.publish_progress, callback_group=self.group)
         self.get_logger().info("sweep manager ready")
 
@@ -153,6 +164,16 @@ class SweepManager(Node):
 
     # ---------------------------------------------------------- services
     def on_start(self, request, response):
+        self._start_sweep(request, response)
+        return response
+
+    def on_drop_test(self, request, response):
+        self._start_drop_test(request, response)
+        return response
+
+    def _start_sweep(self, request, response) -> Run | None:
+        """Plan and start a sweep from StartSweep's request fields (a Sweep goal has the same); fills
+        ``response`` (StartSweep's) and returns the running Run, or None when refused."""
         req = SweepRequest(request.kind, request.channel, tuple(request.frequencies_hz), request.start_hz,
                            request.stop_hz, request.step_hz, request.amplitude, request.settle_time_s,
                            int(request.settle_cycles), int(request.record_periods), request.controller_mode,
@@ -162,14 +183,14 @@ class SweepManager(Node):
             plan = plan_sweep(req, self.limits, self.rules)
         except SweepRequestError as exc:
             response.message = f"refused: {exc}"
-            return response
+            return None
         lead = self._lead_samples()
         run = Run(plan.kind, plan.channel, "", plan.amplitude, plan.controller_mode, plan.controller_preset,
                   len(plan.steps), plan.total_samples + len(plan.steps) * lead + self._post_samples(), plan)
         err = self._begin(run, request.run_name)
         if err:
             response.message = f"refused: {err}"
-            return response
+            return None
         response.accepted = True
         response.run_name = run.name
         response.bag_path = run.bag_path
@@ -177,9 +198,10 @@ class SweepManager(Node):
         response.expected_duration_s = run.total_samples / self.fs
         response.message = (f"{plan.kind} on {plan.channel}: {run.step_count} steps, "
                             f"{response.expected_duration_s:.1f} s experiment time, recording into {run.bag_path}")
-        return response
+        return run
 
-    def on_drop_test(self, request, response):
+    def _start_drop_test(self, request, response) -> Run | None:
+        """As :meth:`_start_sweep`, for a drop test (RunDropTest's request fields, a DropTest goal's)."""
         req = DropTestRequest(request.hold_moment_nm, request.hold_time_s, request.record_time_s,
                               request.controller_mode, request.controller_preset, request.run_name)
         response.accepted = False
@@ -187,19 +209,55 @@ class SweepManager(Node):
             plan = plan_drop_test(req, self.limits, self.rules)
         except SweepRequestError as exc:
             response.message = f"refused: {exc}"
-            return response
+            return None
         run = Run("drop_test", "disturbance", "", plan.hold_moment_nm, plan.controller_mode, plan.controller_preset,
                   1, plan.total_samples + self._lead_samples() + self._post_samples(), plan)
         err = self._begin(run, request.run_name)
         if err:
             response.message = f"refused: {err}"
-            return response
+            return None
         response.accepted = True
         response.run_name = run.name
         response.bag_path = run.bag_path
         response.expected_duration_s = run.total_samples / self.fs
         response.message = f"drop test: hold {plan.hold_moment_nm:g} N·m, recording into {run.bag_path}"
-        return response
+        return run
+
+    def _execute(self, goal_handle, start, key: str):
+        """An experiment action: start it as the service does (the goal has the request's fields), send
+        its progress as feedback until it has ended and its bag is closed; a cancel request ends it
+        as /experiment/stop does."""
+        action_type = action(key)[1]
+        result = action_type.Result()
+        response = service("sweep_start" if key == "sweep" else "drop_test")[1].Response()
+        run = start(goal_handle.request, response)
+        if run is None:
+            result.state, result.message = "refused", response.message
+            goal_handle.abort()
+            return result
+        period = 1.0 / self.cfg["progress_rate_hz"]
+        cancelled = False
+        while True:
+            with self.lock:
+                ended = run.state in END_STATES and self.run is not run
+                if not ended and goal_handle.is_cancel_requested and not run.stop_reason:
+                    run.stop_reason = "cancelled: the action's client asked to cancel"
+                    cancelled = True
+                    self.lock.notify_all()
+            progress = self._progress_msg(run)
+            goal_handle.publish_feedback(action_type.Feedback(progress=progress))   # the last one: the end state
+            if ended:
+                break
+            time.sleep(period)
+        result.run_name, result.bag_path = run.name, run.bag_path
+        result.steps_recorded, result.step_count, result.elapsed_s = run.markers, run.step_count, progress.elapsed_s
+        result.state, result.message = ("cancelled" if cancelled and run.state == "aborted" else run.state), run.message
+        if result.state == "cancelled":
+            result.message = (f"cancelled after {run.markers} of {run.step_count} steps; the bag holds what was "
+                              f"recorded until then ({run.message})")
+        {"done": goal_handle.succeed, "cancelled": goal_handle.canceled}.get(result.state, goal_handle.abort)()
+        return result
+
 
     def on_stop(self, request, response):
         with self.lock:
@@ -351,6 +409,7 @@ class SweepManager(Node):
         m.controller_mode = run.controller_mode
         m.frequencies_hz = [float(f) for f in freqs]
         self.marker_pub.publish(m)
+        run.markers += 1
 
     def _run_thread(self, run: Run) -> None:
         try:
@@ -483,7 +542,9 @@ class SweepManager(Node):
 
 
 def main(args=None) -> int:
-    return run_node(SweepManager, args, executor_factory=lambda: MultiThreadedExecutor(num_threads=4))
+    # a running action's execute callback holds one thread for the run; the run's service calls
+    # and the other handlers need the rest
+    return run_node(SweepManager, args, executor_factory=lambda: MultiThreadedExecutor(num_threads=6))
 
 
 if __name__ == "__main__":
