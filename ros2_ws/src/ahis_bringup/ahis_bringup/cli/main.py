@@ -30,6 +30,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("ahis_studies.cli", "time-domain simulation studies with peak-value tables"),
     "demo": ("ahis_bringup.cli.demo", "the research workflow end to end on the emulated rig"),
     "bench": ("ahis_bringup.cli.bench", "loop benchmarks as JSON (bench loop / bench lockstep)"),
+    "params": ("ahis_bringup.parameter_table", "every node's declared ROS parameters as a Markdown table"),
 }
 
 

@@ -57,6 +57,8 @@ SCHEMA = {
                                    "(0 = ahis_common.limits.MAX_CONTROLLER_MOTOR_SPEED_RAD_S)",
                                    doc="command clamp [rad/s]; 0 = the rig's controller limit (RIG.md §6)"),
 }
+WRITABLE = ("watchdog_s",)
+"""Keys ``ros2 param set`` may change while running (the others are read-only)."""
 
 
 class CompensatorNode(Node):
@@ -64,7 +66,8 @@ class CompensatorNode(Node):
         """``node_options``: rclpy Node keywords (a container passes ``cli_args``, ``use_global_arguments``)."""
         super().__init__("compensator", **node_options)
         # watchdog_s is read at every status tick: a ROS parameter set takes effect at once
-        self.cfg = load_node_configuration(self, SCHEMA, section="compensator", writable={"watchdog_s": None}).values
+        self.cfg = load_node_configuration(self, SCHEMA, section="compensator",
+                                           writable=dict.fromkeys(WRITABLE)).values   # read at each tick
         self.ts = TICK_PERIOD_S
         # composed layout: on_readings runs in the plant's tick thread (in-process delivery),
         # services and the status timer in the executor's; this lock keeps the law, the

@@ -52,23 +52,23 @@ def _check_wait_for(value) -> str | None:
 
 
 SCHEMA = {
-    "plant_model": Field("str", choices=PLANT_MODELS),
-    "clock_mode": Field("str", choices=("realtime", "lockstep")),
-    "seed": Field("int", check="nonnegative"),
+    "plant_model": Field("str", choices=PLANT_MODELS, doc="identified (the RIG.md §8 digital twin) | physical (RIG.md §3-5)"),
+    "clock_mode": Field("str", choices=("realtime", "lockstep"), doc="realtime (1 kHz on the steady wall clock) | lockstep (emulated time, publishes /clock)"),
+    "seed": Field("int", check="nonnegative", doc="sensor-noise seed; the same seed gives the same streams"),
     "duration_s": Field("float", check="nonnegative", doc="emulated seconds, 0 = forever"),
-    "rig_parameters_file": Field("str"),
-    "sensors_file": Field("str"),
-    "disturbance_servo_bandwidth_hz": Field("float", check="positive"),
-    "command_watchdog_s": Field("float", check="positive"),
-    "lockstep_wait_for": Field("any", check=_check_wait_for),
-    "lockstep_timeout_s": Field("float", check="positive"),
-    "lockstep_start_delay_s": Field("float", check="nonnegative"),
-    "lockstep_min_subscribers": Field("int", check="nonnegative"),
-    "realtime_spin_s": Field("float", check="nonnegative"),
+    "rig_parameters_file": Field("str", doc="rig parameters (RIG.md §2), relative to the config file"),
+    "sensors_file": Field("str", doc="sensor chain (RIG.md §9), relative to the config file"),
+    "disturbance_servo_bandwidth_hz": Field("float", check="positive", doc="roll-disturbance actuator bandwidth, first order [Hz]"),
+    "command_watchdog_s": Field("float", check="positive", doc="no motor command for this long (after the first) -> zero motor speed [s]"),
+    "lockstep_wait_for": Field("any", check=_check_wait_for, doc="lockstep: topic keys awaited with sequence == k before tick k+1"),
+    "lockstep_timeout_s": Field("float", check="positive", doc="lockstep: wall time to wait for them; expiry = missed deadline, last value held [s]"),
+    "lockstep_start_delay_s": Field("float", check="nonnegative", doc="lockstep: settle time after the awaited publishers appear, before tick 0 [s]"),
+    "lockstep_min_subscribers": Field("int", check="nonnegative", doc="lockstep: also wait for this many /rig/adc subscribers before tick 0"),
+    "realtime_spin_s": Field("float", check="nonnegative", doc="realtime: sleep until the deadline minus this, then spin on the clock [s]"),
     "tick_priority": Field("int", required=False, default=50,
                            check=lambda v: None if 0 <= v <= 99 else "must be 0 (normal scheduling) or a SCHED_FIFO priority 1..99",
                            doc="realtime, composed layout: SCHED_FIFO priority of the tick thread, 0 = normal"),
-    "timing_report_file": Field("str", required=False, default=""),
+    "timing_report_file": Field("str", required=False, default="", doc="write timing statistics (JSON) here at exit"),
 }
 START_WAIT_LIMIT_S = 10.0
 """Lockstep: start anyway (with a warning) when the awaited publishers are missing this long."""

@@ -28,19 +28,21 @@ from ahis_safety.core.monitor import SafetyConfig, SafetyConfigError, SafetyMoni
 SCHEMA = {
     "trip_fraction": Field("float", check=trip_fraction_error,
                            doc="trip at this fraction of each limit (writable at run time)"),
-    "prediction_horizon_s": Field("float", check="nonnegative"),
-    "pressure_slope_window": Field("int", check="positive"),
-    "stale_timeout_s": Field("float", check="positive"),
+    "prediction_horizon_s": Field("float", check="nonnegative", doc="predictive check x + v*h, |dP| + slope*h: covers the trip -> plant-stop latency [s]"),
+    "pressure_slope_window": Field("int", check="positive", doc="samples in the least-squares slope of |dP|"),
+    "stale_timeout_s": Field("float", check="positive", doc="no reading (or armed motor command) for this long -> trip [s]"),
     "drive_time_constant_s": Field("float", check="positive", doc="drive speed-filter time constant"),
-    "pressure_per_displacement_pa_per_m": Field("float", check="nonnegative"),
-    "watchdog_rate_hz": Field("float", check="positive"),
-    "status_rate_hz": Field("float", check="positive"),
-    "diagnostics_rate_hz": Field("float", check="positive"),
+    "pressure_per_displacement_pa_per_m": Field("float", check="nonnegative", doc="bound on quasi-static dP per actuator travel [Pa/m]"),
+    "watchdog_rate_hz": Field("float", check="positive", doc="how often the stale-stream watchdog runs [Hz]"),
+    "status_rate_hz": Field("float", check="positive", doc="SafetyStatus rate (also at once on every trip and reset) [Hz]"),
+    "diagnostics_rate_hz": Field("float", check="positive", doc="/diagnostics rate [Hz]"),
     "stream_pace_s": Field("float", required=False, default=0.0,
                            check=lambda v: None if 0.0 <= v <= 0.005 else "must be in [0, 0.005] s",
                            doc="sleep after draining a 1 kHz stream (0 on the rig: lowest trip latency; "
                                "the lockstep demo sets 2 ms, see ahis_common.ros.drained_subscription)"),
 }
+WRITABLE = ("trip_fraction",)
+"""Keys ``ros2 param set`` may change while running (the others are read-only)."""
 
 RUNNING_STATES = ("starting", "settling", "recording")
 
@@ -49,7 +51,7 @@ class SafetyMonitorNode(Node):
     def __init__(self, **node_options) -> None:
         super().__init__("safety_monitor", **node_options)
         conf = load_node_configuration(self, SCHEMA, section="safety_monitor", required=True,
-                                       writable={"trip_fraction": lambda v: self.core.set_trip_fraction(v)})
+                                       writable={WRITABLE[0]: lambda v: self.core.set_trip_fraction(v)})
         cfg, path = conf.values, conf.source
         try:
             self.core = SafetyMonitor(SafetyConfig(

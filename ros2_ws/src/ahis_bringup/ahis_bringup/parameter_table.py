@@ -1,0 +1,100 @@
+"""The README's parameter table: every node's declared ROS parameters, from the descriptors.
+
+Each row is built with ``ahis_common.ros_parameters.descriptor``, the function the nodes declare
+their parameters with, from the node's schema and its shipped configuration file, so the table
+says what ``ros2 param describe`` and ``ros2 param get`` answer on a freshly started node.
+``bin/ahis params`` prints it; a test keeps the README's copy equal to it.
+"""
+from __future__ import annotations
+
+import importlib
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from ahis_bringup.graph import EMULATED, LIVE_VIEW, REAL
+from ahis_common.paramfile import Field, load_parameters, read_yaml, validate
+from ahis_common.ros_parameters import descriptor
+
+SCHEMAS = {
+    "plant": "ahis_plant_sim.nodes.plant:SCHEMA",
+    "roll_actuator": "ahis_plant_sim.nodes.roll_actuator:SCHEMA",
+    "compensator": "ahis_lqg.nodes.compensator:SCHEMA",
+    "safety_monitor": "ahis_safety.nodes.safety_monitor:SCHEMA",
+    "recorder": "ahis_sysid.nodes.recorder:SCHEMA",
+    "sweep_manager": "ahis_sysid.nodes.sweep_manager:SCHEMA",
+    "live_view": "ahis_live.nodes.live_view:SCHEMA",
+    "rig_bridge": "ahis_rig_bridge.nodes.rig_bridge:PARAMETERS",
+}
+"""Node name -> its parameter schema (module:attribute); a node not listed declares only config_file."""
+
+BEGIN, END = "<!-- parameter-table:begin (bin/ahis params) -->", "<!-- parameter-table:end -->"
+
+
+@dataclass(frozen=True)
+class Row:
+    node: str
+    name: str
+    type: str
+    constraints: str
+    read_only: bool
+    value: str
+    description: str
+
+
+def _load(ref: str):
+    module, _, attr = ref.partition(":")
+    mod = importlib.import_module(module)
+    return getattr(mod, attr), tuple(getattr(mod, "WRITABLE", ()))
+
+
+def _type(d) -> str:
+    from rcl_interfaces.msg import ParameterType as T
+    return {T.PARAMETER_DOUBLE: "float", T.PARAMETER_INTEGER: "int", T.PARAMETER_BOOL: "bool",
+            T.PARAMETER_STRING: "string", T.PARAMETER_DOUBLE_ARRAY: "float[]"}.get(d.type, "any")
+
+
+def _constraints(d) -> str:
+    parts = [f"[{r.from_value:g}, {r.to_value:g}]" for r in list(d.floating_point_range) + list(d.integer_range)]
+    if d.additional_constraints:
+        parts.append(d.additional_constraints)
+    return "; ".join(parts)
+
+
+def rows() -> list[Row]:
+    out = []
+    for spec in EMULATED + REAL[:1] + (LIVE_VIEW,):
+        path = spec.config_path()
+        out.append(Row(spec.name, "config_file", "string", "", True,
+                       f"{spec.package}/config/{spec.config}" if spec.config else "", "the node's YAML configuration file"))
+        if spec.name not in SCHEMAS:
+            continue
+        schema, writable = _load(SCHEMAS[spec.name])
+        data = read_yaml(path)[0] if path is not None else None
+        if spec.name == "rig_bridge":    # its own parameters beside a nested rig_bridge.yaml
+            values = validate({}, schema, "<rig_bridge defaults>")
+        else:
+            values = load_parameters(path, schema, section=spec.name if isinstance(data, dict) and spec.name in data
+                                     else None)
+        for key, field in schema.items():
+            if isinstance(field, Mapping) or not isinstance(field, Field) or field.kind == "matrix" \
+                    or values.get(key) is None:
+                continue      # not a ROS parameter (DeclaredConfiguration's rule)
+            d = descriptor(key, field, read_only=key not in writable)
+            out.append(Row(spec.name, key, _type(d), _constraints(d), d.read_only, repr(values[key]), d.description))
+    return out
+
+
+def markdown() -> str:
+    lines = [BEGIN, "| node | parameter | type | range / constraints | read-only | default | description |",
+             "|---|---|---|---|---|---|---|"]
+    esc = lambda t: str(t).replace("|", "\\|")  # noqa: E731
+    for r in rows():
+        lines.append(f"| {r.node} | `{r.name}` | {r.type} | {esc(r.constraints)} | {'yes' if r.read_only else 'no'} | "
+                     f"`{esc(r.value)}` | {esc(r.description)} |")
+    lines.append(END)
+    return "\n".join(lines)
+
+
+def register(sub) -> None:
+    p = sub.add_parser("params", help="the table of every node's declared ROS parameters (Markdown)")
+    p.set_defaults(func=lambda _args: (print(markdown()), 0)[1])
