@@ -142,22 +142,25 @@ def check_params_files(node: Node, schema: Mapping[str, Any], files: Sequence[Pa
             validate({k: params[k] for k in keys}, {k: schema[k] for k in keys}, path, loc)
 
 
+def _given(node: Node, key: str) -> Any:
+    """The override given for ``key`` (-p, a params file), read through a loose declaration that is undone."""
+    given = node.declare_parameter(key, None, ParameterDescriptor(name=key, dynamic_typing=True)).value
+    node.undeclare_parameter(key)
+    return given
+
+
 def _declare(node: Node, key: str, value: Any, spec: Field, read_only: bool) -> Any:
     try:
         return node.declare_parameter(key, _initial(value, spec), descriptor(key, spec, read_only)).value
     except InvalidParameterValueException as exc:   # an override outside the descriptor's range
-        if spec.bounds is None:
-            raise ParameterFileError("ROS parameter", None, f"key '{key}': {exc}") from None
-        given = node.declare_parameter(key, None, ParameterDescriptor(name=key, dynamic_typing=True)).value
-        raise ParameterFileError("ROS parameter", None, f"key '{key}': must be in [{spec.bounds[0]:g}, "
-                                 f"{spec.bounds[1]:g}], got {given!r}") from None
+        validate({key: _given(node, key)}, {key: spec}, "ROS parameter")   # the file check's own message
+        raise ParameterFileError("ROS parameter", None, f"key '{key}': {exc}") from None
     except InvalidParameterTypeException as exc:
         if spec.kind != "float":
             raise ParameterFileError("ROS parameter", None, f"{key}: {str(exc).rsplit(':', 1)[0]}") from None
     # an integer given for a floating-point key (-p duration_s:=10) is that number; anything
-    # else is refused. Read the given value through a loose declaration, then declare it typed.
-    given = node.declare_parameter(key, None, ParameterDescriptor(name=key, dynamic_typing=True)).value
-    node.undeclare_parameter(key)
+    # else is refused, then it is declared typed
+    given = _given(node, key)
     if isinstance(given, bool) or not isinstance(given, int):
         raise ParameterFileError("ROS parameter", None, f"{key}: expected a number, got {given!r}")
     return node.declare_parameter(key, float(given), descriptor(key, spec, read_only), ignore_override=True).value

@@ -175,21 +175,20 @@ ACTIONS: dict[str, tuple[str, str]] = {
 }
 
 
+def _lookup(table: dict[str, tuple[str, str]], key: str, kind: str, submodule: str) -> tuple[str, type]:
+    try:
+        name, type_name = table[key]
+    except KeyError:
+        raise KeyError(f"unknown {kind} key {key!r}; known: {', '.join(table)}") from None
+    pkg, _, cls = type_name.split("/")
+    return name, getattr(importlib.import_module(f"{pkg}.{submodule}"), cls)
+
+
 def action(key: str) -> tuple[str, type]:
     """(ROS name, generated action class) of an action by key."""
-    try:
-        name, type_name = ACTIONS[key]
-    except KeyError:
-        raise KeyError(f"unknown action key {key!r}; known: {', '.join(ACTIONS)}") from None
-    pkg, _, cls = type_name.split("/")
-    return name, getattr(importlib.import_module(f"{pkg}.action"), cls)
+    return _lookup(ACTIONS, key, "action", "action")
 
 
 def service(key: str) -> tuple[str, type]:
     """(ROS name, generated service class) of a service by key."""
-    try:
-        name, type_name = SERVICES[key]
-    except KeyError:
-        raise KeyError(f"unknown service key {key!r}; known: {', '.join(SERVICES)}") from None
-    pkg, _, cls = type_name.split("/")
-    return name, getattr(importlib.import_module(f"{pkg}.srv"), cls)
+    return _lookup(SERVICES, key, "service", "srv")

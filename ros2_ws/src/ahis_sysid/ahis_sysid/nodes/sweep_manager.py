@@ -138,10 +138,12 @@ class SweepManager(Node):
         service_server(self, "sweep_status", self.on_status, callback_group=self.group)
         service_server(self, "drop_test", self.on_drop_test, callback_group=self.group)
         self.action_servers = [
-            ActionServer(self, action(key)[1], action(key)[0], lambda goal, start=start, key=key: self._execute(goal, start, key),
+            ActionServer(self, action(key)[1], action(key)[0],
+                         lambda goal, key=key, start=start, srv=srv: self._execute(goal, key, start, srv),
                          goal_callback=lambda _goal: GoalResponse.ACCEPT,
                          cancel_callback=lambda _goal: CancelResponse.ACCEPT, callback_group=self.group)
-            for key, start in (("sweep", self._start_sweep), ("drop_test", self._start_drop_test))]
+            for key, start, srv in (("sweep", self._start_sweep, "sweep_start"),
+                                    ("drop_test", self._start_drop_test, "drop_test"))]
         self.create_timer(1.0 / cfg["progress_rate_hz"], self.publish_progress, callback_group=self.group)
         self.get_logger().info("sweep manager ready")
 
@@ -223,13 +225,13 @@ class SweepManager(Node):
         response.message = f"drop test: hold {plan.hold_moment_nm:g} N·m, recording into {run.bag_path}"
         return run
 
-    def _execute(self, goal_handle, start, key: str):
+    def _execute(self, goal_handle, key: str, start, service_key: str):
         """An experiment action: start it as the service does (the goal has the request's fields), send
         its progress as feedback until it has ended and its bag is closed; a cancel request ends it
         as /experiment/stop does."""
         action_type = action(key)[1]
         result = action_type.Result()
-        response = service("sweep_start" if key == "sweep" else "drop_test")[1].Response()
+        response = service(service_key)[1].Response()   # the service's answer, filled by the same start
         run = start(goal_handle.request, response)
         if run is None:
             result.state, result.message = "refused", response.message
