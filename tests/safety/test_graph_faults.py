@@ -88,6 +88,14 @@ def _arm(ros_node, mode="passive", preset=""):
     assert answer["r"].success, answer["r"].message
 
 
+def _monitor_sees_commanding(statuses) -> bool:
+    """The safety monitor's own status shows the motor commanded: it has matched the loop's
+    publishers and knows the rig is active, so a silent stream from now on is its fault to find.
+    (The test node can see the loop before the monitor does: discovery is per participant.)"""
+    s = statuses[-1]
+    return abs(s.values[list(s.names).index("motor_speed")]) > 1.0
+
+
 @pytest.mark.parametrize("layout", ["separate"])   # composed: the compensator cannot die alone
 # The plant's watchdog is measured, not the monitor's: the monitor's stale timeout is long enough that
 # the separate layout's command stream, which the monitor saw silent for over 1 s under a CPU hog
@@ -100,6 +108,7 @@ def test_killing_the_compensator_stops_the_motor_within_the_watchdog_time(graph_
         profile="sine", amplitude=50.0, frequency_hz=1.0), timeout_s=SERVICE_CALL_S)
     assert r.success, r.message
     wait_until(lambda: abs(truths[-1].motor_speed_command_rad_s) > 1.0, 60, spin, "the compensator commanding")
+    wait_until(lambda: _monitor_sees_commanding(statuses), 30, spin, "the safety monitor to see the motor commanded")
     assert not statuses[-1].tripped, statuses[-1].trip_reason
     os.kill(procs["compensator"].pid, signal.SIGKILL)
     n_before = len(truths)
@@ -133,6 +142,7 @@ def test_killing_the_rig_loop_container_takes_the_plant_with_it_and_trips_the_mo
         profile="sine", amplitude=50.0, frequency_hz=1.0), timeout_s=30)
     assert r.success, r.message
     wait_until(lambda: abs(truths[-1].motor_speed_command_rad_s) > 1.0, 60, spin, "the compensator commanding")
+    wait_until(lambda: _monitor_sees_commanding(statuses), 30, spin, "the safety monitor to see the motor commanded")
     os.kill(procs["plant"].pid, signal.SIGKILL)
     procs["plant"].popen.wait(timeout=10)
     wait_until(lambda: statuses[-1].tripped, 30, spin, "the safety trip on the lost streams")
