@@ -23,6 +23,13 @@ def shared_dir() -> Path:
     return SHARED
 
 
+@pytest.fixture(scope="session")
+def shared_runs() -> dict:
+    """Results of deterministic runs that several tests compare against (bag paths, by name), made by
+    the first test that needs one (see tests/bridge/test_bridge_whole_graph.py:fake_device_sweep)."""
+    return {}
+
+
 @pytest.fixture(scope="module")
 def ros_env():
     """Environment of an isolated ROS domain, leased afresh for each test module.

@@ -7,7 +7,6 @@ plant). Skipped, naming the missing executables, until every node of both graphs
 """
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pytest
@@ -37,6 +36,30 @@ def _missing() -> list[str]:
     return sorted({s.name for s in specs if s not in ok})
 
 
+BRIDGE_LOCKSTEP = {"stamp_source": "device", "link_timeout_s": 5.0, "command_timeout_s": 5.0, "pair_commands": True}
+"""The bridge against a lockstep device: it stamps device time (k·Ts) and gets link/command timeouts long
+enough for a slow graph; pair_commands: the device applies sample k's motor and roll-moment commands
+together, as the lockstep plant does (lockstep_wait_for), else the roll moment lands a variable tick later."""
+
+
+def fake_device_sweep(launcher, ros_node, tmp_path, shared_runs: dict) -> str:
+    """The sweep's bag through the bridge and the lockstep fake device (seed SEED), run once per session:
+    this test and the firmware's compare against it, and the run is deterministic (same seed, emulated time)."""
+    if "fake_device_sweep" not in shared_runs:
+        link = tmp_path / "rig_tty"
+        # in emulated time (lockstep), so the comparisons survive a loaded machine: the fake device
+        # waits for the command answering frame k like the plant's lockstep mode does
+        proc = launcher.start("fake_device", [str(executable_path("ahis_rig_bridge", "fake_device")), "--link", str(link),
+                                              "--model", "identified", "--seed", str(SEED), "--lockstep", "0.5",
+                                              "--watchdog", "5"], nodes=())
+        wait_until(link.exists, TIMEOUT_S, what="fake device's pty link")
+        shared_runs["fake_device_sweep"] = _run_sweep(launcher, ros_node, "real", tmp_path / "bags_fake",
+                                                      {"rig_bridge": dict(BRIDGE_LOCKSTEP, device=str(link))})
+        proc.stop(grace_s=5.0)
+        launcher.procs.remove(proc)
+    return shared_runs["fake_device_sweep"]
+
+
 def _run_sweep(launcher, ros_node, graph_name: str, bag_root, extra: dict[str, dict]) -> str:
     """Start a graph, run the disturbance sweep passive (the Sweep action), return the bag path; stop the graph."""
     from ahis_common.topics import action
@@ -52,13 +75,8 @@ def _run_sweep(launcher, ros_node, graph_name: str, bag_root, extra: dict[str, d
     goal = action("sweep")[1].Goal(kind="stepped_sine", channel="disturbance", frequencies_hz=FREQUENCIES_HZ,
                                    amplitude=AMPLITUDE_NM, settle_time_s=SETTLE_TIME_S, settle_cycles=3, record_periods=4,
                                    controller_mode="passive", run_name=f"bridge_{graph_name}")
-    deadline = time.monotonic() + TIMEOUT_S
-    while True:   # refused until the sweep manager has discovered its services and the first AdcFrames
-        result = run_experiment(ros_node, "sweep", goal, server_timeout_s=TIMEOUT_S, stall_timeout_s=TIMEOUT_S)
-        waiting = result.state == "refused" and ("not available" in result.message or "no AdcFrames" in result.message)
-        if not waiting or time.monotonic() > deadline:
-            break
-        time.sleep(1.0)
+    result = run_experiment(ros_node, "sweep", goal, server_timeout_s=TIMEOUT_S, stall_timeout_s=TIMEOUT_S,
+                            ready_timeout_s=TIMEOUT_S)
     assert result.state == "done", f"{graph_name}: {result.state}: {result.message}"
     for p in procs:
         assert p.alive(), f"{graph_name}: {p.name} exited during the sweep"
@@ -68,25 +86,14 @@ def _run_sweep(launcher, ros_node, graph_name: str, bag_root, extra: dict[str, d
     return result.bag_path
 
 
-def test_sweep_through_the_bridge_identifies_the_same_model_as_the_emulated_plant(launcher, ros_node, tmp_path):
+def test_sweep_through_the_bridge_identifies_the_same_model_as_the_emulated_plant(launcher, ros_node, tmp_path,
+                                                                                  shared_runs):
     missing = _missing()
     if missing:
         pytest.skip(f"graph nodes not installed yet: {', '.join(missing)}")
     from ahis_sysid.core.identify import identify_bag
 
-    link = tmp_path / "rig_tty"
-    # Both graphs in emulated time (lockstep), so the comparison survives a loaded machine: the fake
-    # device waits for the command answering frame k like the plant's lockstep mode does; the bridge
-    # stamps device time (k·Ts) and gets link/command timeouts long enough for a slow graph.
-    launcher.start("fake_device", [str(executable_path("ahis_rig_bridge", "fake_device")), "--link", str(link),
-                                   "--model", "identified", "--seed", str(SEED), "--lockstep", "0.5",
-                                   "--watchdog", "5"], nodes=())
-    wait_until(link.exists, TIMEOUT_S, what="fake device's pty link")
-    # pair_commands: the device applies sample k's motor and roll-moment commands together, as the
-    # lockstep plant does (lockstep_wait_for); else the roll moment lands a variable tick later.
-    bridge = {"device": str(link), "stamp_source": "device", "link_timeout_s": 5.0, "command_timeout_s": 5.0,
-              "pair_commands": True}
-    real_bag = _run_sweep(launcher, ros_node, "real", tmp_path / "bags_real", {"rig_bridge": bridge})
+    real_bag = fake_device_sweep(launcher, ros_node, tmp_path, shared_runs)
     emu_bag = _run_sweep(launcher, ros_node, "emulated", tmp_path / "bags_emulated",
                          {"plant": {"seed": SEED, "clock_mode": "lockstep"}})
 

@@ -193,3 +193,78 @@ def test_a_bounded_key_is_a_ranged_parameter_and_values_outside_are_refused(make
     f.write_text("rate_hz: 600.0\ndepth: 4\n")
     with pytest.raises(ParameterFileError, match=rf"{f}:1: key 'rate_hz': must be in \[1, 500\], got 600.0"):
         load_node_configuration(make_node("bounded2"), schema, f)
+
+
+NESTED_TEXT = """\
+lvdt:
+  gain: 0.5
+  bits: 12
+noise: 3.0
+"""
+
+
+def _nested(node, tmp_path):
+    from ahis_common.paramfile import Field
+    from ahis_common.ros_parameters import load_node_configuration
+    f = tmp_path / "nested.yaml"
+    f.write_text(NESTED_TEXT)
+    schema = {"lvdt": {"gain": Field("float", check="positive", doc="gain [1]"), "bits": Field("int", bounds=(2, 24))},
+              "noise": Field("float")}
+    return load_node_configuration(node, schema, f)
+
+
+def test_a_nested_section_key_is_the_parameter_section_dot_key(make_node, tmp_path):
+    node = make_node("nest", "lvdt.gain:=2.0")
+    conf = _nested(node, tmp_path)
+    assert conf.values == {"lvdt": {"gain": 2.0, "bits": 12}, "noise": 3.0}
+    assert node.get_parameter("lvdt.bits").value == 12 and node.get_parameter("lvdt.gain").value == 2.0
+    d = node.describe_parameters(["lvdt.gain"])[0]
+    assert d.read_only and d.description == "gain [1]"
+    from ahis_common.paramfile import ParameterFileError
+    with pytest.raises(ParameterFileError, match="lvdt.gain"):
+        _nested(make_node("nest_bad", "lvdt.gain:=-1.0"), tmp_path)
+
+
+@pytest.mark.parametrize("body, line, words", [
+    ("    lvdt:\n      bits: 30\n", 4, ["lvdt.bits", "[2, 24]"]),          # nested mapping
+    ("    noise: 1.0\n    lvdt.gain: -2.0\n", 4, ["lvdt.gain", "> 0"]),    # dotted key
+    ("    lvdt:\n      gian: 1.0\n", 4, ["lvdt.gian", "not a parameter of nest", "lvdt.gain"]),
+])
+def test_a_params_file_reaches_nested_keys_in_either_spelling_and_a_bad_one_names_its_line(
+        make_node, tmp_path, body, line, words):
+    from ahis_common.paramfile import ParameterFileError
+    from ahis_common.ros_parameters import node_arguments
+    f = tmp_path / "params.yaml"
+    f.write_text("nest:\n  ros__parameters:\n" + body)
+    with pytest.raises(ParameterFileError) as err, node_arguments(["--ros-args", "--params-file", str(f)]):
+        _nested(make_node("nest", params_file=f), tmp_path)
+    assert str(err.value).startswith(f"{f}:{line}: "), str(err.value)
+    assert all(w in str(err.value) for w in words), str(err.value)
+
+
+def test_a_params_file_sets_a_nested_key(make_node, tmp_path):
+    from ahis_common.ros_parameters import node_arguments
+    f = tmp_path / "params.yaml"
+    f.write_text("nest:\n  ros__parameters:\n    lvdt:\n      bits: 10\n")
+    with node_arguments(["--ros-args", "--params-file", str(f)]):
+        conf = _nested(make_node("nest", params_file=f), tmp_path)
+    assert conf.values["lvdt"] == {"gain": 0.5, "bits": 10}
+
+
+@pytest.mark.parametrize("module, cls", [("ahis_plant_sim.nodes.lvdt_sensor", "LvdtSensorNode"),
+                                         ("ahis_plant_sim.nodes.pressure_sensor", "PressureSensorNode")])
+def test_the_sensor_nodes_declare_the_sensor_chain_calibration_read_only(make_node, module, cls):
+    import importlib
+    from ahis_common.ros_parameters import node_arguments
+    from ahis_plant_sim.core.parameters import package_config_dir
+    from ahis_plant_sim.core.sensors import load_sensor_config
+    node_cls = getattr(importlib.import_module(module), cls)
+    shipped = load_sensor_config(package_config_dir() / "sensors.yaml")
+    with node_arguments(["--ros-args", "-p", "noise.snr_db:=20.0"]):
+        node = make_node("", "noise.snr_db:=20.0", cls=node_cls)
+    assert node.get_parameter("lvdt.half_spacing_m").value == shipped.lvdt_half_spacing_m
+    assert node.get_parameter("pressure.offset_left_v").value == shipped.pressure_offset_left_v
+    assert node.config.snr_db == 20.0 and node.get_parameter("noise.snr_db").value == 20.0
+    assert node.describe_parameters(["adc_bits"])[0].read_only
+    from rclpy.parameter import Parameter
+    assert not node.set_parameters([Parameter("adc_bits", value=10)])[0].successful    # read-only

@@ -18,6 +18,7 @@ from ahis_bringup.graphcheck import wait_for_subscribers
 from ahis_common.ros import call_service, publisher
 from ahis_common.topics import service, topic
 from ahis_sysid import bag as bagcore
+from ahis_sysid.experiment_client import not_ready
 
 from conftest import HELPERS
 from timeouts import DISCOVERY_S, SERVICE_CALL_S
@@ -46,7 +47,7 @@ def _start(ros_node, **fields):
     deadline = time.monotonic() + 60
     while True:
         resp = call_service(ros_node, "sweep_start", service("sweep_start")[1].Request(**fields), timeout_s=SERVICE_CALL_S)
-        if resp.accepted or "no AdcFrames" not in resp.message or time.monotonic() > deadline:
+        if resp.accepted or not not_ready(resp.message) or time.monotonic() > deadline:
             return resp
         time.sleep(0.2)
 
@@ -259,14 +260,9 @@ def _goal(key, **fields):
 
 
 def _run_action(ros_node, key, goal, **kwargs):
-    """The action, retried while the manager has not yet seen the clock source's first frames."""
+    """The action, sent again while the manager is not ready (its first AdcFrames not seen yet)."""
     from ahis_sysid.experiment_client import run_experiment
-    deadline = time.monotonic() + 60
-    while True:
-        result = run_experiment(ros_node, key, goal, server_timeout_s=DISCOVERY_S, **kwargs)
-        if result.state != "refused" or "no AdcFrames" not in result.message or time.monotonic() > deadline:
-            return result
-        time.sleep(0.2)
+    return run_experiment(ros_node, key, goal, server_timeout_s=DISCOVERY_S, ready_timeout_s=60.0, **kwargs)
 
 
 def test_the_sweep_action_sends_progress_as_feedback_and_the_closed_bag_as_result(rig, ros_node):
@@ -331,3 +327,20 @@ def test_a_bad_goal_is_refused_with_the_reason_and_the_manager_keeps_running(rig
     ok = _run_action(ros_node, "sweep", _goal("sweep", frequencies_hz=[5.0], settle_time_s=0.2, settle_cycles=1,
                                               record_periods=2, run_name="act_after_bad"))
     assert ok.state == "done", ok.message
+
+
+def test_a_goal_sent_before_any_clock_frame_is_refused_as_not_ready_and_sent_again_until_the_wait_ends(
+        launcher, ros_node):
+    from ahis_sysid.experiment_client import run_experiment
+    launcher.node("sweep_manager")         # no clock source: it can never become ready
+    launcher.wait_ready(["sweep_manager"])
+    t0 = time.monotonic()
+    result = run_experiment(ros_node, "sweep", _goal("sweep", frequencies_hz=[1.0]), server_timeout_s=DISCOVERY_S,
+                            ready_timeout_s=2.0)
+    waited = time.monotonic() - t0
+    assert result.state == "refused" and not_ready(result.message), result.message
+    assert "/rig/adc" in result.message       # names the missing clock source
+    assert waited >= 2.0, f"gave up after {waited:.2f} s, before its ready wait"
+    once = run_experiment(ros_node, "sweep", _goal("sweep", amplitude=float("nan")), server_timeout_s=DISCOVERY_S,
+                          ready_timeout_s=30.0)
+    assert once.state == "refused" and not not_ready(once.message) and "finite" in once.message

@@ -21,7 +21,6 @@ import numpy as np
 import pytest
 
 from ahis_bringup.graph import graph
-from ahis_bringup.procs import executable_path
 from ahis_common.topics import TICK_PERIOD_S
 from ahis_rig_bridge.core import framing as fr
 from harness import wait_until
@@ -57,30 +56,22 @@ def _events(log: Path) -> list[dict]:
 
 @pytest.mark.slow
 def test_sweep_through_the_firmware_identifies_the_same_model_as_through_the_fake_device(
-        launcher, ros_node, tmp_path, firmware_build):
+        launcher, ros_node, tmp_path, firmware_build, shared_runs):
     missing = _whole._missing()
     if missing:
         pytest.skip(f"graph nodes not installed yet: {', '.join(missing)}")
     from ahis_sysid.core.identify import identify_bag
 
-    # Both in emulated time (lockstep) so the comparison survives a loaded machine; the bridge
-    # stamps device time (k·Ts) and gets timeouts long enough for a slow graph, as in the
-    # bridge's whole-graph test. The firmware's own watchdog stays at its 50 ms of device time.
-    bridge_params = {"stamp_source": "device", "link_timeout_s": 5.0, "command_timeout_s": 5.0, "pair_commands": True}
+    # Both in emulated time (lockstep) so the comparison survives a loaded machine, with the bridge
+    # set up as in the bridge's whole-graph test (whose fake-device run this compares against).
+    # The firmware's own watchdog stays at its 50 ms of device time.
     fw_proc, link, log, stats = _start_firmware(launcher, firmware_build, tmp_path, "--lockstep", "0.5")
     fw_bag = _whole._run_sweep(launcher, ros_node, "real", tmp_path / "bags_firmware",
-                               {"rig_bridge": dict(bridge_params, device=str(link))})
+                               {"rig_bridge": dict(_whole.BRIDGE_LOCKSTEP, device=str(link))})
     fw_stats = json.loads(stats.read_text())
     fw_proc.stop(grace_s=5.0)
     launcher.procs.remove(fw_proc)
-
-    fake_link = tmp_path / "fake_tty"
-    launcher.start("fake_device", [str(executable_path("ahis_rig_bridge", "fake_device")), "--link", str(fake_link),
-                                   "--model", "identified", "--seed", str(SEED), "--lockstep", "0.5",
-                                   "--watchdog", "5"], nodes=())
-    wait_until(fake_link.exists, TIMEOUT_S, what="the fake device's pty link")
-    fake_bag = _whole._run_sweep(launcher, ros_node, "real", tmp_path / "bags_fake",
-                                 {"rig_bridge": dict(bridge_params, device=str(fake_link))})
+    fake_bag = _whole.fake_device_sweep(launcher, ros_node, tmp_path, shared_runs)
 
     print(f"firmware statistics after its sweep: {fw_stats}")
     assert fw_stats["fault"] == "none" and fw_stats["commands_accepted"] > 0

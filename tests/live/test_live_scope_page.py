@@ -34,17 +34,6 @@ AHIS = REPO / "bin" / "ahis"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
-def safety_config(tmp_path: Path) -> Path:
-    """The shipped safety file with the lockstep stale-stream timeout the demo uses (limits unchanged)."""
-    from ahis_bringup.procs import share_dir
-    text = (share_dir("ahis_safety") / "config" / "safety.yaml").read_text().splitlines()
-    out = [(line[:len(line) - len(line.lstrip())] + "stale_timeout_s: 5.0") if line.strip().startswith("stale_timeout_s:")
-           else line for line in text]
-    path = tmp_path / "safety.yaml"
-    path.write_text("\n".join(out) + "\n")
-    return path
-
-
 def ahis(args, env, timeout=300):
     return subprocess.run([str(AHIS), *args], capture_output=True, text=True, env=env, timeout=timeout)
 
@@ -56,7 +45,7 @@ def test_scope_page_draws_a_running_sweep_in_headless_chromium(ros_env, ros_node
     # polls at 5x the display rate: the composed lockstep graph runs faster than the default polls' 2x
     up = ahis(["up", "--live", "--clock", "lockstep", "--timeout", "120", "-p", "live_view.port=0",
                "-p", "live_view.poll_rate_hz=500.0",
-               "-p", f"safety_monitor.config_file={safety_config(tmp_path)}",
+               "-p", "safety_monitor.stale_timeout_s=5.0",     # the demo's lockstep timeout (limits unchanged)
                "-p", f"recorder.bag_root={tmp_path / 'bags'}"], env)
     browser = None
     try:

@@ -27,6 +27,7 @@ import rclpy
 from ahis_bringup.graphcheck import wait_for_subscribers
 from ahis_common.ros import call_service, subscription
 from ahis_common.topics import service, topic
+from ahis_sysid.experiment_client import not_ready
 from conftest import HELPERS
 from timeouts import DISCOVERY_S, SERVICE_CALL_S
 
@@ -73,7 +74,7 @@ def _start_sweep(ros_node, run_name: str):
     while True:   # the manager needs its first AdcFrames (the clock) before it accepts a run
         resp = call_service(ros_node, "sweep_start", service("sweep_start")[1].Request(
             run_name=run_name, frequencies_hz=[1.0, 2.0], settle_time_s=30.0), timeout_s=SERVICE_CALL_S)
-        if resp.accepted or "no AdcFrames" not in resp.message or time.monotonic() > deadline:
+        if resp.accepted or not not_ready(resp.message) or time.monotonic() > deadline:
             break
         _spin_for(ros_node, 0.5)
     assert resp.accepted, resp.message

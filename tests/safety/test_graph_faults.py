@@ -45,16 +45,11 @@ WATCHDOG_S = _plant_watchdog_s()   # the graph's plants run with their installed
 
 
 @pytest.fixture
-def graph_up(launcher, ros_node, request, tmp_path, layout):
+def graph_up(launcher, ros_node, request, layout):
     overrides = {}
     stale_s = getattr(request, "param", None)
     if stale_s:   # a longer stale timeout: the test is about limits, not about a loaded machine's stalls
-        from ahis_bringup.procs import share_dir
-        text = (share_dir("ahis_safety") / "config" / "safety.yaml").read_text()
-        cfg = tmp_path / "safety.yaml"
-        cfg.write_text("\n".join(f"  stale_timeout_s: {stale_s}" if line.strip().startswith("stale_timeout_s:")
-                                 else line for line in text.splitlines()) + "\n")
-        overrides["safety_monitor"] = {"config_file": str(cfg)}
+        overrides["safety_monitor"] = {"stale_timeout_s": float(stale_s)}
     procs = launcher.graph(NODES, layout, overrides=overrides)
     launcher.wait_ready(NODES)
     truths, statuses = [], []

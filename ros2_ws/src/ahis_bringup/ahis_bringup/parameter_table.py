@@ -8,16 +8,17 @@ says what ``ros2 param describe`` and ``ros2 param get`` answer on a freshly sta
 from __future__ import annotations
 
 import importlib
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 from ahis_bringup.graph import EMULATED, LIVE_VIEW, REAL
-from ahis_common.paramfile import Field, load_parameters, read_yaml, validate
-from ahis_common.ros_parameters import descriptor
+from ahis_common.paramfile import load_parameters, read_yaml, validate
+from ahis_common.ros_parameters import declared, descriptor
 
 SCHEMAS = {
     "plant": "ahis_plant_sim.nodes.plant:SCHEMA",
     "roll_actuator": "ahis_plant_sim.nodes.roll_actuator:SCHEMA",
+    "lvdt_sensor": "ahis_plant_sim.core.sensors:SENSORS_SCHEMA",
+    "pressure_sensor": "ahis_plant_sim.core.sensors:SENSORS_SCHEMA",
     "compensator": "ahis_lqg.nodes.compensator:SCHEMA",
     "safety_monitor": "ahis_safety.nodes.safety_monitor:SCHEMA",
     "recorder": "ahis_sysid.nodes.recorder:SCHEMA",
@@ -75,12 +76,9 @@ def rows() -> list[Row]:
         else:
             values = load_parameters(path, schema, section=spec.name if isinstance(data, dict) and spec.name in data
                                      else None)
-        for key, field in schema.items():
-            if isinstance(field, Mapping) or not isinstance(field, Field) or field.kind == "matrix" \
-                    or values.get(key) is None:
-                continue      # not a ROS parameter (DeclaredConfiguration's rule)
+        for key, field, value in declared(schema, values):
             d = descriptor(key, field, read_only=key not in writable)
-            out.append(Row(spec.name, key, _type(d), _constraints(d), d.read_only, repr(values[key]), d.description))
+            out.append(Row(spec.name, key, _type(d), _constraints(d), d.read_only, repr(value), d.description))
     return out
 
 

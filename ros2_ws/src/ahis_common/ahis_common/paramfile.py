@@ -55,16 +55,18 @@ Schema = Mapping[str, Union[Field, "Schema"]]
 
 
 @dataclass
-class _Located:
+class Located:
+    """A parsed YAML value with the line of its key, and its children's (for ``file:line`` errors)."""
+
     value: Any
     line: int
-    children: dict[str, "_Located"] = field(default_factory=dict)
+    children: dict[str, "Located"] = field(default_factory=dict)
 
 
-def _locate(node: yaml.Node) -> _Located:
+def _locate(node: yaml.Node) -> Located:
     line = node.start_mark.line + 1
     if isinstance(node, yaml.MappingNode):
-        out = _Located({}, line)
+        out = Located({}, line)
         for key_node, value_node in node.value:
             child = _locate(value_node)
             child.line = key_node.start_mark.line + 1  # report the key's line
@@ -72,11 +74,11 @@ def _locate(node: yaml.Node) -> _Located:
             out.value[str(key_node.value)] = child.value
         return out
     if isinstance(node, yaml.SequenceNode):
-        return _Located([_locate(n).value for n in node.value], line)
-    return _Located(yaml.safe_load(yaml.serialize(node)), line)
+        return Located([_locate(n).value for n in node.value], line)
+    return Located(yaml.safe_load(yaml.serialize(node)), line)
 
 
-def read_yaml(path: str | Path) -> tuple[Any, _Located]:
+def read_yaml(path: str | Path) -> tuple[Any, Located]:
     """Parse a YAML file, keeping line numbers. Raises ParameterFileError."""
     path = Path(path)
     try:
@@ -153,7 +155,7 @@ def _convert(key: str, spec: Field, value: Any) -> tuple[Any, str | None]:
     raise ValueError(f"schema error: unknown kind {kind!r} for {key!r}")
 
 
-def validate(data: Any, schema: Schema, path: str | Path, located: _Located | None = None,
+def validate(data: Any, schema: Schema, path: str | Path, located: Located | None = None,
              prefix: str = "") -> dict[str, Any]:
     """Check ``data`` against ``schema``; return it with defaults filled in."""
     line = located.line if located else None

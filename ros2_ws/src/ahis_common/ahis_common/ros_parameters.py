@@ -5,7 +5,8 @@ The node's YAML file (ROS parameter ``config_file``) gives every key its value, 
 (:mod:`ahis_common.paramfile`) validates the result. Every scalar key of the schema is
 then a declared ROS parameter with its own typed :class:`ParameterDescriptor`
 (description and constraints from the schema's ``Field``), so ``ros2 param get`` and
-``ros2 param describe`` show what the node runs with.
+``ros2 param describe`` show what the node runs with. A key of a nested section is the
+parameter ``section.key``, as ROS names the keys of a nested ``ros__parameters`` mapping.
 
 Keys the node can apply while running are writable: a set request is validated by the
 same ``Field`` (type, finite, range, choices) and refused with the reason, and a good
@@ -21,6 +22,7 @@ the schema first, so a bad value or an unknown key stops the node with
 """
 from __future__ import annotations
 
+import copy
 import sys
 import threading
 from contextlib import contextmanager
@@ -32,7 +34,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 
-from ahis_common.paramfile import Field, ParameterFileError, load_parameters, read_yaml, validate
+from ahis_common.paramfile import Field, Located, ParameterFileError, load_parameters, read_yaml, validate
 
 _TYPES = {"float": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
           "bool": ParameterType.PARAMETER_BOOL, "str": ParameterType.PARAMETER_STRING,
@@ -90,6 +92,50 @@ def _from_ros(value: Any, spec: Field, file_value: Any) -> Any:
     return value
 
 
+def leaves(schema: Mapping[str, Any], prefix: str = "") -> Iterator[tuple[str, Field]]:
+    """(parameter name, Field) of every key of ``schema``; a nested section's keys as ``section.key``."""
+    for key, spec in schema.items():
+        if isinstance(spec, Mapping):
+            yield from leaves(spec, f"{prefix}{key}.")
+        else:
+            yield prefix + key, spec
+
+
+def _get(values: Mapping[str, Any], name: str) -> Any:
+    for part in name.split("."):
+        values = values.get(part) if isinstance(values, Mapping) else None
+    return values
+
+
+def declared(schema: Mapping[str, Any], values: Mapping[str, Any]) -> Iterator[tuple[str, Field, Any]]:
+    """(parameter name, Field, value) of the keys a node declares as ROS parameters: every key of
+    ``schema`` with a value in ``values``, except matrices (they stay in the file)."""
+    for name, spec in leaves(schema):
+        value = _get(values, name)
+        if spec.kind != "matrix" and value is not None:
+            yield name, spec, value
+
+
+def _put(values: dict[str, Any], name: str, value: Any) -> None:
+    *sections, key = name.split(".")
+    for part in sections:
+        values = values[part]
+    values[key] = value
+
+
+def _flat(params: Mapping[str, Any], located: Located, prefix: str = "") -> dict[str, tuple[Any, Located]]:
+    """A params file's ``ros__parameters`` as parameter name → (value, location): nested mappings
+    and dotted keys name the same parameters (``lvdt: {bits: 12}`` is ``lvdt.bits: 12``)."""
+    out = {}
+    for key, value in params.items():
+        loc = located.children.get(key, located)
+        if isinstance(value, dict):
+            out.update(_flat(value, loc, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = (value, loc)
+    return out
+
+
 _NODE_ARGS = threading.local()
 
 
@@ -131,15 +177,17 @@ def check_params_files(node: Node, schema: Mapping[str, Any], files: Sequence[Pa
             loc = located.children[name]
             if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
                 raise ParameterFileError(path, loc.line, f"section '{name}' must hold a ros__parameters mapping")
-            params, loc = section["ros__parameters"], loc.children["ros__parameters"]
-            keys = {k for k in params if isinstance(schema.get(k), Field)}
+            given = _flat(section["ros__parameters"], loc.children["ros__parameters"])
+            known = dict(leaves(schema))
             # a named section may also set what the node declared already (config_file, use_sim_time)
-            unknown = [] if wildcard else sorted(k for k in params if k not in keys and not node.has_parameter(k))
+            unknown = [] if wildcard else sorted(k for k in given if k not in known and not node.has_parameter(k))
             if unknown:
-                raise ParameterFileError(path, loc.children[unknown[0]].line,
+                raise ParameterFileError(path, given[unknown[0]][1].line,
                                          f"key '{unknown[0]}': not a parameter of {node.get_name()} "
-                                         f"(known: {', '.join(k for k, v in schema.items() if isinstance(v, Field))})")
-            validate({k: params[k] for k in keys}, {k: schema[k] for k in keys}, path, loc)
+                                         f"(known: {', '.join(known)})")
+            keys = [k for k in given if k in known]
+            validate({k: given[k][0] for k in keys}, {k: known[k] for k in keys}, path,
+                     Located({}, 0, {k: given[k][1] for k in keys}))
 
 
 def _given(node: Node, key: str) -> Any:
@@ -183,12 +231,13 @@ class DeclaredConfiguration:
             raise KeyError(f"writable keys not in the schema: {sorted(unknown)}")
         args = getattr(_NODE_ARGS, "value", None)
         check_params_files(node, schema, params_files(sys.argv if args is None else args))
-        merged = dict(cfg)
-        for key, spec in schema.items():
-            if isinstance(spec, Mapping) or spec.kind == "matrix" or cfg.get(key) is None:
-                continue
-            merged[key] = _from_ros(_declare(node, key, cfg[key], spec, key not in self.writable), spec, cfg[key])
-        changed = sorted(k for k in merged if merged[k] != cfg.get(k))
+        merged = copy.deepcopy(cfg)
+        changed = []
+        for key, spec, value in declared(schema, cfg):
+            given = _from_ros(_declare(node, key, value, spec, key not in self.writable), spec, value)
+            if given != value:
+                _put(merged, key, given)
+                changed.append(key)
         self.values = (validate(merged, schema, f"{source} (with ROS parameters {', '.join(changed)})")
                        if changed else merged)
         node.add_on_set_parameters_callback(self._check)

@@ -3,7 +3,8 @@
 What ``ahis sweep start --wait``, ``ahis drop-test --wait`` and ``ahis demo`` share: send the
 goal, hand each feedback's SweepProgress to the caller, return the action's result. A run that
 makes no experiment-time progress for ``stall_timeout_s`` is cancelled and reported; Ctrl-C
-cancels the run, waits until the sweep manager has closed its bag, and re-raises.
+cancels the run, waits until the sweep manager has closed its bag, and re-raises. A goal refused
+as ``NOT_READY`` (a graph still starting) is sent again for up to ``ready_timeout_s``.
 """
 from __future__ import annotations
 
@@ -19,6 +20,16 @@ from ahis_common.topics import action
 CANCEL_WAIT_S = 60.0
 """How long a cancelled run may take to zero its excitation and close its bag."""
 
+NOT_READY = "not ready: "
+"""How the sweep manager begins the reason of a refusal that waiting cures: it has seen no clock-source frames
+yet (a graph that is still starting). A missing node's service is not one: the manager already
+waits its ``service_timeout_s`` for discovery."""
+
+
+def not_ready(message: str) -> bool:
+    """Whether a refusal (action result or StartSweep response) is one that waiting cures."""
+    return message.partition(": ")[2].startswith(NOT_READY)   # "refused: not ready: ..."
+
 
 class ExperimentError(RuntimeError):
     """The experiment could not be run or followed (server missing, goal lost, no progress)."""
@@ -33,13 +44,26 @@ def _spin_until(node: Node, future, timeout_s: float, what: str) -> None:
 
 
 def run_experiment(node: Node, key: str, goal, on_feedback: Optional[Callable] = None,
-                   server_timeout_s: float = 15.0, stall_timeout_s: float = 120.0):
+                   server_timeout_s: float = 15.0, stall_timeout_s: float = 120.0, ready_timeout_s: float = 0.0):
     """Run the ``key`` action (``sweep`` or ``drop_test``) with ``goal``; returns its Result.
 
     ``on_feedback(progress)`` gets every feedback's SweepProgress. Refused, aborted and cancelled
     runs come back as results (``result.state``, ``result.message``); ExperimentError is raised
-    only when the run cannot be followed.
+    only when the run cannot be followed. A goal refused as not ready (:func:`not_ready`) is sent
+    again, every 0.5 s, until ``ready_timeout_s`` has passed (0: once).
     """
+    deadline = time.monotonic() + ready_timeout_s
+    while True:
+        result = _run_once(node, key, goal, on_feedback, server_timeout_s, stall_timeout_s)
+        if result.state != "refused" or not not_ready(result.message) or time.monotonic() > deadline:
+            return result
+        pause = time.monotonic() + 0.5
+        while time.monotonic() < pause:
+            rclpy.spin_once(node, timeout_sec=0.05)
+
+
+def _run_once(node: Node, key: str, goal, on_feedback: Optional[Callable], server_timeout_s: float,
+              stall_timeout_s: float):
     name, action_type = action(key)
     client = ActionClient(node, action_type, name)
     try:

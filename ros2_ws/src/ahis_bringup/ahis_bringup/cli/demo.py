@@ -153,10 +153,8 @@ class Graph:
             raise DemoError(f"not installed: {', '.join(missing)} (run bin/setup)")
         over = {"plant": {"clock_mode": "lockstep", "plant_model": self.plant_model, "seed": self.seed,
                           "lockstep_wait_for": "[motor_command, disturbance_command]"},
-                "recorder": {"bag_root": str(self.out / "bags"), "use_sim_time": True}}   # stamped in emulated time
-        for spec in ready:
-            if spec.name == "safety_monitor":
-                over["safety_monitor"] = {"config_file": str(self._safety_config(spec.config_path()))}
+                "recorder": {"bag_root": str(self.out / "bags"), "use_sim_time": True},   # stamped in emulated time
+                "safety_monitor": self.LOCKSTEP_SAFETY}
         log_dir = self.out / "logs"
         for ps in processes(ready, self.layout, over):
             self.procs.append(start_process(ps.name, ps.argv, log_dir))
@@ -171,32 +169,15 @@ class Graph:
         if missing or dead:
             raise DemoError(f"graph did not come up: missing {missing}, exited {dead}; logs in {log_dir}")
 
-    STALE_TIMEOUT_S = 5.0
-    STREAM_PACE_S = 0.002
+    LOCKSTEP_SAFETY = {"stale_timeout_s": 5.0, "stream_pace_s": 0.002}
+    """The safety monitor's parameters for lockstep emulation (limits and trip levels unchanged):
 
-    def _safety_config(self, path: Path) -> Path:
-        """The safety monitor's file for lockstep emulation (limits and trip levels unchanged).
-
-        - stale-stream timeout 5 s: the watchdog runs on the wall clock; in lockstep on this
-          2-core machine the sensor nodes (not paced by the plant) stall for more than the 100 ms
-          default now and then and trip it (seen on the first demo runs); the graph fault tests
-          do the same;
-        - stream pacing 2 ms (about one lockstep tick): the monitor takes its 1 kHz streams in
-          batches, which frees CPU for the rest of the graph; on the rig it stays 0.
-        """
-        lines = []
-        for line in Path(path).read_text().splitlines():
-            indent = line[:len(line) - len(line.lstrip())]
-            if line.strip().startswith("stale_timeout_s:"):
-                line = indent + f"stale_timeout_s: {self.STALE_TIMEOUT_S}  # ahis demo (lockstep, loaded machine)"
-            elif line.strip().startswith("stream_pace_s:"):
-                # lockstep: 2 ms of wall time is about one tick; the CPU it frees speeds the whole graph
-                line = indent + f"stream_pace_s: {self.STREAM_PACE_S}  # ahis demo (lockstep)"
-            lines.append(line)
-        dst = self.out / "config" / "safety.yaml"
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        dst.write_text("\n".join(lines) + "\n")
-        return dst
+    - stale-stream timeout 5 s: the watchdog runs on the wall clock, and in lockstep on a 2-core
+      machine the sensor nodes (not paced by the plant) stall for more than the 100 ms default
+      now and then; the graph fault tests do the same;
+    - stream pacing 2 ms (about one lockstep tick): the monitor takes its 1 kHz streams in
+      batches, which frees CPU for the rest of the graph; on the rig it stays 0.
+    """
 
     def _on_safety(self, msg) -> None:
         self.safety = msg
@@ -316,14 +297,9 @@ def run_experiment(g: Graph, prog: Progress, exp_index: int, key: str, goal) -> 
     feedback to its end; (bag path, emulated s, wall s)."""
     from ahis_sysid.experiment_client import ExperimentError, run_experiment as run_action
     t0 = time.monotonic()
-    deadline = t0 + 120
     try:
-        while True:   # refused until the sweep manager has seen the clock source's first frames
-            result = run_action(g.node, key, goal, on_feedback=lambda p: prog.run_update(p, time.monotonic() - t0,
-                                                                                          exp_index))
-            if result.state != "refused" or time.monotonic() > deadline or "AdcFrame" not in result.message:
-                break
-            g.spin(0.5)
+        result = run_action(g.node, key, goal, on_feedback=lambda p: prog.run_update(p, time.monotonic() - t0, exp_index),
+                            ready_timeout_s=120.0)
     except ExperimentError as exc:
         raise DemoError(str(exc)) from None
     wall = time.monotonic() - t0

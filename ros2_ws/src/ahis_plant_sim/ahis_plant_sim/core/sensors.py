@@ -119,26 +119,30 @@ SENSORS_SCHEMA = {
     "pressure": {
         "offset_left_v": Field("float", doc="measured offset voltage, left transducer [V]"),
         "offset_right_v": Field("float", doc="measured offset voltage, right transducer [V]"),
-        "range_low_v": Field("float"),
-        "range_high_v": Field("float"),
+        "range_low_v": Field("float", doc="transducer output range into the ADC, low end [V]"),
+        "range_high_v": Field("float", doc="transducer output range into the ADC, high end [V]"),
     },
-    "adc_bits": Field("int", check=lambda v: None if 2 <= v <= 24 else "must be in 2..24"),
+    "adc_bits": Field("int", bounds=(2, 24), doc="ADC resolution of every channel [bits]"),
     "noise": {
-        "enabled": Field("bool"),
-        "snr_db": Field("float", check="positive"),
-        "lvdt_reference_rms_v": Field("float", check="positive"),
-        "pressure_reference_rms_v": Field("float", check="positive"),
+        "enabled": Field("bool", doc="add the measured sensor noise (emulation)"),
+        "snr_db": Field("float", check="positive", doc="signal-to-noise ratio of every channel [dB] (RIG.md §1)"),
+        "lvdt_reference_rms_v": Field("float", check="positive", doc="LVDT signal RMS the SNR refers to [V]"),
+        "pressure_reference_rms_v": Field("float", check="positive", doc="pressure signal RMS the SNR refers to [V]"),
     },
 }
 
 
 def load_sensor_config(path) -> SensorConfig:
     """Read config/sensors.yaml (ahis_common.paramfile errors name file:line:key)."""
+    return sensor_config(load_parameters(path, SENSORS_SCHEMA), path)
+
+
+def sensor_config(d: dict, source) -> SensorConfig:
+    """The SensorConfig of values validated against SENSORS_SCHEMA (``source`` names them in errors)."""
     from ahis_common.paramfile import ParameterFileError
-    d = load_parameters(path, SENSORS_SCHEMA)
     for sec in ("lvdt", "pressure"):
         if not d[sec]["range_high_v"] > d[sec]["range_low_v"]:
-            raise ParameterFileError(path, None, f"key '{sec}.range_high_v' must be > '{sec}.range_low_v'")
+            raise ParameterFileError(source, None, f"key '{sec}.range_high_v' must be > '{sec}.range_low_v'")
     lv, pr, nz = d["lvdt"], d["pressure"], d["noise"]
     return SensorConfig(lv["static_voltage_v"], lv["half_spacing_m"],
                         AdcRange(lv["range_low_v"], lv["range_high_v"], d["adc_bits"]),

@@ -6,16 +6,17 @@ import math
 from rclpy.node import Node
 
 from ahis_common.ros import publisher, run_node, subscription
-from ahis_plant_sim.core.sensors import load_sensor_config
+from ahis_plant_sim.core.sensors import SENSORS_SCHEMA, sensor_config
+from ahis_plant_sim.nodes._params import load_node_config
 
 
 class LvdtSensorNode(Node):
     def __init__(self, **node_options) -> None:
         """``node_options``: rclpy Node keywords (a container passes ``cli_args``, ``use_global_arguments``)."""
         super().__init__("lvdt_sensor", **node_options)
-        from ahis_plant_sim.core.parameters import package_config_dir
-        path = self.declare_parameter("config_file", str(package_config_dir() / "sensors.yaml")).value
-        self.config = load_sensor_config(path)
+        # the sensor chain's calibration, shared with the plant's emulation of it: declared read-only
+        values, path = load_node_config(self, "sensors.yaml", SENSORS_SCHEMA)
+        self.config = sensor_config(values, path)
         self._pub = publisher(self, "lvdt")
         self._sub = subscription(self, "adc", self._on_frame)
         from ahis_msgs.msg import LvdtReading

@@ -46,6 +46,7 @@ from ahis_common.topics import TICK_RATE_HZ, action, service, topic
 from ahis_sysid.core.sweep_plan import (
     ChannelLimits, DropTestRequest, PlanRules, SweepRequest, SweepRequestError, plan_drop_test, plan_sweep,
 )
+from ahis_sysid.experiment_client import NOT_READY
 
 SCHEMA = {
     "disturbance_max_nm": Field("float", check="positive",
@@ -293,7 +294,7 @@ class SweepManager(Node):
             if self.run is not None:
                 return f"an experiment is already running ({self.run.name}, {self.run.state}); stop it first"
             if self.last_k is None or time.monotonic() - self.last_adc_wall > self.cfg["adc_timeout_s"]:
-                return f"no AdcFrames on {topic('adc').name} (the clock source): is the plant running?"
+                return f"{NOT_READY}no AdcFrames on {topic('adc').name} (the clock source): is the plant running?"
             if self.safety_tripped:
                 return f"safety is tripped ({self.safety_tripped}); reset it first"
             self.run = run    # reserve
