@@ -166,14 +166,16 @@ class Launcher:
         return "\n".join(lines)
 
     def graph(self, names: Sequence[str], layout: str = "separate", graph_name: str = "emulated",
-              overrides: dict[str, dict[str, object]] | None = None) -> dict[str, ManagedProcess]:
+              overrides: dict[str, dict[str, object]] | None = None,
+              own_process: tuple[str, ...] = ()) -> dict[str, ManagedProcess]:
         """Start the nodes ``names`` of a graph in ``layout`` (ahis_bringup.graph.processes).
 
-        Returns node name → its process; in the composed layout the loop's nodes share one.
+        Returns node name → its process; in the composed layout the loop's nodes share one
+        (but those in ``own_process``).
         """
         specs = tuple(s for s in graph(graph_name) if s.name in names)
         out: dict[str, ManagedProcess] = {}
-        for ps in processes(specs, layout, overrides or {}):
+        for ps in processes(specs, layout, overrides or {}, own_process):
             proc = self.start(ps.name, ps.argv, nodes=ps.nodes)
             out.update({n: proc for n in ps.nodes})
         return out

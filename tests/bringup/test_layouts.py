@@ -47,6 +47,15 @@ def test_separate_layout_is_a_process_per_node_with_the_console_scripts():
     assert [list(p.argv) for p in procs] == [s.argv() for s in specs]
 
 
+def test_a_loop_node_named_own_process_runs_alone_beside_the_container():
+    specs = G.graph("emulated")
+    procs = G.processes(specs, "composed", own_process=("compensator",))
+    container = next(p for p in procs if p.name == G.CONTAINER_NAME)
+    assert "compensator" not in container.nodes and "plant" in container.nodes
+    alone = next(p for p in procs if p.nodes == ("compensator",))
+    assert list(alone.argv) == next(s for s in specs if s.name == "compensator").argv()
+
+
 def test_unknown_layout_and_bad_container_arguments_are_refused():
     with pytest.raises(KeyError, match="composed, separate"):
         G.processes(G.graph("emulated"), "merged")

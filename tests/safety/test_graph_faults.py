@@ -1,9 +1,9 @@
 """Faults on the emulated rig graph (real plant, sensors, compensator, safety monitor; real time),
 in both layouts (ahis_bringup.graph.LAYOUTS) where the fault exists in both.
 
-- Killing the compensator mid-run (separate layout): the plant's command watchdog stops the
-  motor within its watchdog time, PlantTruth says why, and the safety monitor trips on
-  the lost command stream.
+- Killing the compensator mid-run (in a process of its own beside the composed loop): the
+  plant's command watchdog stops the motor within its watchdog time, PlantTruth says why, and
+  the safety monitor trips on the lost command stream.
 - Killing the rig-loop container (composed layout): the plant goes with it (no frame after
   the kill), and the safety monitor, in its own process, trips on the lost streams.
 - An aggressive controller pushed into saturation at the roll resonance: the
@@ -47,10 +47,11 @@ WATCHDOG_S = _plant_watchdog_s()   # the graph's plants run with their installed
 @pytest.fixture
 def graph_up(launcher, ros_node, request, layout):
     overrides = {}
-    stale_s = getattr(request, "param", None)
+    param = getattr(request, "param", None) or {}
+    stale_s = param.get("stale_s")
     if stale_s:   # a longer stale timeout: the test is about limits, not about a loaded machine's stalls
         overrides["safety_monitor"] = {"stale_timeout_s": float(stale_s)}
-    procs = launcher.graph(NODES, layout, overrides=overrides)
+    procs = launcher.graph(NODES, layout, overrides=overrides, own_process=param.get("own_process", ()))
     launcher.wait_ready(NODES)
     truths, statuses = [], []
     subs = [subscription(ros_node, "truth", truths.append), subscription(ros_node, "safety_status", statuses.append)]
@@ -91,11 +92,14 @@ def _monitor_sees_commanding(statuses) -> bool:
     return abs(s.values[list(s.names).index("motor_speed")]) > 1.0
 
 
-@pytest.mark.parametrize("layout", ["separate"])   # composed: the compensator cannot die alone
-# The plant's watchdog is measured, not the monitor's: the monitor's stale timeout is long enough that
-# the separate layout's command stream, which the monitor saw silent for over 1 s under a CPU hog
-# (issue 14), does not trip it before the kill; after the kill it must still trip on the lost stream.
-@pytest.mark.parametrize("graph_up", [5.0], indirect=True)
+# The compensator in a process of its own, the rest of the loop composed: it can die alone, as on a
+# separate controller computer. (In the separate layout, five Python processes at 1 kHz fall behind
+# on two cores even quiet - readings reach the compensator over 250 ms late - so a test there
+# measures that backlog, not the watchdog.) The plant's watchdog is measured, not the monitor's:
+# the monitor's stale timeout is long enough not to trip on a loaded machine's stall before the
+# kill; after the kill it must still trip on the lost stream.
+@pytest.mark.parametrize("layout", ["composed"])
+@pytest.mark.parametrize("graph_up", [{"stale_s": 5.0, "own_process": ("compensator",)}], indirect=True)
 def test_killing_the_compensator_stops_the_motor_within_the_watchdog_time(graph_up, ros_node):
     procs, truths, statuses, spin = graph_up
     _arm(ros_node)
@@ -128,7 +132,7 @@ def test_killing_the_compensator_stops_the_motor_within_the_watchdog_time(graph_
 
 
 @pytest.mark.parametrize("layout", ["composed"])
-@pytest.mark.parametrize("graph_up", [1.0], indirect=True)
+@pytest.mark.parametrize("graph_up", [{"stale_s": 1.0}], indirect=True)
 def test_killing_the_rig_loop_container_takes_the_plant_with_it_and_trips_the_monitor(graph_up, ros_node):
     procs, truths, statuses, spin = graph_up
     assert procs["plant"] is procs["compensator"], "composed: one process"
@@ -155,7 +159,7 @@ def test_killing_the_rig_loop_container_takes_the_plant_with_it_and_trips_the_mo
 @pytest.mark.parametrize("layout", LAYOUTS)
 # the monitor's stale timeout long enough that a sensor stream the separate layout leaves silent for
 # over 1 s (seen at the monitor on a quiet machine, issue 14) does not end the run before a limit can
-@pytest.mark.parametrize("graph_up", [5.0], indirect=True)
+@pytest.mark.parametrize("graph_up", [{"stale_s": 5.0}], indirect=True)
 def test_armed_compensator_driven_toward_the_end_stop_stops_before_any_limit_in_plant_truth(graph_up, ros_node):
     """The largest excitation the compensator accepts, slow enough to run the actuator past its travel.
 

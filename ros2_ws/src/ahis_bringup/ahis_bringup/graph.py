@@ -116,16 +116,20 @@ def layout_check(layout: str) -> str:
 
 
 def processes(specs: tuple[NodeSpec, ...], layout: str = DEFAULT_LAYOUT,
-              overrides: dict[str, dict[str, object]] | None = None) -> list[ProcessSpec]:
+              overrides: dict[str, dict[str, object]] | None = None,
+              own_process: tuple[str, ...] = ()) -> list[ProcessSpec]:
     """The processes that run ``specs`` in ``layout``, with per-node parameter ``overrides``.
 
     Composed: one :data:`CONTAINER_NAME` process for the loop nodes among ``specs`` (the
     tick owner built last), then one process per other node. Each node keeps its own
-    ``--ros-args`` (name, config file, parameters) in both layouts.
+    ``--ros-args`` (name, config file, parameters) in both layouts. ``own_process``: loop
+    nodes that run in a process of their own even when composed (the compensator on its own,
+    as on a separate controller computer: it can then fail alone).
     """
     overrides = overrides or {}
     layout_check(layout)
-    loop = [s for s in specs if s.name in LOOP_NODES and s.component] if layout == "composed" else []
+    loop = [s for s in specs if s.name in LOOP_NODES and s.component and s.name not in own_process] \
+        if layout == "composed" else []
     out: list[ProcessSpec] = []
     if loop:
         loop.sort(key=lambda s: s.name in TICK_OWNERS)   # stable: the tick owner last
