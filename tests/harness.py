@@ -167,15 +167,16 @@ class Launcher:
 
     def graph(self, names: Sequence[str], layout: str = "separate", graph_name: str = "emulated",
               overrides: dict[str, dict[str, object]] | None = None,
-              own_process: tuple[str, ...] = ()) -> dict[str, ManagedProcess]:
-        """Start the nodes ``names`` of a graph in ``layout`` (ahis_bringup.graph.processes).
+              own_process: tuple[str, ...] = (), namespace: str = "/") -> dict[str, ManagedProcess]:
+        """Start the nodes ``names`` of a graph in ``layout`` (ahis_bringup.graph.processes), in ROS
+        ``namespace``.
 
-        Returns node name → its process; in the composed layout the loop's nodes share one
-        (but those in ``own_process``).
+        Returns node name (``ns/name`` in a namespace) → its process; in the composed layout the
+        loop's nodes share one (but those in ``own_process``).
         """
         specs = tuple(s for s in graph(graph_name) if s.name in names)
         out: dict[str, ManagedProcess] = {}
-        for ps in processes(specs, layout, overrides or {}, own_process):
+        for ps in processes(specs, layout, overrides or {}, own_process, namespace):
             proc = self.start(ps.name, ps.argv, nodes=ps.nodes)
             out.update({n: proc for n in ps.nodes})
         return out

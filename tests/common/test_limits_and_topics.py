@@ -53,3 +53,32 @@ def test_topics_are_unique_and_typed():
         assert name.startswith("/") and hasattr(cls, "Request")
     with pytest.raises(KeyError, match="known"):
         topic("nope")
+
+
+def test_nodes_create_the_rig_names_relative_and_the_graph_wide_ones_absolute():
+    from ahis_common.topics import ACTIONS, SERVICES, TOPICS, relative
+    graph_wide = {t.name for t in TOPICS.values() if t.graph_wide}
+    assert graph_wide == {"/clock", "/diagnostics", "/ahis/node_ready"}
+    for t in TOPICS.values():
+        assert t.name.startswith("/")                       # the root-namespace name, as bags record it
+        assert t.ros_name == (t.name if t.graph_wide else t.name[1:])
+    assert all(not relative(name).startswith("/") for name, _type in [*SERVICES.values(), *ACTIONS.values()])
+
+
+@pytest.mark.parametrize("given, env, expected", [
+    (None, "", "/"), ("", "rig_a", "/"), (None, "rig_a", "/rig_a"), ("/lab/rig_b/", "", "/lab/rig_b"),
+    ("rig_a", "other", "/rig_a"),
+])
+def test_the_graph_namespace_comes_from_the_option_then_the_environment(monkeypatch, given, env, expected):
+    from ahis_common.topics import NAMESPACE_ENV, graph_namespace, namespace_remaps
+    monkeypatch.setenv(NAMESPACE_ENV, env)
+    assert graph_namespace(given) == expected
+    remaps = namespace_remaps(expected)
+    assert remaps == ([] if expected == "/" else ["-r", f"__ns:={expected}", "-r", f"/clock:={expected}/clock"])
+
+
+@pytest.mark.parametrize("bad", ["9rig", "rig-a", "rig a", "a//b", "ä"])
+def test_a_namespace_ros_refuses_is_refused_naming_the_segment(bad):
+    from ahis_common.topics import graph_namespace
+    with pytest.raises(ValueError, match="must start with a letter"):
+        graph_namespace(bad)

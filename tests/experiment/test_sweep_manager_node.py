@@ -290,20 +290,26 @@ def test_a_cancelled_sweep_action_closes_its_bag_and_says_so(rig, ros_node):
     name, cls = action("sweep")
     client = ActionClient(ros_node, cls, name)
     assert client.wait_for_server(timeout_sec=DISCOVERY_S)
-    recording = []
-    sent = client.send_goal_async(_goal("sweep", frequencies_hz=[2.0, 3.0, 4.0], settle_time_s=0.2, settle_cycles=1,
-                                        record_periods=4, run_name="act_cancel"),
-                                  feedback_callback=lambda m: recording.append(m.feedback.progress))
     deadline = time.monotonic() + 60
-    while not sent.done() and time.monotonic() < deadline:
-        rclpy.spin_once(ros_node, timeout_sec=0.05)
-    handle = sent.result()
-    assert handle.accepted
-    while not any(p.state == "recording" and p.step_index == 1 for p in recording):   # the first step is marked
-        assert time.monotonic() < deadline + 120, [p.state for p in recording[-3:]]
-        rclpy.spin_once(ros_node, timeout_sec=0.05)
+    while True:     # sent again while the manager is not ready (its first AdcFrames not seen yet)
+        recording = []
+        sent = client.send_goal_async(_goal("sweep", frequencies_hz=[2.0, 3.0, 4.0], settle_time_s=0.2,
+                                            settle_cycles=1, record_periods=4, run_name="act_cancel"),
+                                      feedback_callback=lambda m, rec=recording: rec.append(m.feedback.progress))
+        while not sent.done() and time.monotonic() < deadline:
+            rclpy.spin_once(ros_node, timeout_sec=0.05)
+        handle = sent.result()
+        assert handle.accepted
+        result = handle.get_result_async()
+        # until the first step is marked, or the run ended (refused)
+        while not result.done() and not any(p.state == "recording" and p.step_index == 1 for p in recording):
+            assert time.monotonic() < deadline + 120, [p.state for p in recording[-3:]]
+            rclpy.spin_once(ros_node, timeout_sec=0.05)
+        if not (result.done() and not_ready(result.result().result.message) and time.monotonic() < deadline):
+            break
+        time.sleep(0.5)
+    assert not result.done(), result.result().result.message
     handle.cancel_goal_async()
-    result = handle.get_result_async()
     while not result.done():
         assert time.monotonic() < deadline + 240
         rclpy.spin_once(ros_node, timeout_sec=0.05)

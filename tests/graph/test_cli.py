@@ -14,14 +14,15 @@ REPO = Path(__file__).resolve().parents[2]
 AHIS = REPO / "bin" / "ahis"
 
 
-def _kill_leftovers(env) -> None:
-    state = Path(env["AHIS_RUN_DIR"]) / "graph.json"
-    if state.exists():
-        for p in json.loads(state.read_text())["processes"]:
-            try:
-                os.killpg(p["pid"], 9)
-            except (ProcessLookupError, PermissionError):
-                pass
+def _kill_leftovers(env, state_files=("graph.json",)) -> None:
+    for name in state_files:
+        state = Path(env["AHIS_RUN_DIR"]) / name
+        if state.exists():
+            for p in json.loads(state.read_text())["processes"]:
+                try:
+                    os.killpg(p["pid"], 9)
+                except (ProcessLookupError, PermissionError):
+                    pass
 
 
 def run(args, env=None, timeout=120):
@@ -69,3 +70,36 @@ def test_up_status_down(ros_env, tmp_path):
         assert not shutdown_faults(log), f"{p['name']}: {shutdown_faults(log)[:5]}"
     again = run(["down"], env=env)
     assert "no graph is up" in again.stdout
+
+
+@pytest.mark.ros
+def test_up_in_a_namespace_runs_beside_the_root_graph_and_down_stops_only_it(ros_env, tmp_path):
+    env = dict(ros_env, AHIS_RUN_DIR=str(tmp_path / "run"))
+    env.pop("AHIS_DOMAIN_ID", None)
+    state_files = ("graph.json", "graph.rig_a.json")     # one per namespace
+    # two real-time rigs on two cores: normal scheduling for both plants, or two SCHED_FIFO tick
+    # threads leave the rest of the machine (the status command's discovery) too little CPU
+    normal = ["-p", "plant.tick_priority=0"]
+    try:
+        root = run(["up", "--timeout", "60", *normal], env=env, timeout=180)
+        assert root.returncode == 0, root.stdout + root.stderr
+        ns = run(["up", "--namespace", "rig_a", "--timeout", "60", *normal], env=env, timeout=180)
+        assert ns.returncode == 0, ns.stdout + ns.stderr
+        assert "in namespace /rig_a" in ns.stdout and "down --namespace rig_a" in ns.stdout
+        again = run(["up", "--namespace", "rig_a"], env=env)
+        assert again.returncode == 1 and "already up in namespace /rig_a" in again.stdout
+        st = json.loads(run(["status", "--json", "--settle", "3", "--namespace", "rig_a"], env=env).stdout)
+        assert {"rig_a/plant", "rig_a/compensator", "plant"} <= set(st["nodes"])
+        assert all(p["alive"] for p in st["processes"])
+        assert {n for p in st["processes"] for n in p["nodes"]} >= {"rig_a/plant", "rig_a/sweep_manager"}
+        topics = {name for name, _t in st["topics"]}
+        assert {"/rig_a/rig/adc", "/rig/adc"} <= topics
+        down = run(["down", "--namespace", "rig_a"], env=env)
+        assert down.returncode == 0 and "stopped" in down.stdout
+        assert not (Path(env["AHIS_RUN_DIR"]) / state_files[1]).exists()
+        left = json.loads(run(["status", "--json"], env=env).stdout)
+        assert all(p["alive"] for p in left["processes"]) and "plant" in left["nodes"]
+    finally:
+        run(["down", "--namespace", "rig_a"], env=env)
+        run(["down"], env=env)
+        _kill_leftovers(env, state_files)   # never leave a graph in the session's domain

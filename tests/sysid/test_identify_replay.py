@@ -52,7 +52,7 @@ def test_replayed_bag_rerecorded_gives_the_same_frf_table(ros_node, launcher, tm
                 last_change, last_total = time.monotonic(), total
             if all(len(received[t]) >= expected[t] for t in KEYS):
                 break
-            if not proc.alive and time.monotonic() - last_change > 10.0:
+            if not proc.alive() and time.monotonic() - last_change > 10.0:
                 break   # replay finished and nothing more arrives
         assert {t: len(v) for t, v in received.items()} == expected, launcher.logs()
     finally:
@@ -69,3 +69,35 @@ def test_replayed_bag_rerecorded_gives_the_same_frf_table(ros_node, launcher, tm
     assert_array_equal(a.freq_hz, b.freq_hz)        # same bytes, same windows: identical numbers
     assert_array_equal(a.response, b.response)
     assert_array_equal(a.std_magnitude_db, b.std_magnitude_db)
+
+
+def test_replay_with_clock_publishes_the_bags_log_time_as_clock_across_its_whole_span(ros_node, launcher, tmp_path):
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    run = simulate_stepped_sine([-97.64, 1.063e4], [1, 1.547, 176.7], [StepSpec(4.0, 2, 0.5, 800.0)],
+                                input_scale=1e-3, output_scale=1e3, noise_std=2e-5)
+    bag = write_run_bag(tmp_path / "original", run)
+    log_times = [t for _ch, t, _d in BagReader(bag).messages()]
+    clocks: list[int] = []
+    sub = ros_node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec),
+                                       QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))
+    try:
+        proc = launcher.start("replay", [str(REPO / "bin" / "ahis"), "replay", str(bag), "--rate", "4", "--clock",
+                                         "--wait-for-subscribers", "60"])
+        deadline = time.monotonic() + 180
+        while proc.alive() and time.monotonic() < deadline:
+            rclpy.spin_once(ros_node, timeout_sec=0.05)
+        for _ in range(20):
+            rclpy.spin_once(ros_node, timeout_sec=0.05)
+        assert proc.popen.returncode == 0, launcher.logs()
+    finally:
+        ros_node.destroy_subscription(sub)
+    assert clocks, launcher.logs()
+    # bag time, not wall time: from the first message's log time to within one 10 ms clock
+    # period of the last (best effort: a sample may drop on the way, so these are bounds)
+    assert all(b >= a for a, b in zip(clocks, clocks[1:])), "the clock went backwards"
+    assert min(clocks) >= log_times[0] and max(clocks) <= log_times[-1]
+    assert max(clocks) - min(clocks) >= (log_times[-1] - log_times[0]) - 50_000_000
+    assert len(clocks) <= (log_times[-1] - log_times[0]) / 10_000_000 + 2      # 100 Hz of bag time, not per message

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ahis_common.paths import executable_path, share_dir
+from ahis_common.topics import namespace_remaps
 
 
 @dataclass(frozen=True)
@@ -33,23 +34,24 @@ class NodeSpec:
     def config_path(self) -> Path | None:
         return share_dir(self.package) / "config" / self.config if self.config else None
 
-    def ros_args(self, overrides: dict[str, object] | None = None) -> list[str]:
-        """``--ros-args`` of this node: its name, its config file, its parameters and ``overrides``."""
+    def ros_args(self, overrides: dict[str, object] | None = None, namespace: str = "/") -> list[str]:
+        """``--ros-args`` of this node: its name (in ``namespace``), its config file, its parameters and
+        ``overrides``."""
         params = dict(self.parameters)
         cfg = self.config_path()
         if cfg is not None:
             params.setdefault("config_file", str(cfg))
         params.update(overrides or {})
-        args = ["--ros-args", "-r", f"__node:={self.name}"]
+        args = ["--ros-args", "-r", f"__node:={self.name}", *namespace_remaps(namespace)]
         for key, value in params.items():
             if isinstance(value, bool):
                 value = "true" if value else "false"
             args += ["-p", f"{key}:={value}"]
         return args
 
-    def argv(self, overrides: dict[str, object] | None = None) -> list[str]:
+    def argv(self, overrides: dict[str, object] | None = None, namespace: str = "/") -> list[str]:
         """Command line of this node, as ``ros2 run`` with ``--ros-args`` would give it."""
-        return [str(executable_path(self.package, self.executable)), *self.ros_args(overrides)]
+        return [str(executable_path(self.package, self.executable)), *self.ros_args(overrides, namespace)]
 
 
 @dataclass(frozen=True)
@@ -109,6 +111,12 @@ def graph(name: str) -> tuple[NodeSpec, ...]:
         raise KeyError(f"unknown graph {name!r}; known: {', '.join(GRAPHS)}") from None
 
 
+def qualified(node: str, namespace: str = "/") -> str:
+    """A node's name as the graph lists it (ahis_bringup.graphcheck.node_names): ``ns/name``, or
+    ``name`` in the root namespace."""
+    return f"{namespace.strip('/')}/{node}".lstrip("/")
+
+
 def layout_check(layout: str) -> str:
     if layout not in LAYOUTS:
         raise KeyError(f"unknown layout {layout!r}; known: {', '.join(LAYOUTS)}")
@@ -117,14 +125,16 @@ def layout_check(layout: str) -> str:
 
 def processes(specs: tuple[NodeSpec, ...], layout: str = DEFAULT_LAYOUT,
               overrides: dict[str, dict[str, object]] | None = None,
-              own_process: tuple[str, ...] = ()) -> list[ProcessSpec]:
+              own_process: tuple[str, ...] = (), namespace: str = "/") -> list[ProcessSpec]:
     """The processes that run ``specs`` in ``layout``, with per-node parameter ``overrides``.
 
     Composed: one :data:`CONTAINER_NAME` process for the loop nodes among ``specs`` (the
     tick owner built last), then one process per other node. Each node keeps its own
     ``--ros-args`` (name, config file, parameters) in both layouts. ``own_process``: loop
     nodes that run in a process of their own even when composed (the compensator on its own,
-    as on a separate controller computer: it can then fail alone).
+    as on a separate controller computer: it can then fail alone). ``namespace``: the graph's ROS
+    namespace (``ahis_common.topics.graph_namespace``), given to every node; a process's node
+    names are then ``ns/name``.
     """
     overrides = overrides or {}
     layout_check(layout)
@@ -135,11 +145,12 @@ def processes(specs: tuple[NodeSpec, ...], layout: str = DEFAULT_LAYOUT,
         loop.sort(key=lambda s: s.name in TICK_OWNERS)   # stable: the tick owner last
         argv = [str(executable_path("ahis_bringup", CONTAINER_NAME))]
         for s in loop:
-            argv += [NODE_FLAG, s.component, *s.ros_args(overrides.get(s.name))]
-        out.append(ProcessSpec(CONTAINER_NAME, tuple(argv), tuple(s.name for s in loop)))
+            argv += [NODE_FLAG, s.component, *s.ros_args(overrides.get(s.name), namespace)]
+        out.append(ProcessSpec(CONTAINER_NAME, tuple(argv), tuple(qualified(s.name, namespace) for s in loop)))
     for s in specs:
         if s not in loop:
-            out.append(ProcessSpec(s.name, tuple(s.argv(overrides.get(s.name))), (s.name,)))
+            out.append(ProcessSpec(s.name, tuple(s.argv(overrides.get(s.name), namespace)),
+                                   (qualified(s.name, namespace),)))
     return out
 
 

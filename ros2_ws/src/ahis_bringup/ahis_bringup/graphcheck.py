@@ -9,7 +9,8 @@ from rclpy.node import Node
 
 
 def node_names(node: Node) -> set[str]:
-    return {name.lstrip("/") for name, _ns in node.get_node_names_and_namespaces()}
+    """Every node in the graph as ``ns/name`` (``name`` in the root namespace)."""
+    return {f"{ns.strip('/')}/{name}".lstrip("/") for name, ns in node.get_node_names_and_namespaces()}
 
 
 def wait_for_nodes(node: Node, names: Iterable[str], timeout_s: float = 30.0) -> set[str]:
@@ -46,7 +47,7 @@ def snapshot(node: Node, settle_s: float = 1.0) -> dict[str, list]:
     deadline = time.monotonic() + settle_s
     while time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
-    me = node.get_name()
+    me = node.get_fully_qualified_name().lstrip("/")      # as node_names lists it
     return {
         "nodes": sorted(n for n in node_names(node) if n != me),
         "topics": sorted((name, ",".join(types)) for name, types in node.get_topic_names_and_types()),

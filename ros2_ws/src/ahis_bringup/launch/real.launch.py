@@ -3,7 +3,8 @@
 The node list and configuration files come from ``ahis_bringup.graph`` — the
 same definition ``bin/ahis up --graph real`` uses: the emulated graph with the
 rig bridge in place of the plant. Arguments: ``device:=/dev/ttyACM0`` (the
-microcontroller's tty; default: the one in rig_bridge.yaml).
+microcontroller's tty; default: the one in rig_bridge.yaml), ``namespace:=rig_a`` (see
+emulated.launch.py).
 """
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
@@ -14,7 +15,9 @@ from ahis_bringup.graph import graph
 
 
 def generate_launch_description() -> LaunchDescription:
-    actions = [DeclareLaunchArgument("device", default_value="",
+    actions = [DeclareLaunchArgument("namespace", default_value="",
+                                     description="ROS namespace of the whole graph (empty: the root)"),
+               DeclareLaunchArgument("device", default_value="",
                                      description="tty of the rig microcontroller (empty: rig_bridge.yaml's)")]
     for spec in graph("real"):
         params = dict(spec.parameters)
@@ -24,5 +27,8 @@ def generate_launch_description() -> LaunchDescription:
         if spec.name == "rig_bridge":
             params["device"] = LaunchConfiguration("device")
         actions.append(Node(package=spec.package, executable=spec.executable, name=spec.name,
+                            namespace=LaunchConfiguration("namespace"),
+                            # graph-wide /clock -> the namespace's own (ahis_common.topics.namespace_remaps)
+                            remappings=[("/clock", [LaunchConfiguration("namespace"), "/clock"])],
                             parameters=[params], output="screen", emulate_tty=True))
     return LaunchDescription(actions)

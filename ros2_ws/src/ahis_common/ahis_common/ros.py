@@ -20,7 +20,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from ahis_common.paramfile import ParameterFileError
-from ahis_common.topics import QosSpec, Topic, service, topic
+from ahis_common.topics import QosSpec, Topic, graph_namespace, namespace_remaps, relative, service, topic
 
 
 def qos_profile(spec: QosSpec) -> QoSProfile:
@@ -143,12 +143,12 @@ def publisher(node: Node, key: str):
     in-process subscribers of the topic (:class:`InProcessBus`).
     """
     t: Topic = topic(key)
-    pub = node.create_publisher(t.msg_class, t.name, qos_profile(t.qos))
+    pub = node.create_publisher(t.msg_class, t.ros_name, qos_profile(t.qos))
     bus = in_process_bus(node)
     if bus is None:
         return pub
     wrapped = InProcessPublisher(pub, bus)
-    bus.publishers.setdefault(t.name, []).append(wrapped)
+    bus.publishers.setdefault(pub.topic_name, []).append(wrapped)
     return wrapped
 
 
@@ -213,9 +213,10 @@ def merged_profile(user: Path, writer_profile: Path) -> Path:
 
 def count_subscribers(node: Node, key: str) -> int:
     """Subscribers of the topic ``key``: DDS ones plus, in the composed layout, in-process ones."""
-    name = topic(key).name
+    t = topic(key)
     bus = in_process_bus(node)
-    return node.count_subscribers(name) + (len(bus.subscribers.get(name, ())) if bus is not None else 0)
+    local = len(bus.subscribers.get(node.resolve_topic_name(t.ros_name), ())) if bus is not None else 0
+    return node.count_subscribers(t.ros_name) + local
 
 
 def wait_for_observers(node: Node, timeout_s: float) -> bool:
@@ -257,16 +258,17 @@ def subscription(node: Node, key: str, callback: Callable, raw: bool = False, dr
     if bus is not None and not raw and not kwargs and len(_parameters(callback)) < 2:
         if batched:   # in-process delivery is synchronous: every batch is one message
             callback = (lambda cb: lambda msg: cb((msg,)))(callback)
-        bus.subscribers.setdefault(t.name, []).append((node, callback))
-        if bus.has_publisher(t.name):
+        name = node.resolve_topic_name(t.ros_name)   # the bus's key: the DDS topic it stands in for
+        bus.subscribers.setdefault(name, []).append((node, callback))
+        if bus.has_publisher(name):
             return None
-        sub = node.create_subscription(t.msg_class, t.name, callback, qos_profile(t.qos))
-        bus._dds_subs.append((node, t.name, sub))
+        sub = node.create_subscription(t.msg_class, t.ros_name, callback, qos_profile(t.qos))
+        bus._dds_subs.append((node, name, sub))
         return sub
     if drain:
-        return drained_subscription(node, t.msg_class, t.name, callback, qos_profile(t.qos), raw=raw,
+        return drained_subscription(node, t.msg_class, t.ros_name, callback, qos_profile(t.qos), raw=raw,
                                     batch=drain, pace_s=pace_s, batched=batched, **kwargs)
-    return node.create_subscription(t.msg_class, t.name, callback, qos_profile(t.qos), raw=raw, **kwargs)
+    return node.create_subscription(t.msg_class, t.ros_name, callback, qos_profile(t.qos), raw=raw, **kwargs)
 
 
 def drained_subscription(node: Node, msg_class, name: str, callback: Callable, qos: QoSProfile,
@@ -345,12 +347,20 @@ def _parameters(callback: Callable) -> list:
 
 def service_server(node: Node, key: str, callback: Callable, **kwargs):
     name, srv_type = service(key)
-    return node.create_service(srv_type, name, callback, **kwargs)
+    return node.create_service(srv_type, relative(name), callback, **kwargs)
 
 
 def service_client(node: Node, key: str, **kwargs):
     name, srv_type = service(key)
-    return node.create_client(srv_type, name, **kwargs)
+    return node.create_client(srv_type, relative(name), **kwargs)
+
+
+def client_node(name: str, namespace: str | None = None) -> Node:
+    """An rclpy node (after ``rclpy.init``) for a command-line client of the graph, in the graph's
+    namespace (:func:`graph_namespace`) with the graph's remapping rules, so names resolve as for
+    the graph's own nodes (/clock included)."""
+    remaps = namespace_remaps(graph_namespace(namespace))
+    return rclpy.create_node(name, cli_args=["--ros-args", *remaps] if remaps else None)
 
 
 def stamp_from_ns(ns: int):
@@ -376,12 +386,13 @@ def call_service(node: Node, key: str, request, timeout_s: float = 10.0, client=
         client = service_client(node, key)
     try:
         if not client.wait_for_service(timeout_sec=timeout_s):
-            raise TimeoutError(f"service {client.srv_name} is not available (is the graph up? 'bin/ahis status')")
+            raise TimeoutError(f"service {node.resolve_service_name(client.srv_name)} is not available "
+                               "(is the graph up? 'bin/ahis status')")
         future = client.call_async(request)
         rclpy.spin_until_future_complete(node, future, timeout_sec=timeout_s)
         if not future.done():
             client.remove_pending_request(future)
-            raise TimeoutError(f"service {client.srv_name} did not answer within {timeout_s} s")
+            raise TimeoutError(f"service {node.resolve_service_name(client.srv_name)} did not answer within {timeout_s} s")
         return future.result()
     finally:
         if own:

@@ -8,10 +8,20 @@ import) so the recorder can write it into bags as rosbag2's
 
 Streams at the 1 kHz tick are RELIABLE with a deep queue: the recorder must
 record every sample (zero drops), and a lost command is a missed deadline.
+
+Names: ``Topic.name`` and the service and action names here are the names in the root
+namespace (what a graph started without a namespace has, what bags record and messages
+quote). Nodes create their topics, services and actions under the *relative* name
+(:func:`relative`), so a graph started in a namespace (``__ns:=/rig_a``, ``ahis up
+--namespace rig_a``) has ``/rig_a/rig/adc`` and two rigs can share a DDS domain. The
+graph-wide topics (/clock, /diagnostics, /ahis/node_ready) stay absolute, by ROS
+convention; ``ahis up --namespace`` remaps /clock per graph.
 """
 from __future__ import annotations
 
 import importlib
+import os
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -87,6 +97,13 @@ class Topic:
     qos: QosSpec
     recorded: bool = True   # recorded in every experiment bag
     description: str = ""
+    graph_wide: bool = False  # absolute in every namespace (/clock, /diagnostics)
+
+    @property
+    def ros_name(self) -> str:
+        """The name a node creates the topic under: relative (resolved in the node's namespace),
+        absolute for a graph-wide topic."""
+        return self.name if self.graph_wide else relative(self.name)
 
     @property
     def msg_class(self) -> type:
@@ -116,15 +133,50 @@ _TOPICS = [
           description="one per recorded step: the window and its excitation"),
     Topic("safety_status", "/safety/status", "ahis_msgs/msg/SafetyStatus", LATCHED_QOS,
           description="monitored quantities, limits, trip state"),
-    Topic("diagnostics", "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", STATUS_QOS,
+    Topic("diagnostics", "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", STATUS_QOS, graph_wide=True,
           description="ROS-convention diagnostics from the safety monitor"),
-    Topic("clock", "/clock", "rosgraph_msgs/msg/Clock", CLOCK_QOS, recorded=False,
+    Topic("clock", "/clock", "rosgraph_msgs/msg/Clock", CLOCK_QOS, recorded=False, graph_wide=True,
           description="emulated time in lockstep mode"),
     Topic("node_ready", "/ahis/node_ready", "diagnostic_msgs/msg/DiagnosticStatus", READY_QOS, recorded=False,
+          graph_wide=True,
           description="one per node once its publishers, subscriptions and services exist "
                       "(name = node, values: pid, process token, process start time); "
                       "ahis_common.ros.announce_ready"),
 ]
+
+
+def relative(name: str) -> str:
+    """A root-namespace name (``/rig/adc``) as the relative name nodes create it under (``rig/adc``)."""
+    return name.lstrip("/")
+
+
+NAMESPACE_ENV = "AHIS_NAMESPACE"
+"""The rig graph's namespace for the ``ahis`` commands when they are not given ``--namespace``."""
+_NAMESPACE_SEGMENT = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
+
+
+def graph_namespace(given: str | None = None) -> str:
+    """The namespace of the rig graph a command works on, as a ROS namespace (``/`` = the root):
+    ``given`` (a ``--namespace`` option) or else ``$AHIS_NAMESPACE``. ValueError for a name ROS
+    refuses, saying which rule it breaks."""
+    text = (given if given is not None else os.environ.get(NAMESPACE_ENV, "")).strip().strip("/")
+    if not text:
+        return "/"
+    bad = next((seg for seg in text.split("/") if not _NAMESPACE_SEGMENT.fullmatch(seg)), None)
+    if bad is not None:
+        raise ValueError(f"namespace {text!r}: segment {bad!r} must start with a letter and hold only "
+                         "letters, digits and underscores")
+    return "/" + text
+
+
+def namespace_remaps(namespace: str) -> list[str]:
+    """``--ros-args`` remapping rules that move a node into ``namespace`` (from :func:`graph_namespace`):
+    its node namespace, and /clock (graph-wide by convention) to the namespace's own clock, so two
+    graphs in lockstep on one domain keep their emulated times apart."""
+    if namespace == "/":
+        return []
+    return ["-r", f"__ns:={namespace}", "-r", f"/clock:={namespace}/clock"]
+
 
 TOPICS: dict[str, Topic] = {t.key: t for t in _TOPICS}
 """Every topic by key."""

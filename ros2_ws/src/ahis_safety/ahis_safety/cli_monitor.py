@@ -26,6 +26,8 @@ def register(subparsers) -> None:
     p.add_argument("--width", type=int, default=0, help="frame width (default: the terminal's)")
     p.add_argument("--no-colour", dest="colour", action="store_false", help="no ANSI colours")
     p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (0 = until Ctrl-C)")
+    from ahis_common.cli import add_namespace_argument
+    add_namespace_argument(p)
     p.set_defaults(func=run)
 
 
@@ -44,7 +46,7 @@ class _Collector:
         light = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
         for key, cb in (("lvdt", self._lvdt), ("pressure", self._pressure), ("motor_command", self._command)):
             t = topic(key)
-            node.create_subscription(t.msg_class, t.name, cb, light)
+            node.create_subscription(t.msg_class, t.ros_name, cb, light)
         subscription(node, "controller_status", self._controller)
         subscription(node, "sweep_progress", self._progress)
         subscription(node, "safety_status", self._safety)
@@ -85,8 +87,11 @@ class _Collector:
 
 def run(args: argparse.Namespace) -> int:
     import rclpy
+    from ahis_common.cli import namespace_of
+    from ahis_common.ros import client_node
+    namespace = namespace_of(args)
     rclpy.init(args=[])
-    node = rclpy.create_node("ahis_monitor")
+    node = client_node("ahis_monitor", namespace)
     try:
         col = _Collector(node)
         width = args.width or shutil.get_terminal_size((100, 24)).columns

@@ -15,6 +15,7 @@ import time
 
 
 def register(sub) -> None:
+    from ahis_common.cli import add_namespace_argument
     sw = sub.add_parser("sweep", help="run a forced-vibration sweep (start/status/stop)")
     ssub = sw.add_subparsers(dest="sweep_command", metavar="ACTION")
     st = ssub.add_parser("start", help="start a stepped-sine or multisine run (defaults: StartSweep.srv)")
@@ -37,10 +38,12 @@ def register(sub) -> None:
     st.set_defaults(func=cmd_sweep_start)
     ss = ssub.add_parser("status", help="the running (or last) experiment's progress")
     ss.add_argument("--timeout", type=float, default=15.0)
+    add_namespace_argument(ss)
     ss.set_defaults(func=cmd_sweep_status)
     sp = ssub.add_parser("stop", help="stop the running experiment (excitation to zero, bag finalised)")
     sp.add_argument("--reason", default="stopped from the command line")
     sp.add_argument("--timeout", type=float, default=30.0)
+    add_namespace_argument(sp)
     sp.set_defaults(func=cmd_sweep_stop)
     sw.set_defaults(func=lambda _a: (sw.print_help(sys.stderr), 2)[1])
 
@@ -56,9 +59,11 @@ def register(sub) -> None:
 
 
 def _wait_args(p) -> None:
+    from ahis_common.cli import add_namespace_argument
     p.add_argument("--wait", action="store_true",
                    help="run it as the action: follow its progress, then print the bag path (Ctrl-C cancels)")
     p.add_argument("--timeout", type=float, default=15.0, help="seconds to wait for the sweep manager [15]")
+    add_namespace_argument(p)
 
 
 def _float_list(text: str) -> list[float]:
@@ -69,10 +74,13 @@ def _float_list(text: str) -> list[float]:
         raise ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
 
 
-def _node():
+def _node(args):
     import rclpy
+    from ahis_common.cli import namespace_of
+    from ahis_common.ros import client_node
+    namespace = namespace_of(args)
     rclpy.init(args=[])
-    return rclpy.create_node("ahis_cli_experiment")
+    return client_node("ahis_cli_experiment", namespace)
 
 
 def _close(node) -> None:
@@ -113,7 +121,7 @@ def cmd_drop_test(args) -> int:
 
 
 def _start(fields: dict, service_key: str, action_key: str, args) -> int:
-    node = _node()
+    node = _node(args)
     try:
         if args.wait:
             return _run_action(node, action_key, fields, args.timeout)
@@ -181,7 +189,7 @@ def _fmt(seconds: float) -> str:
 
 
 def cmd_sweep_status(args) -> int:
-    node = _node()
+    node = _node(args)
     try:
         p = _call(node, "sweep_status", _service_class("sweep_status").Request(), args.timeout).progress
     except TimeoutError as exc:
@@ -201,7 +209,7 @@ def cmd_sweep_status(args) -> int:
 
 
 def cmd_sweep_stop(args) -> int:
-    node = _node()
+    node = _node(args)
     try:
         resp = _call(node, "sweep_stop", _service_class("sweep_stop").Request(reason=args.reason), args.timeout)
     except TimeoutError as exc:

@@ -203,7 +203,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from ahis_sysid.bag import BagError
     try:
         from ahis_sysid.replay import replay_bag
-        count = replay_bag(args.bag, rate=args.rate, topics=args.topics,
+        from ahis_common.cli import namespace_of
+        count = replay_bag(args.bag, rate=args.rate, topics=args.topics, namespace=namespace_of(args),
+                           clock_hz=args.clock,
                            wait_for_subscribers_s=args.wait_for_subscribers, quiet=args.json)
     except BagError as exc:
         return _fail("replay", exc)
@@ -272,4 +274,9 @@ def register(sub) -> None:
     p3.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
                     help="wait up to S seconds until every publisher has a subscriber before starting")
     p3.add_argument("--json", action="store_true")
+    p3.add_argument("--clock", type=float, nargs="?", const=100.0, default=0.0, metavar="HZ",
+                    help="also publish /clock from the bag's log times (default 100 Hz of bag time), so "
+                         "nodes with use_sim_time run in the recorded experiment's time")
+    from ahis_common.cli import add_namespace_argument
+    add_namespace_argument(p3)
     p3.set_defaults(func=cmd_replay)

@@ -15,7 +15,7 @@ import rclpy
 from rclpy.action import ActionClient
 from rclpy.node import Node
 
-from ahis_common.topics import action
+from ahis_common.topics import action, relative
 
 CANCEL_WAIT_S = 60.0
 """How long a cancelled run may take to zero its excitation and close its bag."""
@@ -65,7 +65,7 @@ def run_experiment(node: Node, key: str, goal, on_feedback: Optional[Callable] =
 def _run_once(node: Node, key: str, goal, on_feedback: Optional[Callable], server_timeout_s: float,
               stall_timeout_s: float):
     name, action_type = action(key)
-    client = ActionClient(node, action_type, name)
+    client = ActionClient(node, action_type, relative(name))
     try:
         if not client.wait_for_server(timeout_sec=server_timeout_s):
             raise ExperimentError(f"action {name} is not available within {server_timeout_s:g} s "

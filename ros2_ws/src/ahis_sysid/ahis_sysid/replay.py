@@ -29,10 +29,19 @@ def _msg_class(type_name: str):
 
 
 def replay_bag(bag: str | Path, *, rate: float = 1.0, topics: Optional[Iterable[str]] = None,
-               wait_for_subscribers_s: float = 0.0, quiet: bool = False) -> int:
-    """Publish the bag's messages with their recorded timing; returns the number published."""
+               wait_for_subscribers_s: float = 0.0, quiet: bool = False, namespace: str = "/",
+               clock_hz: float = 0.0) -> int:
+    """Publish the bag's messages with their recorded timing (the graph's topics in ``namespace``);
+    returns the number published.
+
+    ``clock_hz`` > 0: also publish /clock (rosgraph_msgs/Clock) at that rate of bag time, holding
+    the bag's log time, as ``ros2 bag play --clock`` does: nodes with ``use_sim_time`` then run in
+    the recorded experiment's time (a lockstep bag's log times are its emulated time), at ``rate``.
+    """
     if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
         raise BagError(f"--rate must be a positive number, not {rate!r}")
+    if not (math.isfinite(clock_hz) and 0 <= clock_hz <= 1000):
+        raise BagError(f"--clock rate must be in [0, 1000] Hz, not {clock_hz!r}")
     wanted = None if topics is None else list(topics)
     with BagReader(bag, wanted) as reader:
         messages = list(reader.messages())
@@ -47,20 +56,28 @@ def replay_bag(bag: str | Path, *, rate: float = 1.0, topics: Optional[Iterable[
 
     import rclpy
     from ahis_common import topics as topic_defs
-    from ahis_common.ros import qos_profile
+    from ahis_common.ros import client_node, qos_profile
 
     rclpy.init(args=[])
-    node = rclpy.create_node("ahis_replay")
+    node = client_node("ahis_replay", namespace)
     try:
         pubs = {}
         for ch, _t, _d in messages:
             if ch.topic in pubs:
                 continue
-            try:
-                spec = topic_defs.by_name(ch.topic).qos
+            try:   # a topic of the graph: under its relative name, in the replay node's namespace
+                known = topic_defs.by_name(ch.topic)
+                spec, name = known.qos, known.ros_name
             except KeyError:
-                spec = topic_defs.STREAM_QOS
-            pubs[ch.topic] = node.create_publisher(_msg_class(ch.type_name), ch.topic, qos_profile(spec))
+                spec, name = topic_defs.STREAM_QOS, ch.topic
+            pubs[ch.topic] = node.create_publisher(_msg_class(ch.type_name), name, qos_profile(spec))
+        clock_pub, clock_period_ns, next_clock_ns = None, 0, None
+        if clock_hz > 0:
+            from rosgraph_msgs.msg import Clock
+            from ahis_common.ros import stamp_from_ns
+            clock_topic = topic_defs.topic("clock")
+            clock_pub = node.create_publisher(Clock, clock_topic.ros_name, qos_profile(clock_topic.qos))
+            clock_period_ns = int(round(1e9 / clock_hz))
         if wait_for_subscribers_s > 0:
             deadline = time.monotonic() + wait_for_subscribers_s
             while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in pubs.values()):
@@ -72,6 +89,9 @@ def replay_bag(bag: str | Path, *, rate: float = 1.0, topics: Optional[Iterable[
             delay = target - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
+            if clock_pub is not None and (next_clock_ns is None or log_time >= next_clock_ns):
+                clock_pub.publish(Clock(clock=stamp_from_ns(log_time)))
+                next_clock_ns = log_time + clock_period_ns
             pubs[ch.topic].publish(data)
         from rclpy.duration import Duration
         for p in pubs.values():  # reliable streams: let the last messages be acknowledged

@@ -16,7 +16,13 @@ def run_dir() -> Path:
     return Path(os.environ.get("AHIS_RUN_DIR", project_root() / ".run"))
 
 
+def _state_path(namespace: str) -> Path:
+    """The state file of the graph 'up' started in ``namespace`` (one per namespace: two rigs side by side)."""
+    return run_dir() / (STATE_FILE if namespace == "/" else f"graph{namespace.replace('/', '.')}.json")
+
+
 def register(sub) -> None:
+    from ahis_common.cli import add_namespace_argument
     p = sub.add_parser("up", help="start the rig graph (default: the emulated rig)")
     p.add_argument("--graph", default="emulated", help="graph configuration (default: emulated)")
     p.add_argument("--layout", choices=("composed", "separate"), default="composed",
@@ -29,18 +35,21 @@ def register(sub) -> None:
     p.add_argument("--live", action="store_true",
                    help="also start the live view (browser scope + Foxglove WebSocket, 127.0.0.1:8765; "
                         "-p live_view.port=N to change) and print its URLs")
+    add_namespace_argument(p)
     p.set_defaults(func=cmd_up)
     d = sub.add_parser("down", help="stop the graph started by 'up'")
     d.add_argument("--grace", type=float, default=5.0, help="seconds between SIGINT and SIGKILL [5]")
+    add_namespace_argument(d)
     d.set_defaults(func=cmd_down)
     s = sub.add_parser("status", help="list running nodes, topics and services")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.add_argument("--settle", type=float, default=1.5, help="seconds of discovery before listing [1.5]")
+    add_namespace_argument(s)
     s.set_defaults(func=cmd_status)
 
 
-def _read_state() -> dict | None:
-    path = run_dir() / STATE_FILE
+def _read_state(namespace: str = "/") -> dict | None:
+    path = _state_path(namespace)
     try:
         return json.loads(path.read_text())
     except (OSError, ValueError):
@@ -79,11 +88,14 @@ def cmd_up(args) -> int:
 
     from ahis_bringup.graph import available, graph, processes
     from ahis_bringup.graphcheck import wait_for_nodes
+    from ahis_common.cli import namespace_of
     from ahis_common.errors import UsageError
+    from ahis_common.ros import client_node
 
-    state = _read_state()
+    namespace = namespace_of(args)
+    state = _read_state(namespace)
     if state and any(_alive(p["pid"]) for p in state["processes"]):
-        print(f"a graph is already up (domain {state['domain_id']}); 'bin/ahis down' first")
+        print(f"a graph is already up in namespace {namespace} (domain {state['domain_id']}); 'bin/ahis down' first")
         return 1
     try:
         specs = graph(args.graph)
@@ -100,25 +112,26 @@ def cmd_up(args) -> int:
     missing = [s.name for s in specs if s not in ready]
     if missing:
         print(f"warning: not installed yet, not started: {', '.join(missing)}")
-    log_dir = run_dir() / "logs" / time.strftime("%Y%m%d-%H%M%S")
+    log_dir = run_dir() / "logs" / (time.strftime("%Y%m%d-%H%M%S") + namespace.replace("/", "-").rstrip("-"))
     if args.clock:
         overrides.setdefault("plant", {}).setdefault("clock_mode", args.clock)
     if any(spec.name == "live_view" for spec in ready):
         (run_dir() / "live_view.json").unlink(missing_ok=True)   # a killed earlier one's
         overrides.setdefault("live_view", {}).setdefault("url_file", str(run_dir() / "live_view.json"))
-    layout = processes(ready, args.layout, overrides)
+    layout = processes(ready, args.layout, overrides, namespace=namespace)
     procs = [start_process(ps.name, ps.argv, log_dir) for ps in layout]
-    state = {"graph": args.graph, "layout": args.layout, "domain_id": int(os.environ.get("ROS_DOMAIN_ID", "0")),
+    state = {"graph": args.graph, "layout": args.layout, "namespace": namespace,
+             "domain_id": int(os.environ.get("ROS_DOMAIN_ID", "0")),
              "log_dir": str(log_dir), "started": time.time(),
              "processes": [{"name": p.name, "pid": p.pid, "log": str(p.log_path), "nodes": list(ps.nodes)}
                            for p, ps in zip(procs, layout)]}
     run_dir().mkdir(parents=True, exist_ok=True)
-    (run_dir() / STATE_FILE).write_text(json.dumps(state, indent=2))
+    _state_path(namespace).write_text(json.dumps(state, indent=2))
 
     rclpy.init(args=[])
-    node = rclpy.create_node("ahis_cli_up")
+    node = client_node("ahis_cli_up", namespace)
     try:
-        missing_nodes = wait_for_nodes(node, [s.name for s in ready], timeout_s=args.timeout)
+        missing_nodes = wait_for_nodes(node, [n for ps in layout for n in ps.nodes], timeout_s=args.timeout)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -132,20 +145,24 @@ def cmd_up(args) -> int:
             tail = "\n    ".join(p.output().strip().splitlines()[-8:])
             print(f"{p.name} exited with {p.popen.returncode}:\n    {tail}")
         print("graph did not come up completely; stopping it")
-        cmd_down(type("A", (), {"grace": 3.0})())
+        cmd_down(type("A", (), {"grace": 3.0, "namespace": namespace})())
         return 1
     if any(p.name == "live_view" for p in procs):
         from ahis_bringup.cli.live import print_urls, wait_for_urls
         urls = wait_for_urls(run_dir() / "live_view.json", None, 30.0)
         if urls:
             print_urls(urls, prefix="  ")
-    print(f"graph '{args.graph}' ({args.layout} layout) up on ROS domain {state['domain_id']} "
-          f"(discovery {os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'default')}); 'bin/ahis down' stops it")
+    where = "" if namespace == "/" else f" in namespace {namespace}"
+    print(f"graph '{args.graph}' ({args.layout} layout){where} up on ROS domain {state['domain_id']} "
+          f"(discovery {os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'default')}); "
+          f"'bin/ahis down{'' if namespace == '/' else ' --namespace ' + namespace.strip('/')}' stops it")
     return 0
 
 
 def cmd_down(args) -> int:
-    state = _read_state()
+    from ahis_common.cli import namespace_of
+    namespace = namespace_of(args)
+    state = _read_state(namespace)
     if not state:
         print("no graph is up")
         return 0
@@ -163,7 +180,7 @@ def cmd_down(args) -> int:
         if _alive(p["pid"]):
             kill_group(p["pid"])
             killed.append(p["name"])
-    (run_dir() / STATE_FILE).unlink(missing_ok=True)
+    _state_path(namespace).unlink(missing_ok=True)
     print(f"stopped {len(procs)} node(s)" + (f" (SIGKILL: {', '.join(killed)})" if killed else ""))
     return 0
 
@@ -174,15 +191,18 @@ def cmd_status(args) -> int:
     from ahis_bringup.graphcheck import snapshot
 
     from ahis_bringup.graphcheck import wait_for_nodes
+    from ahis_common.cli import namespace_of
+    from ahis_common.ros import client_node
 
-    state = _read_state()
+    namespace = namespace_of(args)
+    state = _read_state(namespace)
     procs = []
     if state:
         procs = [{"name": p["name"], "pid": p["pid"], "alive": _alive(p["pid"]), "log": p["log"],
                   "nodes": p.get("nodes", [p["name"]])}
                  for p in state["processes"]]
     rclpy.init(args=[])
-    node = rclpy.create_node("ahis_cli_status")
+    node = client_node("ahis_cli_status", namespace)
     try:
         # discovery takes a moment: give the nodes 'up' started (and still running) up to 15 s to appear
         wait_for_nodes(node, [n for p in procs if p["alive"] for n in p["nodes"]], timeout_s=max(args.settle, 15.0))

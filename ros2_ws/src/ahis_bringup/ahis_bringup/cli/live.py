@@ -30,6 +30,8 @@ def register(subparsers) -> None:
     p.add_argument("--allow-origin", action="append", default=[], metavar="ORIGIN",
                    help="browser origin allowed besides the page's own and https://app.foxglove.dev (repeatable)")
     p.add_argument("--timeout", type=float, default=60.0, help="seconds to wait for the server to listen [60]")
+    from ahis_common.cli import add_namespace_argument
+    add_namespace_argument(p)
     p.set_defaults(func=run)
 
 
@@ -92,10 +94,12 @@ def print_urls(urls: dict, prefix: str = "") -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ahis_bringup.graph import LIVE_VIEW
+    from ahis_common.cli import namespace_of
+    namespace = namespace_of(args)
     params = overrides(args)
     url_file = Path(tempfile.mkdtemp(prefix="ahis-live-")) / "urls.json"
     params["url_file"] = str(url_file)
-    proc = subprocess.Popen(LIVE_VIEW.argv(params))
+    proc = subprocess.Popen(LIVE_VIEW.argv(params, namespace))
     try:
         urls = wait_for_urls(url_file, proc, args.timeout)
         if urls is None:

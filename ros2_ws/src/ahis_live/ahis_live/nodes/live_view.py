@@ -190,7 +190,7 @@ class LiveView(Node):
             qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                              reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
         with self._tap_lock:
-            return self.taps_node.create_subscription(t.msg_class, t.name, lambda _m: None, qos, raw=True)
+            return self.taps_node.create_subscription(t.msg_class, t.ros_name, lambda _m: None, qos, raw=True)
 
     def _unsubscribe(self, s: _Stream) -> None:
         if s.sub is not None:

@@ -251,7 +251,7 @@ class PlantNode(Node):
 
     # -- lockstep -----------------------------------------------------------------
     def _poll_start(self) -> None:
-        missing = [key for key in self.wait_for if self.count_publishers(topic(key).name) < 1]
+        missing = [key for key in self.wait_for if self.count_publishers(topic(key).ros_name) < 1]
         short = count_subscribers(self, "adc") < self.cfg["lockstep_min_subscribers"]
         now = time.monotonic()
         if missing or short:

@@ -73,7 +73,7 @@ class Recorder(Node):
             qos = QoSProfile(history=qos.history, depth=max(qos.depth, cfg["queue_depth"]),
                              reliability=qos.reliability, durability=qos.durability)
             cb = self._callback(t.name, t.name in replay)
-            sub = drained_subscription(self, t.msg_class, t.name, cb, qos, raw=True, batch=2000,
+            sub = drained_subscription(self, t.msg_class, t.ros_name, cb, qos, raw=True, batch=2000,
                                        pace_s=cfg["pace_s"])
             self.subs.append((sub, cb))
         service_server(self, "record_start", self.on_start)

@@ -42,7 +42,7 @@ from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S, MAX_ROLL_MOMENT
 from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import publisher, run_node, service_client, service_server, stamp_from_ns, stamp_to_ns, subscription
-from ahis_common.topics import TICK_RATE_HZ, action, service, topic
+from ahis_common.topics import TICK_RATE_HZ, action, relative, service, topic
 from ahis_sysid.core.sweep_plan import (
     ChannelLimits, DropTestRequest, PlanRules, SweepRequest, SweepRequestError, plan_drop_test, plan_sweep,
 )
@@ -139,7 +139,7 @@ class SweepManager(Node):
         service_server(self, "sweep_status", self.on_status, callback_group=self.group)
         service_server(self, "drop_test", self.on_drop_test, callback_group=self.group)
         self.action_servers = [
-            ActionServer(self, action(key)[1], action(key)[0],
+            ActionServer(self, action(key)[1], relative(action(key)[0]),
                          lambda goal, key=key, start=start, srv=srv: self._execute(goal, key, start, srv),
                          goal_callback=lambda _goal: GoalResponse.ACCEPT,
                          cancel_callback=lambda _goal: CancelResponse.ACCEPT, callback_group=self.group)
@@ -303,7 +303,7 @@ class SweepManager(Node):
         for key in needed:
             if not self.service_clients[key].wait_for_service(timeout_sec=self.cfg["service_timeout_s"]):
                 self.run = None
-                return f"service {service(key)[0]} is not available (node missing)"
+                return f"service {self.resolve_service_name(relative(service(key)[0]))} is not available (node missing)"
         run.needed = [(k, self.service_clients[k]) for k in needed]
         run.name = requested_name or datetime.now(timezone.utc).strftime(f"{run.kind}_{run.channel}_%Y%m%d_%H%M%S")
         record_asked = False
@@ -322,28 +322,37 @@ class SweepManager(Node):
                     raise RunAborted(f"controller refused mode {run.controller_mode!r}: {r.message}")
         except (RunAborted, TimeoutError) as exc:
             if run.bag_path or record_asked:
-                # a start the recorder did not answer in time may still have begun: a refused start
-                # leaves nothing running
-                stopped = self._try_call("record_stop", service("record_stop")[1].Request())
-                if record_asked and stopped is not None and stopped.success:
-                    self.get_logger().warning(f"stopped the recording {stopped.bag_path} of a start that timed out")
+                self._stop_recording_of_refused_start(unanswered=record_asked)
             self.run = None
             return str(exc)
         self.thread = threading.Thread(target=self._run_thread, args=(run,), daemon=True, name=f"run-{run.name}")
         self.thread.start()
         return ""
 
+    def _stop_recording_of_refused_start(self, unanswered: bool) -> None:
+        """A refused start leaves nothing running. A start the recorder did not answer in time may
+        still begin after the timeout (the request or its answer delayed on a loaded machine): when
+        the stop finds nothing recording yet, or is not answered either, wait one more service
+        timeout and stop again."""
+        request = service("record_stop")[1].Request()
+        stopped = self._try_call("record_stop", request)
+        if unanswered and (stopped is None or not stopped.success):
+            time.sleep(self.cfg["service_timeout_s"])
+            stopped = self._try_call("record_stop", request)
+        if unanswered and stopped is not None and stopped.success:
+            self.get_logger().warning(f"stopped the recording {stopped.bag_path} of a start that timed out")
+
     def _call(self, key: str, request, timeout_s: float | None = None):
         client = self.service_clients[key]
         timeout_s = timeout_s or self.cfg["service_timeout_s"]
         if not client.service_is_ready() and not client.wait_for_service(timeout_sec=timeout_s):
-            raise TimeoutError(f"service {client.srv_name} is not available (node lost)")
+            raise TimeoutError(f"service {self.resolve_service_name(client.srv_name)} is not available (node lost)")
         done = threading.Event()
         future = client.call_async(request)
         future.add_done_callback(lambda _f: done.set())
         if not done.wait(timeout_s):
             client.remove_pending_request(future)
-            raise TimeoutError(f"service {client.srv_name} did not answer within {timeout_s} s")
+            raise TimeoutError(f"service {self.resolve_service_name(client.srv_name)} did not answer within {timeout_s} s")
         return future.result()
 
     def _try_call(self, key: str, request):
@@ -363,7 +372,7 @@ class SweepManager(Node):
             raise RunAborted(f"lost node: no AdcFrames for {self.cfg['adc_timeout_s']} s (plant gone?)")
         for key, client in run.needed:
             if not client.service_is_ready():
-                raise RunAborted(f"lost node: service {client.srv_name} disappeared")
+                raise RunAborted(f"lost node: service {self.resolve_service_name(client.srv_name)} disappeared")
 
     def _wait_tick(self, run: Run, k_target: int) -> tuple[int, int]:
         """Block until AdcFrame ``k_target`` has arrived; (k_target, its stamp in ns).
@@ -400,7 +409,7 @@ class SweepManager(Node):
             if "past" not in resp.message:   # lockstep faster than the request: try a longer lead
                 break
             lead *= 4
-        raise RunAborted(f"excitation refused by {service(key)[0]}: {resp.message}")
+        raise RunAborted(f"excitation refused by {self.resolve_service_name(relative(service(key)[0]))}: {resp.message}")
 
     def _marker(self, run: Run, index: int, f_hz: float, periods: int, freqs, ws, we, n) -> None:
         m = topic("step_marker").msg_class()
