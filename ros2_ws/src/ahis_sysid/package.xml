@@ -9,6 +9,7 @@
   <exec_depend>ahis_common</exec_depend>
   <exec_depend>ahis_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>ahis_plant_sim</exec_depend>
