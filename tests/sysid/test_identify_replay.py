@@ -71,21 +71,30 @@ def test_replayed_bag_rerecorded_gives_the_same_frf_table(ros_node, launcher, tm
     assert_array_equal(a.std_magnitude_db, b.std_magnitude_db)
 
 
-def test_replay_with_clock_publishes_the_bags_log_time_as_clock_across_its_whole_span(ros_node, launcher, tmp_path):
+def test_replay_with_clock_ticks_the_bags_log_time_across_its_whole_span_between_sparse_messages(
+        ros_node, launcher, tmp_path):
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
+    from ahis_common.ros import qos_profile
+    from ahis_common.topics import by_name
 
-    run = simulate_stepped_sine([-97.64, 1.063e4], [1, 1.547, 176.7], [StepSpec(4.0, 2, 0.5, 800.0)],
+    run = simulate_stepped_sine([-97.64, 1.063e4], [1, 1.547, 176.7],
+                                [StepSpec(f, 2, 0.5, 800.0) for f in (2.0, 4.0, 5.0)],
                                 input_scale=1e-3, output_scale=1e3, noise_std=2e-5)
     bag = write_run_bag(tmp_path / "original", run)
     log_times = [t for _ch, t, _d in BagReader(bag).messages()]
+    marker = "/experiment/step_marker"      # only the sparse markers are replayed: the clock must tick on its own
+    markers = [t for ch, t, _d in BagReader(bag, [marker]).messages()]
     clocks: list[int] = []
-    sub = ros_node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec),
-                                       QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))
+    got_markers: list[bytes] = []
+    subs = [ros_node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec),
+                                         QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)),
+            ros_node.create_subscription(by_name(marker).msg_class, marker, got_markers.append,
+                                         qos_profile(by_name(marker).qos), raw=True)]
     try:
         proc = launcher.start("replay", [str(REPO / "bin" / "ahis"), "replay", str(bag), "--rate", "4", "--clock",
-                                         "--wait-for-subscribers", "60"])
+                                         "--topics", marker, "--wait-for-subscribers", "60"])
         deadline = time.monotonic() + 180
         while proc.alive() and time.monotonic() < deadline:
             rclpy.spin_once(ros_node, timeout_sec=0.05)
@@ -93,11 +102,15 @@ def test_replay_with_clock_publishes_the_bags_log_time_as_clock_across_its_whole
             rclpy.spin_once(ros_node, timeout_sec=0.05)
         assert proc.popen.returncode == 0, launcher.logs()
     finally:
-        ros_node.destroy_subscription(sub)
+        for s in subs:
+            ros_node.destroy_subscription(s)
+    assert len(got_markers) == len(markers), launcher.logs()
     assert clocks, launcher.logs()
-    # bag time, not wall time: from the first message's log time to within one 10 ms clock
-    # period of the last (best effort: a sample may drop on the way, so these are bounds)
+    span = markers[-1] - markers[0]
+    assert span > 0.5 * (log_times[-1] - log_times[0])      # the markers bracket the run: a long clock span
+    # bag time, not wall time, every 10 ms of it from the first replayed message to the last
+    # (best effort: a sample may drop on the way; 10 % allowed, a per-message clock gives ~1 %)
     assert all(b >= a for a, b in zip(clocks, clocks[1:])), "the clock went backwards"
-    assert min(clocks) >= log_times[0] and max(clocks) <= log_times[-1]
-    assert max(clocks) - min(clocks) >= (log_times[-1] - log_times[0]) - 50_000_000
-    assert len(clocks) <= (log_times[-1] - log_times[0]) / 10_000_000 + 2      # 100 Hz of bag time, not per message
+    assert min(clocks) >= markers[0] and max(clocks) <= markers[-1]
+    assert max(clocks) - min(clocks) >= span - 50_000_000
+    assert 0.9 * span / 10_000_000 <= len(clocks) <= span / 10_000_000 + 2

@@ -71,7 +71,7 @@ def replay_bag(bag: str | Path, *, rate: float = 1.0, topics: Optional[Iterable[
             except KeyError:
                 spec, name = topic_defs.STREAM_QOS, ch.topic
             pubs[ch.topic] = node.create_publisher(_msg_class(ch.type_name), name, qos_profile(spec))
-        clock_pub, clock_period_ns, next_clock_ns = None, 0, None
+        clock_pub, clock_period_ns = None, 0
         if clock_hz > 0:
             from rosgraph_msgs.msg import Clock
             from ahis_common.ros import stamp_from_ns
@@ -79,19 +79,26 @@ def replay_bag(bag: str | Path, *, rate: float = 1.0, topics: Optional[Iterable[
             clock_pub = node.create_publisher(Clock, clock_topic.ros_name, qos_profile(clock_topic.qos))
             clock_period_ns = int(round(1e9 / clock_hz))
         if wait_for_subscribers_s > 0:
+            waited = list(pubs.values()) + ([clock_pub] if clock_pub is not None else [])
             deadline = time.monotonic() + wait_for_subscribers_s
-            while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in pubs.values()):
+            while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in waited):
                 time.sleep(0.02)
         t_bag0 = messages[0][1]
         t_wall0 = time.monotonic()
-        for ch, log_time, data in messages:
-            target = t_wall0 + (log_time - t_bag0) * 1e-9 / rate
-            delay = target - time.monotonic()
+
+        def sleep_until(bag_ns: int) -> None:
+            delay = t_wall0 + (bag_ns - t_bag0) * 1e-9 / rate - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
-            if clock_pub is not None and (next_clock_ns is None or log_time >= next_clock_ns):
-                clock_pub.publish(Clock(clock=stamp_from_ns(log_time)))
-                next_clock_ns = log_time + clock_period_ns
+
+        next_clock_ns = t_bag0
+        for ch, log_time, data in messages:
+            # the clock ticks on its own schedule of bag time, also between sparse messages
+            while clock_pub is not None and next_clock_ns <= log_time:
+                sleep_until(next_clock_ns)
+                clock_pub.publish(Clock(clock=stamp_from_ns(next_clock_ns)))
+                next_clock_ns += clock_period_ns
+            sleep_until(log_time)
             pubs[ch.topic].publish(data)
         from rclpy.duration import Duration
         for p in pubs.values():  # reliable streams: let the last messages be acknowledged
