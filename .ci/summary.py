@@ -31,20 +31,25 @@ def reruns(report: Path) -> list[str]:
     return sorted(set(path.read_text().split())) if path.exists() else []
 
 
-def rerun_errors(report: Path, per_test: int = 12) -> list[str]:
-    """Each rerun test's first-try failure, shortened to its header and pytest's ``E`` lines."""
+def rerun_errors(report: Path, head: int = 3, tail: int = 9) -> list[str]:
+    """Each rerun test's first-try failure, shortened to its header and pytest's ``E`` lines: the
+    first ``head`` (the exception and the start of its message) and the last ``tail`` (a long
+    message, such as a process's log tail, ends with its cause)."""
     path = report / "rerun_failures.txt"
     if not path.exists():
         return []
     out: list[str] = []
-    kept = 0
+    failures: list[tuple[str, list[str]]] = []
     for line in path.read_text(errors="replace").splitlines():
         if line.startswith("===== "):
-            out.append(line[6:])
-            kept = 0
-        elif line.startswith("E ") and kept < per_test:
-            out.append("  " + line)
-            kept += 1
+            failures.append((line[6:], []))
+        elif line.startswith("E ") and failures:
+            failures[-1][1].append(line)
+    for header, lines in failures:
+        out.append(header)
+        if len(lines) > head + tail:
+            lines = lines[:head] + [f"E       ... {len(lines) - head - tail} lines ..."] + lines[-tail:]
+        out += ["  " + line for line in lines]
     return out
 
 

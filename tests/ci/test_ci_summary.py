@@ -31,3 +31,13 @@ def test_a_successful_run_with_no_passed_test_fails(tmp_path, capsys):
     (tmp_path / "pure.xml").write_text(JUNIT.replace('tests="5" failures="1"', 'tests="1" failures="0"'))
     assert summary.main(["summary", str(tmp_path), "0"]) == 5
     assert "no test passed" in capsys.readouterr().out
+
+
+def test_a_long_failure_keeps_its_start_and_its_end_where_a_log_tail_names_the_cause(tmp_path):
+    lines = [f"E       line {i}" for i in range(40)] + ["E       RuntimeError: the cause"]
+    (tmp_path / "rerun_failures.txt").write_text("===== tests/a.py::test_x (call)\n" + "\n".join(lines) + "\n")
+    out = summary.rerun_errors(tmp_path, head=3, tail=2)
+    assert out[0] == "tests/a.py::test_x (call)"
+    assert [o.strip() for o in out[1:4]] == [f"E       line {i}" for i in range(3)]
+    assert "36 lines" in out[4]
+    assert out[-1].strip() == "E       RuntimeError: the cause" and out[-2].strip() == "E       line 39"
