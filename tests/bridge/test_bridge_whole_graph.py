@@ -61,17 +61,14 @@ def fake_device_sweep(launcher, ros_node, tmp_path, shared_runs: dict) -> str:
 
 
 def _run_sweep(launcher, ros_node, graph_name: str, bag_root, extra: dict[str, dict]) -> str:
-    """Start a graph, run the disturbance sweep passive (the Sweep action), return the bag path; stop the graph."""
+    """Start a graph (the default, composed layout), run the disturbance sweep passive (the Sweep
+    action), return the bag path; stop the graph."""
     from ahis_common.topics import action
     from ahis_sysid.experiment_client import run_experiment
-    specs = graph(graph_name)
-    procs = []
-    for spec in specs:
-        params = dict(extra.get(spec.name, {}))
-        if spec.name == "recorder":
-            params["bag_root"] = str(bag_root)
-        procs.append(launcher.node(spec, **params))
-    launcher.wait_ready([s.name for s in specs])
+    names = [s.name for s in graph(graph_name)]
+    by_node = launcher.graph(names, "composed", graph_name, {**extra, "recorder": {"bag_root": str(bag_root)}})
+    procs = list({id(p): p for p in by_node.values()}.values())
+    launcher.wait_ready(names)
     goal = action("sweep")[1].Goal(kind="stepped_sine", channel="disturbance", frequencies_hz=FREQUENCIES_HZ,
                                    amplitude=AMPLITUDE_NM, settle_time_s=SETTLE_TIME_S, settle_cycles=3, record_periods=4,
                                    controller_mode="passive", run_name=f"bridge_{graph_name}")
