@@ -1,23 +1,21 @@
 """End to end (issue 17): a lockstep roll-moment sweep of the emulated twin, identified with
 ``--orders auto``, gives the twin's 2 poles / 1 zero (RIG.md §8 w → y) within 1 dB.
 
-Real plant (lockstep, waiting for the disturbance command), sensors, roll actuator, recorder and
-sweep manager as processes in a leased ROS domain; the demo's open-loop roll-moment grid and
+Real plant (lockstep, waiting for the disturbance command), sensors and roll actuator composed,
+recorder and sweep manager as processes in a leased ROS domain; the demo's open-loop roll-moment grid and
 timing (8 points 1–3 Hz, settle ≥ 4 s, 3 periods; plan.py), high frequency first as the demo.
 """
 from __future__ import annotations
 
 import json
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from ahis_bringup.graph import available, graph
-from ahis_common.ros import call_service
-from ahis_common.topics import service
+from timeouts import NODE_READY_S
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 REPO = Path(__file__).resolve().parents[2]
@@ -32,31 +30,19 @@ def _installed():
 
 @pytest.mark.skipif(not set(NEED) <= _installed(), reason="emulated plant nodes not installed")
 def test_lockstep_roll_moment_sweep_identified_with_orders_auto_gives_the_twins_2_1(launcher, ros_node, tmp_path):
-    launcher.node("plant", clock_mode="lockstep", lockstep_wait_for="[disturbance_command]")
-    for name in ("lvdt_sensor", "pressure_sensor", "roll_actuator"):
-        launcher.node(name)
-    launcher.node("recorder", bag_root=str(tmp_path))
-    launcher.node("sweep_manager")
+    from ahis_common.topics import action
+    from ahis_sysid.experiment_client import run_experiment
+    launcher.graph(NEED, "composed", overrides={
+        "plant": {"clock_mode": "lockstep", "lockstep_wait_for": "[disturbance_command]"},
+        "recorder": {"bag_root": str(tmp_path)}})
     launcher.wait_ready(NEED)
 
-    req = service("sweep_start")[1].Request(channel="disturbance", frequencies_hz=list(GRID_HZ), amplitude=15.0,
-                                            settle_time_s=4.0, settle_cycles=2, record_periods=3,
-                                            run_name="auto")
-    deadline = time.monotonic() + 90
-    while True:
-        resp = call_service(ros_node, "sweep_start", req, timeout_s=30)
-        if resp.accepted or "AdcFrames" not in resp.message or time.monotonic() > deadline:
-            break
-        time.sleep(0.5)
-    assert resp.accepted, resp.message
-    deadline = time.monotonic() + 1200
-    while True:
-        p = call_service(ros_node, "sweep_status", service("sweep_status")[1].Request(), timeout_s=30).progress
-        if p.state in ("done", "aborted", "failed"):
-            break
-        assert time.monotonic() < deadline, "sweep did not end"
-        time.sleep(1.0)
-    assert p.state == "done", p.message
+    goal = action("sweep")[1].Goal(kind="stepped_sine", channel="disturbance", frequencies_hz=list(GRID_HZ),
+                                   amplitude=15.0, settle_time_s=4.0, settle_cycles=2, record_periods=3,
+                                   run_name="auto")    # open loop: no compensator in this graph
+    result = run_experiment(ros_node, "sweep", goal, server_timeout_s=NODE_READY_S, stall_timeout_s=NODE_READY_S,
+                            ready_timeout_s=NODE_READY_S)
+    assert result.state == "done", result.message
 
     r = subprocess.run([str(REPO / "bin" / "ahis"), "identify", str(tmp_path / "auto"),
                         "--input", "/rig/disturbance_command.roll_moment_nm", "--output", "/sensors/lvdt.roll_angle_rad",
