@@ -21,6 +21,7 @@ from ahis_sysid import bag as bagcore
 from ahis_sysid.experiment_client import not_ready
 
 from conftest import HELPERS
+from harness import wait_until
 from timeouts import DISCOVERY_S, SERVICE_CALL_S
 
 pytestmark = pytest.mark.ros
@@ -350,3 +351,21 @@ def test_a_goal_sent_before_any_clock_frame_is_refused_as_not_ready_and_sent_aga
     once = run_experiment(ros_node, "sweep", _goal("sweep", amplitude=float("nan")), server_timeout_s=DISCOVERY_S,
                           ready_timeout_s=30.0)
     assert once.state == "refused" and not not_ready(once.message) and "finite" in once.message
+
+
+def test_a_recorder_start_answered_late_is_sent_again_and_the_run_goes_on(launcher, ros_node):
+    # the answer comes after the manager's 1 s service timeout, as a reply dropped by a server that
+    # has not yet discovered the manager's reply reader does not come at all
+    launcher.python("fake_roll_rig", HELPERS / "fake_roll_rig.py")
+    recorder = launcher.python("late_recorder", HELPERS / "late_recorder.py", "2.5")
+    manager = launcher.node("sweep_manager", service_timeout_s=1.0)
+    launcher.wait_ready(["fake_roll_rig", "late_recorder", "sweep_manager"])
+    resp = _start(ros_node, frequencies_hz=[5.0], settle_time_s=0.2, settle_cycles=1, record_periods=2, run_name="late")
+    assert resp.accepted, resp.message
+    assert resp.bag_path.endswith("/late")
+    assert _wait_end(ros_node, "late").state == "done"
+    assert "sending the request again" in manager.output()
+    # the first start's late answer comes after the second's (the run may be over by then)
+    wait_until(lambda: recorder.output().count("start late answered") == 2, SERVICE_CALL_S,
+               what=f"both starts answered: {recorder.output()}")
+    assert recorder.output().count("start late answered after 0 s") == 1

@@ -97,6 +97,15 @@ def test_an_existing_bag_name_is_refused_and_the_recorder_keeps_running(launcher
                            timeout_s=SERVICE_CALL_S)
     assert not unknown.success and "unknown topic" in unknown.message
     ok = _record_start(ros_node, "fresh")
+    # the same start again (a client whose first answer was lost) is answered as the first; another is refused
+    again = _record_start(ros_node, "fresh")
+    assert again.bag_path == ok.bag_path and "repeated" in again.message
+    other = call_service(ros_node, "record_start", service("record_start")[1].Request(name="other"),
+                         timeout_s=SERVICE_CALL_S)
+    assert not other.success and "stop it first" in other.message and other.bag_path == ok.bag_path
+    subset = call_service(ros_node, "record_start", service("record_start")[1].Request(name="fresh", topics=["/clock"]),
+                          timeout_s=SERVICE_CALL_S)
+    assert not subset.success and not (tmp_path / "other").exists()
     stop = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=SERVICE_CALL_S)
     assert stop.success and stop.bag_path == ok.bag_path
 

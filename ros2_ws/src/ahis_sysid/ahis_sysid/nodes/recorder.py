@@ -98,14 +98,22 @@ class Recorder(Node):
 
     def on_start(self, request, response):
         response.success = False
-        if self.writer is not None:
-            response.message = f"already recording {self.writer.path}; stop it first"
-            response.bag_path = str(self.writer.path)
-            return response
         try:
             wanted = [topic_by_any(n) for n in request.topics] if request.topics else recorded_topics()
         except KeyError as exc:
             response.message = str(exc.args[0])
+            return response
+        if self.writer is not None:
+            response.bag_path = str(self.writer.path)
+            # the same start again is answered as the first was: a client whose first answer was
+            # lost (a server that has not yet discovered the client's reply reader drops the
+            # reply) can send it again without a second recording or a refusal
+            if request.name and request.name == self.writer.path.name \
+                    and {t.name for t in wanted} == self.active_topics:
+                response.success = True
+                response.message = f"already recording {self.writer.path} (this start, repeated)"
+            else:
+                response.message = f"already recording {self.writer.path}; stop it first"
             return response
         not_recordable = [t.name for t in wanted if not t.recorded]
         if not_recordable:

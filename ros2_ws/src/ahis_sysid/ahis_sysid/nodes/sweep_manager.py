@@ -310,14 +310,15 @@ class SweepManager(Node):
         try:
             req = service("record_start")[1].Request(name=run.name)
             record_asked = True
-            resp = self._call("record_start", req)
+            resp = self._call("record_start", req, resend=True)   # the recorder answers a repeat as the first
             record_asked = False   # answered: bag_path says whether a recording exists
             if not resp.success:
                 raise RunAborted(f"recorder refused: {resp.message}")
             run.bag_path = resp.bag_path
             if run.controller_mode:
                 r = self._call("set_mode", service("set_mode")[1].Request(mode=run.controller_mode,
-                                                                          preset=run.controller_preset))
+                                                                          preset=run.controller_preset),
+                               resend=True)                       # the same mode twice is that mode
                 if not r.success:
                     raise RunAborted(f"controller refused mode {run.controller_mode!r}: {r.message}")
         except (RunAborted, TimeoutError) as exc:
@@ -342,18 +343,28 @@ class SweepManager(Node):
         if unanswered and stopped is not None and stopped.success:
             self.get_logger().warning(f"stopped the recording {stopped.bag_path} of a start that timed out")
 
-    def _call(self, key: str, request, timeout_s: float | None = None):
+    def _call(self, key: str, request, timeout_s: float | None = None, resend: bool = False):
+        """Call another node's service and wait for its answer. ``resend``: for a request whose
+        repetition is harmless, send it once more when the first is not answered in time. A server
+        drops its reply while it has not yet discovered the client's reply reader (Fast DDS waits
+        100 ms for it; the server logs "failed to send response (timeout)"); on a loaded machine,
+        soon after the nodes start, that is the usual reason for no answer."""
         client = self.service_clients[key]
         timeout_s = timeout_s or self.cfg["service_timeout_s"]
+        name = self.resolve_service_name(client.srv_name)
         if not client.service_is_ready() and not client.wait_for_service(timeout_sec=timeout_s):
-            raise TimeoutError(f"service {self.resolve_service_name(client.srv_name)} is not available (node lost)")
-        done = threading.Event()
-        future = client.call_async(request)
-        future.add_done_callback(lambda _f: done.set())
-        if not done.wait(timeout_s):
+            raise TimeoutError(f"service {name} is not available (node lost)")
+        for attempt in range(2 if resend else 1):
+            done = threading.Event()
+            future = client.call_async(request)
+            future.add_done_callback(lambda _f: done.set())
+            if done.wait(timeout_s):
+                return future.result()
             client.remove_pending_request(future)
-            raise TimeoutError(f"service {self.resolve_service_name(client.srv_name)} did not answer within {timeout_s} s")
-        return future.result()
+            if resend and attempt == 0:
+                self.get_logger().warning(f"service {name} did not answer within {timeout_s} s; sending the request again")
+        raise TimeoutError(f"service {name} did not answer within {timeout_s} s"
+                           + (" (sent twice)" if resend else ""))
 
     def _try_call(self, key: str, request):
         try:
