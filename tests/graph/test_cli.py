@@ -76,7 +76,7 @@ def test_up_status_down(ros_env, tmp_path):
 def test_up_in_a_namespace_runs_beside_the_root_graph_and_down_stops_only_it(ros_env, tmp_path):
     env = dict(ros_env, AHIS_RUN_DIR=str(tmp_path / "run"))
     env.pop("AHIS_DOMAIN_ID", None)
-    state_files = ("graph.json", "graph.rig_a.json")     # one per namespace
+    state_files = ("graph.json", "graph-rig_a.json")     # one per namespace
     # two real-time rigs on two cores: normal scheduling for both plants, or two SCHED_FIFO tick
     # threads leave the rest of the machine (the status command's discovery) too little CPU
     normal = ["-p", "plant.tick_priority=0"]

@@ -94,13 +94,12 @@ def test_two_namespaced_graphs_share_a_domain_without_seeing_each_other(two_rigs
     # rig_a's sweep amplitude (the DAC step aside), never rig_b's 400 N·m
     assert np.max(np.abs(moment)) == pytest.approx(A_NM, rel=0.02), np.max(np.abs(moment))
 
-    env = dict(ros_env)
-    status = subprocess.run([sys.executable, "-m", "ahis_bringup.cli.main", "sweep", "status", "--namespace", "rig_a"],
-                            env=env, capture_output=True, text=True, timeout=120)
+    def sweep_status(namespace: str, *extra: str) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-m", "ahis_bringup.cli.main", "sweep", "status", "--namespace",
+                               namespace, *extra], env=dict(ros_env), capture_output=True, text=True, timeout=120)
+    status = sweep_status("rig_a")
     assert status.returncode == 0 and "ns_a" in status.stdout, status.stdout + status.stderr
-    none = subprocess.run([sys.executable, "-m", "ahis_bringup.cli.main", "sweep", "status", "--namespace", "rig_c",
-                           "--timeout", "2"], env=env, capture_output=True, text=True, timeout=120)
+    none = sweep_status("rig_c", "--timeout", "2")
     assert none.returncode == 1 and "/rig_c/experiment/status" in none.stderr, none.stdout + none.stderr
-    bad = subprocess.run([sys.executable, "-m", "ahis_bringup.cli.main", "sweep", "status", "--namespace", "9rig"],
-                         env=env, capture_output=True, text=True, timeout=120)
+    bad = sweep_status("9rig")
     assert bad.returncode == 2 and "must start with a letter" in bad.stderr, bad.stderr

@@ -128,7 +128,7 @@ def test_foxglove_client_receives_the_published_roll_angle_at_the_display_rate(l
     # pressure has no full-rate client here, so it is read as a tap (the latest sample, polled): a poll
     # that comes later than one grid cell loses that cell (by design: display samples may drop). So: never
     # two samples in one 1/PRESSURE_HZ cell (nothing above the asked rate) and at least half the cells
-    # (a loaded machine stalled the poll thread for 11 % of them once; a broken decimator gives 0 or 40x)
+    # (a poll thread stalled by other load loses cells; a broken decimator gives 0 or 40x)
     cell_ns = round(1e9 / PRESSURE_HZ)
     cells = [t // cell_ns for t, _m in client.received[pressure]]
     assert all(b > a for a, b in zip(cells, cells[1:])), "two pressure samples in one display cell"

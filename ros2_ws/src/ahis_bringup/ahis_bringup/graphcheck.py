@@ -7,10 +7,12 @@ from typing import Iterable
 import rclpy
 from rclpy.node import Node
 
+from ahis_bringup.graph import qualified
+
 
 def node_names(node: Node) -> set[str]:
     """Every node in the graph as ``ns/name`` (``name`` in the root namespace)."""
-    return {f"{ns.strip('/')}/{name}".lstrip("/") for name, ns in node.get_node_names_and_namespaces()}
+    return {qualified(name, ns) for name, ns in node.get_node_names_and_namespaces()}
 
 
 def wait_for_nodes(node: Node, names: Iterable[str], timeout_s: float = 30.0) -> set[str]:

@@ -9,16 +9,21 @@ from pathlib import Path
 
 from ahis_bringup.procs import kill_group, project_root, start_process
 
-STATE_FILE = "graph.json"
 
 
 def run_dir() -> Path:
     return Path(os.environ.get("AHIS_RUN_DIR", project_root() / ".run"))
 
 
+def _namespace_tag(namespace: str) -> str:
+    """What a graph's files are named after beside their own name: nothing in the root namespace,
+    ``-rig_a`` for /rig_a (two rigs side by side keep apart state files and logs)."""
+    return "" if namespace == "/" else "-" + namespace.strip("/").replace("/", "-")
+
+
 def _state_path(namespace: str) -> Path:
-    """The state file of the graph 'up' started in ``namespace`` (one per namespace: two rigs side by side)."""
-    return run_dir() / (STATE_FILE if namespace == "/" else f"graph{namespace.replace('/', '.')}.json")
+    """The state file of the graph 'up' started in ``namespace``."""
+    return run_dir() / f"graph{_namespace_tag(namespace)}.json"
 
 
 def register(sub) -> None:
@@ -112,7 +117,7 @@ def cmd_up(args) -> int:
     missing = [s.name for s in specs if s not in ready]
     if missing:
         print(f"warning: not installed yet, not started: {', '.join(missing)}")
-    log_dir = run_dir() / "logs" / (time.strftime("%Y%m%d-%H%M%S") + namespace.replace("/", "-").rstrip("-"))
+    log_dir = run_dir() / "logs" / (time.strftime("%Y%m%d-%H%M%S") + _namespace_tag(namespace))
     if args.clock:
         overrides.setdefault("plant", {}).setdefault("clock_mode", args.clock)
     if any(spec.name == "live_view" for spec in ready):
@@ -145,7 +150,7 @@ def cmd_up(args) -> int:
             tail = "\n    ".join(p.output().strip().splitlines()[-8:])
             print(f"{p.name} exited with {p.popen.returncode}:\n    {tail}")
         print("graph did not come up completely; stopping it")
-        cmd_down(type("A", (), {"grace": 3.0, "namespace": namespace})())
+        stop_graph(namespace, grace_s=3.0)
         return 1
     if any(p.name == "live_view" for p in procs):
         from ahis_bringup.cli.live import print_urls, wait_for_urls
@@ -161,7 +166,11 @@ def cmd_up(args) -> int:
 
 def cmd_down(args) -> int:
     from ahis_common.cli import namespace_of
-    namespace = namespace_of(args)
+    return stop_graph(namespace_of(args), args.grace)
+
+
+def stop_graph(namespace: str, grace_s: float) -> int:
+    """Stop the graph ``bin/ahis up`` started in ``namespace``: SIGINT, SIGKILL after ``grace_s``."""
     state = _read_state(namespace)
     if not state:
         print("no graph is up")
@@ -172,7 +181,7 @@ def cmd_down(args) -> int:
             os.kill(p["pid"], signal.SIGINT)
         except ProcessLookupError:
             pass
-    deadline = time.monotonic() + args.grace
+    deadline = time.monotonic() + grace_s
     while time.monotonic() < deadline and any(_alive(p["pid"]) for p in procs):
         time.sleep(0.05)
     killed = []

@@ -303,7 +303,7 @@ class SweepManager(Node):
         for key in needed:
             if not self.service_clients[key].wait_for_service(timeout_sec=self.cfg["service_timeout_s"]):
                 self.run = None
-                return f"service {self.resolve_service_name(relative(service(key)[0]))} is not available (node missing)"
+                return f"service {self._service_name(key)} is not available (node missing)"
         run.needed = [(k, self.service_clients[k]) for k in needed]
         run.name = requested_name or datetime.now(timezone.utc).strftime(f"{run.kind}_{run.channel}_%Y%m%d_%H%M%S")
         record_asked = False
@@ -343,6 +343,10 @@ class SweepManager(Node):
         if unanswered and stopped is not None and stopped.success:
             self.get_logger().warning(f"stopped the recording {stopped.bag_path} of a start that timed out")
 
+    def _service_name(self, key: str) -> str:
+        """The full name of the service this manager calls as ``key`` (in messages)."""
+        return self.resolve_service_name(self.service_clients[key].srv_name)
+
     def _call(self, key: str, request, timeout_s: float | None = None, resend: bool = False):
         """Call another node's service and wait for its answer. ``resend``: for a request whose
         repetition is harmless, send it once more when the first is not answered in time. A server
@@ -351,7 +355,7 @@ class SweepManager(Node):
         soon after the nodes start, that is the usual reason for no answer."""
         client = self.service_clients[key]
         timeout_s = timeout_s or self.cfg["service_timeout_s"]
-        name = self.resolve_service_name(client.srv_name)
+        name = self._service_name(key)
         if not client.service_is_ready() and not client.wait_for_service(timeout_sec=timeout_s):
             raise TimeoutError(f"service {name} is not available (node lost)")
         for attempt in range(2 if resend else 1):
@@ -383,7 +387,7 @@ class SweepManager(Node):
             raise RunAborted(f"lost node: no AdcFrames for {self.cfg['adc_timeout_s']} s (plant gone?)")
         for key, client in run.needed:
             if not client.service_is_ready():
-                raise RunAborted(f"lost node: service {self.resolve_service_name(client.srv_name)} disappeared")
+                raise RunAborted(f"lost node: service {self._service_name(key)} disappeared")
 
     def _wait_tick(self, run: Run, k_target: int) -> tuple[int, int]:
         """Block until AdcFrame ``k_target`` has arrived; (k_target, its stamp in ns).
@@ -420,7 +424,7 @@ class SweepManager(Node):
             if "past" not in resp.message:   # lockstep faster than the request: try a longer lead
                 break
             lead *= 4
-        raise RunAborted(f"excitation refused by {self.resolve_service_name(relative(service(key)[0]))}: {resp.message}")
+        raise RunAborted(f"excitation refused by {self._service_name(key)}: {resp.message}")
 
     def _marker(self, run: Run, index: int, f_hz: float, periods: int, freqs, ws, we, n) -> None:
         m = topic("step_marker").msg_class()
