@@ -21,10 +21,9 @@ import sys
 import time
 
 import pytest
-import rclpy
 
 from ahis_bringup.graph import available, graph
-from ahis_common.ros import call_service
+from ahis_common.ros import call_service, service_client
 from ahis_common.topics import SERVICES, service as service_of
 from conftest import HELPERS
 from timeouts import ABSENT_SERVICE_S, SERVICE_CALL_S
@@ -75,32 +74,31 @@ def answer_of(response) -> tuple[bool | None, str]:
     return None, str(getattr(response, "message", ""))
 
 
-def served(node, key: str) -> bool:
-    """A server answers ``key`` (the graph also lists services that only have clients)."""
-    name, cls = service_of(key)
-    client = node.create_client(cls, name)
-    try:
-        return client.wait_for_service(timeout_sec=ABSENT_SERVICE_S)
-    finally:
-        node.destroy_client(client)
-
-
 def test_every_numeric_service_field_refuses_bad_values_and_nodes_stay_alive(launcher, ros_node, tmp_path):
     specs = available(graph("emulated"))
     overrides = {"recorder": {"bag_root": str(tmp_path / "bags")}}
-    procs = {s.name: launcher.node(s, **overrides.get(s.name, {})) for s in specs}
+    procs = launcher.graph([s.name for s in specs], "composed", overrides=overrides)   # the default layout
     stand_in = "plant" not in procs
     if stand_in:   # a clock source for the sweep manager, so its requests are judged on their values
         launcher.python("fake_roll_rig", HELPERS / "fake_roll_rig.py")
     launcher.wait_ready(procs)
-    for _ in range(40):   # let service discovery settle
-        rclpy.spin_once(ros_node, timeout_sec=0.05)
+    # one client per service for the whole test: each call then goes to a server that has long
+    # discovered the client (a new client's first request can lose its reply under load)
+    clients = {key: service_client(ros_node, key) for key in SERVICES}
+    present: dict[str, bool] = {}
+
+    def served(key: str) -> bool:
+        """A server answers ``key`` (the graph also lists services that only have clients)."""
+        if key not in present:
+            present[key] = clients[key].wait_for_service(timeout_sec=ABSENT_SERVICE_S)
+        return present[key]
+
     rows, untested, failures = [], [], []
     for key, (srv_name, _type_name) in SERVICES.items():
         if stand_in and key == "set_disturbance":
             untested.append(f"{key} ({srv_name}: only the test stand-in serves it until the plant's roll_actuator lands)")
             continue
-        if not served(ros_node, key):
+        if not served(key):
             untested.append(f"{key} ({srv_name})")
             continue
         _name, srv = service_of(key)
@@ -123,7 +121,7 @@ def test_every_numeric_service_field_refuses_bad_values_and_nodes_stay_alive(lau
                 continue
             t_call = time.monotonic()
             try:
-                resp = call_service(ros_node, key, req, timeout_s=8)
+                resp = call_service(ros_node, key, req, timeout_s=8, client=clients[key])
             except (SystemError, OverflowError) as exc:
                 rows.append((srv_name, field, label, "not representable", f"serialisation refused it: {exc}"[:80]))
                 continue
@@ -147,8 +145,9 @@ def test_every_numeric_service_field_refuses_bad_values_and_nodes_stay_alive(lau
             if key in ("sweep_start", "drop_test", "record_start"):
                 # end whatever the call started (also after a refusal: a refused start must not leave a recording)
                 for stop in ("sweep_stop", "record_stop"):
-                    if served(ros_node, stop):
-                        left = call_service(ros_node, stop, service_of(stop)[1].Request(), timeout_s=SERVICE_CALL_S)
+                    if served(stop):
+                        left = call_service(ros_node, stop, service_of(stop)[1].Request(), timeout_s=SERVICE_CALL_S,
+                                            client=clients[stop])
                         if ok is False and stop == "record_stop" and left.success:
                             failures.append(f"{srv_name} {field}={label}: refused but left a recording running")
             dead = [n for n, p in procs.items() if not p.alive()]
