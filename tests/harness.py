@@ -105,11 +105,13 @@ class Launcher:
     def python(self, name: str, script: Path, *args: str) -> ManagedProcess:
         return self.start(name, [sys.executable, str(script), *args])
 
-    def node(self, spec: NodeSpec | str, **params: object) -> ManagedProcess:
-        """Start a node of the emulated graph by name (or spec), with parameter overrides."""
+    def node(self, spec: NodeSpec | str, params_file: Path | None = None, **params: object) -> ManagedProcess:
+        """Start a node of the emulated graph by name (or spec), with parameter overrides and a
+        ``ros__parameters`` file (``--params-file``, as ``ros2 run`` and launch files pass it)."""
         if isinstance(spec, str):
             spec = next(s for s in graph("emulated") if s.name == spec)
-        return self.start(spec.name, spec.argv(params))
+        extra = ["--params-file", str(params_file)] if params_file is not None else []
+        return self.start(spec.name, [*spec.argv(params), *extra])
 
     def wait_ready(self, names: Iterable[str] | None = None, timeout_s: float = NODE_READY_S) -> None:
         """Wait until every named node (default: every node started so far) announced readiness.

@@ -143,7 +143,7 @@ def test_node_started_with_a_bad_file_stays_passive_and_refuses_to_arm(launcher,
     path.write_text("\n".join(lines) + "\n")
     cfg = tmp_path / "compensator.yaml"
     cfg.write_text(f"compensator:\n  ros__parameters:\n    mode: lqg\n    preset: {path}\n")
-    rig = start(launcher, ros_node, config_file=str(cfg))
+    rig = start(launcher, ros_node, params_file=cfg)
     try:
         cmd = rig.step(0, 5e-3)
         assert cmd.motor_speed_rad_s == 0.0

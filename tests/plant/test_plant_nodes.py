@@ -175,10 +175,7 @@ def test_plant_rejects_a_bad_parameter_override_and_a_bad_file(launcher, ros_nod
     from ahis_plant_sim.core.parameters import package_config_dir
     bad = tmp_path / "rig_parameters.yaml"
     bad.write_text((package_config_dir() / "rig_parameters.yaml").read_text().replace("k_t: 172.0e3", "k_t: -1"))
-    cfg = tmp_path / "plant.yaml"
-    cfg.write_text((package_config_dir() / "plant.yaml").read_text()
-                   .replace("sensors_file: sensors.yaml", f"sensors_file: {package_config_dir() / 'sensors.yaml'}"))
-    q = launcher.node("plant", config_file=str(cfg))
+    q = launcher.node("plant", rig_parameters_file=str(bad))
     _spin_until(ros_node, lambda: q.popen.poll() is not None, PROCESS_EXIT_S, "the plant to exit")
     assert q.popen.returncode == 2
     line = next(i for i, ln in enumerate(bad.read_text().splitlines(), 1) if ln.startswith("k_t:"))
