@@ -26,22 +26,23 @@ def wait_for_nodes(node: Node, names: Iterable[str], timeout_s: float = 30.0) ->
         rclpy.spin_once(node, timeout_sec=0.05)
 
 
-def wait_for_publishers(node: Node, topic: str, count: int = 1, timeout_s: float = 30.0) -> bool:
+def _wait_for_count(node: Node, counter, topic: str, count: int, timeout_s: float) -> bool:
     deadline = time.monotonic() + timeout_s
-    while node.count_publishers(topic) < count:
+    while counter(topic) < count:
         if time.monotonic() > deadline:
             return False
         rclpy.spin_once(node, timeout_sec=0.05)
     return True
+
+
+def wait_for_publishers(node: Node, topic: str, count: int = 1, timeout_s: float = 30.0) -> bool:
+    """Spin until ``topic`` has ``count`` publishers; False when ``timeout_s`` passed first."""
+    return _wait_for_count(node, node.count_publishers, topic, count, timeout_s)
 
 
 def wait_for_subscribers(node: Node, topic: str, count: int = 1, timeout_s: float = 30.0) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while node.count_subscribers(topic) < count:
-        if time.monotonic() > deadline:
-            return False
-        rclpy.spin_once(node, timeout_sec=0.05)
-    return True
+    """Spin until ``topic`` has ``count`` subscribers; False when ``timeout_s`` passed first."""
+    return _wait_for_count(node, node.count_subscribers, topic, count, timeout_s)
 
 
 def snapshot(node: Node, settle_s: float = 1.0) -> dict[str, list]:

@@ -88,16 +88,7 @@ def plot_run(result: SimulationResult, path: str | Path) -> Path:
     _limited(ax[5], t, m["motor_torque"], "motor_torque", "motor torque")
     _limited(ax[6], t, m["mechanical_power"], "mechanical_power", "mechanical power")
     _limited(ax[7], t, m["volumetric_flow"], "volumetric_flow", "volumetric flow")
-    for a in ax:
-        a.grid(True, alpha=0.3)
-    for a in axes[-1]:
-        a.set_xlabel("time [s]")
-    fig.suptitle(f"{result.scenario} — {result.system}", fontsize=12)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return _save_time_plot(fig, axes, f"{result.scenario} — {result.system}", path)
 
 
 def plot_comparison(results: list[SimulationResult], path: str | Path) -> Path:
@@ -123,11 +114,16 @@ def plot_comparison(results: list[SimulationResult], path: str | Path) -> Path:
     ax[3].set_title("actuator displacement (zero for the passive HIS)", fontsize=9)
     for a in ax[1:]:
         a.legend(loc="best", fontsize=8, framealpha=0.9)
-    for a in ax:
+    return _save_time_plot(fig, axes, f"{results[0].scenario}: conventional vs passive HIS vs active HIS", path)
+
+
+def _save_time_plot(fig, axes, title: str, path: str | Path) -> Path:
+    """Grid on every panel, time axis labels on the bottom row, the title; written to ``path``."""
+    for a in axes.ravel():
         a.grid(True, alpha=0.3)
     for a in axes[-1]:
         a.set_xlabel("time [s]")
-    fig.suptitle(f"{results[0].scenario}: conventional vs passive HIS vs active HIS", fontsize=12)
+    fig.suptitle(title, fontsize=12)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=90)

@@ -190,15 +190,9 @@ class SweepManager(Node):
         lead = self._lead_samples()
         run = Run(plan.kind, plan.channel, "", plan.amplitude, plan.controller_mode, plan.controller_preset,
                   len(plan.steps), plan.total_samples + len(plan.steps) * lead + self._post_samples(), plan)
-        err = self._begin(run, request.run_name)
-        if err:
-            response.message = f"refused: {err}"
+        if not self._begin_answering(run, request.run_name, response):
             return None
-        response.accepted = True
-        response.run_name = run.name
-        response.bag_path = run.bag_path
         response.step_count = run.step_count
-        response.expected_duration_s = run.total_samples / self.fs
         response.message = (f"{plan.kind} on {plan.channel}: {run.step_count} steps, "
                             f"{response.expected_duration_s:.1f} s experiment time, recording into {run.bag_path}")
         return run
@@ -215,16 +209,22 @@ class SweepManager(Node):
             return None
         run = Run("drop_test", "disturbance", "", plan.hold_moment_nm, plan.controller_mode, plan.controller_preset,
                   1, plan.total_samples + self._lead_samples() + self._post_samples(), plan)
-        err = self._begin(run, request.run_name)
+        if not self._begin_answering(run, request.run_name, response):
+            return None
+        response.message = f"drop test: hold {plan.hold_moment_nm:g} N·m, recording into {run.bag_path}"
+        return run
+
+    def _begin_answering(self, run: Run, requested_name: str, response) -> bool:
+        """:meth:`_begin` the run; fill the start response's common fields with the refusal or the run."""
+        err = self._begin(run, requested_name)
         if err:
             response.message = f"refused: {err}"
-            return None
+            return False
         response.accepted = True
         response.run_name = run.name
         response.bag_path = run.bag_path
         response.expected_duration_s = run.total_samples / self.fs
-        response.message = f"drop test: hold {plan.hold_moment_nm:g} N·m, recording into {run.bag_path}"
-        return run
+        return True
 
     def _execute(self, goal_handle, key: str, start, service_key: str):
         """An experiment action: start it as the service does (the goal has the request's fields), send
