@@ -105,9 +105,9 @@ class Recorder(Node):
             return response
         if self.writer is not None:
             response.bag_path = str(self.writer.path)
-            # the same start again is answered as the first was: a client whose first answer was
-            # lost (a server that has not yet discovered the client's reply reader drops the
-            # reply) can send it again without a second recording or a refusal
+            # the same start again is answered as the first was: a client that got no answer in
+            # time (the request or the reply delayed or lost on the way) can send it again
+            # without a second recording or a refusal
             if request.name and request.name == self.writer.path.name \
                     and {t.name for t in wanted} == self.active_topics:
                 response.success = True

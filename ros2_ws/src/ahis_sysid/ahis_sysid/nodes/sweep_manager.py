@@ -349,10 +349,14 @@ class SweepManager(Node):
 
     def _call(self, key: str, request, timeout_s: float | None = None, resend: bool = False):
         """Call another node's service and wait for its answer. ``resend``: for a request whose
-        repetition is harmless, send it once more when the first is not answered in time. A server
-        drops its reply while it has not yet discovered the client's reply reader (Fast DDS waits
-        100 ms for it; the server logs "failed to send response (timeout)"); on a loaded machine,
-        soon after the nodes start, that is the usual reason for no answer."""
+        repetition is harmless, send it once more when the first is not answered in time.
+
+        Under load a request can be answered seconds late without any node being stuck: a
+        request sample that a full transport queue drops is resent only at the writer's next
+        heartbeat (Fast DDS: every 3 s; benchmarks/recorder_service_latency.py measured a
+        record_stop answered after 3.1 s), so two losses in a row pass a 5 s timeout; and a
+        server that has not yet discovered the client's reply reader drops the reply (it logs
+        "failed to send response (timeout)"). A fresh request usually gets through at once."""
         client = self.service_clients[key]
         timeout_s = timeout_s or self.cfg["service_timeout_s"]
         name = self._service_name(key)
