@@ -39,10 +39,13 @@ A_NM, B_NM = 100.0, 400.0     # rig_a's sweep amplitude, rig_b's roll-moment sin
 
 @pytest.fixture
 def two_rigs(launcher, ros_node, tmp_path):
+    # two real-time rigs on two cores: normal scheduling for both plants, or two SCHED_FIFO tick
+    # threads leave the test's own processes (the CLI calls below) too little CPU
+    normal = {"tick_priority": 0}
     procs = {}
     procs.update(launcher.graph(LOOP + ("recorder", "sweep_manager"), "composed", namespace="/rig_a",
-                                overrides={"recorder": {"bag_root": str(tmp_path / "bags_a")}}))
-    procs.update(launcher.graph(LOOP, "composed", namespace="/rig_b", overrides={"plant": {"seed": 7}}))
+                                overrides={"plant": normal, "recorder": {"bag_root": str(tmp_path / "bags_a")}}))
+    procs.update(launcher.graph(LOOP, "composed", namespace="/rig_b", overrides={"plant": {**normal, "seed": 7}}))
     launcher.wait_ready(list(procs))
     nodes = {ns: client_node(f"probe_{ns}", ns) for ns in ("rig_a", "rig_b")}   # on ros_node's context
     yield procs, nodes
