@@ -84,6 +84,14 @@ def _arm(ros_node, mode="passive", preset=""):
     assert answer["r"].success, answer["r"].message
 
 
+def _loop_healthy(truths, ticks: int = 50) -> bool:
+    """The plant's last ``ticks`` truths (as received) show a command that keeps changing (the 1 Hz
+    excitation: every command differs) and no stop."""
+    recent = truths[-ticks:]
+    return (len(recent) == ticks and not any(t.safety_stop for t in recent)
+            and len({t.motor_speed_command_rad_s for t in recent}) > ticks // 2)
+
+
 def _monitor_sees_commanding(statuses) -> bool:
     """The safety monitor's own status shows the motor commanded: it has matched the loop's
     publishers and knows the rig is active, so a silent stream from now on is its fault to find.
@@ -106,8 +114,10 @@ def test_killing_the_compensator_stops_the_motor_within_the_watchdog_time(graph_
     r = call_service(ros_node, "set_excitation", service("set_excitation")[1].Request(
         profile="sine", amplitude=50.0, frequency_hz=1.0), timeout_s=SERVICE_CALL_S)
     assert r.success, r.message
-    wait_until(lambda: abs(truths[-1].motor_speed_command_rad_s) > 1.0, 60, spin, "the compensator commanding")
-    wait_until(lambda: _monitor_sees_commanding(statuses), 30, spin, "the safety monitor to see the motor commanded")
+    # kill a healthy loop only: a compensator process that falls behind its 1 kHz readings stops
+    # answering them (by design), and the plant's watchdog then stops the motor before the kill
+    wait_until(lambda: _loop_healthy(truths) and _monitor_sees_commanding(statuses), 60, spin,
+               "the compensator commanding (its command changing, no plant stop) and the safety monitor seeing it")
     assert not statuses[-1].tripped, statuses[-1].trip_reason
     os.kill(procs["compensator"].pid, signal.SIGKILL)
     n_before = len(truths)
