@@ -2,12 +2,16 @@
 from __future__ import annotations
 
 import math
+import os
 
 import pytest
 import rclpy
+import yaml
 
 from ahis_bringup.graphcheck import wait_for_subscribers
 from ahis_common import limits as L
+from ahis_common import scheduling
+from ahis_common.paths import share_dir
 from ahis_common.ros import call_service, publisher, subscription
 from ahis_common.topics import service as service_of, topic
 from harness import wait_until
@@ -15,6 +19,7 @@ from timeouts import DISCOVERY_S, SERVICE_CALL_S
 
 pytestmark = pytest.mark.ros
 
+SAFETY_CONFIG = share_dir("ahis_safety") / "config" / "safety.yaml"
 FLOW_MOTOR = L.motor_speed_from_actuator_speed(L.LIMIT_BY_NAME["volumetric_flow"].limit / L.ACTUATOR_AREA_M2)
 
 
@@ -66,6 +71,19 @@ def test_status_is_latched_untripped_with_every_limit_at_start(monitor):
     st = probe.latest()
     assert not st.tripped and list(st.names) == [lim.name for lim in L.LIMITS]
     assert list(st.limits) == pytest.approx([lim.limit for lim in L.LIMITS])
+
+
+def test_every_thread_of_the_monitor_runs_at_its_real_time_priority(monitor):
+    # a normal-priority monitor beside the real-time loop and one CPU hog was descheduled long
+    # enough for false stale trips (benchmarks/stream_silence.py); DDS's receive threads count too
+    _probe, proc = monitor
+    expected = yaml.safe_load(SAFETY_CONFIG.read_text())["safety_monitor"]["scheduling_priority"]
+    if "SCHED_FIFO refused" in proc.output():
+        pytest.skip("this machine refuses SCHED_FIFO (no CAP_SYS_NICE)")
+    tids = [int(t) for t in os.listdir(f"/proc/{proc.pid}/task")]
+    assert len(tids) > 3, tids     # the executor's thread and DDS's
+    policies = {tid: scheduling.policy(tid) for tid in tids}
+    assert set(policies.values()) == {(os.SCHED_FIFO, expected)}, policies
 
 
 def test_command_past_the_trip_level_latches_and_reset_follows_the_policy(monitor, ros_node, launcher):

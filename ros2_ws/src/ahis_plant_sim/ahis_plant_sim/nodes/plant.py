@@ -35,6 +35,7 @@ from rclpy.node import Node
 from ahis_common.paramfile import Field
 from ahis_common.ros import (count_subscribers, in_process_bus, publisher, request_shutdown, run_node, subscription,
                               use_fast_heartbeats, wait_for_observers)
+from ahis_common.scheduling import PRIORITY_BOUNDS, fifo_thread
 from ahis_common.topics import MAX_CATCH_UP_TICKS, TICK_PERIOD_S, topic
 from ahis_plant_sim.core.parameters import load_rig_parameters
 from ahis_plant_sim.core.rig import PLANT_MODELS, RigEmulator
@@ -66,7 +67,7 @@ SCHEMA = {
     "lockstep_min_subscribers": Field("int", check="nonnegative", doc="lockstep: also wait for this many /rig/adc subscribers before tick 0"),
     "realtime_spin_s": Field("float", check="nonnegative", doc="realtime: sleep until the deadline minus this, then spin on the clock [s]"),
     "tick_priority": Field("int", required=False, default=50,
-                           check=lambda v: None if 0 <= v <= 99 else "must be 0 (normal scheduling) or a SCHED_FIFO priority 1..99",
+                           bounds=PRIORITY_BOUNDS,
                            doc="realtime, composed layout: SCHED_FIFO priority of the tick thread, 0 = normal"),
     "timing_report_file": Field("str", required=False, default="", doc="write timing statistics (JSON) here at exit"),
 }
@@ -362,9 +363,8 @@ class PlantNode(Node):
                 self.get_logger().info(f"tick_priority {prio} applies in the composed layout only; "
                                        "normal scheduling")
             return
-        import os
         try:
-            os.sched_setscheduler(threading.get_native_id(), os.SCHED_FIFO, os.sched_param(max(1, prio + offset)))
+            fifo_thread(max(1, prio + offset))
         except (AttributeError, OSError) as exc:
             self.get_logger().warning(f"tick_priority {prio}: SCHED_FIFO refused ({exc}); normal scheduling")
 

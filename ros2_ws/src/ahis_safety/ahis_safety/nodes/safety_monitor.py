@@ -21,6 +21,7 @@ from rclpy.node import Node
 from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import publisher, run_node, service_server, stamp_from_ns, stamp_to_ns, subscription
+from ahis_common.scheduling import PRIORITY_BOUNDS, fifo_process
 from ahis_common.topics import topic
 from ahis_safety.core.diagnostics import diagnostic_entries
 from ahis_safety.core.monitor import SafetyConfig, SafetyConfigError, SafetyMonitor, Trip, trip_fraction_error
@@ -36,10 +37,12 @@ SCHEMA = {
     "watchdog_rate_hz": Field("float", check="positive", doc="how often the stale-stream watchdog runs [Hz]"),
     "status_rate_hz": Field("float", check="positive", doc="SafetyStatus rate (also at once on every trip and reset) [Hz]"),
     "diagnostics_rate_hz": Field("float", check="positive", doc="/diagnostics rate [Hz]"),
-    "stream_pace_s": Field("float", required=False, default=0.0,
-                           check=lambda v: None if 0.0 <= v <= 0.005 else "must be in [0, 0.005] s",
-                           doc="sleep after draining a 1 kHz stream (0 on the rig: lowest trip latency; "
-                               "the lockstep demo sets 2 ms, see ahis_common.ros.drained_subscription)"),
+    "stream_pace_s": Field("float", required=False, default=0.001, bounds=(0.0, 0.005),
+                           doc="sleep after draining a 1 kHz stream, so wake-ups find batches (adds up to this to "
+                               "a trip's latency; 0 doubles the monitor's CPU, see ahis_common.ros.drained_subscription)"),
+    "scheduling_priority": Field("int", required=False, default=40, bounds=PRIORITY_BOUNDS,
+                                 doc="SCHED_FIFO priority of the whole monitor process, below the rig loop's "
+                                     "(ahis_common.scheduling); 0 = normal scheduling"),
 }
 WRITABLE = ("trip_fraction",)
 """Keys ``ros2 param set`` may change while running (the others are read-only)."""
@@ -77,7 +80,23 @@ class SafetyMonitorNode(Node):
         self.publish_status()
         self.get_logger().info(f"safety monitor up: trip at {cfg['trip_fraction']:.0%} of each limit, "
                                f"horizon {cfg['prediction_horizon_s'] * 1e3:.0f} ms, "
-                               f"stale timeout {cfg['stale_timeout_s'] * 1e3:.0f} ms")
+                               f"stale timeout {cfg['stale_timeout_s'] * 1e3:.0f} ms, "
+                               f"{self._raise_priority(cfg['scheduling_priority'])}")
+
+    def _raise_priority(self, priority: int) -> str:
+        # A normal-priority monitor on a loaded two-core machine is descheduled for hundreds of ms
+        # (benchmarks/stream_silence.py: up to 0.6 s beside one CPU hog and the real-time loop),
+        # and while its DDS receive threads wait the streams look silent to its watchdog: a false
+        # stale trip. Every thread, DDS's included, so that readings are received as well as judged.
+        if priority == 0:
+            return "normal scheduling"
+        try:
+            fifo_process(priority)
+        except OSError as exc:
+            self.get_logger().warning(f"scheduling_priority {priority}: SCHED_FIFO refused ({exc}); "
+                                      "normal scheduling: a loaded machine can delay readings into stale trips")
+            return "normal scheduling (SCHED_FIFO refused)"
+        return f"SCHED_FIFO priority {priority}"
 
     # callbacks: convert, call the core, publish at once on a trip
     def on_motor_command(self, msg) -> None:

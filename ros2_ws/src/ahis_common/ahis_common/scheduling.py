@@ -1,0 +1,41 @@
+"""SCHED_FIFO for the loop's threads and for the safety monitor (Linux; no rclpy).
+
+Priorities, highest first: the plant's tick thread (``tick_priority``, 50 by default), the
+rig-loop container's executor thread (one less), the safety monitor's whole process
+(``scheduling_priority``, 40 by default), then everything else at normal scheduling. Setting a
+real-time policy needs CAP_SYS_NICE (root, or ``setcap``); without it the callers warn and run at
+normal scheduling.
+"""
+from __future__ import annotations
+
+import os
+import threading
+
+PRIORITY_BOUNDS = (0, 99)
+"""A priority parameter's range: 0 is normal scheduling, 1..99 a SCHED_FIFO priority."""
+
+
+def fifo_thread(priority: int, tid: int | None = None) -> None:
+    """SCHED_FIFO at ``priority`` for thread ``tid`` (default: the calling thread). Raises OSError."""
+    os.sched_setscheduler(threading.get_native_id() if tid is None else tid, os.SCHED_FIFO,
+                          os.sched_param(priority))
+
+
+def fifo_process(priority: int) -> list[int]:
+    """SCHED_FIFO at ``priority`` for every thread of this process now (DDS's receive threads
+    included: they were started before any node code runs); threads started later inherit it
+    from their creator. Returns the thread ids changed; raises OSError when the first is refused."""
+    changed = []
+    for name in sorted(os.listdir("/proc/self/task")):
+        try:
+            fifo_thread(priority, int(name))
+        except ProcessLookupError:
+            continue          # the thread ended meanwhile
+        changed.append(int(name))
+    return changed
+
+
+def policy(tid: int | None = None) -> tuple[int, int]:
+    """(scheduling policy, priority) of thread ``tid`` (default: the calling thread)."""
+    tid = threading.get_native_id() if tid is None else tid
+    return os.sched_getscheduler(tid), os.sched_getparam(tid).sched_priority

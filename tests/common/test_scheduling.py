@@ -1,0 +1,37 @@
+"""ahis_common.scheduling: a whole process to SCHED_FIFO, its existing threads and later ones."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+# In a child process: the test process itself must not become real-time.
+CHILD = """
+import json, os, threading
+from ahis_common import scheduling
+gate = threading.Event()
+early = threading.Thread(target=gate.wait); early.start()
+try:
+    changed = scheduling.fifo_process(3)
+except PermissionError as exc:
+    print(json.dumps({"refused": str(exc)})); raise SystemExit(0)
+late = threading.Thread(target=gate.wait); late.start()
+tids = sorted(int(t) for t in os.listdir("/proc/self/task"))
+print(json.dumps({"changed": changed, "early": early.native_id, "late": late.native_id,
+                  "policies": {t: scheduling.policy(t) for t in tids}}))
+gate.set()
+"""
+
+
+def test_fifo_process_covers_the_threads_that_exist_and_those_started_later():
+    out = subprocess.run([sys.executable, "-c", CHILD], capture_output=True, text=True, timeout=60, check=True)
+    result = json.loads(out.stdout)
+    if "refused" in result:
+        pytest.skip(f"SCHED_FIFO refused here: {result['refused']}")
+    policies = {int(t): tuple(p) for t, p in result["policies"].items()}
+    assert result["early"] in result["changed"] and result["late"] not in result["changed"]
+    assert policies[result["late"]] == policies[result["early"]] == (os.SCHED_FIFO, 3)
+    assert set(policies.values()) == {(os.SCHED_FIFO, 3)}
