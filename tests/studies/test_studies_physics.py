@@ -80,16 +80,31 @@ class TestActiveStep:
         assert np.max(np.abs(res.actuator_displacement)) <= 0.1  # never past the ±100 mm end stop
 
 
-    def test_per_tick_lqg_never_drives_the_motor_past_the_rig_limit(self):
-        from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S
+    def test_per_tick_lqg_is_clamped_as_the_node_clamps_it_below_the_rig_limit(self):
+        from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S, MAX_MOTOR_SPEED_RAD_S
         from ahis_studies.core.study import run_system
-        # 1 g step: far more than the actuator can counter, so the command saturates
+        # 1 g step: far more than the actuator can counter, so the command is clamped
         res = run_system("moderate", P, _scenario("step", lateral_acceleration=9.81))
-        assert any("saturated" in n for n in res.notes)
+        assert any("clamped at the compensator's limit" in n for n in res.notes), res.notes
+        assert not any("saturated at the rig limit" in n for n in res.notes), res.notes
         motor = res.monitored()["motor_speed"]
         # first-order drive filter of a clipped command: bounded by the clip (1e-9 relative rounding)
-        assert np.max(np.abs(motor)) <= MAX_MOTOR_SPEED_RAD_S * (1 + 1e-9)
+        assert MAX_CONTROLLER_MOTOR_SPEED_RAD_S < MAX_MOTOR_SPEED_RAD_S
+        assert np.max(np.abs(motor)) <= MAX_CONTROLLER_MOTOR_SPEED_RAD_S * (1 + 1e-9)
         assert np.max(np.abs(res.actuator_displacement)) <= 0.1 + 1e-12
+
+
+    def test_the_node_configuration_s_clamp_and_fade_in_reach_the_study(self):
+        from ahis_studies.core.study import LqgTickCompensator, node_compensator_config
+        sc = _scenario("step", lateral_acceleration=9.81)
+        cfg = {**node_compensator_config(), "max_motor_speed_rad_s": 5.0}
+        res = runner.simulate_closed(systems.active_his_with_actuator_chain(P, "clamped"), sc,
+                                     LqgTickCompensator("moderate", node_config=cfg))
+        # the drive filter of a command clipped at 5 rad/s: bounded by it (1e-9 relative rounding),
+        # and a 1 g step holds the command at the clip long enough to come within 10 % of it
+        motor = np.max(np.abs(res.monitored()["motor_speed"]))
+        assert 0.9 * 5.0 < motor <= 5.0 * (1 + 1e-9)
+        assert any("±5 rad/s" in n for n in res.notes), res.notes
 
 
 class TestEnergy:

@@ -33,7 +33,7 @@ DISPLACEMENT_LIMIT_M = limit_value("actuator_displacement")
 class Compensator(Protocol):
     """Per-tick controller: roll angle [rad] in, motor-speed command [rad/s] out (SI at this boundary).
 
-    An optional ``applied(command)`` method is called with the command after saturation.
+    An optional ``notes()`` method returns lines for the result's notes (e.g. its own clamping).
     """
 
     def step(self, roll_angle: float) -> float: ...
@@ -100,13 +100,10 @@ def simulate_closed(system: StudySystem, scenario: Scenario, compensator: Compen
     g_d, g_c = Gamma[:, :-1], Gamma[:, -1]
     GD = D @ g_d.T
     z = np.zeros(nz)
-    applied = getattr(compensator, "applied", None)
     saturated = end_stop = 0
     for k in range(n):
         Z[k] = z
         command, sat = saturate_motor_command(float(compensator.step(float(roll_row @ z))))
-        if applied is not None:
-            applied(command)
         saturated += sat
         U[k, -1] = command
         if k == n - 1:
@@ -117,6 +114,7 @@ def simulate_closed(system: StudySystem, scenario: Scenario, compensator: Compen
             z[i_w] = 0.0
             end_stop += 1
     notes = []
+    notes.extend(getattr(compensator, "notes", lambda: [])())
     if saturated:
         notes.append(f"motor-speed command saturated at the rig limit on {saturated} ticks")
     if end_stop:

@@ -31,42 +31,48 @@ class StudyOutput:
 
 
 class LqgTickCompensator:
-    """The per-tick LQG law of ahis_lqg (compensator core ``LqgLaw``), SI at its boundary.
+    """The compensator core exactly as the compensator node builds and runs it, SI at its boundary.
 
-    Each tick: roll [rad] → model output unit, ``update`` → command in model units → SI;
-    the runner saturates it at the rig limit (the plant core's rule) and calls ``applied``,
-    which advances the estimator (``LqgLaw.advance``) with the command actually applied (as on the rig).
+    ``ahis_lqg.core.compensator.lqg_law_for`` + ``build`` with the node's own configuration file
+    (``ahis_lqg/config/compensator.yaml``: q33, noise, bumpless fade, command clamp), set to LQG
+    and armed before tick 0; each tick is ``Compensator.tick_si``. So a study has the node's clamp
+    at the controller limit (below the rig limit the runner saturates at), its fade-in on arming,
+    and its estimator stepping with the command it applied. Not run here: the node's transport
+    (stale-measurement watchdog, missed readings) and its safety-trip input.
     """
 
-    def __init__(self, law, input_unit: str, output_unit: str):
-        from ahis_common.model_units import UNIT_TO_SI
-        self.law = law
-        self._roll_to_model = 1.0 / UNIT_TO_SI[output_unit]
-        self._model_to_motor = UNIT_TO_SI[input_unit]
+    def __init__(self, preset_or_file: str, node_config: dict | None = None):
+        from ahis_lqg.core import compensator as core
+        cfg = node_compensator_config() if node_config is None else node_config
+        try:
+            law, info = core.lqg_law_for(preset_or_file, TICK_SECONDS, cfg.get("q33", 1.0), cfg.get("noise", "sensor"))
+        except ValueError as exc:   # unknown preset, a bad file, another tick or units
+            raise StudyConfigError(str(exc)) from None
+        self.core = core.build(cfg, TICK_SECONDS, law, info)
+        self.core.set_mode("lqg")
+        self.core.arm(True)
 
     def step(self, roll_angle: float) -> float:
-        """Requested motor speed [rad/s] (the runner saturates it and reports back via ``applied``)."""
-        return self.law.update(roll_angle * self._roll_to_model) * self._model_to_motor
+        """Motor-speed command [rad/s] for the roll angle [rad] of this tick."""
+        return self.core.tick_si(roll_angle).motor_speed_rad_s
 
-    def applied(self, motor_speed_command: float) -> None:
-        """Advance the estimator with the command actually applied (after saturation)."""
-        self.law.advance(motor_speed_command / self._model_to_motor)
+    def notes(self) -> list[str]:
+        n = self.core.saturation_count
+        return [f"command clamped at the compensator's limit ±{self.core.max_motor_speed_rad_s:.4g} rad/s "
+                f"on {n} ticks"] if n else []
+
+
+def node_compensator_config() -> dict:
+    """The compensator node's parameters from its installed configuration file (ros__parameters)."""
+    import yaml
+    from ahis_common.paths import share_dir
+    path = share_dir("ahis_lqg") / "config" / "compensator.yaml"
+    return yaml.safe_load(path.read_text())["compensator"]["ros__parameters"]
 
 
 def lqg_compensator(preset_or_file: str) -> LqgTickCompensator:
     """A preset (``moderate``, ``aggressive``) or a compensator file written by ``ahis design lqg``."""
-    from ahis_lqg.core.compensator import LqgLaw
-    if preset_or_file in LQG_PRESETS:
-        from ahis_lqg.core.presets import preset_design
-        d = preset_design(preset_or_file)
-        return LqgTickCompensator(LqgLaw(d.Ad, d.Bd, d.C, d.K, d.M, d.Lw), d.input_unit, d.output_unit)
-    from ahis_lqg.core import compfile
-    f = compfile.load(preset_or_file)
-    if abs(f["ts"] - TICK_SECONDS) > 1e-12:
-        raise StudyConfigError(f"{preset_or_file}: compensator ts = {f['ts']} s, the studies run at the "
-                               f"{TICK_SECONDS} s tick; redesign at ts = 0.001")
-    return LqgTickCompensator(LqgLaw(f["Ad"], f["Bd"], f["C"], f["K"], f["M"], f["Lw"]),
-                              f["input_unit"], f["output_unit"])
+    return LqgTickCompensator(preset_or_file)
 
 
 def _is_file(kind: str) -> bool:
