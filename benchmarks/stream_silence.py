@@ -82,8 +82,6 @@ def main(argv: list[str] | None = None) -> int:
     from ahis_common.scheduling import fifo_process
     from ahis_common.topics import service
 
-    if args.priority:
-        fifo_process(args.priority)   # before rclpy.init: DDS's threads inherit it
     rclpy.init()
     node = rclpy.create_node("bench_stream_silence")
     arrivals: dict[str, list[tuple[float, int, int]]] = {k: [] for k in STREAMS}
@@ -122,6 +120,8 @@ def main(argv: list[str] | None = None) -> int:
             over["safety_monitor"] = {"scheduling_priority": args.monitor_priority}
         launcher.graph(LOOP, "composed", overrides=over)
         launcher.wait_ready(list(LOOP))
+        if args.priority:
+            fifo_process(args.priority)   # after the graph started: its processes would inherit it
         spin(2.0)
         for name, req in (("set_mode", service("set_mode")[1].Request(mode="lqg", preset="moderate")),
                           ("arm", service("arm")[1].Request(data=True)),

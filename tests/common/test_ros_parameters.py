@@ -7,6 +7,7 @@ that ``ros2 param set`` calls runs).
 from __future__ import annotations
 
 import math
+import os
 
 import pytest
 
@@ -166,6 +167,10 @@ def test_compensator_watchdog_and_safety_trip_fraction_change_at_run_time(make_n
     assert not res.successful and "read-only" in res.reason         # /compensator/set_mode does that
     mon = make_node("safety_monitor", f"config_file:={share_dir('ahis_safety') / 'config' / 'safety.yaml'}",
                     cls=SafetyMonitorNode)
+    # built beside others in this process, the monitor leaves its scheduling alone (its
+    # scheduling_priority applies to its own process only: here it would be every later test's
+    # node process too)
+    assert all(os.sched_getscheduler(int(t)) == os.SCHED_OTHER for t in os.listdir("/proc/self/task"))
     before = dict(mon.core.trip_level)
     [res] = mon.set_parameters([Parameter("trip_fraction", value=0.5)])
     assert not res.successful and "above the compensator's command clamp" in res.reason

@@ -10,7 +10,7 @@ import pytest
 
 # In a child process: the test process itself must not become real-time.
 CHILD = """
-import json, os, threading
+import json, os, subprocess, sys, threading
 from ahis_common import scheduling
 gate = threading.Event()
 early = threading.Thread(target=gate.wait); early.start()
@@ -20,13 +20,15 @@ except PermissionError as exc:
     print(json.dumps({"refused": str(exc)})); raise SystemExit(0)
 late = threading.Thread(target=gate.wait); late.start()
 tids = sorted(int(t) for t in os.listdir("/proc/self/task"))
+grandchild = subprocess.run([sys.executable, "-c", "import os; print(os.sched_getscheduler(0))"],
+                            capture_output=True, text=True, check=True).stdout.strip()
 print(json.dumps({"changed": changed, "early": early.native_id, "late": late.native_id,
-                  "policies": {t: scheduling.policy(t) for t in tids}}))
+                  "policies": {t: scheduling.policy(t) for t in tids}, "grandchild": int(grandchild)}))
 gate.set()
 """
 
 
-def test_fifo_process_covers_the_threads_that_exist_and_those_started_later():
+def test_fifo_process_covers_the_threads_that_exist_and_what_is_started_later():
     out = subprocess.run([sys.executable, "-c", CHILD], capture_output=True, text=True, timeout=60, check=True)
     result = json.loads(out.stdout)
     if "refused" in result:
@@ -35,3 +37,5 @@ def test_fifo_process_covers_the_threads_that_exist_and_those_started_later():
     assert result["early"] in result["changed"] and result["late"] not in result["changed"]
     assert policies[result["late"]] == policies[result["early"]] == (os.SCHED_FIFO, 3)
     assert set(policies.values()) == {(os.SCHED_FIFO, 3)}
+    # so is a process it starts: why only a process's own main may call it (the safety monitor's)
+    assert result["grandchild"] == os.SCHED_FIFO

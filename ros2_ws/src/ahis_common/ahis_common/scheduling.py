@@ -5,6 +5,10 @@ rig-loop container's executor thread (one less), the safety monitor's whole proc
 (``scheduling_priority``, 40 by default), then everything else at normal scheduling. Setting a
 real-time policy needs CAP_SYS_NICE (root, or ``setcap``); without it the callers warn and run at
 normal scheduling.
+
+A real-time policy is inherited by every thread and process started afterwards (SCHED_RESET_ON_FORK
+would stop that for threads too, and DDS starts threads later), so only a process's own ``main``
+may set it for the whole process: a node built beside others (a test, a container) must not.
 """
 from __future__ import annotations
 

@@ -51,7 +51,10 @@ RUNNING_STATES = ("starting", "settling", "recording")
 
 
 class SafetyMonitorNode(Node):
-    def __init__(self, **node_options) -> None:
+    def __init__(self, own_process: bool = False, **node_options) -> None:
+        """``own_process``: this node is its process's only one (its ``main``), so it may set the
+        whole process's scheduling (``scheduling_priority``); built beside others, in a test or
+        a container, it leaves the process as it is."""
         super().__init__("safety_monitor", **node_options)
         conf = load_node_configuration(self, SCHEMA, section="safety_monitor", required=True,
                                        writable={WRITABLE[0]: lambda v: self.core.set_trip_fraction(v)})
@@ -81,15 +84,17 @@ class SafetyMonitorNode(Node):
         self.get_logger().info(f"safety monitor up: trip at {cfg['trip_fraction']:.0%} of each limit, "
                                f"horizon {cfg['prediction_horizon_s'] * 1e3:.0f} ms, "
                                f"stale timeout {cfg['stale_timeout_s'] * 1e3:.0f} ms, "
-                               f"{self._raise_priority(cfg['scheduling_priority'])}")
+                               f"{self._raise_priority(cfg['scheduling_priority'], own_process)}")
 
-    def _raise_priority(self, priority: int) -> str:
+    def _raise_priority(self, priority: int, own_process: bool) -> str:
         # A normal-priority monitor on a loaded two-core machine is descheduled for hundreds of ms
         # (benchmarks/stream_silence.py: up to 0.6 s beside one CPU hog and the real-time loop),
         # and while its DDS receive threads wait the streams look silent to its watchdog: a false
         # stale trip. Every thread, DDS's included, so that readings are received as well as judged.
         if priority == 0:
             return "normal scheduling"
+        if not own_process:
+            return f"scheduling left to the host process (scheduling_priority {priority} applies when run alone)"
         try:
             fifo_process(priority)
         except OSError as exc:
@@ -174,7 +179,7 @@ class SafetyMonitorNode(Node):
 
 
 def main(args=None) -> int:
-    return run_node(SafetyMonitorNode, args)
+    return run_node(lambda: SafetyMonitorNode(own_process=True), args)
 
 
 if __name__ == "__main__":
