@@ -242,6 +242,9 @@ class Graph:
 
     CENTRE_TOLERANCE_RAD = 2e-3
     CENTRE_MAX_S = 30.0
+    FIRST_READING_S = 15.0
+    """Wall time for a new roll subscription's first reading: it must first be discovered and
+    matched by the publisher's process, which takes seconds on a loaded machine."""
 
     def centre(self) -> float:
         """Bring the body back to level before an experiment; returns the roll found [rad].
@@ -258,9 +261,12 @@ class Graph:
         roll: list[float] = []
         sub = subscription(self.node, "lvdt", lambda m: roll.append(float(m.roll_angle_rad)) if m.valid else None)
         try:
-            self.spin(0.5)
+            deadline = time.monotonic() + self.FIRST_READING_S
+            while not roll and time.monotonic() < deadline:
+                self.spin(0.1)
             if not roll:
-                raise DemoError("no roll reading to level the body on")
+                raise DemoError(f"no roll reading to level the body on within {self.FIRST_READING_S:g} s "
+                                f"({sub.get_publisher_count()} /sensors/lvdt publishers matched)")
             found = roll[-1]
             if abs(found) <= self.CENTRE_TOLERANCE_RAD:
                 return found
