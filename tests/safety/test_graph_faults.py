@@ -21,7 +21,7 @@ import rclpy
 
 from ahis_bringup.graph import LAYOUTS
 from ahis_common import limits as L
-from ahis_common.ros import call_service, subscription
+from ahis_common.ros import call_service, stamp_to_ns, subscription
 from ahis_common.topics import MAX_CATCH_UP_TICKS
 from ahis_common.topics import service, topic
 from harness import wait_until
@@ -153,15 +153,17 @@ def test_killing_the_rig_loop_container_takes_the_plant_with_it_and_trips_the_mo
     wait_until(lambda: abs(truths[-1].motor_speed_command_rad_s) > 1.0, 60, spin, "the compensator commanding")
     wait_until(lambda: _monitor_sees_commanding(statuses), 30, spin, "the safety monitor to see the motor commanded")
     os.kill(procs["plant"].pid, signal.SIGKILL)
+    killed_ns = time.time_ns()
     procs["plant"].popen.wait(timeout=10)
     wait_until(lambda: statuses[-1].tripped, 30, spin, "the safety trip on the lost streams")
     n_after = len(truths)
     t_end = time.monotonic() + 1.0
     while time.monotonic() < t_end:
         spin()
-    # a killed process publishes nothing: what arrives after the trip was sent before the kill
+    # a killed process publishes nothing: what arrives after the trip is this process's backlog of
+    # frames sampled (stamped with their sample's wall time) and written before the kill
     late = truths[n_after:]
-    assert all(t.sequence <= truths[n_after - 1].sequence for t in late), "frames after the kill"
+    assert all(stamp_to_ns(t.header.stamp) <= killed_ns for t in late), "frames sampled after the kill"
     assert "stale" in statuses[-1].trip_reason or "lost" in statuses[-1].trip_reason, statuses[-1].trip_reason
     print(f"\nrig_loop SIGKILL -> safety: {statuses[-1].trip_reason!r}")
 
