@@ -369,3 +369,19 @@ def test_a_recorder_start_answered_late_is_sent_again_and_the_run_goes_on(launch
     wait_until(lambda: recorder.output().count("start late answered") == 2, SERVICE_CALL_S,
                what=f"both starts answered: {recorder.output()}")
     assert recorder.output().count("start late answered after 0 s") == 1
+
+
+def test_a_recorder_stop_answered_late_is_sent_again_and_the_run_ends_with_its_bag_closed(launcher, ros_node):
+    # an unanswered stop left the bag open, and the next run was refused with "already recording"
+    launcher.python("fake_roll_rig", HELPERS / "fake_roll_rig.py")
+    recorder = launcher.python("late_recorder", HELPERS / "late_recorder.py", "0", "2.5")
+    manager = launcher.node("sweep_manager", service_timeout_s=1.0)
+    launcher.wait_ready(["fake_roll_rig", "late_recorder", "sweep_manager"])
+    resp = _start(ros_node, frequencies_hz=[5.0], settle_time_s=0.2, settle_cycles=1, record_periods=2,
+                  run_name="late_stop")
+    assert resp.accepted, resp.message
+    end = _wait_end(ros_node, "late_stop")
+    assert end.state == "done" and "did not close the bag" not in end.message, end.message
+    assert "sending the request again" in manager.output()
+    wait_until(lambda: recorder.output().count("stop answered") == 2, SERVICE_CALL_S,
+               what=f"both stops answered: {recorder.output()}")

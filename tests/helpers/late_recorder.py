@@ -1,9 +1,11 @@
-"""Test helper process: a recorder stand-in whose first answer to /recorder/start comes late.
+"""Test helper process: a recorder stand-in whose first answers come late.
 
 Serves /recorder/start and /recorder/stop without recording anything. The first start request is
-answered only after DELAY_S (argv[1]); every request is answered as the real recorder does
-(a repeated start of the bag being recorded succeeds with its path). Prints one line per request,
-``start <name> answered after <s> s`` / ``stop``, so a test can count them.
+answered only after START_DELAY_S (argv[1]), the first stop after STOP_DELAY_S (argv[2], default 0);
+every request is answered as the real recorder does (a repeated start of the bag being recorded
+succeeds with its path; a stop with nothing recording fails and names the last bag closed). Prints
+one line per request, ``start <name> answered after <s> s`` / ``stop answered after <s> s``, so a
+test can count them.
 """
 import sys
 import time
@@ -20,8 +22,9 @@ class LateRecorder(Node):
     def __init__(self):
         super().__init__("late_recorder")
         self.delay_s = float(sys.argv[1])
-        self.starts = 0
-        self.recording = ""
+        self.stop_delay_s = float(sys.argv[2]) if len(sys.argv) > 2 else 0.0
+        self.starts = self.stops = 0
+        self.recording = self.last_closed = ""
         group = ReentrantCallbackGroup()     # the late answer must not hold up the next request
         service_server(self, "record_start", self.on_start, callback_group=group)
         service_server(self, "record_stop", self.on_stop, callback_group=group)
@@ -40,12 +43,17 @@ class LateRecorder(Node):
         return response
 
     def on_stop(self, request, response):
-        response.success, response.bag_path = bool(self.recording), str(Path("/nonexistent") / self.recording)
-        response.message = "stopped" if self.recording else "not recording"
-        self.recording = ""
-        print("stop", flush=True)
+        self.stops += 1
+        delay = self.stop_delay_s if self.stops == 1 else 0.0
+        time.sleep(delay)
+        if self.recording:
+            self.last_closed, self.recording = str(Path("/nonexistent") / self.recording), ""
+            response.success, response.message = True, "stopped"
+        else:
+            response.success, response.message = False, "not recording"
+        response.bag_path = self.last_closed
+        print(f"stop answered after {delay:g} s", flush=True)
         return response
-
 
 if __name__ == "__main__":
     raise SystemExit(run_node(LateRecorder, executor_factory=lambda: MultiThreadedExecutor(num_threads=2)))

@@ -108,6 +108,10 @@ def test_an_existing_bag_name_is_refused_and_the_recorder_keeps_running(launcher
     assert not subset.success and not (tmp_path / "other").exists()
     stop = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=SERVICE_CALL_S)
     assert stop.success and stop.bag_path == ok.bag_path
+    # the same stop again (a client whose first answer was lost) finds nothing open and names the bag closed
+    again = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=SERVICE_CALL_S)
+    assert not again.success and "not recording" in again.message
+    assert (again.bag_path, again.message_count) == (stop.bag_path, stop.message_count)
 
 
 def test_sigterm_finalises_the_open_bag(launcher, ros_node, tmp_path):

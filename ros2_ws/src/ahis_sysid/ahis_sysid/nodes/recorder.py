@@ -64,6 +64,7 @@ class Recorder(Node):
         self.cfg = cfg
         self.sim_time = bool(self.get_parameter("use_sim_time").value)
         self.writer: BagWriter | None = None
+        self.last_closed: tuple[Path, int] | None = None   # (bag, messages) of the last stop
         self.active_topics: set[str] = set()
         self.latched: dict[str, tuple[bytes, int, int]] = {}
         self.subs = []
@@ -141,6 +142,10 @@ class Recorder(Node):
         if self.writer is None:
             response.success = False
             response.message = "not recording"
+            if self.last_closed is not None:
+                # a client whose first stop went unanswered learns from bag_path that its bag is closed
+                response.bag_path, response.message_count = str(self.last_closed[0]), self.last_closed[1]
+                response.message += f" (the last bag, {self.last_closed[0]}, was closed with {self.last_closed[1]} messages)"
             return response
         path, count = self._finish()
         response.success = True
@@ -172,7 +177,8 @@ class Recorder(Node):
         w, self.writer = self.writer, None
         self.active_topics = set()
         w.close()
-        return w.path, w.message_count
+        self.last_closed = (w.path, w.message_count)
+        return self.last_closed
 
     def close(self) -> None:
         """SIGINT/SIGTERM: finalise the open bag."""

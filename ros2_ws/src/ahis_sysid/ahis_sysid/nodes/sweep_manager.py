@@ -374,9 +374,9 @@ class SweepManager(Node):
         raise TimeoutError(f"service {name} did not answer within {timeout_s} s"
                            + (" (sent twice)" if resend else ""))
 
-    def _try_call(self, key: str, request):
+    def _try_call(self, key: str, request, resend: bool = False):
         try:
-            return self._call(key, request)
+            return self._call(key, request, resend=resend)
         except Exception as exc:  # noqa: BLE001 - best effort during clean-up
             self.get_logger().error(f"{key}: {exc}")
             return None
@@ -472,8 +472,9 @@ class SweepManager(Node):
         if not self.marker_pub.wait_for_all_acked(Duration(seconds=MARKER_ACK_TIMEOUT_S)):
             self.get_logger().warn(f"run {run.name}: step markers not acknowledged by every reader within "
                                    f"{MARKER_ACK_TIMEOUT_S:g} s; the bag may lack some")
-        stop = self._try_call("record_stop", service("record_stop")[1].Request())
-        if stop is None or not stop.success:
+        # sent again when unanswered; a repeat that finds nothing recording names the bag it closed
+        stop = self._try_call("record_stop", service("record_stop")[1].Request(), resend=True)
+        if stop is None or not (stop.success or stop.bag_path == run.bag_path):
             message += f"; recorder did not close the bag ({'no answer' if stop is None else stop.message}): " \
                        f"run 'bin/ahis bag repair {run.bag_path}'"
         with self.lock:
