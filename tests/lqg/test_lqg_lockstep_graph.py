@@ -3,7 +3,10 @@
 A disturbance sine at the twin's roll resonance; the compensator switches passive →
 moderate → aggressive in one run. The roll amplitude of each segment's settled part
 (least-squares sine fit on the LvdtReading stream, by stamp, so a dropped sample in
-the probe does not matter) is compared with the prediction of the design core.
+the probe does not matter) is compared with the prediction of the design core. Each
+segment starts at the emulated time the rig says it began (the first sine tick, the
+compensator's status on the switch), not at the probe's newest reading, which can lag
+the lockstep plant by seconds on a loaded machine.
 """
 from __future__ import annotations
 
@@ -41,30 +44,56 @@ def test_lockstep_resonant_roll_lqg_below_passive_aggressive_below_moderate(laun
     launcher.graph(NEEDED, layout, overrides={"plant": {"clock_mode": "lockstep", "duration_s": 3 * SEGMENT_S + 60.0}})
     launcher.wait_ready(list(NEEDED))
     readings: list[tuple[float, float]] = []
-    sub = subscription(ros_node, "lvdt", lambda m: readings.append((stamp_to_ns(m.header.stamp) * 1e-9,
-                                                                     m.roll_angle_rad)))
+    stamp_of: dict[int, float] = {}          # AdcFrame sequence -> stamp [s]
+    statuses: list = []
+
+    def on_reading(m) -> None:
+        readings.append((stamp_to_ns(m.header.stamp) * 1e-9, m.roll_angle_rad))
+        stamp_of[m.sequence] = readings[-1][0]
+
+    sine_from: list[float] = []              # stamp of the first tick with the sine applied [s]
+
+    def on_disturbance(m) -> None:
+        if m.profile == "sine" and not sine_from:
+            sine_from.append(stamp_to_ns(m.header.stamp) * 1e-9)
+
+    subs = [subscription(ros_node, "lvdt", on_reading), subscription(ros_node, "controller_status", statuses.append),
+            subscription(ros_node, "disturbance_command", on_disturbance)]
     _n, prof = service_of("set_disturbance")
     _n, mode_srv = service_of("set_mode")
     _n, arm_srv = service_of("arm")
+
+    def spin_until(done) -> None:
+        while not done():
+            rclpy.spin_once(ros_node, timeout_sec=0.1)
+            assert any(p.alive() for p in launcher.procs), launcher.logs()
+
+    def switched(name: str) -> float:
+        """Emulated time of the switch to ``name``, armed: the last reading the compensator had
+        answered when its status said so."""
+        def seq():
+            return next((st.last_sequence for st in statuses
+                         if (st.mode, st.preset, st.armed) == ("lqg", name, True)), None)
+        spin_until(lambda: seq() is not None and seq() in stamp_of)
+        return stamp_of[seq()]
+
     try:
         r = call_service(ros_node, "set_disturbance",
                          prof.Request(profile="sine", amplitude=30.0, frequency_hz=F_RES_HZ), timeout_s=SERVICE_CALL_S)
         assert r.success, r.message
-        switch_at = {}
-        for name, t_switch in (("moderate", SEGMENT_S), ("aggressive", 2 * SEGMENT_S)):
-            while not readings or readings[-1][0] < t_switch:
-                rclpy.spin_once(ros_node, timeout_sec=0.1)
-                assert all(p.alive() for p in launcher.procs), launcher.logs()
+        spin_until(lambda: sine_from)
+        switch_at = {"passive": sine_from[0]}
+        for before, name in (("passive", "moderate"), ("moderate", "aggressive")):
+            spin_until(lambda: readings and readings[-1][0] >= switch_at[before] + SEGMENT_S)
             resp = call_service(ros_node, "set_mode", mode_srv.Request(mode="lqg", preset=name), timeout_s=SERVICE_CALL_S)
             assert resp.success, resp.message
             if name == "moderate":
                 assert call_service(ros_node, "arm", arm_srv.Request(data=True), timeout_s=SERVICE_CALL_S).success
-            switch_at[name] = readings[-1][0]
-        while readings[-1][0] < switch_at["aggressive"] + SEGMENT_S:
-            rclpy.spin_once(ros_node, timeout_sec=0.1)
-            assert any(p.alive() for p in launcher.procs), launcher.logs()
+            switch_at[name] = switched(name)
+        spin_until(lambda: readings[-1][0] >= switch_at["aggressive"] + SEGMENT_S)
     finally:
-        ros_node.destroy_subscription(sub)
+        for sub in subs:
+            ros_node.destroy_subscription(sub)
     t, roll = np.array(readings).T
 
     def amplitude(t0: float) -> float:
@@ -75,7 +104,7 @@ def test_lockstep_resonant_roll_lqg_below_passive_aggressive_below_moderate(laun
         coef, *_ = np.linalg.lstsq(basis, roll[sel], rcond=None)
         return float(math.hypot(coef[0], coef[1]))
 
-    a_passive = amplitude(0.0)
+    a_passive = amplitude(switch_at["passive"])
     a_mod = amplitude(switch_at["moderate"])
     a_agg = amplitude(switch_at["aggressive"])
     assert a_mod < a_passive and a_agg < a_mod, (a_passive, a_mod, a_agg)
