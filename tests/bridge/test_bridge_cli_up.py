@@ -10,7 +10,7 @@ import pytest
 from ahis_bringup.procs import executable_path
 from harness import wait_until
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.solo]
 
 REPO = Path(__file__).resolve().parents[2]
 AHIS = REPO / "bin" / "ahis"

@@ -10,7 +10,7 @@ from ahis_bringup.graph import graph
 from ahis_bringup.procs import executable_path
 from harness import wait_until
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.solo]
 
 TIMEOUT_S = 60.0   # generous: the machine is shared and loaded
 

@@ -16,7 +16,7 @@ from ahis_bringup.procs import executable_path
 from ahis_plant_sim.core.twin import MOMENT_TO_ROLL
 from harness import wait_until
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.solo]
 
 TIMEOUT_S = 120.0
 FREQUENCIES_HZ = [1.0, 2.2, 4.0]      # below, at and above the identified roll resonance (RIG.md §8, ~2.1 Hz)

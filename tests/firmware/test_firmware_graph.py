@@ -25,7 +25,7 @@ from ahis_common.topics import TICK_PERIOD_S
 from ahis_rig_bridge.core import framing as fr
 from harness import wait_until
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.solo]
 
 TIMEOUT_S = 120.0
 SEED = 5

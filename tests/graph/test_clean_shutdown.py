@@ -30,7 +30,7 @@ from ahis_common.topics import service
 from harness import shutdown_faults, wait_until
 from timeouts import DISCOVERY_S, NODE_READY_S, SERVICE_CALL_S
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.solo]
 plant_node = pytest.importorskip("ahis_plant_sim.nodes.plant")
 
 EXIT_S = 20.0

@@ -41,6 +41,7 @@ def test_no_subcommand_prints_help_and_fails():
 
 
 @pytest.mark.ros
+@pytest.mark.solo
 def test_up_status_down(ros_env, tmp_path):
     env = dict(ros_env, AHIS_RUN_DIR=str(tmp_path / "run"))
     env.pop("AHIS_DOMAIN_ID", None)
@@ -73,6 +74,7 @@ def test_up_status_down(ros_env, tmp_path):
 
 
 @pytest.mark.ros
+@pytest.mark.solo
 def test_up_in_a_namespace_runs_beside_the_root_graph_and_down_stops_only_it(ros_env, tmp_path):
     env = dict(ros_env, AHIS_RUN_DIR=str(tmp_path / "run"))
     env.pop("AHIS_DOMAIN_ID", None)

@@ -23,7 +23,7 @@ from ahis_common.ros import call_service, subscription
 from ahis_common.topics import service
 from harness import wait_until
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.solo]
 pytest.importorskip("ahis_plant_sim.nodes.plant")
 pytest.importorskip("ahis_lqg.nodes.compensator")
 

@@ -30,7 +30,7 @@ from ahis_common.topics import service, topic
 from harness import wait_until
 from timeouts import DISCOVERY_S, SERVICE_CALL_S
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.solo]
 pytest.importorskip("ahis_plant_sim.nodes.plant")
 
 LOOP = ("plant", "lvdt_sensor", "pressure_sensor", "roll_actuator")

@@ -27,7 +27,7 @@ from ahis_common.topics import service, topic
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "helpers"))
 from chromium_cdp import Chromium, chromium_path  # noqa: E402
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow,
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.solo,
               pytest.mark.skipif(chromium_path() is None, reason="chromium not installed (.ci/run installs it)")]
 REPO = Path(__file__).resolve().parents[2]
 AHIS = REPO / "bin" / "ahis"

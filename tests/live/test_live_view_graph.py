@@ -22,7 +22,7 @@ from ahis_bringup.graph import LIVE_VIEW
 from ahis_common.ros import subscription, wait_for
 from ahis_common.topics import topic
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.solo]
 SUBPROTOCOL = "foxglove.sdk.v1"
 DISPLAY_HZ = 100.0
 PRESSURE_HZ = 25.0

@@ -18,7 +18,7 @@ from conftest import HELPERS
 from harness import wait_until
 from timeouts import DISCOVERY_S, SERVICE_CALL_S
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.solo]
 pytest.importorskip("ahis_lqg.nodes.compensator")
 
 

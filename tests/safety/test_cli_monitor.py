@@ -14,7 +14,7 @@ from ahis_common import limits as L
 from ahis_common.ros import publisher
 from ahis_common.topics import topic
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.solo]
 
 REPO = Path(__file__).resolve().parents[2]
 AHIS = REPO / "bin" / "ahis"

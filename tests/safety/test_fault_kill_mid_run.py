@@ -31,7 +31,7 @@ from ahis_sysid.experiment_client import not_ready
 from conftest import HELPERS
 from timeouts import DISCOVERY_S, SERVICE_CALL_S
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.solo]
 bagcore = pytest.importorskip("ahis_sysid.bag")
 
 

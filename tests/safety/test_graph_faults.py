@@ -27,7 +27,7 @@ from ahis_common.topics import service, topic
 from harness import wait_until
 from timeouts import ARM_RETRY_S, DESIGN_CALL_S, SERVICE_CALL_S
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.solo]
 pytest.importorskip("ahis_plant_sim.nodes.plant")
 pytest.importorskip("ahis_lqg.nodes.compensator")
 

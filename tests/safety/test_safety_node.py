@@ -17,7 +17,7 @@ from ahis_common.topics import service as service_of, topic
 from harness import wait_until
 from timeouts import DISCOVERY_S, SERVICE_CALL_S
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.solo]
 
 SAFETY_CONFIG = share_dir("ahis_safety") / "config" / "safety.yaml"
 FLOW_MOTOR = L.motor_speed_from_actuator_speed(L.LIMIT_BY_NAME["volumetric_flow"].limit / L.ACTUATOR_AREA_M2)

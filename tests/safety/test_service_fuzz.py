@@ -28,7 +28,7 @@ from ahis_common.topics import SERVICES, service as service_of
 from conftest import HELPERS
 from timeouts import ABSENT_SERVICE_S, SERVICE_CALL_S
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.solo]
 
 NUMERIC = {"double": float, "float": float, "int8": int, "int16": int, "int32": int, "int64": int,
            "uint8": int, "uint16": int, "uint32": int, "uint64": int}
