@@ -25,7 +25,7 @@ from typing import Callable, Iterable, Sequence
 from ahis_bringup.domain import lease_domain
 from ahis_bringup.graph import NodeSpec, graph, processes
 from ahis_bringup.procs import ManagedProcess, start_process, stop_all
-from timeouts import NODE_READY_S, STOP_GRACE_S
+from timeouts import ARM_RETRY_S, NODE_READY_S, SERVICE_CALL_S, STOP_GRACE_S
 
 FASTDDS_PROFILE = Path(__file__).with_name("fastdds_profile.xml")
 LOG_TAIL_CHARS = 4000
@@ -217,17 +217,35 @@ def wait_until(predicate: Callable[[], bool], timeout_s: float, spin: Callable[[
             time.sleep(0.01)
 
 
-def isolated_env() -> tuple[dict[str, str], object]:
+def arm_compensator(ros_node):
+    """Arm the compensator; its answer. A compensator that has not had a roll reading for its
+    watchdog time refuses as stale, and on a loaded machine the loop's readings pause like that
+    for a moment (the separate layout's DDS path; a lockstep plant waiting for a slow reader's
+    acknowledgement): it is asked again, for up to ARM_RETRY_S."""
+    from ahis_common.ros import call_service
+    from ahis_common.topics import service
+    answer = {}
+
+    def answered() -> bool:
+        answer["r"] = call_service(ros_node, "arm", service("arm")[1].Request(data=True), timeout_s=SERVICE_CALL_S)
+        return answer["r"].success or "stale" not in answer["r"].message
+    wait_until(answered, ARM_RETRY_S, lambda: time.sleep(0.2), "the compensator to answer arm with other than stale")
+    return answer["r"]
+
+
+def isolated_env(profile: Path | None = None) -> tuple[dict[str, str], object]:
     """Environment of a freshly leased ROS domain; also applied to this process's os.environ
-    (the probe node and in-process CLI calls join the same domain with the same profile)."""
+    (the probe node and in-process CLI calls join the same domain with the same profile).
+    ``profile``: a Fast DDS profile instead of the tests' (benchmarks compare them side by side)."""
     lease = lease_domain()
+    profile_file = str((profile or FASTDDS_PROFILE).resolve())
     settings = {
         "ROS_DOMAIN_ID": str(lease.domain_id),
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
         "PYTHONUNBUFFERED": "1",
         # both names: Fast DDS 2.x reads FASTRTPS_*, later versions FASTDDS_*
-        "FASTDDS_DEFAULT_PROFILES_FILE": str(FASTDDS_PROFILE),
-        "FASTRTPS_DEFAULT_PROFILES_FILE": str(FASTDDS_PROFILE),
+        "FASTDDS_DEFAULT_PROFILES_FILE": profile_file,
+        "FASTRTPS_DEFAULT_PROFILES_FILE": profile_file,
     }
     os.environ.update(settings)
     return {**os.environ, **settings}, lease

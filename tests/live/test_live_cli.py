@@ -42,6 +42,19 @@ def read_until(proc: subprocess.Popen, needle: str, timeout_s: float) -> str:
     return out
 
 
+def drain_until_exit(proc: subprocess.Popen, timeout_s: float) -> tuple[int, str]:
+    """Exit status and the output until then, read as a terminal would: a pipe nobody reads
+    fills up and blocks the writers (this process and the live_view node share it)."""
+    out = ""
+    deadline = time.monotonic() + timeout_s
+    while proc.poll() is None:
+        assert time.monotonic() < deadline, f"ahis live still running {timeout_s} s after Ctrl-C: {out}"
+        ready, _w, _x = select.select([proc.stdout.fileno()], [], [], 0.5)
+        if ready:
+            out += os.read(proc.stdout.fileno(), 65536).decode(errors="replace")
+    return proc.returncode, out
+
+
 @pytest.mark.ros
 def test_live_prints_its_urls_serves_the_page_and_stops_on_ctrl_c(ros_env):
     proc = subprocess.Popen([str(AHIS), "live", "--port", "0"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
@@ -53,7 +66,8 @@ def test_live_prints_its_urls_serves_the_page_and_stops_on_ctrl_c(ros_env):
         with urllib.request.urlopen(page, timeout=10) as resp:
             assert resp.status == 200 and b"live scope" in resp.read()
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=30) == 0
+        status, after = drain_until_exit(proc, 30)
+        assert status == 0, out + after
     finally:
         if proc.poll() is None:
             proc.kill()

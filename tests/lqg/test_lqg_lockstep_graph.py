@@ -18,10 +18,11 @@ import rclpy
 
 from ahis_bringup.graph import LAYOUTS, available, graph
 from ahis_common.ros import call_service, stamp_to_ns, subscription
-from ahis_common.topics import service as service_of
+from ahis_common.topics import TICK_PERIOD_S, service as service_of
 from ahis_lqg.core import presets
 from ahis_lqg.core.models import twin_channels
 from ahis_lqg.core.predict import attenuation_at
+from harness import arm_compensator
 from timeouts import SERVICE_CALL_S
 
 pytestmark = pytest.mark.ros
@@ -44,12 +45,12 @@ def test_lockstep_resonant_roll_lqg_below_passive_aggressive_below_moderate(laun
     launcher.graph(NEEDED, layout, overrides={"plant": {"clock_mode": "lockstep", "duration_s": 3 * SEGMENT_S + 60.0}})
     launcher.wait_ready(list(NEEDED))
     readings: list[tuple[float, float]] = []
-    stamp_of: dict[int, float] = {}          # AdcFrame sequence -> stamp [s]
+    anchor: list[tuple[int, float]] = []     # one reading's (AdcFrame sequence, stamp [s])
     statuses: list = []
 
     def on_reading(m) -> None:
         readings.append((stamp_to_ns(m.header.stamp) * 1e-9, m.roll_angle_rad))
-        stamp_of[m.sequence] = readings[-1][0]
+        anchor[:] = [(m.sequence, readings[-1][0])]
 
     sine_from: list[float] = []              # stamp of the first tick with the sine applied [s]
 
@@ -61,7 +62,6 @@ def test_lockstep_resonant_roll_lqg_below_passive_aggressive_below_moderate(laun
             subscription(ros_node, "disturbance_command", on_disturbance)]
     _n, prof = service_of("set_disturbance")
     _n, mode_srv = service_of("set_mode")
-    _n, arm_srv = service_of("arm")
 
     def spin_until(done) -> None:
         while not done():
@@ -69,13 +69,15 @@ def test_lockstep_resonant_roll_lqg_below_passive_aggressive_below_moderate(laun
             assert any(p.alive() for p in launcher.procs), launcher.logs()
 
     def switched(name: str) -> float:
-        """Emulated time of the switch to ``name``, armed: the last reading the compensator had
-        answered when its status said so."""
+        """Emulated time of the switch to ``name``, armed: the stamp of the last reading the
+        compensator had answered when its status said so (lockstep frames are one tick apart;
+        the probe itself may have lost that reading)."""
         def seq():
             return next((st.last_sequence for st in statuses
                          if (st.mode, st.preset, st.armed) == ("lqg", name, True)), None)
-        spin_until(lambda: seq() is not None and seq() in stamp_of)
-        return stamp_of[seq()]
+        spin_until(lambda: seq() is not None)
+        (k0, t0), = anchor
+        return t0 + (seq() - k0) * TICK_PERIOD_S
 
     try:
         r = call_service(ros_node, "set_disturbance",
@@ -88,7 +90,8 @@ def test_lockstep_resonant_roll_lqg_below_passive_aggressive_below_moderate(laun
             resp = call_service(ros_node, "set_mode", mode_srv.Request(mode="lqg", preset=name), timeout_s=SERVICE_CALL_S)
             assert resp.success, resp.message
             if name == "moderate":
-                assert call_service(ros_node, "arm", arm_srv.Request(data=True), timeout_s=SERVICE_CALL_S).success
+                armed = arm_compensator(ros_node)
+                assert armed.success, armed.message
             switch_at[name] = switched(name)
         spin_until(lambda: readings[-1][0] >= switch_at["aggressive"] + SEGMENT_S)
     finally:

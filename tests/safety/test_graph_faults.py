@@ -24,8 +24,8 @@ from ahis_common import limits as L
 from ahis_common.ros import call_service, stamp_to_ns, subscription
 from ahis_common.topics import MAX_CATCH_UP_TICKS
 from ahis_common.topics import service, topic
-from harness import wait_until
-from timeouts import ARM_RETRY_S, DESIGN_CALL_S, SERVICE_CALL_S
+from harness import arm_compensator, wait_until
+from timeouts import DESIGN_CALL_S, SERVICE_CALL_S
 
 pytestmark = [pytest.mark.ros, pytest.mark.solo]
 pytest.importorskip("ahis_plant_sim.nodes.plant")
@@ -73,15 +73,8 @@ def _arm(ros_node, mode="passive", preset=""):
     if mode != "passive":
         r = call_service(ros_node, "set_mode", service("set_mode")[1].Request(mode=mode, preset=preset), timeout_s=DESIGN_CALL_S)
         assert r.success, r.message
-    # a compensator that has not answered a reading for its watchdog time refuses to arm (stale);
-    # on a loaded machine the separate layout's DDS path lags like that for a moment: ask again
-    answer = {}
-
-    def answered() -> bool:
-        answer["r"] = call_service(ros_node, "arm", service("arm")[1].Request(data=True), timeout_s=SERVICE_CALL_S)
-        return answer["r"].success or "stale" not in answer["r"].message
-    wait_until(answered, ARM_RETRY_S, lambda: time.sleep(0.2), "the compensator to answer arm with other than stale")
-    assert answer["r"].success, answer["r"].message
+    r = arm_compensator(ros_node)
+    assert r.success, r.message
 
 
 def _loop_healthy(truths, ticks: int = 50) -> bool:
