@@ -62,10 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--profile", type=Path, default=None, help="Fast DDS profile for every process")
     args = ap.parse_args(argv)
 
-    env, lease = isolated_env()
-    if args.profile is not None:
-        for key in ("FASTDDS_DEFAULT_PROFILES_FILE", "FASTRTPS_DEFAULT_PROFILES_FILE"):
-            env[key] = os.environ[key] = str(args.profile.resolve())
+    env, lease = isolated_env(args.profile)
     import rclpy
     from ahis_common.ros import call_service, service_client
     from ahis_common.topics import service

@@ -73,10 +73,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="the safety monitor's scheduling_priority [its config file's]")
     args = ap.parse_args(argv)
 
-    env, lease = isolated_env()
-    if args.profile is not None:
-        for key in ("FASTDDS_DEFAULT_PROFILES_FILE", "FASTRTPS_DEFAULT_PROFILES_FILE"):
-            env[key] = os.environ[key] = str(args.profile.resolve())
+    env, lease = isolated_env(args.profile)
     import rclpy
     from ahis_common.ros import call_service, subscription
     from ahis_common.scheduling import fifo_process

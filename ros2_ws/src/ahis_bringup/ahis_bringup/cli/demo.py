@@ -175,8 +175,8 @@ class Graph:
     - stale-stream timeout 5 s: the watchdog runs on the wall clock, and in lockstep on a 2-core
       machine the sensor nodes (not paced by the plant) stall for more than the 100 ms default
       now and then; the graph fault tests do the same;
-    - stream pacing 2 ms (about one lockstep tick): the monitor takes its 1 kHz streams in
-      batches, which frees CPU for the rest of the graph; on the rig it stays 0;
+    - stream pacing 2 ms (about one lockstep tick), twice safety.yaml's 1 ms: larger batches
+      free more CPU for the rest of the graph, and no real-time loop needs the monitor's answer;
     - normal scheduling: a lockstep loop runs at normal scheduling too, and a real-time monitor
       would take the CPU from the loop it watches whenever a batch arrives.
     """

@@ -10,7 +10,6 @@ from pathlib import Path
 from ahis_bringup.procs import kill_group, project_root, start_process
 
 
-
 def run_dir() -> Path:
     return Path(os.environ.get("AHIS_RUN_DIR", project_root() / ".run"))
 

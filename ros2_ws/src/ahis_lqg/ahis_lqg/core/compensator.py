@@ -20,11 +20,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import scipy.signal as sig
 
 from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S
+from ahis_common.paramfile import Field, load_parameters
 from ahis_common.model_units import UNIT_TO_SI
 
 MODES = ("passive", "lqg", "pid", "integral")
@@ -291,11 +293,32 @@ def simulate(comp: Compensator, roll_angle_rad: np.ndarray, excitation_rad_s: np
 
 # ------------------------------------------------------------ construction
 
-CONFIG_SCHEMA_DEFAULTS = {
-    "mode": "passive", "preset": "moderate", "q33": 1.0, "noise": "sensor",
-    "pid_kp": 1.0, "pid_ki": 10.0, "pid_kd": 0.1, "integral_ki": 1.0, "plant_sign": -1.0,
-    "bumpless_s": 0.1, "max_motor_speed_rad_s": 0.0,
+CONFIG_SCHEMA = {
+    "mode": Field("str", required=False, default="passive", choices=MODES, doc="mode at start (RIG.md §7); change it with /compensator/set_mode"),
+    "preset": Field("str", required=False, default="moderate", doc="LQG design preset at start (RIG.md §7.3)"),
+    "q33": Field("float", required=False, default=1.0, check="positive", doc="LQR weight on the third state (RIG.md eq. 7.5)"),
+    "noise": Field("str", required=False, default="sensor", choices=("sensor", "printed"), doc="Kalman noise covariances: from the sensor model or as printed in the research"),
+    "pid_kp": Field("float", required=False, default=1.0, doc="PID proportional gain [rad/s per rad]"),
+    "pid_ki": Field("float", required=False, default=10.0, doc="PID integral gain [rad/s per rad s]"),
+    "pid_kd": Field("float", required=False, default=0.1, doc="PID derivative gain [rad/s per rad/s]"),
+    "integral_ki": Field("float", required=False, default=1.0, doc="integral-only controller gain [rad/s per rad s]"),
+    "plant_sign": Field("float", required=False, default=-1.0, choices=(-1.0, 1.0), doc="sign of motor speed -> roll (RIG.md §8)"),
+    "bumpless_s": Field("float", required=False, default=0.1, check="nonnegative", doc="ramp time of a mode change [s]"),
+    "watchdog_s": Field("float", required=False, default=0.05, check="positive", doc="no roll reading this long: stale, disarm [s] (writable at run time)"),
+    "status_rate_hz": Field("float", required=False, default=50.0, check="positive", doc="/compensator/status rate [Hz]"),
+    "max_motor_speed_rad_s": Field("float", required=False, default=0.0, check=lambda v: None if
+                                   0 <= v <= MAX_CONTROLLER_MOTOR_SPEED_RAD_S else
+                                   f"must be in [0, {MAX_CONTROLLER_MOTOR_SPEED_RAD_S:.6g}] rad/s "
+                                   "(0 = ahis_common.limits.MAX_CONTROLLER_MOTOR_SPEED_RAD_S)",
+                                   doc="command clamp [rad/s]; 0 = the rig's controller limit (RIG.md §6)"),
 }
+"""The compensator node's parameters (ahis_lqg/config/compensator.yaml): types, defaults, bounds."""
+
+
+def load_config(path: str | Path) -> dict:
+    """A compensator parameter file (``compensator: ros__parameters:``), checked against
+    CONFIG_SCHEMA and completed with its defaults; ParameterFileError names the bad line."""
+    return load_parameters(path, CONFIG_SCHEMA, section="compensator")
 
 
 def lqg_law_for(preset: str, ts: float, q33: float = 1.0, noise: str = "sensor") -> tuple[LqgLaw, dict]:
@@ -343,7 +366,7 @@ def build(cfg: dict, ts: float, lqg: LqgLaw | None, law_info: dict | None = None
     ``law_info`` is what :func:`lqg_law_for` returned with ``lqg``: a compensator
     file's own ``max_motor_speed_rad_s`` lowers the clamp (see :func:`command_limit`).
     """
-    c = {**CONFIG_SCHEMA_DEFAULTS, **cfg}
+    c = {**{key: f.default for key, f in CONFIG_SCHEMA.items()}, **cfg}
     pid = PidLaw(c["pid_kp"], c["pid_ki"], c["pid_kd"], ts, c["plant_sign"])
     integral = PidLaw(0.0, c["integral_ki"], 0.0, ts, c["plant_sign"])
     limit = command_limit(c["max_motor_speed_rad_s"], law_info)

@@ -16,8 +16,7 @@ import math
 import threading
 import time
 
-from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S
-from ahis_common.paramfile import Field, ParameterFileError
+from ahis_common.paramfile import ParameterFileError
 from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import publisher, service_server, stamp_from_ns, stamp_to_ns, subscription, run_node
 from ahis_common.topics import MAX_CATCH_UP_TICKS, TICK_PERIOD_S
@@ -38,25 +37,8 @@ MAX_PREDICTED_GAP_TICKS = 100
 """Longest gap in the reading sequence the estimator is stepped through: 100 ms, the plant's
 command watchdog (plant.yaml); it bounds the catch-up work of one reading to a few ms."""
 
-SCHEMA = {
-    "mode": Field("str", required=False, default="passive", choices=core.MODES, doc="mode at start (RIG.md §7); change it with /compensator/set_mode"),
-    "preset": Field("str", required=False, default="moderate", doc="LQG design preset at start (RIG.md §7.3)"),
-    "q33": Field("float", required=False, default=1.0, check="positive", doc="LQR weight on the third state (RIG.md eq. 7.5)"),
-    "noise": Field("str", required=False, default="sensor", choices=("sensor", "printed"), doc="Kalman noise covariances: from the sensor model or as printed in the research"),
-    "pid_kp": Field("float", required=False, default=1.0, doc="PID proportional gain [rad/s per rad]"),
-    "pid_ki": Field("float", required=False, default=10.0, doc="PID integral gain [rad/s per rad s]"),
-    "pid_kd": Field("float", required=False, default=0.1, doc="PID derivative gain [rad/s per rad/s]"),
-    "integral_ki": Field("float", required=False, default=1.0, doc="integral-only controller gain [rad/s per rad s]"),
-    "plant_sign": Field("float", required=False, default=-1.0, choices=(-1.0, 1.0), doc="sign of motor speed -> roll (RIG.md §8)"),
-    "bumpless_s": Field("float", required=False, default=0.1, check="nonnegative", doc="ramp time of a mode change [s]"),
-    "watchdog_s": Field("float", required=False, default=0.05, check="positive", doc="no roll reading this long: stale, disarm [s] (writable at run time)"),
-    "status_rate_hz": Field("float", required=False, default=50.0, check="positive", doc="/compensator/status rate [Hz]"),
-    "max_motor_speed_rad_s": Field("float", required=False, default=0.0, check=lambda v: None if
-                                   0 <= v <= MAX_CONTROLLER_MOTOR_SPEED_RAD_S else
-                                   f"must be in [0, {MAX_CONTROLLER_MOTOR_SPEED_RAD_S:.6g}] rad/s "
-                                   "(0 = ahis_common.limits.MAX_CONTROLLER_MOTOR_SPEED_RAD_S)",
-                                   doc="command clamp [rad/s]; 0 = the rig's controller limit (RIG.md §6)"),
-}
+SCHEMA = core.CONFIG_SCHEMA
+"""The node's parameters (one definition, in the core: the offline studies build from the same file)."""
 WRITABLE = ("watchdog_s",)
 """Keys ``ros2 param set`` may change while running (the others are read-only)."""
 

@@ -42,10 +42,12 @@ class LqgTickCompensator:
     """
 
     def __init__(self, preset_or_file: str, node_config: dict | None = None):
+        """``preset_or_file``: a preset (``moderate``, ``aggressive``) or a compensator file written
+        by ``ahis design lqg``; ``node_config``: the node's parameters (default: its installed file)."""
         from ahis_lqg.core import compensator as core
         cfg = node_compensator_config() if node_config is None else node_config
         try:
-            law, info = core.lqg_law_for(preset_or_file, TICK_SECONDS, cfg.get("q33", 1.0), cfg.get("noise", "sensor"))
+            law, info = core.lqg_law_for(preset_or_file, TICK_SECONDS, cfg["q33"], cfg["noise"])
         except ValueError as exc:   # unknown preset, a bad file, another tick or units
             raise StudyConfigError(str(exc)) from None
         self.core = core.build(cfg, TICK_SECONDS, law, info)
@@ -63,16 +65,10 @@ class LqgTickCompensator:
 
 
 def node_compensator_config() -> dict:
-    """The compensator node's parameters from its installed configuration file (ros__parameters)."""
-    import yaml
+    """The compensator node's parameters from its installed configuration file, as the node reads them."""
     from ahis_common.paths import share_dir
-    path = share_dir("ahis_lqg") / "config" / "compensator.yaml"
-    return yaml.safe_load(path.read_text())["compensator"]["ros__parameters"]
-
-
-def lqg_compensator(preset_or_file: str) -> LqgTickCompensator:
-    """A preset (``moderate``, ``aggressive``) or a compensator file written by ``ahis design lqg``."""
-    return LqgTickCompensator(preset_or_file)
+    from ahis_lqg.core.compensator import load_config
+    return load_config(share_dir("ahis_lqg") / "config" / "compensator.yaml")
 
 
 def _is_file(kind: str) -> bool:
@@ -95,7 +91,7 @@ def run_system(kind: str, p: RigParameters, scenario: Scenario, plant: str = "ph
         if kind in LQG_PRESETS or _is_file(kind):
             label = kind if kind in LQG_PRESETS else Path(kind).name
             return runner.simulate_closed(systems.identified_twin(p, f"active HIS ({label}, twin)"), scenario,
-                                          lqg_compensator(kind))
+                                          LqgTickCompensator(kind))
         raise StudyConfigError(f"controller {kind!r} cannot run on the identified twin: it has no "
                                "conventional suspension, and physical_lqr commands actuator displacement on "
                                "the physical model (use passive, moderate or aggressive)")
@@ -108,7 +104,7 @@ def run_system(kind: str, p: RigParameters, scenario: Scenario, plant: str = "ph
     if kind in LQG_PRESETS or _is_file(kind):
         label = kind if kind in LQG_PRESETS else Path(kind).name
         return runner.simulate_closed(systems.active_his_with_actuator_chain(p, f"active HIS ({label})"),
-                                      scenario, lqg_compensator(kind))
+                                      scenario, LqgTickCompensator(kind))
     raise StudyConfigError(f"unknown controller {kind!r}; use one of {', '.join(CONTROLLER_PRESETS)}")
 
 
