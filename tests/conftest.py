@@ -57,6 +57,14 @@ def ros_node(ros_env):
     rclpy.try_shutdown()   # a fresh default context for the next module's rclpy.init
 
 
+def pytest_collection_modifyitems(config, items) -> None:
+    """Files that hold a slow test run first (otherwise in collection order): on bin/test's two
+    workers the long modules then start at once and the short ones fill in behind them, rather
+    than one long module running alone at the end of the phase."""
+    slow_files = {item.nodeid.split("::")[0] for item in items if item.get_closest_marker("slow")}
+    items.sort(key=lambda item: item.nodeid.split("::")[0] not in slow_files)
+
+
 _config = None
 
 

@@ -25,7 +25,7 @@ from ahis_lqg.core.predict import attenuation_at
 from harness import arm_compensator
 from timeouts import SERVICE_CALL_S
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 NEEDED = ("plant", "lvdt_sensor", "roll_actuator", "compensator")
 F_RES_HZ = 2.1
 SEGMENT_S = 8.0      # per mode: 5 s to settle, 3 s (6.3 periods) analysed

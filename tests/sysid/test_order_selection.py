@@ -83,6 +83,7 @@ class TestUncertainty:
         assert read_frf_csv(alias).std_phase_deg.tolist() == [1.0, 2.0]
 
 
+@pytest.mark.slow       # the 24 seeded order selections of the fixture: ~40 s
 class TestKnownOrders:
     def test_chosen_orders_equal_the_true_orders_in_a_large_majority(self, selections):
         right = [key for key, (_, sel) in selections.items() if (sel.best.n_poles, sel.best.n_zeros) == key[0]]
