@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -71,6 +72,11 @@ _config = None
 def pytest_configure(config) -> None:
     global _config
     _config = config
+    # A run started as a background job (`.ci/run &`, `setsid ... &`) inherits SIGINT ignored, and
+    # so would every process the tests start: a Python CLI (ahis live, ahis demo) then ignores the
+    # Ctrl-C the tests send it. The tests play a terminal's foreground job, whose SIGINT is default.
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def pytest_runtest_logreport(report) -> None:

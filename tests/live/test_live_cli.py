@@ -42,13 +42,30 @@ def read_until(proc: subprocess.Popen, needle: str, timeout_s: float) -> str:
     return out
 
 
+def _signal_state(pid: int) -> str:
+    """The signal masks and states of a process and its children (/proc), for a failure message."""
+    lines = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            status = (stat.parent / "status").read_text()
+        except OSError:
+            continue
+        if stat.parent.name == str(pid) or fields[1] == str(pid):
+            sig = " ".join(line.replace("\t", "") for line in status.splitlines()
+                           if line.startswith(("Name", "State", "SigBlk", "SigIgn", "SigCgt", "SigPnd", "ShdPnd")))
+            lines.append(f"pid {stat.parent.name} (ppid {fields[1]}): {sig}")
+    return "\n".join(lines)
+
+
 def drain_until_exit(proc: subprocess.Popen, timeout_s: float) -> tuple[int, str]:
     """Exit status and the output until then, read as a terminal would: a pipe nobody reads
     fills up and blocks the writers (this process and the live_view node share it)."""
     out = ""
     deadline = time.monotonic() + timeout_s
     while proc.poll() is None:
-        assert time.monotonic() < deadline, f"ahis live still running {timeout_s} s after Ctrl-C: {out}"
+        assert time.monotonic() < deadline, \
+            f"ahis live still running {timeout_s} s after Ctrl-C: {out}\n{_signal_state(proc.pid)}"
         ready, _w, _x = select.select([proc.stdout.fileno()], [], [], 0.5)
         if ready:
             out += os.read(proc.stdout.fileno(), 65536).decode(errors="replace")
@@ -70,7 +87,7 @@ def test_live_prints_its_urls_serves_the_page_and_stops_on_ctrl_c(ros_env):
         assert status == 0, out + after
     finally:
         if proc.poll() is None:
-            proc.kill()
+            os.killpg(proc.pid, signal.SIGKILL)   # its own session: ahis live and the live_view node
             proc.wait()
 
 
