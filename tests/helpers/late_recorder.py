@@ -55,5 +55,6 @@ class LateRecorder(Node):
         print(f"stop answered after {delay:g} s", flush=True)
         return response
 
+
 if __name__ == "__main__":
     raise SystemExit(run_node(LateRecorder, executor_factory=lambda: MultiThreadedExecutor(num_threads=2)))

@@ -29,33 +29,21 @@ def test_bad_options_are_refused_before_anything_starts(args, message):
     assert "live scope page" not in res.stdout
 
 
+def _read_available(proc: subprocess.Popen, wait_s: float = 0.5) -> str:
+    """What the process wrote within ``wait_s``, from the file descriptor, not the text wrapper:
+    select() cannot see lines the wrapper buffered."""
+    ready, _w, _x = select.select([proc.stdout.fileno()], [], [], wait_s)
+    return os.read(proc.stdout.fileno(), 65536).decode(errors="replace") if ready else ""
+
+
 def read_until(proc: subprocess.Popen, needle: str, timeout_s: float) -> str:
     out = ""
     deadline = time.monotonic() + timeout_s
     while needle not in out:
         assert proc.poll() is None, f"ahis live exited {proc.returncode}: {out}"
         assert time.monotonic() < deadline, f"no {needle!r} within {timeout_s} s: {out}"
-        # the file descriptor, not the text wrapper: select() cannot see lines the wrapper buffered
-        ready, _w, _x = select.select([proc.stdout.fileno()], [], [], 0.5)
-        if ready:
-            out += os.read(proc.stdout.fileno(), 65536).decode(errors="replace")
+        out += _read_available(proc)
     return out
-
-
-def _signal_state(pid: int) -> str:
-    """The signal masks and states of a process and its children (/proc), for a failure message."""
-    lines = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-            status = (stat.parent / "status").read_text()
-        except OSError:
-            continue
-        if stat.parent.name == str(pid) or fields[1] == str(pid):
-            sig = " ".join(line.replace("\t", "") for line in status.splitlines()
-                           if line.startswith(("Name", "State", "SigBlk", "SigIgn", "SigCgt", "SigPnd", "ShdPnd")))
-            lines.append(f"pid {stat.parent.name} (ppid {fields[1]}): {sig}")
-    return "\n".join(lines)
 
 
 def drain_until_exit(proc: subprocess.Popen, timeout_s: float) -> tuple[int, str]:
@@ -64,11 +52,8 @@ def drain_until_exit(proc: subprocess.Popen, timeout_s: float) -> tuple[int, str
     out = ""
     deadline = time.monotonic() + timeout_s
     while proc.poll() is None:
-        assert time.monotonic() < deadline, \
-            f"ahis live still running {timeout_s} s after Ctrl-C: {out}\n{_signal_state(proc.pid)}"
-        ready, _w, _x = select.select([proc.stdout.fileno()], [], [], 0.5)
-        if ready:
-            out += os.read(proc.stdout.fileno(), 65536).decode(errors="replace")
+        assert time.monotonic() < deadline, f"ahis live still running {timeout_s} s after Ctrl-C: {out}"
+        out += _read_available(proc)
     return proc.returncode, out
 
 

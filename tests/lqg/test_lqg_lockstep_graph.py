@@ -66,7 +66,7 @@ def test_lockstep_resonant_roll_lqg_below_passive_aggressive_below_moderate(laun
     def spin_until(done) -> None:
         while not done():
             rclpy.spin_once(ros_node, timeout_sec=0.1)
-            assert any(p.alive() for p in launcher.procs), launcher.logs()
+            assert all(p.alive() for p in launcher.procs), launcher.logs()
 
     def switched(name: str) -> float:
         """Emulated time of the switch to ``name``, armed: the stamp of the last reading the
