@@ -1,8 +1,10 @@
-"""The lockstep tick owner's writer profile joins whatever Fast DDS profile file is already set."""
+"""Fast DDS writer profiles: the fast-heartbeat writer joins whatever profile file is already set."""
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from pathlib import Path
+
+import pytest
 
 from ahis_common import ros
 
@@ -51,3 +53,17 @@ def test_use_fast_heartbeats_points_both_variables_at_the_merged_file(monkeypatc
     chosen = Path(os.environ["FASTDDS_DEFAULT_PROFILES_FILE"])
     assert os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(chosen) != str(TEST_PROFILE)
     assert _heartbeat_ns(ET.parse(chosen).getroot()) == [10_000_000]
+
+
+@pytest.mark.parametrize("module", ["ahis_sysid.nodes.recorder", "ahis_sysid.nodes.sweep_manager"])
+def test_the_experiment_processes_heartbeat_fast(module, monkeypatch):
+    """A step marker or a record start/stop that a busy reader dropped is resent at the next
+    heartbeat; at Fast DDS's 3 s default a marker missed its bag under load."""
+    import importlib
+    import os
+    node_module = importlib.import_module(module)
+    monkeypatch.setenv("FASTDDS_DEFAULT_PROFILES_FILE", str(TEST_PROFILE))
+    monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", str(TEST_PROFILE))
+    monkeypatch.setattr(node_module, "run_node", lambda *a, **k: 0)
+    assert node_module.main([]) == 0
+    assert _heartbeat_ns(ET.parse(os.environ["FASTDDS_DEFAULT_PROFILES_FILE"]).getroot()) == [10_000_000]

@@ -158,11 +158,20 @@ FAST_HEARTBEAT_PROFILE = "fastdds_loop_writers.xml"
 def use_fast_heartbeats() -> None:
     """Make this process's DDS writers heartbeat every 10 ms (call before ``rclpy.init``).
 
-    For the process that owns the tick in LOCKSTEP: :func:`wait_for_observers` returns when
-    readers have acknowledged, and readers acknowledge in answer to heartbeats (Fast DDS
-    default: every 3 s, measured as ~3 s per wait). Not in real time: the extra heartbeat
-    work in Fast DDS's threads contends with the tick thread's writes (measured: 16 % vs
-    6 % missed ticks on a loaded machine). Fast DDS reads one profile file: when one is set
+    Reliable readers acknowledge, and ask for a lost sample again, only in answer to a
+    heartbeat (Fast DDS default: every 3 s), and a writer heartbeats only while it holds
+    unacknowledged samples. Two kinds of process want it:
+
+    - the one that owns the tick in LOCKSTEP: :func:`wait_for_observers` returns when readers
+      have acknowledged (measured: ~3 s per wait at the default);
+    - the experiment processes (sweep manager, recorder), whose rare samples must arrive: a
+      step marker, a record start/stop request or its reply that a busy reader dropped is
+      resent after the next heartbeat, not seconds later (service request and reply writers
+      take the default writer profile too, in rmw_fastrtps).
+
+    Not for 1 kHz writers in real time: their samples are always unacknowledged, and the
+    heartbeat work in Fast DDS's threads contends with the tick thread's writes (measured:
+    16 % vs 6 % missed ticks on a loaded machine). Fast DDS reads one profile file: when one is set
     already (FASTDDS_/FASTRTPS_DEFAULT_PROFILES_FILE, e.g. the tests' short-lease profile),
     this process gets that file with the writer profile added (:func:`merged_profile`),
     unless that file defines a default writer profile of its own.

@@ -30,7 +30,7 @@ from rclpy.qos import QoSProfile
 
 from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
-from ahis_common.ros import drained_subscription, qos_profile, run_node, service_server
+from ahis_common.ros import drained_subscription, qos_profile, run_node, service_server, use_fast_heartbeats
 from ahis_common.topics import recorded_topics, topic
 from ahis_sysid.bag import BagError, BagTopic, BagWriter
 
@@ -194,6 +194,7 @@ def topic_by_any(name: str):
 
 
 def main(args=None) -> int:
+    use_fast_heartbeats()   # a dropped start/stop reply is resent within ~10 ms
     return run_node(Recorder, args)
 
 

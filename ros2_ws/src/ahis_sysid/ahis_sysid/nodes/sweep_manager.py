@@ -41,7 +41,8 @@ from rclpy.node import Node
 from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S, MAX_ROLL_MOMENT_NM
 from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
-from ahis_common.ros import publisher, run_node, service_client, service_server, stamp_from_ns, stamp_to_ns, subscription
+from ahis_common.ros import (publisher, run_node, service_client, service_server, stamp_from_ns, stamp_to_ns,
+                             subscription, use_fast_heartbeats)
 from ahis_common.topics import TICK_RATE_HZ, action, relative, service, topic
 from ahis_sysid.core.sweep_plan import (
     ChannelLimits, DropTestRequest, PlanRules, SweepRequest, SweepRequestError, plan_drop_test, plan_sweep,
@@ -468,7 +469,7 @@ class SweepManager(Node):
                            service("set_disturbance")[1].Request(profile="none"))
         # the markers make the windows analysable, so every reliable reader (the recorder) must
         # hold them before the bag closes. Waited for once per run, not per step: an
-        # acknowledgement comes with Fast DDS's periodic heartbeat (~3 s).
+        # acknowledgement comes with the writer's next heartbeat (use_fast_heartbeats).
         if not self.marker_pub.wait_for_all_acked(Duration(seconds=MARKER_ACK_TIMEOUT_S)):
             self.get_logger().warn(f"run {run.name}: step markers not acknowledged by every reader within "
                                    f"{MARKER_ACK_TIMEOUT_S:g} s; the bag may lack some")
@@ -574,6 +575,7 @@ class SweepManager(Node):
 
 
 def main(args=None) -> int:
+    use_fast_heartbeats()   # a dropped marker or service request is resent within ~10 ms
     # a running action's execute callback holds one thread for the run; the run's service calls
     # and the other handlers need the rest
     return run_node(SweepManager, args, executor_factory=lambda: MultiThreadedExecutor(num_threads=6))
