@@ -15,7 +15,7 @@ import time
 
 from rclpy.node import Node
 
-from ahis_common.ros import publisher, request_shutdown, run_node
+from ahis_common.ros import publisher, request_shutdown, run_node, use_fast_heartbeats
 from ahis_common.topics import topic
 
 
@@ -67,4 +67,7 @@ class StoppingNode(Node):
 if __name__ == "__main__":
     argv = sys.argv[1:]
     stop_after = int(argv[argv.index("--stop-after") + 1]) if "--stop-after" in argv else 0
+    # the frame close() publishes must reach a reader that dropped it (a loaded machine): at Fast
+    # DDS's 3 s heartbeat the resend comes after run_node's linger has destroyed the writer
+    use_fast_heartbeats()
     raise SystemExit(run_node(lambda: StoppingNode("--slow-start" in argv, stop_after)))
