@@ -31,6 +31,7 @@ from ahis_bringup.report import analysis, plots
 from ahis_bringup.report.document import Section, referenced_files, write_report
 from ahis_bringup.report.plan import (DEFAULT_DISTURBANCE_GRID_HZ, DEFAULT_GRID_HZ, MULTISINE_GRID_HZ, RESEARCH_ATTENUATION_DB, DemoPlan, Timing, fmt_duration,
                                       full_grid, parse_grid)
+from ahis_plant_sim.core.lti import tf_response
 
 LVDT = "/sensors/lvdt.roll_angle_rad"
 MOTOR = "/rig/motor_speed_command.motor_speed_rad_s"
@@ -512,7 +513,7 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
                         "(eq 8.2 form) — rerun with --orders fixed")
     tn, td = command_to_roll_chain()
     f_band = ident_c.table.freq_hz
-    err_db = analysis.db(fit_c.model.freqresp(2 * np.pi * f_band)) - analysis.db(analysis.tf_response(tn, td, f_band))
+    err_db = analysis.db(fit_c.model.freqresp(2 * np.pi * f_band)) - analysis.db(tf_response(tn, td, f_band))
     res["command_fit"] = {"num": list(map(float, fit_c.model.num)), "den": list(map(float, fit_c.model.den)),
                           "poles": fit_c.n_poles, "zeros": fit_c.n_zeros, "orders": args.orders,
                           "fit_percent": fit_c.statistics.fit_percent, "stable": bool(fit_c.stable),
@@ -630,7 +631,7 @@ def _write_outputs(out, plan, res, ident_c, fit_c, twin_cmd, ident_d, fit_d, clo
     img.mkdir(exist_ok=True)
     fm = np.geomspace(min(plan.grid_hz) / 1.5, max(plan.grid_hz) * 1.5, 400)
     plots.command_bode_png(img / "command_roll_bode.png", ident_c.table.freq_hz, ident_c.table.response, fm,
-                           fit_c.model.freqresp(2 * np.pi * fm), analysis.tf_response(*twin_cmd, fm),
+                           fit_c.model.freqresp(2 * np.pi * fm), tf_response(*twin_cmd, fm),
                            fit_label=f"identified: {fit_c.n_poles} poles, {fit_c.n_zeros} zeros ({fit_c.statistics.fit_percent:.1f} % fit)",
                            twin_label="twin (RIG.md §8 chain, emulated plant)" if res["plant"] == "identified"
                            else "twin (RIG.md §8, reference only: plant is physical)",

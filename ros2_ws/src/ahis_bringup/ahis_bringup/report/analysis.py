@@ -36,11 +36,6 @@ def eq_8_2_form(num, den) -> dict:
     return {"A": A.tolist(), "B": [[4.0], [0.0], [0.0], [0.0]], "C": C.tolist(), "D": [[0.0]]}
 
 
-def tf_response(num, den, freq_hz) -> np.ndarray:
-    s = 2j * np.pi * np.asarray(freq_hz, float)
-    return np.polyval(num, s) / np.polyval(den, s)
-
-
 def db(x) -> np.ndarray:
     return 20 * np.log10(np.abs(x))
 
