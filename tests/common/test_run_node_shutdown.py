@@ -7,6 +7,7 @@ node torn down under its own thread (``harness.SHUTDOWN_FAULTS``).
 """
 from __future__ import annotations
 
+import re
 import signal
 
 import pytest
@@ -48,6 +49,9 @@ def test_a_signal_winds_down_spinning_then_closes_with_the_context_still_valid(l
     assert not shutdown_faults(log), log
     assert f"{sig.name}: stopping" in log
     assert last.lvdt_left_v >= 5, "the timer did not run during the wind-down"
+    # what was built before spinning is out of the collector's walks (a full collection holds the GIL)
+    frozen = int(re.search(r"(\d+) objects frozen while spinning", log).group(1))
+    assert frozen > 1000, log
 
 
 def test_a_signal_while_the_node_is_being_built_ends_the_run_cleanly_once_built(launcher, ros_node):

@@ -4,11 +4,13 @@
   thread does), a 100 Hz timer publishes too;
 - ``wind_down()`` waits for five more timer callbacks (the executor must still spin);
 - ``close()`` stops the tick thread, then publishes one last AdcFrame with frame_id "closed"
-  and ``lvdt_left_v`` = the timer callbacks seen during the wind-down.
+  and ``lvdt_left_v`` = the timer callbacks seen during the wind-down; it prints those and
+  how many objects the collector had frozen (``gc.get_freeze_count``) while the node spun.
 
 Arguments: ``--slow-start`` sleeps 3 s in the constructor after printing "building";
 ``--stop-after N`` asks for its own shutdown (``request_shutdown``) after N timer callbacks.
 """
+import gc
 import sys
 import threading
 import time
@@ -29,6 +31,7 @@ class StoppingNode(Node):
         self.msg = topic("adc").msg_class()
         self.stop_after = stop_after
         self.timer_calls = 0
+        self.frozen_while_spinning = 0
         self.winding_down_from: int | None = None
         self.create_timer(0.01, self.on_timer)
         self._stop = threading.Event()
@@ -47,6 +50,7 @@ class StoppingNode(Node):
 
     def on_timer(self) -> None:
         self.timer_calls += 1
+        self.frozen_while_spinning = gc.get_freeze_count()
         if self.stop_after and self.timer_calls == self.stop_after:
             request_shutdown(self, "done")
 
@@ -61,7 +65,8 @@ class StoppingNode(Node):
             self.msg.header.frame_id = "closed"
             self.msg.lvdt_left_v = float(self.timer_calls - (self.winding_down_from or self.timer_calls))
             self.pub.publish(self.msg)
-        print(f"closed: {self.msg.lvdt_left_v:g} timer callbacks during the wind-down", flush=True)
+        print(f"closed: {self.msg.lvdt_left_v:g} timer callbacks during the wind-down; "
+              f"{self.frozen_while_spinning} objects frozen while spinning", flush=True)
 
 
 if __name__ == "__main__":

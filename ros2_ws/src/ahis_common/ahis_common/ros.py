@@ -1,6 +1,7 @@
 """Thin rclpy helpers shared by every node (the only rclpy-importing module here)."""
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import socket
@@ -566,6 +567,9 @@ def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None,
              executor_factory: Callable[[], object] = SingleThreadedExecutor) -> int:
     """The whole ``main()`` of a node: init, build, announce readiness, spin, clean shutdown.
 
+    Once built, every object made so far is frozen out of the garbage collector's walks
+    (``gc.freeze``), so a full collection cannot stall a real-time thread for tens of ms.
+
     Shutdown, on SIGINT, SIGTERM or :func:`request_shutdown`, in this order, with rclpy's
     context valid throughout (rclpy's own signal handlers are not installed):
 
@@ -623,6 +627,12 @@ def _run(factories: list[Callable[[], Node]], args: list[str], executor_factory:
             return 2
         if bus is not None:
             bus.seal()
+        # What imports and construction made lives as long as the process. Frozen, it is out of
+        # the cyclic collector's walks: a full collection holds the GIL in whichever thread
+        # triggers it, the real-time tick thread included. Over the ~90 000 objects of the
+        # composed loop one takes ~30 ms (a 40 ms late tick every ~20 s, measured); over what
+        # the running nodes allocate, under 1 ms.
+        gc.freeze()
         executor = executor_factory()
         for node in nodes:
             executor.add_node(node)
