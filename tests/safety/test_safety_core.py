@@ -203,6 +203,19 @@ class TestWatchdogsAndNonFinite:
                 assert trip is None
         assert trip is not None and "/sensors/pressure" in trip.reason
 
+    def test_a_stream_not_yet_heard_from_is_stale_only_a_timeout_after_the_monitor_started(self):
+        # discovery is per participant: the monitor can match a sensor stream after a test (or an
+        # operator) saw it and armed; silence since the start counts, not since arming
+        mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1), started_s=0.0)
+        mon.on_lvdt(0.0, 0.0, 0.0, 0.05)
+        mon.on_controller(armed=True)
+        for k in range(5, 11):             # 50..100 ms after the start, no pressure reading yet
+            mon.on_lvdt(0.0, 0.0, 0.0, k * 0.01)
+            assert mon.check_watchdogs(k * 0.01) is None, k
+        mon.on_lvdt(0.0, 0.0, 0.0, 0.11)
+        trip = mon.check_watchdogs(0.11)
+        assert trip is not None and "/sensors/pressure" in trip.reason
+
     def test_a_late_check_after_the_monitor_itself_stalled_only_rearms(self):
         mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1))
         mon.on_controller(armed=True)

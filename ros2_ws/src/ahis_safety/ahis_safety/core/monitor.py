@@ -44,9 +44,10 @@ Every quantity trips at ``trip_fraction`` (default 0.9) of its limit, warns at
 prediction cannot (the body's own motion after the stop, sensor noise).
 
 Watchdogs: a stale pressure or LVDT stream (no reading for ``stale_timeout_s``
-while the system is armed or commanding), a motor-command stream that stops
-while the controller is armed and the rig is ticking, and any non-finite value
-trip too.
+while the system is armed or commanding; a stream not yet heard from counts from the
+monitor's start, so one that discovery brings a moment after arming is not stale), a
+motor-command stream that stops while the controller is armed and the rig is ticking,
+and any non-finite value trip too.
 
 Reset policy (decided here, documented in the node and the report)
 ------------------------------------------------------------------
@@ -179,8 +180,11 @@ class SafetyMonitor:
     trips (None otherwise) so the caller can publish at once.
     """
 
-    def __init__(self, config: SafetyConfig | None = None):
+    def __init__(self, config: SafetyConfig | None = None, started_s: float | None = None):
+        """``started_s``: when the monitor started (the callers' clock); a stream never heard
+        from is stale ``stale_timeout_s`` after it. None: such a stream is stale at once."""
         self.config = config or SafetyConfig()
+        self._started_s = started_s
         self.names = [lim.name for lim in L.LIMITS]
         self.limits = {lim.name: lim.limit for lim in L.LIMITS}
         self.warn = {lim.name: lim.warn for lim in L.LIMITS}
@@ -294,8 +298,10 @@ class SafetyMonitor:
         out = []
         if self._armed or commanding:
             for key in ("pressure", "lvdt"):
-                s = self._streams[key]
-                if s.last_s is None or now_s - s.last_s > timeout:
+                last = self._streams[key].last_s
+                if last is None:
+                    last = self._started_s
+                if last is None or now_s - last > timeout:
                     out.append(topic(key).name)
         cmd = self._streams["motor_command"]
         sensors_alive = any(self._streams[k].last_s is not None and now_s - self._streams[k].last_s <= timeout

@@ -64,7 +64,8 @@ class SafetyMonitorNode(Node):
                 trip_fraction=cfg["trip_fraction"], prediction_horizon_s=cfg["prediction_horizon_s"],
                 pressure_slope_window=cfg["pressure_slope_window"], stale_timeout_s=cfg["stale_timeout_s"],
                 drive_time_constant_s=cfg["drive_time_constant_s"],
-                pressure_per_displacement_pa_per_m=cfg["pressure_per_displacement_pa_per_m"]))
+                pressure_per_displacement_pa_per_m=cfg["pressure_per_displacement_pa_per_m"]),
+                started_s=time.monotonic())
         except SafetyConfigError as exc:
             raise ValueError(f"{path}: {exc}") from None
         self.status_msg_class = topic("safety_status").msg_class
