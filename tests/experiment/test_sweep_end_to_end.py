@@ -1,8 +1,9 @@
 """End to end: a lockstep sweep on the emulated plant, recorded, opened by independent readers.
 
-Runs the real plant (lockstep; it waits only for the roll actuator's command,
-no compensator), sensors, roll actuator, recorder and sweep manager. Skipped
-until the plant's nodes are installed (branch plant).
+Runs the real plant in lockstep, sensors, roll actuator, the compensator (passive: it answers
+every LVDT reading with a zero command, so the plant's wait for the motor command keeps the LVDT
+sensor in step, as in the emulated graph), recorder and sweep manager. Skipped until the plant's
+nodes are installed (branch plant).
 """
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from ahis_sysid import bag as bagcore
 from timeouts import SERVICE_CALL_S
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
-NEED = ("plant", "lvdt_sensor", "pressure_sensor", "roll_actuator", "recorder", "sweep_manager")
+NEED = ("plant", "lvdt_sensor", "pressure_sensor", "roll_actuator", "compensator", "recorder", "sweep_manager")
 
 
 def _installed():
@@ -27,8 +28,8 @@ def _installed():
 
 @pytest.mark.skipif(not set(NEED) <= _installed(), reason="emulated plant nodes not installed yet (branch plant)")
 def test_lockstep_sweep_on_the_emulated_plant_is_recorded_and_marked(launcher, ros_node, tmp_path):
-    launcher.node("plant", clock_mode="lockstep", lockstep_wait_for="[disturbance_command]")
-    for name in ("lvdt_sensor", "pressure_sensor", "roll_actuator"):
+    launcher.node("plant", clock_mode="lockstep")       # waits for both commands (plant.yaml)
+    for name in ("lvdt_sensor", "pressure_sensor", "roll_actuator", "compensator"):
         launcher.node(name)
     launcher.node("recorder", bag_root=str(tmp_path))
     launcher.node("sweep_manager")
@@ -93,10 +94,11 @@ def test_lockstep_sweep_on_the_emulated_plant_is_recorded_and_marked(launcher, r
         assert ws[mk.periods] * 2 / len(w) == pytest.approx(50.0, rel=1e-6)
         # the measured roll responds at the excitation line, well above the noise floor (the 3-period
         # windows also hold the slow transient in bins 1-2, so the line need not be the maximum)
-        # The sensor nodes are not in the lockstep wait (plant waits only for the roll actuator here): when
-        # the plant runs ahead of them on a loaded machine they skip frames (seen: ~2 % of /sensors/lvdt
-        # and /sensors/pressure while /rig/adc, /rig/truth and /rig/disturbance_command were complete, so
-        # not a recorder loss). Up to 20 % missing is tolerated and interpolated for the spectrum.
+        # LVDT reading k is answered by motor command k, which the plant awaits before tick k+1, so a
+        # reading can go missing only after a missed lockstep deadline (lockstep_timeout_s, a stall of
+        # half a second); up to 20 % missing is tolerated and interpolated for the spectrum. (With the
+        # sensor outside the wait, a loaded machine's stall of ~170 ms in the 4 Hz window's 750
+        # samples cost 22 % of them.)
         have = [k for k in seqs if k in roll]
         assert len(have) >= 0.8 * len(seqs), f"{len(seqs) - len(have)} LVDT samples missing"
         y = np.interp(np.array(seqs), np.array(have), np.array([roll[k] for k in have]))
