@@ -58,7 +58,7 @@ def test_use_fast_heartbeats_points_both_variables_at_the_merged_file(monkeypatc
 @pytest.mark.parametrize("module", ["ahis_sysid.nodes.recorder", "ahis_sysid.nodes.sweep_manager"])
 def test_the_experiment_processes_heartbeat_fast(module, monkeypatch):
     """A step marker or a record start/stop that a busy reader dropped is resent at the next
-    heartbeat; at Fast DDS's 3 s default a marker missed its bag under load."""
+    heartbeat, which must come well within the sweep manager's acknowledgement wait."""
     import importlib
     import os
     node_module = importlib.import_module(module)

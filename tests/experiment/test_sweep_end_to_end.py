@@ -96,9 +96,7 @@ def test_lockstep_sweep_on_the_emulated_plant_is_recorded_and_marked(launcher, r
         # windows also hold the slow transient in bins 1-2, so the line need not be the maximum)
         # LVDT reading k is answered by motor command k, which the plant awaits before tick k+1, so a
         # reading can go missing only after a missed lockstep deadline (lockstep_timeout_s, a stall of
-        # half a second); up to 20 % missing is tolerated and interpolated for the spectrum. (With the
-        # sensor outside the wait, a loaded machine's stall of ~170 ms in the 4 Hz window's 750
-        # samples cost 22 % of them.)
+        # half a second); up to 20 % missing is tolerated and interpolated for the spectrum.
         have = [k for k in seqs if k in roll]
         assert len(have) >= 0.8 * len(seqs), f"{len(seqs) - len(have)} LVDT samples missing"
         y = np.interp(np.array(seqs), np.array(have), np.array([roll[k] for k in have]))
