@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import signal
 import time
 
@@ -375,7 +376,8 @@ def test_a_recorder_stop_answered_late_is_sent_again_and_the_run_ends_with_its_b
     # an unanswered stop left the bag open, and the next run was refused with "already recording"
     launcher.python("fake_roll_rig", HELPERS / "fake_roll_rig.py")
     recorder = launcher.python("late_recorder", HELPERS / "late_recorder.py", "0", "2.5")
-    manager = launcher.node("sweep_manager", service_timeout_s=1.0)
+    # the stop's own timeout is service_timeout_s + record_stop_wait_s = 1.5 s, under the 2.5 s delay
+    manager = launcher.node("sweep_manager", service_timeout_s=1.0, record_stop_wait_s=0.5)
     launcher.wait_ready(["fake_roll_rig", "late_recorder", "sweep_manager"])
     resp = _start(ros_node, frequencies_hz=[5.0], settle_time_s=0.2, settle_cycles=1, record_periods=2,
                   run_name="late_stop")
@@ -385,3 +387,6 @@ def test_a_recorder_stop_answered_late_is_sent_again_and_the_run_ends_with_its_b
     assert "sending the request again" in manager.output()
     wait_until(lambda: recorder.output().count("stop answered") == 2, SERVICE_CALL_S,
                what=f"both stops answered: {recorder.output()}")
+    # a completed run's stop asks for the bag to reach the run's last tick (the post-roll's end)
+    asked = re.findall(r"stop request until_sequence=(\d+) wait_s=(\S+)", recorder.output())
+    assert len(asked) == 2 and all(int(k) > 0 and w == "0.5" for k, w in asked), asked

@@ -5,7 +5,7 @@ answered only after START_DELAY_S (argv[1]), the first stop after STOP_DELAY_S (
 every request is answered as the real recorder does (a repeated start of the bag being recorded
 succeeds with its path; a stop with nothing recording fails and names the last bag closed). Prints
 one line per request, ``start <name> answered after <s> s`` / ``stop answered after <s> s``, so a
-test can count them.
+test can count them, and each stop request's fields.
 """
 import sys
 import time
@@ -44,6 +44,7 @@ class LateRecorder(Node):
 
     def on_stop(self, request, response):
         self.stops += 1
+        print(f"stop request until_sequence={request.until_sequence} wait_s={request.wait_s:g}", flush=True)
         delay = self.stop_delay_s if self.stops == 1 else 0.0
         time.sleep(delay)
         if self.recording:

@@ -171,3 +171,56 @@ def test_with_use_sim_time_the_log_times_follow_clock(launcher, ros_node, tmp_pa
     # each frame carries the /clock of its own tick, or the one before when it overtook it
     assert log_s.min() >= 1000 - 1e-6 and log_s.max() <= 1000 + step_s * (n - 1) + 1e-6
     assert log_s.max() - log_s.min() >= step_s * (n - 3), (log_s, wall_s)   # not the ~0.5 s of wall time
+
+
+def _wait_seen(ros_node, key, sequence, timeout_s=60.0):
+    """Block until this test node has received ``key``'s sample ``sequence`` (the publisher is mid-stream)."""
+    import rclpy
+    from ahis_common.ros import qos_profile
+    seen = []
+    sub = ros_node.create_subscription(topic(key).msg_class, topic(key).name, lambda m: seen.append(m.sequence),
+                                       qos_profile(topic(key).qos))
+    try:
+        deadline = time.monotonic() + timeout_s
+        while not seen or seen[-1] < sequence:
+            assert time.monotonic() < deadline, f"{topic(key).name}: sample {sequence} not seen"
+            rclpy.spin_once(ros_node, timeout_sec=0.05)
+    finally:
+        ros_node.destroy_subscription(sub)
+
+
+def test_a_stop_until_a_tick_keeps_recording_until_every_stream_reached_it(launcher, ros_node, tmp_path):
+    """The stop arrives while the streams are still publishing (as when a loaded recorder lags the
+    plant): with ``until_sequence`` the bag still ends at that tick on every stream."""
+    ticks = 2000
+    _start_recorder(launcher, ros_node, tmp_path)
+    _record_start(ros_node, "until")
+    launcher.python("rig_streams", HELPERS / "rig_streams.py", str(ticks), "1000", "adc,lvdt")
+    _wait_seen(ros_node, "adc", 200)    # ~1.8 s of the stream still to come
+    req = service("record_stop")[1].Request(until_sequence=ticks - 1, wait_s=30.0)
+    stop = call_service(ros_node, "record_stop", req, timeout_s=SERVICE_CALL_S + 30)
+    assert stop.success and list(stop.short_topics) == [], stop.message
+    seqs = _sequences(tmp_path / "until")
+    for key in ("adc", "lvdt"):
+        assert seqs[topic(key).name][-1] == ticks - 1, (key, len(seqs[topic(key).name]))
+    assert stop.message_count == sum(len(v) for v in seqs.values())
+
+
+def test_a_stop_names_the_streams_that_never_reached_its_tick_and_bad_waits_are_refused(launcher, ros_node, tmp_path):
+    _start_recorder(launcher, ros_node, tmp_path)
+    _record_start(ros_node, "short")
+    pub = launcher.python("rig_streams", HELPERS / "rig_streams.py", "300", "0", "adc")
+    _wait_exit(pub, 120)
+    stop_type = service("record_stop")[1]
+    for bad in (float("nan"), -1.0, 61.0, float("inf")):
+        refused = call_service(ros_node, "record_stop", stop_type.Request(until_sequence=1000, wait_s=bad),
+                               timeout_s=SERVICE_CALL_S)
+        assert not refused.success and "wait_s" in refused.message and "stays open" in refused.message, bad
+    # the bag is still open and still whole: the stream stopped at tick 299, so the wait runs out
+    t0 = time.monotonic()
+    stop = call_service(ros_node, "record_stop", stop_type.Request(until_sequence=1000, wait_s=0.5),
+                        timeout_s=SERVICE_CALL_S + 1)
+    assert time.monotonic() - t0 >= 0.5
+    assert stop.success and list(stop.short_topics) == [topic("adc").name], stop.message
+    assert topic("adc").name in stop.message and "1000" in stop.message
+    assert _sequences(tmp_path / "short")[topic("adc").name] == list(range(300))

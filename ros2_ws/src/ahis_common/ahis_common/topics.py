@@ -106,6 +106,11 @@ class Topic:
         return self.name if self.graph_wide else relative(self.name)
 
     @property
+    def tick_stream(self) -> bool:
+        """A 1 kHz rig stream: one message per tick, carrying the tick's ``sequence``."""
+        return self.qos == STREAM_QOS
+
+    @property
     def msg_class(self) -> type:
         """The generated Python message class (imported on first use)."""
         pkg, _, cls = self.type_name.split("/")

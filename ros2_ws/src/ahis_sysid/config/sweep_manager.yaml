@@ -11,6 +11,7 @@ sweep_manager:
   ramp_time_s: 0.5             # cosine fade-in of each step (at most half the settle time)
   start_lead_s: 0.2            # a profile starts this long after it is requested (experiment time)
   post_roll_s: 0.2             # recorded after the excitation ends
+  record_stop_wait_s: 5.0      # after a completed run, the recorder records until every stream reaches its last tick
   adc_timeout_s: 3.0           # wall time without AdcFrames -> run aborted (the loaded test machines stall ~1 s)
   service_timeout_s: 5.0
   progress_rate_hz: 10.0

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ahis_common.topics import STREAM_QOS, TICK_RATE_HZ, TOPICS, Topic, by_name
+from ahis_common.topics import TICK_RATE_HZ, TOPICS, Topic, by_name
 
 FULL_RATE = "full"
 """Rate keyword: every sample."""
@@ -29,9 +29,9 @@ class RateSpecError(ValueError):
 def is_tick_stream(t: Topic) -> bool:
     """True for the streams published every tick (1 kHz): those are decimated for display.
 
-    ahis_common.topics gives the 1 kHz rig streams ``STREAM_QOS``; /clock ticks too in lockstep.
+    /clock ticks too in lockstep.
     """
-    return t.qos == STREAM_QOS or t.key == "clock"
+    return t.tick_stream or t.key == "clock"
 
 
 class Decimator:

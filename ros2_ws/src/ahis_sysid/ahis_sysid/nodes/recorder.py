@@ -3,7 +3,8 @@
 Subscribes (raw CDR bytes) to every recorded topic of ahis_common.topics from
 the start, so discovery is done before a recording begins; messages are
 written only while a recording is active. Services ``/recorder/start``
-(StartRecording) and ``/recorder/stop`` (StopRecording). SIGINT/SIGTERM
+(StartRecording) and ``/recorder/stop`` (StopRecording; with ``until_sequence`` the
+stop first waits, up to ``wait_s``, for every 1 kHz stream to reach that tick). SIGINT/SIGTERM
 finalise an open bag (summary, footer, metadata.yaml). The writing itself is
 ahis_sysid.bag.BagWriter.
 
@@ -27,6 +28,7 @@ from pathlib import Path
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
 
 from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
@@ -50,6 +52,9 @@ SCHEMA = {
                             doc="comma-separated latched (state) topics whose last message is written at the start"),
 }
 
+STOP_WAIT_MAX_S = 60.0
+"""The longest wait a stop may ask for (StopRecording ``wait_s``)."""
+
 
 def default_bag_root() -> Path:
     root = os.environ.get("AHIS_ROOT")
@@ -67,16 +72,22 @@ class Recorder(Node):
         self.last_closed: tuple[Path, int] | None = None   # (bag, messages) of the last stop
         self.active_topics: set[str] = set()
         self.latched: dict[str, tuple[bytes, int, int]] = {}
+        # the newest sample of each tick stream written to the open bag: a stop with until_sequence
+        # reads its sequence (one deserialize per stream and check, not one per message)
+        self.newest: dict[str, bytes] = {}
         self.subs = []
+        self.tick_subs = {}   # tick stream name -> its subscription
         replay = {n.strip() for n in cfg["latched_replay"].split(",") if n.strip()}
         for t in recorded_topics():
             qos = qos_profile(t.qos)
             qos = QoSProfile(history=qos.history, depth=max(qos.depth, cfg["queue_depth"]),
                              reliability=qos.reliability, durability=qos.durability)
-            cb = self._callback(t.name, t.name in replay)
+            cb = self._callback(t.name, t.name in replay, t.tick_stream)
             sub = drained_subscription(self, t.msg_class, t.ros_name, cb, qos, raw=True, batch=2000,
                                        pace_s=cfg["pace_s"])
             self.subs.append((sub, cb))
+            if t.tick_stream:
+                self.tick_subs[t.name] = sub
         service_server(self, "record_start", self.on_start)
         service_server(self, "record_stop", self.on_stop)
         # on the steady clock: a killed recorder's bag must be complete up to the last flush period of
@@ -85,7 +96,7 @@ class Recorder(Node):
         self.get_logger().info(f"recorder ready; bags in {self.bag_root}"
                                + ("; log times on /clock (use_sim_time)" if self.sim_time else ""))
 
-    def _callback(self, name: str, latched: bool):
+    def _callback(self, name: str, latched: bool, tick_stream: bool):
         def callback(data: bytes, info) -> None:
             wall = int(info.get("received_timestamp", 0)) or time.time_ns()
             recv = self.get_clock().now().nanoseconds if self.sim_time else wall
@@ -95,6 +106,8 @@ class Recorder(Node):
             w = self.writer
             if w is not None and name in self.active_topics:
                 w.write(name, data, recv, sent)
+                if tick_stream:
+                    self.newest[name] = data
         return callback
 
     def on_start(self, request, response):
@@ -129,6 +142,7 @@ class Recorder(Node):
             response.message = str(exc)
             return response
         self.active_topics = {t.name for t in wanted}
+        self.newest = {}
         for tname, (data, recv, sent) in self.latched.items():
             if tname in self.active_topics:
                 self.writer.write(tname, data, recv, sent)
@@ -139,6 +153,12 @@ class Recorder(Node):
         return response
 
     def on_stop(self, request, response):
+        wait_s, until = float(request.wait_s), int(request.until_sequence)
+        if not 0.0 <= wait_s <= STOP_WAIT_MAX_S:   # NaN fails too
+            response.success = False
+            response.message = (f"wait_s {wait_s:g} refused: must be in [0, {STOP_WAIT_MAX_S:g}] s"
+                                + ("; the bag stays open" if self.writer is not None else ""))
+            return response
         if self.writer is None:
             response.success = False
             response.message = "not recording"
@@ -147,13 +167,46 @@ class Recorder(Node):
                 response.bag_path, response.message_count = str(self.last_closed[0]), self.last_closed[1]
                 response.message += f" (the last bag, {self.last_closed[0]}, was closed with {self.last_closed[1]} messages)"
             return response
+        short = self._record_until(until, wait_s) if until else []
         path, count = self._finish()
         response.success = True
         response.bag_path = str(path)
         response.message_count = count
+        response.short_topics = short
         response.message = f"bag {path} closed with {count} messages"
-        self.get_logger().info(response.message)
+        if short:
+            response.message += f"; {', '.join(short)} had not reached tick {until} within {wait_s:g} s"
+            self.get_logger().warning(response.message)
+        else:
+            self.get_logger().info(response.message)
         return response
+
+    def _record_until(self, until: int, wait_s: float) -> list[str]:
+        """Keep writing what arrives until every tick stream of the bag has reached tick ``until``
+        or ``wait_s`` passed; the streams still short of it (:meth:`_streams_short_of`).
+
+        A window's samples can be published long before the stop and still be on their way: a
+        reader descheduled on a loaded machine is seconds behind in DDS delivery. A stream that
+        has stopped (its node gone) costs the whole wait and is named in the answer."""
+        deadline = time.monotonic() + wait_s
+        while True:
+            self._drain()
+            short = self._streams_short_of(until)
+            if not short or time.monotonic() >= deadline:
+                return short
+            time.sleep(0.01)
+
+    def _streams_short_of(self, until: int) -> list[str]:
+        """The bag's tick streams whose newest sample is before tick ``until``, or that have a
+        publisher but no sample in the bag yet (a stream nobody publishes is not waited for)."""
+        short = []
+        for name, sub in self.tick_subs.items():
+            data = self.newest.get(name)
+            if name not in self.active_topics or (data is None and sub.get_publisher_count() == 0):
+                continue
+            if data is None or deserialize_message(data, sub.msg_type).sequence < until:
+                short.append(name)
+        return short
 
     def on_flush(self) -> None:
         if self.writer is not None:

@@ -62,6 +62,9 @@ SCHEMA = {
                           doc="a profile starts this long (experiment time) after it is requested"),
     "post_roll_s": Field("float", required=False, default=0.2, check="nonnegative", doc="recorded after the excitation ends [s]"),
     "adc_timeout_s": Field("float", required=False, default=2.0, check="positive", doc="wall time without AdcFrames -> run aborted [s]"),
+    "record_stop_wait_s": Field("float", required=False, default=5.0, bounds=(0.0, 60.0),
+                                doc="after a completed run, the longest the recorder keeps recording until "
+                                    "every stream of the bag reaches the run's last tick [s]"),
     "service_timeout_s": Field("float", required=False, default=5.0, check="positive", doc="wait for another node's service answer [s]"),
     "progress_rate_hz": Field("float", required=False, default=10.0, check="positive", doc="SweepProgress and action feedback rate [Hz]"),
 }
@@ -375,9 +378,9 @@ class SweepManager(Node):
         raise TimeoutError(f"service {name} did not answer within {timeout_s} s"
                            + (" (sent twice)" if resend else ""))
 
-    def _try_call(self, key: str, request, resend: bool = False):
+    def _try_call(self, key: str, request, resend: bool = False, timeout_s: float | None = None):
         try:
-            return self._call(key, request, resend=resend)
+            return self._call(key, request, timeout_s=timeout_s, resend=resend)
         except Exception as exc:  # noqa: BLE001 - best effort during clean-up
             self.get_logger().error(f"{key}: {exc}")
             return None
@@ -444,6 +447,7 @@ class SweepManager(Node):
         run.markers += 1
 
     def _run_thread(self, run: Run) -> None:
+        last_tick = 0   # the run's last recorded tick once it completed; the bag must reach it
         try:
             k, ns = self._now()
             run.start_k, run.start_ns = k, ns
@@ -455,7 +459,7 @@ class SweepManager(Node):
             self._try_call("set_disturbance" if run.channel == "disturbance" else "set_excitation",
                            service("set_disturbance")[1].Request(profile="none"))
             k, _ = self._now()
-            self._wait_tick(run, k + self._post_samples())
+            last_tick, _ = self._wait_tick(run, k + self._post_samples())
             final_state, message = "done", f"completed {run.step_count} steps"
         except (RunAborted, TimeoutError) as exc:
             final_state, message = "aborted", str(exc)
@@ -473,11 +477,16 @@ class SweepManager(Node):
         if not self.marker_pub.wait_for_all_acked(Duration(seconds=MARKER_ACK_TIMEOUT_S)):
             self.get_logger().warn(f"run {run.name}: step markers not acknowledged by every reader within "
                                    f"{MARKER_ACK_TIMEOUT_S:g} s; the bag may lack some")
-        # sent again when unanswered; a repeat that finds nothing recording names the bag it closed
-        stop = self._try_call("record_stop", service("record_stop")[1].Request(), resend=True)
+        # sent again when unanswered; a repeat that finds nothing recording names the bag it closed.
+        # An aborted run's streams may have stopped: its bag closes at once.
+        wait_s = self.cfg["record_stop_wait_s"] if last_tick else 0.0
+        stop = self._try_call("record_stop", service("record_stop")[1].Request(until_sequence=last_tick, wait_s=wait_s),
+                              resend=True, timeout_s=self.cfg["service_timeout_s"] + wait_s)
         if stop is None or not (stop.success or stop.bag_path == run.bag_path):
             message += f"; recorder did not close the bag ({'no answer' if stop is None else stop.message}): " \
                        f"run 'bin/ahis bag repair {run.bag_path}'"
+        elif stop.short_topics:
+            message += f"; the bag ends before the run's last tick on {', '.join(stop.short_topics)}"
         with self.lock:
             run.state, run.message = final_state, message
             self.last_run, self.run = run, None
