@@ -73,3 +73,48 @@ def test_the_plant_knows_its_clock_mode_from_its_arguments_before_rclpy_starts(t
     cfg = tmp_path / "plant.yaml"
     cfg.write_text("clock_mode: lockstep   # test\n")
     assert lockstep_requested(["--ros-args", "-p", f"config_file:={cfg}"])
+
+
+class _Recorded:
+    """Stands in for one launch / launch_ros class (neither is installed from the package index):
+    records what the launch file builds, so the test checks ahis_bringup.graph's glue, not ROS launch."""
+
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
+
+
+@pytest.mark.parametrize("launch_file, graph_name, argument, node, parameter", [
+    ("emulated.launch.py", "emulated", "clock_mode", "plant", "clock_mode"),
+    ("real.launch.py", "real", "device", "rig_bridge", "device"),
+])
+def test_the_launch_files_start_every_node_of_the_graph_with_the_parameters_ahis_up_gives(
+        monkeypatch, launch_file, graph_name, argument, node, parameter):
+    import importlib.util
+    import sys
+    import types
+    kinds = {"launch": ["LaunchDescription"], "launch.actions": ["DeclareLaunchArgument"],
+             "launch.substitutions": ["LaunchConfiguration"], "launch_ros": [], "launch_ros.actions": ["Node"]}
+    for module, names in kinds.items():
+        fake = types.ModuleType(module)
+        for n in names:
+            setattr(fake, n, type(n, (_Recorded,), {}))
+        monkeypatch.setitem(sys.modules, module, fake)
+    path = G.share_dir("ahis_bringup") / "launch" / launch_file
+    spec = importlib.util.spec_from_file_location(launch_file.replace(".", "_"), path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    description = module.generate_launch_description()
+    actions = description.args[0]
+    declared = [a.args[0] for a in actions if type(a).__name__ == "DeclareLaunchArgument"]
+    assert declared == ["namespace", argument]
+    nodes = {a.kwargs["name"]: a.kwargs for a in actions if type(a).__name__ == "Node"}
+    specs = {s.name: s for s in G.graph(graph_name)}
+    assert set(nodes) == set(specs)
+    for name, kw in nodes.items():
+        (params,) = kw["parameters"]
+        expected = specs[name].parameter_values()
+        if name == node:
+            assert params.pop(parameter).args == (argument,)    # the launch argument's LaunchConfiguration
+        assert params == expected, name
+        assert (kw["package"], kw["executable"]) == (specs[name].package, specs[name].executable)
+        assert kw["namespace"].args == ("namespace",) and kw["remappings"][0][0] == "/clock"

@@ -34,16 +34,19 @@ class NodeSpec:
     def config_path(self) -> Path | None:
         return share_dir(self.package) / "config" / self.config if self.config else None
 
-    def ros_args(self, overrides: dict[str, object] | None = None, namespace: str = "/") -> list[str]:
-        """``--ros-args`` of this node: its name (in ``namespace``), its config file, its parameters and
-        ``overrides``."""
+    def parameter_values(self, overrides: dict[str, object] | None = None) -> dict[str, object]:
+        """The node's ROS parameters: its config file, its parameters, then ``overrides``."""
         params = dict(self.parameters)
         cfg = self.config_path()
         if cfg is not None:
             params.setdefault("config_file", str(cfg))
         params.update(overrides or {})
+        return params
+
+    def ros_args(self, overrides: dict[str, object] | None = None, namespace: str = "/") -> list[str]:
+        """``--ros-args`` of this node: its name (in ``namespace``) and :meth:`parameter_values`."""
         args = ["--ros-args", "-r", f"__node:={self.name}", *namespace_remaps(namespace)]
-        for key, value in params.items():
+        for key, value in self.parameter_values(overrides).items():
             if isinstance(value, bool):
                 value = "true" if value else "false"
             args += ["-p", f"{key}:={value}"]
@@ -109,6 +112,41 @@ def graph(name: str) -> tuple[NodeSpec, ...]:
         return GRAPHS[name]
     except KeyError:
         raise KeyError(f"unknown graph {name!r}; known: {', '.join(GRAPHS)}") from None
+
+
+@dataclass(frozen=True)
+class LaunchArgument:
+    """A launch argument of a graph's launch file that sets one node's parameter."""
+
+    name: str
+    default: str
+    description: str
+    node: str
+    parameter: str
+
+
+def launch_description(graph_name: str, arguments: tuple[LaunchArgument, ...] = ()):
+    """The ``LaunchDescription`` of a graph (a full ROS 2 install's ``ros2 launch``): every node of
+    :func:`graph` in its own process, with the parameters ``ahis up`` gives it, the argument
+    ``namespace`` (the whole graph's; /clock follows it, as :func:`namespace_remaps`) and
+    ``arguments``. ``launch``/``launch_ros`` are imported here, so the rest of this module works
+    without them."""
+    from launch import LaunchDescription
+    from launch.actions import DeclareLaunchArgument
+    from launch.substitutions import LaunchConfiguration
+    from launch_ros.actions import Node
+
+    namespace = LaunchConfiguration("namespace")
+    actions = [DeclareLaunchArgument("namespace", default_value="",
+                                     description="ROS namespace of the whole graph (empty: the root)")]
+    actions += [DeclareLaunchArgument(a.name, default_value=a.default, description=a.description)
+                for a in arguments]
+    for spec in graph(graph_name):
+        overrides = {a.parameter: LaunchConfiguration(a.name) for a in arguments if a.node == spec.name}
+        actions.append(Node(package=spec.package, executable=spec.executable, name=spec.name, namespace=namespace,
+                            remappings=[("/clock", [namespace, "/clock"])],
+                            parameters=[spec.parameter_values(overrides)], output="screen", emulate_tty=True))
+    return LaunchDescription(actions)
 
 
 def qualified(node: str, namespace: str = "/") -> str:
