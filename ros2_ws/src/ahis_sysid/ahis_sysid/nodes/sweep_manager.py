@@ -185,50 +185,52 @@ class SweepManager(Node):
                            request.stop_hz, request.step_hz, request.amplitude, request.settle_time_s,
                            int(request.settle_cycles), int(request.record_periods), request.controller_mode,
                            request.controller_preset, request.run_name)
-        response.accepted = False
-        try:
+
+        def planned() -> Run:
             plan = plan_sweep(req, self.limits, self.rules)
-        except SweepRequestError as exc:
-            response.message = f"refused: {exc}"
-            return None
-        lead = self._lead_samples()
-        run = Run(plan.kind, plan.channel, "", plan.amplitude, plan.controller_mode, plan.controller_preset,
-                  len(plan.steps), plan.total_samples + len(plan.steps) * lead + self._post_samples(), plan)
-        if not self._begin_answering(run, request.run_name, response):
-            return None
-        response.step_count = run.step_count
-        response.message = (f"{plan.kind} on {plan.channel}: {run.step_count} steps, "
-                            f"{response.expected_duration_s:.1f} s experiment time, recording into {run.bag_path}")
+            return Run(plan.kind, plan.channel, "", plan.amplitude, plan.controller_mode, plan.controller_preset,
+                       len(plan.steps), plan.total_samples + len(plan.steps) * self._lead_samples()
+                       + self._post_samples(), plan)
+        run = self._plan_and_begin(planned, request.run_name, response)
+        if run is not None:
+            response.step_count = run.step_count
+            response.message = (f"{run.kind} on {run.channel}: {run.step_count} steps, "
+                                f"{response.expected_duration_s:.1f} s experiment time, recording into {run.bag_path}")
         return run
 
     def _start_drop_test(self, request, response) -> Run | None:
         """As :meth:`_start_sweep`, for a drop test (RunDropTest's request fields, a DropTest goal's)."""
         req = DropTestRequest(request.hold_moment_nm, request.hold_time_s, request.record_time_s,
                               request.controller_mode, request.controller_preset, request.run_name)
+
+        def planned() -> Run:
+            plan = plan_drop_test(req, self.limits, self.rules)
+            return Run("drop_test", "disturbance", "", plan.hold_moment_nm, plan.controller_mode,
+                       plan.controller_preset, 1, plan.total_samples + self._lead_samples() + self._post_samples(),
+                       plan)
+        run = self._plan_and_begin(planned, request.run_name, response)
+        if run is not None:
+            response.message = f"drop test: hold {run.amplitude:g} N·m, recording into {run.bag_path}"
+        return run
+
+    def _plan_and_begin(self, planned, requested_name: str, response) -> Run | None:
+        """Plan a run (``planned()``, SweepRequestError when the request is refused) and :meth:`_begin` it;
+        fill the start response's common fields with the refusal or the run."""
         response.accepted = False
         try:
-            plan = plan_drop_test(req, self.limits, self.rules)
+            run = planned()
         except SweepRequestError as exc:
             response.message = f"refused: {exc}"
             return None
-        run = Run("drop_test", "disturbance", "", plan.hold_moment_nm, plan.controller_mode, plan.controller_preset,
-                  1, plan.total_samples + self._lead_samples() + self._post_samples(), plan)
-        if not self._begin_answering(run, request.run_name, response):
-            return None
-        response.message = f"drop test: hold {plan.hold_moment_nm:g} N·m, recording into {run.bag_path}"
-        return run
-
-    def _begin_answering(self, run: Run, requested_name: str, response) -> bool:
-        """:meth:`_begin` the run; fill the start response's common fields with the refusal or the run."""
         err = self._begin(run, requested_name)
         if err:
             response.message = f"refused: {err}"
-            return False
+            return None
         response.accepted = True
         response.run_name = run.name
         response.bag_path = run.bag_path
         response.expected_duration_s = run.total_samples / self.fs
-        return True
+        return run
 
     def _execute(self, goal_handle, key: str, start, service_key: str):
         """An experiment action: start it as the service does (the goal has the request's fields), send
