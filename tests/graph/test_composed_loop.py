@@ -10,6 +10,8 @@
 """
 from __future__ import annotations
 
+import os
+import signal
 import time
 
 import numpy as np
@@ -60,11 +62,40 @@ def test_composed_realtime_loop_records_every_sample(launcher, ros_node, tmp_pat
     assert stop.success, stop.message
     counts = bag_sample_counts(stop.bag_path or r.bag_path)
     counts.pop("missed_deadlines")
+    skipped = counts.pop("skipped_ticks")[0]
     print("\n" + ", ".join(f"{k}: {rec}/{exp}" for k, (rec, exp) in counts.items()))
     for name in STREAMS:
         recorded, expected = counts[name]
         assert expected > 3000, f"{name}: only {expected} samples in 4 s"
-        assert recorded == expected, f"{name}: {expected - recorded} of {expected} samples missing"
+        # a frame the plant skipped (a tick stall past MAX_CATCH_UP_TICKS) fails the test as a lost one does
+        assert recorded == expected, (f"{name}: {expected - recorded} of {expected} samples missing; "
+                                      f"the plant skipped {skipped} frames (PlantTruth.skipped_ticks)")
+
+
+def test_a_stalled_realtime_plant_reports_the_frames_it_skipped_in_its_truth(launcher, ros_node):
+    """A bag tells a skip from a loss: PlantTruth.skipped_ticks grows by exactly the frames the
+    sequence jumps over. The stall is forced (SIGSTOP 0.5 s ≫ MAX_CATCH_UP_TICKS periods)."""
+    plant = launcher.node("plant", clock_mode="realtime")
+    launcher.wait_ready(["plant"])
+    seen: list[tuple[int, int]] = []
+    subscription(ros_node, "truth", lambda m: seen.append((int(m.sequence), int(m.skipped_ticks))))
+
+    def spin_until(count: int) -> None:
+        deadline = time.monotonic() + 60
+        while len(seen) < count:
+            assert time.monotonic() < deadline, f"{len(seen)} PlantTruth messages, waited for {count}"
+            rclpy.spin_once(ros_node, timeout_sec=0.05)
+    spin_until(300)
+    os.kill(plant.pid, signal.SIGSTOP)
+    time.sleep(0.5)
+    os.kill(plant.pid, signal.SIGCONT)
+    spin_until(len(seen) + 1500)
+    seqs = np.array([q for q, _ in seen])
+    steps = np.diff(seqs)
+    assert steps.min() >= 1, "a frame came twice or out of order"
+    jumped = int((steps - 1).sum())
+    assert seen[-1][1] - seen[0][1] == jumped, (seen[0], seen[-1], jumped)
+    assert jumped >= 300, f"the 0.5 s stall skipped only {jumped} frames"
 
 
 @pytest.fixture

@@ -39,17 +39,18 @@ STREAMS = ("/rig/adc", "/rig/truth", "/sensors/lvdt", "/sensors/pressure", "/rig
 def bag_sample_counts(bag_dir: str | Path, streams: tuple[str, ...] = STREAMS) -> dict[str, tuple[int, int]]:
     """Per stream: (samples recorded, samples expected = the span of sequence numbers recorded).
 
-    Also ``"missed_deadlines"``: (the largest PlantTruth.missed_deadlines in the bag, 0).
+    Also ``"missed_deadlines"`` and ``"skipped_ticks"``: (the largest PlantTruth value of each in the
+    bag, 0); skipped frames were never published, so a bag's missing samples beyond them were lost.
     """
     from ahis_sysid.bag import BagReader
     seqs: dict[str, list[int]] = {s: [] for s in streams}
-    missed = 0
+    missed = skipped = 0
     for ch, _t, msg in BagReader(bag_dir, streams).messages(decode=True):
         name = ch.topic
         seqs[name].append(int(msg.sequence))
         if name == "/rig/truth":
-            missed = max(missed, int(msg.missed_deadlines))
-    out = {"missed_deadlines": (missed, 0)}
+            missed, skipped = max(missed, int(msg.missed_deadlines)), max(skipped, int(msg.skipped_ticks))
+    out = {"missed_deadlines": (missed, 0), "skipped_ticks": (skipped, 0)}
     for name, values in seqs.items():
         u = np.unique(np.asarray(values, dtype=np.int64))
         out[name] = (int(u.size), int(u[-1] - u[0] + 1) if u.size else 0)
@@ -231,6 +232,7 @@ def lockstep(seconds: float, layout: str = "composed") -> dict[str, Any]:
         lease.release()
     counts = bag_sample_counts(bag)
     missed = counts.pop("missed_deadlines")[0]
+    counts.pop("skipped_ticks")   # lockstep never skips
     return {"layout": layout, "realtime_factor": emulated_s / wall_s, "missed_deadlines": missed,
             "samples_recorded": sum(c[0] for c in counts.values()),
             "samples_expected": sum(c[1] for c in counts.values())}

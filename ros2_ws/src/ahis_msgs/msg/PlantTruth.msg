@@ -15,3 +15,5 @@ bool safety_stop                      # plant is forcing zero motor speed (safet
 string stop_reason
 uint64 rejected_commands              # non-finite commands ignored so far
 uint64 missed_deadlines               # lockstep steps taken after a command timeout
+uint64 skipped_ticks                 # real time: frames not published so far (a tick more than
+                                     # MAX_CATCH_UP_TICKS periods late; the sequence jumps), not lost ones

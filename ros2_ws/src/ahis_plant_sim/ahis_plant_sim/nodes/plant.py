@@ -240,6 +240,7 @@ class PlantNode(Node):
         t.stop_reason = emu.stop_reason
         t.rejected_commands = emu.rejected_commands
         t.missed_deadlines = self.missed_deadlines
+        t.skipped_ticks = self.missed_ticks
         self._pub_truth.publish(t)
 
     def advance(self) -> None:
