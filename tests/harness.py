@@ -206,11 +206,13 @@ def shutdown_faults(log_text: str) -> list[str]:
 
 
 def wait_until(predicate: Callable[[], bool], timeout_s: float, spin: Callable[[], None] | None = None,
-               what: str = "condition") -> None:
+               what: str | Callable[[], str] = "condition") -> None:
+    """Poll ``predicate`` until true; TimeoutError naming ``what`` (a callable: called then, so the
+    message can say what was last seen)."""
     deadline = time.monotonic() + timeout_s
     while not predicate():
         if time.monotonic() > deadline:
-            raise TimeoutError(f"timed out after {timeout_s} s waiting for {what}")
+            raise TimeoutError(f"timed out after {timeout_s} s waiting for {what() if callable(what) else what}")
         if spin is not None:
             spin()
         else:
@@ -229,7 +231,8 @@ def arm_compensator(ros_node):
     def answered() -> bool:
         answer["r"] = call_service(ros_node, "arm", service("arm")[1].Request(data=True), timeout_s=SERVICE_CALL_S)
         return answer["r"].success or "stale" not in answer["r"].message
-    wait_until(answered, ARM_RETRY_S, lambda: time.sleep(0.2), "the compensator to answer arm with other than stale")
+    wait_until(answered, ARM_RETRY_S, lambda: time.sleep(0.2),
+               lambda: f"the compensator to answer arm with other than stale (its last answer: {answer['r'].message})")
     return answer["r"]
 
 

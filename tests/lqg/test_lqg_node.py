@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -185,5 +186,8 @@ def test_missing_readings_raise_the_stale_flag(launcher, ros_node):
         assert any(s.stale_measurement and s.missed_samples == 4 for s in rig.status)
         refused = arm(ros_node)
         assert not refused.success and "stale" in refused.message
+        # the refusal says how long the reading has been missing, against the watchdog (0.05 s default)
+        age = re.search(r"no roll measurement for (\d+) ms, more than the 50 ms watchdog", refused.message)
+        assert age and int(age.group(1)) > 50, refused.message
     finally:
         rig.close()

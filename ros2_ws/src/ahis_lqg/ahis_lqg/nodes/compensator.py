@@ -229,7 +229,9 @@ class CompensatorNode(Node):
                     and self.comp.laws["lqg"] is None:
                 raise core.CompensatorError(f"arming refused: {self.config_error}")
             if request.data and self.stale:
-                raise core.CompensatorError("arming refused: no roll measurement (stale)")
+                age_ms = (time.monotonic() - self.last_rx_wall) * 1e3
+                raise core.CompensatorError(f"arming refused: no roll measurement for {age_ms:.0f} ms, more than "
+                                            f"the {self.cfg['watchdog_s'] * 1e3:g} ms watchdog (stale)")
             self.comp.arm(bool(request.data))
             response.success, response.message = True, "armed" if request.data else "disarmed"
         except core.CompensatorError as exc:
