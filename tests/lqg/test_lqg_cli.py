@@ -60,3 +60,21 @@ def test_bad_model_file_fails_with_the_reason(tmp_path, text, needle):
 def test_q_of_the_wrong_length_is_an_error():
     res = ahis("design", "lqg", "--model", str(MODELS / "eq_8_2.yaml"), "--q", "1,1", "--r", "1")
     assert res.returncode == 2 and "4 diagonal weights" in res.stderr
+
+
+def test_the_design_core_is_callable_without_the_command_line_and_gives_the_presets_gains():
+    """What ``ahis design lqg`` runs, from Python with a typed request: the chapter-8 preset on the
+    eq 8.2 model gives presets.preset_design's gains (same Riccati solutions: equal to rounding)."""
+    from ahis_lqg.core import presets
+    from ahis_lqg.core.from_model import ON_TWIN, DesignRequest, design_from_model
+    outcome = design_from_model(DesignRequest(model=MODELS / "eq_8_2.yaml", preset="moderate"))
+    np.testing.assert_allclose(outcome.design.K, presets.preset_design("moderate", ts=1e-3).K, rtol=1e-9)
+    # the file has a disturbance channel, so the loop is predicted on it, and (research units) on the twin too
+    assert outcome.predicted_on.startswith("model file") and outcome.predicted_on != ON_TWIN
+    summary = outcome.summary()
+    assert summary["peak_attenuation_db"] == outcome.prediction.peak_attenuation_db
+    assert summary["twin_peak_attenuation_db"] == outcome.twin_prediction.peak_attenuation_db
+    with pytest.raises(ValueError, match="--r goes with --q"):
+        design_from_model(DesignRequest(model=MODELS / "eq_8_2.yaml", preset="moderate", r=2.0))
+    with pytest.raises(ValueError, match="--r must be > 0"):
+        design_from_model(DesignRequest(model=MODELS / "eq_8_2.yaml", q=(1, 1, 1, 1e5), r=0.0))

@@ -9,7 +9,7 @@ from numpy.testing import assert_allclose
 
 from ahis_sysid.core.errors import FitError
 from ahis_sysid.core.frf import FrfTable, read_frf_csv
-from ahis_sysid.core.tf_fit import TransferFunction, fit_statistics, fit_transfer_function, select_order
+from ahis_sysid.core.tf_fit import TransferFunction, fit_statistics, fit_transfer_function, point_weights, select_order
 
 
 @pytest.fixture(scope="module")
@@ -137,3 +137,20 @@ class TestFitBehaviour:
             fit_transfer_function(table, -1, 0)
         with pytest.raises(FitError, match="weights"):
             fit_transfer_function(table, 1, 0, weights=np.full(10, np.nan))
+
+    def test_point_weights_are_inverse_variances_floored_and_need_std_only_when_asked(self):
+        f = np.array([1.0, 2.0, 3.0])
+        table = FrfTable(f, np.array([1.0, 2.0, 4.0]) + 0j, std_magnitude_db=np.array([0.1, 0.2, 0.0]),
+                         std_phase_deg=np.zeros(3))
+        sigma = table.sigma_complex()
+        w = point_weights(table)
+        # exact up to rounding: the first two are 1/σ², the exact third point gets the 1e-3·median floor
+        assert_allclose(w[:2], 1.0 / sigma[:2] ** 2, rtol=1e-12)
+        assert_allclose(w[2], 1.0 / (1e-3 * np.median(sigma)) ** 2, rtol=1e-12)
+        assert point_weights(table, "none") is None
+        bare = FrfTable(f, np.ones(3) + 0j)
+        assert point_weights(bare) is None and point_weights(bare, "none") is None
+        with pytest.raises(FitError, match="std columns"):
+            point_weights(bare, "std")
+        with pytest.raises(FitError, match="weights must be one of"):
+            point_weights(table, "sigma")

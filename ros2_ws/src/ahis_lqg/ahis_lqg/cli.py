@@ -3,9 +3,7 @@
     bin/ahis design lqg --model MODEL.yaml (--preset moderate|aggressive | --q 1,1,1e3,1e5 --r 1)
                         [--qn 1 --rn 1e5] [--ts 0.001] [--out comp.yaml] [--json]
 
-Predictions (attenuation, margins) are made on the model file's disturbance channel
-when it has one, else on the RIG.md §8 twin (research units) or, failing that, with
-the disturbance entering like the command.
+The design and its predictions: ahis_lqg.core.from_model.
 """
 from __future__ import annotations
 
@@ -49,71 +47,21 @@ def register(subparsers) -> None:
     p.set_defaults(func=lambda args: (p.print_help(sys.stderr), 2)[1])
 
 
-def design_from_args(args) -> tuple[object, dict]:
-    from ahis_lqg.core import presets
-    from ahis_lqg.core.modelfile import channels_from, load_model
-    from ahis_lqg.core.models import input_disturbance_channels, twin_channels
-    from ahis_lqg.core.predict import predict
-
-    model, meta = load_model(args.model)
-    if args.ts is None or not args.ts > 0:
-        raise ValueError("--ts must be > 0")
-    if args.preset:
-        if args.r is not None:
-            raise ValueError("--r goes with --q, not with --preset")
-        if model.n_states != 4:
-            raise ValueError(f"preset weights are for a 4-state model; {args.model} has {model.n_states}")
-        q_diag, r = [1.0, 1.0, args.q33, presets.Q44[args.preset]], 1.0
-    else:
-        q_diag, r = args.q, 1.0 if args.r is None else args.r
-        if not r > 0:
-            raise ValueError("--r must be > 0")
-    dqn, drn = presets.sensor_noise() if args.noise == "sensor" else (presets.PRINTED_QN, presets.PRINTED_RN)
-    qn = dqn if args.qn is None else args.qn
-    rn = drn if args.rn is None else args.rn
-    d = presets.design_lqg(model, q_diag, r, qn, rn, args.ts, preset=args.preset or "custom",
-                           discrete_lqr=args.discrete_lqr, model_name=meta["path"],
-                           input_unit=meta["input_unit"], output_unit=meta["output_unit"],
-                           extra={"noise": args.noise if args.qn is None and args.rn is None else "given"})
-    research = meta["input_unit"] == "command_unit" and meta["output_unit"] == "mrad"
-    if meta["disturbance"] is not None:
-        plant, against = channels_from(model, meta["disturbance"]), "model file (command + disturbance channels)"
-    elif research:
-        plant, against = twin_channels(), "twin (RIG.md §8)"
-    else:
-        plant, against = input_disturbance_channels(model), "design model, disturbance like the command"
-    pred = predict(plant, d.compensator_ss(), d.ts)
-    twin_pred = predict(twin_channels(), d.compensator_ss(), d.ts) if research else None
-    out = {
-        "K": d.K.ravel().tolist(), "L": d.L.ravel().tolist(), "M": d.M.ravel().tolist(),
-        "Ad": d.Ad.tolist(), "Bd": d.Bd.ravel().tolist(), "C": d.C.ravel().tolist(), "ts": d.ts,
-        "estimator_form": "current estimate: x̂[k|k] = x̂[k|k-1] + M (y_k - C x̂[k|k-1]); u_k = -K x̂[k|k]",
-        "closed_loop_poles": [[float(p.real), float(p.imag)] for p in pred.closed_loop_poles],
-        "closed_loop_stable": pred.closed_loop_stable,
-        "lqr_poles_continuous": [[float(p.real), float(p.imag)] for p in np.atleast_1d(d.continuous_poles)],
-        "gain_margin_db": pred.gain_margin_db, "phase_margin_deg": pred.phase_margin_deg,
-        "peak_attenuation_db": pred.peak_attenuation_db, "peak_open_hz": pred.peak_open_hz,
-        "predicted_on": against,
-        "lqr_residual": d.lqr_residual, "kalman_residual": d.kalman_residual,
-        "Qn": qn, "Rn": rn, "Q_diag": list(map(float, q_diag)), "R": r,
-    }
-    if twin_pred is not None and against != "twin (RIG.md §8)":
-        out["twin_closed_loop_stable"] = twin_pred.closed_loop_stable
-        out["twin_peak_attenuation_db"] = twin_pred.peak_attenuation_db
-    return d, out
-
-
 def run_lqg(args) -> int:
     from ahis_common.paramfile import ParameterFileError
     from ahis_lqg.core import compfile
     from ahis_lqg.core.design import DesignError
+    from ahis_lqg.core.from_model import DesignRequest, design_from_model
+    req = DesignRequest(model=args.model, preset=args.preset or "", q=tuple(args.q or ()), r=args.r, q33=args.q33,
+                        qn=args.qn, rn=args.rn, noise=args.noise, discrete_lqr=args.discrete_lqr, ts=args.ts)
     try:
-        d, out = design_from_args(args)
+        outcome = design_from_model(req)
     except (ParameterFileError, DesignError, ValueError) as exc:
         print(f"ahis design lqg: {exc}", file=sys.stderr)
         return 2
+    out = outcome.summary()
     if args.out:
-        compfile.write(d, args.out)
+        compfile.write(outcome.design, args.out)
         out["out"] = args.out
     if args.json:
         print(json.dumps(out, indent=1))

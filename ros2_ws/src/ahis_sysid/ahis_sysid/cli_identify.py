@@ -33,23 +33,9 @@ def _fail(command: str, exc: Exception) -> int:
     return DATA_ERROR
 
 
-def _weights(table, mode: str):
-    if mode == "none":
-        return None
-    sigma = table.sigma_complex()
-    if sigma is None:
-        if mode == "std":
-            from ahis_sysid.core.errors import FitError
-            raise FitError("--weights std needs per-point std columns (std_magnitude_db, std_phase_deg)")
-        return None
-    import numpy as np
-    floor = max(float(np.median(sigma)) * 1e-3, 1e-300)
-    return 1.0 / np.maximum(sigma, floor) ** 2
-
-
 def _fit_or_select(table, args):
-    from ahis_sysid.core.tf_fit import fit_transfer_function, select_order
-    weights = _weights(table, args.weights)
+    from ahis_sysid.core.tf_fit import fit_transfer_function, point_weights, select_order
+    weights = point_weights(table, args.weights)
     if args.poles is not None:
         return fit_transfer_function(table, args.poles, args.zeros or 0, weights=weights,
                                      enforce_stability=not args.no_stability), None
@@ -225,6 +211,7 @@ def _add_fit_options(p: argparse.ArgumentParser, auto_default: bool) -> None:
     p.add_argument("--criterion", choices=("auto", "chi2", "fpe", "aic"), default="auto",
                    help="order selection: auto (default) = the χ² test against the points' std when the table "
                         "has them, else the lowest order within 5 %% of the best FPE; aic: within ΔAIC ≤ 2")
+    # tf_fit.WEIGHT_MODES, spelled out: importing tf_fit (scipy) here would slow every `ahis` start
     p.add_argument("--weights", choices=("auto", "std", "none"), default="auto",
                    help="auto: 1/σ² when the table has std columns; std: require them; none: unweighted")
     p.add_argument("--no-stability", action="store_true", help="do not enforce stability (unconstrained fit)")

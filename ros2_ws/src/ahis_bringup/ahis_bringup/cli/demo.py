@@ -16,7 +16,6 @@ stopped at the end, on any error and on Ctrl-C. Progress (stage, frequency, ETA)
 """
 from __future__ import annotations
 
-import argparse
 import contextlib
 import json
 import os
@@ -337,11 +336,10 @@ def identify(bag: str, inp: str, outp: str, folder: Path, poles: int | None, zer
 
 
 def _identify(bag, inp, outp, folder, poles, zeros, title, auto=False):
-    from ahis_sysid.cli_identify import _weights
     from ahis_sysid.core.frf import write_frf_csv
     from ahis_sysid.core.identify import identify_bag
     from ahis_sysid.core.report import bode_png, write_model_yaml
-    from ahis_sysid.core.tf_fit import fit_transfer_function
+    from ahis_sysid.core.tf_fit import fit_transfer_function, point_weights
 
     ident = identify_bag(bag, inp, outp, skip_bad_steps=True)
     if len(ident.table) < 3:
@@ -351,11 +349,11 @@ def _identify(bag, inp, outp, folder, poles, zeros, title, auto=False):
     if auto:
         from ahis_sysid.core.report import candidate_table
         from ahis_sysid.core.tf_fit import select_order
-        sel = select_order(ident.table, range(1, 5), weights=_weights(ident.table, "auto"))
+        sel = select_order(ident.table, range(1, 5), weights=point_weights(ident.table))
         fit = sel.best
         (folder / "orders.md").write_text("\n".join([f"# Order selection: {title}", ""] + candidate_table(sel)) + "\n")
     elif poles is not None:
-        fit = fit_transfer_function(ident.table, poles, zeros, weights=_weights(ident.table, "auto"))
+        fit = fit_transfer_function(ident.table, poles, zeros, weights=point_weights(ident.table))
     if fit is not None:
         write_model_yaml(folder / "MODEL.yaml", fit, input_unit=ident.input_unit, output_unit=ident.output_unit,
                          source=bag, channel=f"{inp} -> {outp}")
@@ -365,13 +363,12 @@ def _identify(bag, inp, outp, folder, poles, zeros, title, auto=False):
 
 
 def design(model_yaml: Path, preset: str, out_path: Path):
-    from ahis_lqg.cli import design_from_args
+    """The LQG compensator of a chapter-8 preset on ``model_yaml``, written to ``out_path``."""
     from ahis_lqg.core import compfile
-    ns = argparse.Namespace(model=str(model_yaml), preset=preset, q=None, r=None, q33=1.0, qn=None, rn=None,
-                            noise="sensor", discrete_lqr=False, ts=TS)
-    d, info = design_from_args(ns)
-    compfile.write(d, out_path)   # clamp: ahis_common.limits.MAX_CONTROLLER_MOTOR_SPEED_RAD_S
-    return d, info
+    from ahis_lqg.core.from_model import DesignRequest, design_from_model
+    outcome = design_from_model(DesignRequest(model=model_yaml, preset=preset, ts=TS))
+    compfile.write(outcome.design, out_path)   # clamp: ahis_common.limits.MAX_CONTROLLER_MOTOR_SPEED_RAD_S
+    return outcome
 
 
 def drop_data(bag: str) -> dict:
@@ -484,7 +481,7 @@ def _sweep_goal(plan: DemoPlan, channel: str, amplitude: float, mode: str, prese
 def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict:
     from ahis_common.topics import action
     from ahis_lqg.core.design import from_tf
-    from ahis_lqg.core.modelfile import channels_from
+    from ahis_lqg.core.modelfile import channels_from, write_design_model
     from ahis_lqg.core import presets
     from ahis_lqg.core.models import twin_channels
     from ahis_lqg.core.predict import input_response, predict
@@ -507,7 +504,7 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
     res["runs"]["command_roll_open"] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}
     ident_c, fit_c = identify(bag, MOTOR, LVDT, out / "identification" / "command_roll", 4, 1,
                               "motor-speed command → roll (open loop)", auto=args.orders == "auto")
-    if fit_c.n_poles != 4 or fit_c.n_zeros > 3:   # analysis.eq_8_2_form: the design's realisation
+    if fit_c.n_poles != 4 or fit_c.n_zeros > 3:   # modelfile.eq_8_2_form: the design's realisation
         raise DemoError(f"--orders auto chose {fit_c.n_poles} poles / {fit_c.n_zeros} zeros for command → roll "
                         "(identification/command_roll/orders.md); the LQG design needs 4 poles and ≤ 3 zeros "
                         "(eq 8.2 form) — rerun with --orders fixed")
@@ -525,24 +522,25 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
     comp_dir = out / "compensators"
     comp_dir.mkdir(exist_ok=True)
     design_model = comp_dir / "design_model.yaml"
-    analysis.write_design_model(design_model, fit_c.model.num, fit_c.model.den,
+    write_design_model(design_model, fit_c.model.num, fit_c.model.den,
                                 description=f"identified from {rel(bag)} ({fit_c.n_poles} poles, {fit_c.n_zeros} zeros)")
     designs = {}
     for s in plan.settings:
-        d, info = design(design_model, s, comp_dir / f"{s}.yaml")
-        designs[s] = d
-        res.setdefault("designs", {})[s] = {"file": rel(comp_dir / f"{s}.yaml"), "K": info["K"],
-                                            "gain_margin_db": info["gain_margin_db"],
-                                            "phase_margin_deg": info["phase_margin_deg"],
-                                            "stable_on_design_model": info["closed_loop_stable"],
-                                            "twin_peak_attenuation_db": info.get("twin_peak_attenuation_db",
-                                                                                 info["peak_attenuation_db"])}
+        outcome = design(design_model, s, comp_dir / f"{s}.yaml")
+        designs[s], pred = outcome.design, outcome.prediction
+        res.setdefault("designs", {})[s] = {"file": rel(comp_dir / f"{s}.yaml"),
+                                            "K": outcome.design.K.ravel().tolist(),
+                                            "gain_margin_db": pred.gain_margin_db,
+                                            "phase_margin_deg": pred.phase_margin_deg,
+                                            "stable_on_design_model": pred.closed_loop_stable,
+                                            "twin_peak_attenuation_db": (outcome.twin_prediction
+                                                                         or pred).peak_attenuation_db}
         # the research's own design (eq 8.2 controller model, RIG.md §7) on the same emulated plant
         ref = presets.preset_design(s, ts=TS)
         res["designs"][s]["eq_8_2_design_on_twin_peak_attenuation_db"] = float(
             predict(twin_channels(), ref.compensator_ss(), TS, np.geomspace(0.2, 10, 400)).peak_attenuation_db)
-        prog.say(f"  {s}: K = {np.round(info['K'], 3).tolist()}  GM {info['gain_margin_db']:.1f} dB  "
-                 f"PM {info['phase_margin_deg']:.0f}°", newline=True)
+        prog.say(f"  {s}: K = {np.round(outcome.design.K.ravel(), 3).tolist()}  GM {pred.gain_margin_db:.1f} dB  "
+                 f"PM {pred.phase_margin_deg:.0f}°", newline=True)
 
     # 3.–5. per setting (open loop, then each compensator): roll-moment sweep, then a drop test
     drops, closed = {}, {}

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from ahis_common.model_units import UNIT_TO_SI
 from ahis_common.paramfile import Field, ParameterFileError, read_yaml, validate
@@ -71,3 +72,40 @@ def channels_from(model: StateSpace, dist: StateSpace):
     B = np.block([[model.B, np.zeros((n1, 1))], [np.zeros((n2, 1)), dist.B]])
     C = np.hstack([model.C, dist.C])
     return PlantChannels(A, B, C, name="model file")
+
+
+def eq_8_2_form(num, den) -> dict:
+    """The realisation of num/den (4 poles, ≤ 3 zeros) in the scaled form of eq 8.2 (RIG.md §7).
+
+    The chapter-8 weights Q = diag(1, 1, q33, q44) act on the states of this realisation
+    (x₄ is the deepest integral of the command, x₁ = 4 z₁, x₂ = 64 z₂, x₃ = x₄·… = 1024 z₃,₄
+    of the controllable canonical form z), so moderate/aggressive designs on an identified
+    model mean the same thing as on eq 8.2 only in this form.
+    """
+    num = np.atleast_1d(np.asarray(num, float))
+    den = np.atleast_1d(np.asarray(den, float))
+    if den.size != 5:
+        raise ValueError(f"eq 8.2 form needs 4 poles, got {den.size - 1}")
+    num = np.concatenate([np.zeros(4 - num.size), num]) / den[0]
+    den = den / den[0]
+    a1, a2, a3, a4 = den[1:]
+    t = np.array([4.0, 64.0, 1024.0, 1024.0])          # x = diag(t) z
+    A = np.array([[-a1, -a2 * 4 / 64, -a3 * 4 / 1024, -a4 * 4 / 1024],
+                  [16.0, 0, 0, 0], [0, 16.0, 0, 0], [0, 0, 1.0, 0]])
+    # y = b3 z1 + b2 z2 + b1 z3 + b0 z4 (num = [b3, b2, b1, b0])
+    C = np.array([[num[0] / t[0], num[1] / t[1], num[2] / t[2], num[3] / t[3]]])
+    return {"A": A.tolist(), "B": [[4.0], [0.0], [0.0], [0.0]], "C": C.tolist(), "D": [[0.0]]}
+
+
+def write_design_model(path, num, den, *, description: str, dist_num=None, dist_den=None) -> None:
+    """Write a MODEL.yaml of num/den (command unit → mrad, s in rad/s) in the eq 8.2 form, with an
+    optional disturbance channel (kN·m → mrad), for :func:`load_model` and ``ahis design lqg``."""
+    doc = {"description": description, "input_unit": "command_unit", "output_unit": "mrad",
+           "ss": eq_8_2_form(num, den),
+           "notes": {"tf": {"num": [float(v) for v in num], "den": [float(v) for v in den]},
+                     "realisation": "eq 8.2 scaling (RIG.md §7) so the preset weights apply as designed"}}
+    if dist_num is not None:
+        doc["disturbance"] = {"tf": {"num": [float(v) for v in dist_num], "den": [float(v) for v in dist_den]}}
+    with open(path, "w") as fh:
+        fh.write("# Identified command -> roll model, realised in the eq 8.2 form (ahis demo)\n")
+        yaml.safe_dump(doc, fh, sort_keys=False, allow_unicode=True)

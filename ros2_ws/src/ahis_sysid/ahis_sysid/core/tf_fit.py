@@ -404,6 +404,40 @@ def _coefficient_std(model: TransferFunction, omega: np.ndarray, G: np.ndarray, 
 
 # ---------------------------------------------------------------- public API
 
+WEIGHT_MODES = ("auto", "std", "none")
+
+
+def point_weights(table: FrfTable, mode: str = "auto") -> Optional[np.ndarray]:
+    """Least-squares weights of an FRF table's points for :func:`fit_transfer_function`.
+
+    Parameters
+    ----------
+    table : FrfTable
+        The measured points; per-point standard deviations (``std_magnitude_db``,
+        ``std_phase_deg``) give each point's complex σ.
+    mode : {"auto", "std", "none"}
+        ``auto``: 1/σ² when the table has σ, else unweighted; ``std``: 1/σ², and FitError when
+        the table has no σ; ``none``: unweighted.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        One weight per point (σ floored at 1e-3 of its median, so one near-exact point cannot
+        take the whole fit), or None for unweighted.
+    """
+    if mode not in WEIGHT_MODES:
+        raise FitError(f"weights must be one of {', '.join(WEIGHT_MODES)}, not {mode!r}")
+    if mode == "none":
+        return None
+    sigma = table.sigma_complex()
+    if sigma is None:
+        if mode == "std":
+            raise FitError("--weights std needs per-point std columns (std_magnitude_db, std_phase_deg)")
+        return None
+    floor = max(float(np.median(sigma)) * 1e-3, 1e-300)
+    return 1.0 / np.maximum(sigma, floor) ** 2
+
+
 def fit_transfer_function(table: FrfTable, n_poles: int, n_zeros: int, *,
                           weights: Optional[np.ndarray] = None,
                           enforce_stability: bool = True,
