@@ -76,3 +76,25 @@ def test_closed_loop_attenuates_the_resonance_aggressive_more_than_moderate(demo
     att = {a["setting"]: a["measured_peak_db"] for a in res["attenuation"]}
     assert att["aggressive"] > att["moderate"] > 0, att
     assert res["safety"]["received"] and not res["safety"]["tripped"], res["safety"]
+
+
+def test_the_workflow_stages_rerun_on_the_recorded_bags_give_the_reports_numbers(demo_report, tmp_path):
+    """The stages work on bags alone (no graph): identification and the drop-test analysis of the
+    demo's own bags reproduce results.json (the same code on the same data: equal to rounding)."""
+    from ahis_bringup import workflow as wf
+    out, _ = demo_report
+    res = json.loads((out / "results.json").read_text())
+    command = wf.identify(str(out / res["runs"]["command_roll_open"]["bag"]), wf.MOTOR, wf.LVDT,
+                          tmp_path / "command", 4, 1, "rerun")
+    np.testing.assert_allclose(command.fit.model.num, res["command_fit"]["num"], rtol=1e-9)
+    np.testing.assert_allclose(command.fit.model.den, res["command_fit"]["den"], rtol=1e-9)
+    assert (tmp_path / "command" / "MODEL.yaml").exists() and (tmp_path / "command" / "frf.csv").exists()
+    rec = wf.drop_record(str(out / res["runs"]["drop_open_loop"]["bag"]))
+    assert rec.t.size == rec.roll_mrad.size == rec.moment_knm.size and rec.pre_hold_samples > 0
+    from dataclasses import fields
+    from ahis_bringup.report.plan import DemoPlan
+    hold_s = next(f.default for f in fields(DemoPlan) if f.name == "drop_hold_s")   # the demo ran with it
+    measured = wf.compare_drop(rec, np.full(rec.t.size, rec.baseline_mrad), hold_s).summary
+    for key in ("hold_moment_nm", "roll_before_hold_mrad", "roll_before_release_mrad",
+                "peak_abs_roll_after_release_mrad", "peak_abs_dp_bar"):
+        assert measured[key] == pytest.approx(res["drops"]["open loop"][key], rel=1e-12), key

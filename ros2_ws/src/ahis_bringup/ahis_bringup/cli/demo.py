@@ -17,7 +17,6 @@ stopped at the end, on any error and on Ctrl-C. Progress (stage, frequency, ETA)
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import signal
 import sys
@@ -26,20 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ahis_bringup.report import analysis, plots
-from ahis_bringup.report.document import Section, referenced_files, write_report
-from ahis_bringup.report.plan import (DEFAULT_DISTURBANCE_GRID_HZ, DEFAULT_GRID_HZ, MULTISINE_GRID_HZ, RESEARCH_ATTENUATION_DB, DemoPlan, Timing, fmt_duration,
-                                      full_grid, parse_grid)
+from ahis_bringup import workflow as wf
+from ahis_bringup.report import analysis, demo_report
+from ahis_bringup.report.plan import (DEFAULT_DISTURBANCE_GRID_HZ, DEFAULT_GRID_HZ, MULTISINE_GRID_HZ, DemoPlan, Timing,
+                                      fmt_duration, full_grid, grid_text, parse_grid)
+from ahis_bringup.workflow import DemoError
 from ahis_plant_sim.core.lti import tf_response
-
-LVDT = "/sensors/lvdt.roll_angle_rad"
-MOTOR = "/rig/motor_speed_command.motor_speed_rad_s"
-DIST = "/rig/disturbance_command.roll_moment_nm"
-TS = 1e-3
-
-
-class DemoError(RuntimeError):
-    """A stage of the demo failed (the message says which and why)."""
 
 
 def register(sub) -> None:
@@ -319,96 +310,6 @@ def run_experiment(g: Graph, prog: Progress, exp_index: int, key: str, goal) -> 
 
 # ------------------------------------------------------------------ identification
 
-def identify(bag: str, inp: str, outp: str, folder: Path, poles: int | None, zeros: int, title: str,
-             auto: bool = False):
-    """FRF table (+ fit) of a bag, written as frf.csv, MODEL.yaml, bode.png in ``folder``.
-
-    ``auto``: the orders chosen by ``tf_fit.select_order`` (poles 1–4) instead of ``poles``/``zeros``;
-    the candidate table goes to ``folder/orders.md``.
-    """
-    from ahis_sysid.bag import BagError
-    from ahis_sysid.core.errors import IdentificationError
-    folder.mkdir(parents=True, exist_ok=True)
-    try:
-        return _identify(bag, inp, outp, folder, poles, zeros, title, auto)
-    except (IdentificationError, BagError) as exc:
-        raise DemoError(f"identification of {bag} failed: {exc}") from None
-
-
-def _identify(bag, inp, outp, folder, poles, zeros, title, auto=False):
-    from ahis_sysid.core.frf import write_frf_csv
-    from ahis_sysid.core.identify import identify_bag
-    from ahis_sysid.core.report import bode_png, write_model_yaml
-    from ahis_sysid.core.tf_fit import fit_transfer_function, point_weights
-
-    ident = identify_bag(bag, inp, outp, skip_bad_steps=True)
-    if len(ident.table) < 3:
-        raise DemoError(f"{bag}: only {len(ident.table)} FRF points ({[s.reason for s in ident.steps if s.reason]})")
-    write_frf_csv(ident.table, folder / "frf.csv")
-    fit = None
-    if auto:
-        from ahis_sysid.core.report import candidate_table
-        from ahis_sysid.core.tf_fit import select_order
-        sel = select_order(ident.table, range(1, 5), weights=point_weights(ident.table))
-        fit = sel.best
-        (folder / "orders.md").write_text("\n".join([f"# Order selection: {title}", ""] + candidate_table(sel)) + "\n")
-    elif poles is not None:
-        fit = fit_transfer_function(ident.table, poles, zeros, weights=point_weights(ident.table))
-    if fit is not None:
-        write_model_yaml(folder / "MODEL.yaml", fit, input_unit=ident.input_unit, output_unit=ident.output_unit,
-                         source=bag, channel=f"{inp} -> {outp}")
-    bode_png(folder / "bode.png", ident.table, fit, input_unit=ident.input_unit, output_unit=ident.output_unit,
-             title=title)
-    return ident, fit
-
-
-def design(model_yaml: Path, preset: str, out_path: Path):
-    """The LQG compensator of a chapter-8 preset on ``model_yaml``, written to ``out_path``."""
-    from ahis_lqg.core import compfile
-    from ahis_lqg.core.from_model import DesignRequest, design_from_model
-    outcome = design_from_model(DesignRequest(model=model_yaml, preset=preset, ts=TS))
-    compfile.write(outcome.design, out_path)   # clamp: ahis_common.limits.MAX_CONTROLLER_MOTOR_SPEED_RAD_S
-    return outcome
-
-
-def drop_data(bag: str) -> dict:
-    """A drop-test bag from its first recorded tick to the end of its window.
-
-    t [s] relative to the release, roll [mrad] (LVDT), dp [bar], the applied roll moment
-    [kN·m] per tick (held command, aligned with the roll samples), the hold moment [N·m]
-    and the roll before the hold started (baseline [mrad]: in passive mode the actuator
-    stays where the previous stage left it, which offsets the roll).
-    """
-    from ahis_sysid.bag import STEP_MARKER_TOPIC, BagReader
-    fields = {"/sensors/lvdt": ["sequence", "roll_angle_rad"],
-              "/sensors/pressure": ["sequence", "differential_pa"],
-              "/rig/disturbance_command": ["sequence", "roll_moment_nm"]}
-    with BagReader(bag, [*fields, STEP_MARKER_TOPIC]) as reader:
-        markers = reader.step_markers()
-        lv, pr, dc = (reader.series(t, f) for t, f in fields.items())
-    if not markers:
-        raise DemoError(f"{bag}: no step marker (the window of the drop test is unknown)")
-    mk = markers[-1]
-    k0, n = mk.first_sequence, mk.sample_count
-    seq = lv.fields["sequence"]
-    sel = seq < k0 + n
-    seq = seq[sel].astype(np.int64)
-    t = (seq - k0) * TS
-    roll = lv.fields["roll_angle_rad"][sel] * 1e3
-    dp = np.interp(seq, pr.fields["sequence"].astype(float), pr.fields["differential_pa"] * 1e-5)
-    dseq, dm = dc.fields["sequence"].astype(np.int64), dc.fields["roll_moment_nm"]
-    order = np.argsort(dseq, kind="stable")
-    dseq, dm = dseq[order], dm[order]
-    idx = np.clip(np.searchsorted(dseq, seq, side="right") - 1, 0, max(0, dseq.size - 1))
-    moment = np.where(seq >= dseq[0], dm[idx], 0.0) if dseq.size else np.zeros(seq.size)
-    before = seq < k0
-    hold = float(np.max(np.abs(moment[before]))) if np.any(before) else float("nan")
-    quiet = np.cumsum(np.abs(moment) > 1e-3 * max(hold, 1e-9)) == 0     # before the hold starts
-    baseline = float(np.mean(roll[quiet])) if np.any(quiet) else 0.0
-    return {"t": t, "roll_mrad": roll, "dp_bar": dp, "moment_knm": moment * 1e-3, "hold_nm": hold,
-            "baseline_mrad": baseline, "pre_hold_samples": int(np.count_nonzero(quiet))}
-
-
 # ------------------------------------------------------------------ the command
 
 def build_plan(args) -> DemoPlan:
@@ -439,7 +340,7 @@ def cmd_demo(args) -> int:
               "overwritten — give another --out (or leave it out for runs/demo-<timestamp>)", file=sys.stderr)
         return 2
     out.mkdir(parents=True, exist_ok=True)
-    print(f"ahis demo: report folder {out}; plant {args.plant}; {_grid_text(plan)} "
+    print(f"ahis demo: report folder {out}; plant {args.plant}; {grid_text(plan)} "
           f"({'multisine' if plan.multisine else 'stepped sine'}); "
           f"{fmt_duration(plan.total_time_s())} of emulated experiments", file=sys.stderr)
     old_term = signal.signal(signal.SIGTERM, lambda *_a: (_ for _ in ()).throw(KeyboardInterrupt()))
@@ -459,12 +360,6 @@ def cmd_demo(args) -> int:
     return 0
 
 
-def _grid_text(plan: DemoPlan) -> str:
-    g, d = plan.grid_hz, plan.dist_grid_hz
-    text = f"{len(g)} frequencies {g[0]:.3g}–{g[-1]:.3g} Hz"
-    return text if d == g else f"{text} (command → roll), {len(d)} in {d[0]:.3g}–{d[-1]:.3g} Hz (roll moment → roll)"
-
-
 def _sweep_goal(plan: DemoPlan, channel: str, amplitude: float, mode: str, preset: str, name: str):
     from ahis_common.topics import action
     t = plan.timing
@@ -479,10 +374,12 @@ def _sweep_goal(plan: DemoPlan, channel: str, amplitude: float, mode: str, prese
 
 
 def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict:
+    """Run the experiments on ``g`` and each bag through its stage (ahis_bringup.workflow); write
+    the report. Returns results.json's content."""
     from ahis_common.topics import action
+    from ahis_lqg.core import presets
     from ahis_lqg.core.design import from_tf
     from ahis_lqg.core.modelfile import channels_from, write_design_model
-    from ahis_lqg.core import presets
     from ahis_lqg.core.models import twin_channels
     from ahis_lqg.core.predict import input_response, predict
     from ahis_plant_sim.core.twin import command_to_roll_chain
@@ -492,6 +389,12 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
     res: dict = {"plant": args.plant, "grid_hz": list(plan.grid_hz), "disturbance_grid_hz": list(plan.dist_grid_hz),
                  "runs": {}, "files": {}}
     rel = lambda p: str(Path(p).resolve().relative_to(out.resolve()))  # noqa: E731
+    orders_auto = args.orders == "auto"
+
+    def run(exp_index: int, key: str, goal, name: str) -> str:
+        bag, emulated_s, wall_s = run_experiment(g, prog, exp_index, key, goal)
+        res["runs"][name] = {"bag": rel(bag), "emulated_s": emulated_s, "wall_s": wall_s}
+        return bag
 
     prog.stage("starting the emulated rig graph (lockstep)")
     g.start(args.timeout)
@@ -499,17 +402,17 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
 
     # 1. command → roll
     prog.stage("open-loop sweep: motor-speed command → roll (compensator passive)")
-    bag, emu, wall = run_experiment(g, prog, 0, "sweep", _sweep_goal(
-        plan, "motor_speed", plan.command_amplitude_rad_s, "passive", "", "command_roll_open"))
-    res["runs"]["command_roll_open"] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}
-    ident_c, fit_c = identify(bag, MOTOR, LVDT, out / "identification" / "command_roll", 4, 1,
-                              "motor-speed command → roll (open loop)", auto=args.orders == "auto")
+    bag = run(0, "sweep", _sweep_goal(plan, "motor_speed", plan.command_amplitude_rad_s, "passive", "",
+                                      "command_roll_open"), "command_roll_open")
+    command = wf.identify(bag, wf.MOTOR, wf.LVDT, out / "identification" / "command_roll", 4, 1,
+                          "motor-speed command → roll (open loop)", auto=orders_auto)
+    fit_c = command.fit
     if fit_c.n_poles != 4 or fit_c.n_zeros > 3:   # modelfile.eq_8_2_form: the design's realisation
         raise DemoError(f"--orders auto chose {fit_c.n_poles} poles / {fit_c.n_zeros} zeros for command → roll "
                         "(identification/command_roll/orders.md); the LQG design needs 4 poles and ≤ 3 zeros "
                         "(eq 8.2 form) — rerun with --orders fixed")
     tn, td = command_to_roll_chain()
-    f_band = ident_c.table.freq_hz
+    f_band = command.table.freq_hz
     err_db = analysis.db(fit_c.model.freqresp(2 * np.pi * f_band)) - analysis.db(tf_response(tn, td, f_band))
     res["command_fit"] = {"num": list(map(float, fit_c.model.num)), "den": list(map(float, fit_c.model.den)),
                           "poles": fit_c.n_poles, "zeros": fit_c.n_zeros, "orders": args.orders,
@@ -523,22 +426,20 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
     comp_dir.mkdir(exist_ok=True)
     design_model = comp_dir / "design_model.yaml"
     write_design_model(design_model, fit_c.model.num, fit_c.model.den,
-                                description=f"identified from {rel(bag)} ({fit_c.n_poles} poles, {fit_c.n_zeros} zeros)")
+                       description=f"identified from {rel(bag)} ({fit_c.n_poles} poles, {fit_c.n_zeros} zeros)")
     designs = {}
     for s in plan.settings:
-        outcome = design(design_model, s, comp_dir / f"{s}.yaml")
+        outcome = wf.design(design_model, s, comp_dir / f"{s}.yaml")
         designs[s], pred = outcome.design, outcome.prediction
-        res.setdefault("designs", {})[s] = {"file": rel(comp_dir / f"{s}.yaml"),
-                                            "K": outcome.design.K.ravel().tolist(),
-                                            "gain_margin_db": pred.gain_margin_db,
-                                            "phase_margin_deg": pred.phase_margin_deg,
-                                            "stable_on_design_model": pred.closed_loop_stable,
-                                            "twin_peak_attenuation_db": (outcome.twin_prediction
-                                                                         or pred).peak_attenuation_db}
         # the research's own design (eq 8.2 controller model, RIG.md §7) on the same emulated plant
-        ref = presets.preset_design(s, ts=TS)
-        res["designs"][s]["eq_8_2_design_on_twin_peak_attenuation_db"] = float(
-            predict(twin_channels(), ref.compensator_ss(), TS, np.geomspace(0.2, 10, 400)).peak_attenuation_db)
+        ref = presets.preset_design(s, ts=wf.TS)
+        res.setdefault("designs", {})[s] = {
+            "file": rel(comp_dir / f"{s}.yaml"), "K": outcome.design.K.ravel().tolist(),
+            "gain_margin_db": pred.gain_margin_db, "phase_margin_deg": pred.phase_margin_deg,
+            "stable_on_design_model": pred.closed_loop_stable,
+            "twin_peak_attenuation_db": (outcome.twin_prediction or pred).peak_attenuation_db,
+            "eq_8_2_design_on_twin_peak_attenuation_db": float(
+                predict(twin_channels(), ref.compensator_ss(), wf.TS, np.geomspace(0.2, 10, 400)).peak_attenuation_db)}
         prog.say(f"  {s}: K = {np.round(outcome.design.K.ravel(), 3).tolist()}  GM {pred.gain_margin_db:.1f} dB  "
                  f"PM {pred.phase_margin_deg:.0f}°", newline=True)
 
@@ -546,222 +447,52 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
     drops, closed = {}, {}
     for j, s in enumerate(("open loop",) + tuple(plan.settings)):
         mode, preset = ("passive", "") if s == "open loop" else ("lqg", str((comp_dir / f"{s}.yaml").resolve()))
-        tag = s.replace(" ", "_")
         name = "disturbance_roll_open" if s == "open loop" else f"disturbance_roll_{s}"
         prog.stage(f"{'open' if s == 'open loop' else 'closed'}-loop sweep: roll moment → roll"
                    + ("" if s == "open loop" else f", LQG {s}"))
         g.centre()
-        bag, emu, wall = run_experiment(g, prog, 1 + 2 * j, "sweep", _sweep_goal(
-            plan, "disturbance", plan.disturbance_amplitude_nm, mode, preset, name))
-        res["runs"][name] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}
+        bag = run(1 + 2 * j, "sweep", _sweep_goal(plan, "disturbance", plan.disturbance_amplitude_nm, mode, preset,
+                                                  name), name)
         if s == "open loop":
-            ident_d, fit_d = identify(bag, DIST, LVDT, out / "identification" / name, 2, 1,
-                                      "roll moment → roll (open loop)", auto=args.orders == "auto")
+            disturbance = wf.identify(bag, wf.DIST, wf.LVDT, out / "identification" / name, 2, 1,
+                                      "roll moment → roll (open loop)", auto=orders_auto)
+            fit_d = disturbance.fit
             res["disturbance_fit"] = {"num": list(map(float, fit_d.model.num)),
                                       "den": list(map(float, fit_d.model.den)),
                                       "fit_percent": fit_d.statistics.fit_percent,
                                       "poles": fit_d.n_poles, "zeros": fit_d.n_zeros, "orders": args.orders}
             plant = channels_from(from_tf(fit_c.model.num, fit_c.model.den), from_tf(fit_d.model.num, fit_d.model.den))
         else:
-            closed[s], _ = identify(bag, DIST, LVDT, out / "identification" / name, None, 0,
+            closed[s] = wf.identify(bag, wf.DIST, wf.LVDT, out / "identification" / name, None, 0,
                                     f"roll moment → roll (closed loop, {s})")
 
         prog.stage(f"drop test ({s})")
         g.wait_emulated(plan.drop_settle_s)
-        name = "drop_" + tag
+        name = "drop_" + s.replace(" ", "_")
         goal = action("drop_test")[1].Goal(hold_moment_nm=plan.drop_hold_moment_nm, hold_time_s=plan.drop_hold_s,
                                            record_time_s=plan.drop_record_s, controller_mode=mode,
                                            controller_preset=preset, run_name=name)
-        bag, emu, wall = run_experiment(g, prog, 2 + 2 * j, "drop_test", goal)
-        res["runs"][name] = {"bag": rel(bag), "emulated_s": emu, "wall_s": wall}
-        dd = drop_data(bag)
-        t, roll, dp = dd["t"], dd["roll_mrad"], dd["dp_bar"]
+        rec = wf.drop_record(run(2 + 2 * j, "drop_test", goal, name))
         # predicted: the identified plant (with the compensator) driven by the moment actually
         # applied, from the roll measured before the hold (superposition; linear models)
-        yp = dd["baseline_mrad"] + input_response(plant, None if s == "open loop" else designs[s].compensator_ss(),
-                                                  TS, dd["moment_knm"])
-        show = t >= -(plan.drop_hold_s + 0.5)
-        b = dd["baseline_mrad"]   # plotted from the pre-hold roll, so the three runs share one axis
-        drops[s] = {"t": t[show], "roll_mrad": roll[show] - b, "t_pred": t[show], "roll_pred_mrad": yp[show] - b,
-                    "dp_bar": dp[show]}
-        after, last = t >= 0, (t < 0) & (t > -0.3)
-        on = lambda f, x, sel: float(f(x[sel])) if np.any(sel) else float("nan")  # noqa: E731
-        res.setdefault("drops", {})[s] = {
-            "hold_moment_nm": dd["hold_nm"], "roll_before_hold_mrad": b,
-            "roll_before_release_mrad": on(np.mean, roll, last),
-            "predicted_before_release_mrad": on(np.mean, yp, last),
-            "peak_abs_roll_after_release_mrad": on(lambda x: np.max(np.abs(x - b)), roll, after),
-            "predicted_peak_abs_roll_after_release_mrad": on(lambda x: np.max(np.abs(x - b)), yp, after),
-            "rms_error_after_release_mrad": on(lambda x: np.sqrt(np.mean(x ** 2)), roll - yp, after),
-            "peak_abs_dp_bar": on(lambda x: np.max(np.abs(x)), dp, show)}
+        yp = rec.baseline_mrad + input_response(plant, None if s == "open loop" else designs[s].compensator_ss(),
+                                                wf.TS, rec.moment_knm)
+        drops[s] = wf.compare_drop(rec, yp, plan.drop_hold_s)
+        res.setdefault("drops", {})[s] = drops[s].summary
 
-    # predictions vs measurements
-    f_pred = np.geomspace(min(plan.dist_grid_hz) / 1.5, max(plan.dist_grid_hz) * 1.5, 400)
-    preds = {s: predict(plant, designs[s].compensator_ss(), TS, f_pred) for s in plan.settings}
-    grid_preds = {s: predict(plant, designs[s].compensator_ss(), TS, ident_d.table.freq_hz) for s in plan.settings}
-    att = []
-    for s in plan.settings:
-        m_peak, m_res, f_res = analysis.measured_attenuation(ident_d.table.freq_hz, ident_d.table.response,
-                                                             closed[s].table.freq_hz, closed[s].table.response)
-        gp = grid_preds[s]
-        i_res = int(np.argmin(abs(ident_d.table.freq_hz - f_res)))
-        att.append(analysis.Attenuation(s, m_peak, preds[s].peak_attenuation_db,
-                                        float(gp.open_loop_db.max() - gp.closed_loop_db.max()), m_res,
-                                        float(gp.attenuation_db[i_res]), f_res, RESEARCH_ATTENUATION_DB.get(s, float("nan"))))
-    res["attenuation"] = [a.__dict__ for a in att]
+    cl = wf.closed_loop(plan, plant, designs, disturbance, closed)
+    res["attenuation"] = [a.__dict__ for a in cl.attenuation]
 
     g.spin(0.5)
     safety = g.safety
+    res["safety"] = {"received": False} if safety is None else {
+        "received": True, "tripped": bool(safety.tripped), "trip_reason": safety.trip_reason,
+        "peaks": dict(zip(safety.names, map(float, safety.peaks)))}
     prog.stage("report")
     res["wall_s"] = time.monotonic() - t_start
     res["lockstep_speed"] = prog.speed()
-    _write_outputs(out, plan, res, ident_c, fit_c, (tn, td), ident_d, fit_d, closed, preds, f_pred, att, drops,
-                   safety, rel)
+    try:
+        demo_report.write(out, wf.DemoOutcome(plan, res, command, (tn, td), disturbance, closed, cl, drops, safety))
+    except demo_report.ReportError as exc:
+        raise DemoError(str(exc)) from None
     return res
-
-
-def _write_outputs(out, plan, res, ident_c, fit_c, twin_cmd, ident_d, fit_d, closed, preds, f_pred, att, drops,
-                   safety, rel) -> None:
-    from ahis_plant_sim.core.twin import MOMENT_TO_ROLL
-    from ahis_sysid.core.report import tf_text
-
-    img = out / "plots"
-    img.mkdir(exist_ok=True)
-    fm = np.geomspace(min(plan.grid_hz) / 1.5, max(plan.grid_hz) * 1.5, 400)
-    plots.command_bode_png(img / "command_roll_bode.png", ident_c.table.freq_hz, ident_c.table.response, fm,
-                           fit_c.model.freqresp(2 * np.pi * fm), tf_response(*twin_cmd, fm),
-                           fit_label=f"identified: {fit_c.n_poles} poles, {fit_c.n_zeros} zeros ({fit_c.statistics.fit_percent:.1f} % fit)",
-                           twin_label="twin (RIG.md §8 chain, emulated plant)" if res["plant"] == "identified"
-                           else "twin (RIG.md §8, reference only: plant is physical)",
-                           title="Motor-speed command → roll, open loop",
-                           std_db=ident_c.table.std_magnitude_db, std_deg=ident_c.table.std_phase_deg)
-    measured = {"open loop": (ident_d.table.freq_hz, ident_d.table.response)}
-    measured.update({s: (closed[s].table.freq_hz, closed[s].table.response) for s in closed})
-    predicted = {"open loop": fit_d.model.freqresp(2 * np.pi * f_pred)}
-    ol_pred = predicted["open loop"]
-    for s, p in preds.items():
-        # closed loop = identified open loop × predicted sensitivity (ahis_lqg.core.predict)
-        predicted[s] = ol_pred / 10 ** (p.attenuation_db / 20) * np.exp(1j * 0)
-    plots.closed_loop_png(img / "closed_loop.png", measured, predicted, f_pred,
-                          title="Roll moment → roll: open loop and LQG closed loops")
-    plots.drop_png(img / "drop_tests.png", drops, title=f"Drop tests: release of {plan.drop_hold_moment_nm:g} N·m")
-
-    cf = res["command_fit"]
-    sec = []
-    s = Section("Summary")
-    s.text(f"Plant: **{res['plant']}** ({'identified twin, RIG.md §8' if res['plant'] == 'identified' else 'first-principles model, RIG.md §3–5'}), "
-           f"lockstep clock. {_grid_text(plan)} "
-           f"({'one multisine' if plan.multisine else 'stepped sines'}; settle ≥ {plan.timing.settle_time_s:g} s and "
-           f"{plan.timing.settle_cycles} periods, {plan.timing.periods} periods recorded per step). "
-           f"Whole demo {fmt_duration(res['wall_s'])} wall time; lockstep ran at {res['lockstep_speed']:.2f}× real time.")
-    s.table(["setting", "measured peak attenuation [dB]", "predicted peak attenuation [dB]",
-             "predicted on the grid points [dB]", "measured at the resonance [dB]", "predicted at the resonance [dB]",
-             "research (real rig) [dB]"],
-            [[a.setting, f"{a.measured_peak_db:.1f}", f"{a.predicted_peak_db:.1f}", f"{a.predicted_peak_grid_db:.1f}",
-              f"{a.measured_at_res_db:.1f} (at {a.f_res_hz:.2f} Hz)", f"{a.predicted_at_res_db:.1f}", f"≈ {a.research_db:g}"]
-             for a in att])
-    s.text("Peak attenuation = open-loop peak − closed-loop peak of |roll/roll moment| (what the research reports); "
-           "measured on the grid points, predicted from the identified open-loop models and the compensator "
-           "(discrete loop at 1 ms, as in lockstep).")
-    ref = {k: v["eq_8_2_design_on_twin_peak_attenuation_db"] for k, v in res["designs"].items()}
-    s.text("Why more than the research: the same weights designed on the research's chapter-8 controller model "
-           "(eq 8.2, whose zero differs from the plant's) predict "
-           + ", ".join(f"{v:.1f} dB ({k})" for k, v in ref.items())
-           + " on this emulated plant — the research's ≈ 4 / 8 dB. Designed on a model identified from the plant "
-           "itself, the same weights act on the right dynamics. (The emulated rig is the §8 twin; the real rig "
-           "adds what the twin leaves out.)")
-    sec.append(s)
-
-    s = Section("1. Motor-speed command → roll (open loop)")
-    s.text(f"Sweep of the motor-speed command ({plan.command_amplitude_rad_s:g} rad/s amplitude, added by the sweep "
-           f"manager with the compensator passive), identified in research units (command unit → mrad) "
-           f"with {fit_c.n_poles} poles and {fit_c.n_zeros} zeros"
-           + (" (orders chosen by `--orders auto`: `identification/command_roll/orders.md`)" if cf.get("orders") == "auto" else "")
-           + ":")
-    s.text(f"`G(s) = {tf_text(fit_c)}` (s in rad/s), fit {cf['fit_percent']:.2f} %, stable {cf['stable']}.")
-    s.text(f"Twin (the emulated plant's chain u̇→u→y, RIG.md §8): `G(s) = ({np.round(twin_cmd[0], 3).tolist()}) / ({np.round(twin_cmd[1], 3).tolist()})`. "
-           f"Largest difference between the identified model and the twin over the {cf['points']} measured "
-           f"points ({cf['band_hz'][0]:.3g}–{cf['band_hz'][1]:.3g} Hz): **{cf['max_abs_error_vs_twin_db']:.2f} dB**.")
-    s.image(rel(img / "command_roll_bode.png"), "Command → roll: measured points, identified model, twin")
-    s.files([rel(out / "identification/command_roll/frf.csv"), rel(out / "identification/command_roll/MODEL.yaml"),
-             rel(out / "identification/command_roll/bode.png")])
-    sec.append(s)
-
-    s = Section("2. LQG compensators")
-    s.text("Designed from the identified model (realised in the eq 8.2 form so the chapter-8 weights apply as on the rig; "
-           "`compensators/design_model.yaml`) with `ahis design lqg` (ahis_lqg): continuous LQR Q = diag(1, 1, 1, q44), "
-           "R = 1, q44 = 1e5 (moderate) / 1e7 (aggressive); current-estimate Kalman filter with the sensor-noise Rn.")
-    s.table(["setting", "K", "gain margin [dB]", "phase margin [deg]", "file"],
-            [[k, " ".join(f"{v:.4g}" for v in v_["K"]), f"{v_['gain_margin_db']:.1f}", f"{v_['phase_margin_deg']:.0f}",
-              f"`{v_['file']}`"] for k, v_ in res["designs"].items()])
-    s.files([rel(out / "compensators/design_model.yaml")] + [v_["file"] for v_ in res["designs"].values()])
-    sec.append(s)
-
-    s = Section("3–4. Closed loop: predicted vs measured")
-    s.text(f"Roll-moment sweeps ({plan.disturbance_amplitude_nm:g} N·m) open loop (compensator passive) and closed loop "
-           f"(controller_mode lqg with each compensator file). Open-loop disturbance model identified with {fit_d.n_poles} poles, {fit_d.n_zeros} zeros: "
-           f"`{tf_text(fit_d)}` (kN·m → mrad), fit {fit_d.statistics.fit_percent:.2f} %; twin: "
-           f"`({list(MOMENT_TO_ROLL.num)}) / ({list(MOMENT_TO_ROLL.den)})`.")
-    s.image(rel(img / "closed_loop.png"), "Roll moment → roll: measured (markers) vs predicted (lines); attenuation below")
-    rows = []
-    fo = ident_d.table.freq_hz
-    for i, f in enumerate(fo):
-        row = [f"{f:g}", f"{analysis.db(ident_d.table.response[i]):.2f}"]
-        for st in closed:
-            fc, gc = closed[st].table.freq_hz, closed[st].table.response
-            j = int(np.argmin(abs(fc - f)))
-            pa = float(np.interp(f, f_pred, preds[st].attenuation_db))
-            row += [f"{analysis.db(gc[j]):.2f}" if abs(fc[j] - f) < 0.02 * f else "–",
-                    f"{analysis.db(ident_d.table.response[i]) - analysis.db(gc[j]):.2f}" if abs(fc[j] - f) < 0.02 * f else "–",
-                    f"{pa:.2f}"]
-        rows.append(row)
-    hdr = ["f [Hz]", "open loop [dB re mrad/kN·m]"]
-    for st in closed:
-        hdr += [f"{st} [dB]", f"{st} att. measured [dB]", f"{st} att. predicted [dB]"]
-    s.table(hdr, rows)
-    s.files([rel(out / "identification" / n / "frf.csv") for n in
-             ["disturbance_roll_open"] + [f"disturbance_roll_{st}" for st in closed]]
-            + [rel(out / "identification/disturbance_roll_open/MODEL.yaml")])
-    sec.append(s)
-
-    s = Section("5. Drop tests")
-    s.text(f"Hold {plan.drop_hold_moment_nm:g} N·m for {plan.drop_hold_s:g} s, release, record {plan.drop_record_s:g} s. "
-           "Predicted: the identified models (closed with each compensator as it runs, 1 ms) driven by the roll "
-           "moment actually applied (the recorded DisturbanceCommand, ramp and hold included), starting from the "
-           "roll measured before the hold — in passive mode the actuator stays where the previous stage left it, "
-           "which offsets the open-loop roll.")
-    s.image(rel(img / "drop_tests.png"), "Drop tests: measured roll vs predicted response; differential pressure")
-    s.table(["run", "roll before the hold [mrad]", "roll before release [mrad] (predicted)",
-             "peak |roll| after release, from the pre-hold roll [mrad] (predicted)",
-             "rms measured − predicted after release [mrad]", "peak |Δp| [bar]"],
-            [[k, f"{v_['roll_before_hold_mrad']:.2f}",
-              f"{v_['roll_before_release_mrad']:.2f} ({v_['predicted_before_release_mrad']:.2f})",
-              f"{v_['peak_abs_roll_after_release_mrad']:.2f} ({v_['predicted_peak_abs_roll_after_release_mrad']:.2f})",
-              f"{v_['rms_error_after_release_mrad']:.2f}", f"{v_['peak_abs_dp_bar']:.2f}"]
-             for k, v_ in res["drops"].items()])
-    sec.append(s)
-
-    s = Section("Safety")
-    if safety is None:
-        s.text("No /safety/status message was received (the safety monitor did not report).")
-        res["safety"] = {"received": False}
-    else:
-        s.text(f"Safety monitor: {'**TRIPPED**: ' + safety.trip_reason if safety.tripped else 'not tripped'} "
-               f"(level {['OK', 'WARN', 'TRIP'][min(2, int(safety.level))]} at the end).")
-        s.table(["quantity", "peak", "warning", "limit", "unit", "peak / limit"],
-                [[n, f"{p:.4g}", f"{w:.4g}", f"{lim:.4g}", u, f"{100 * p / lim:.1f} %" if lim else "–"]
-                 for n, p, w, lim, u in zip(safety.names, safety.peaks, safety.warn_levels, safety.limits, safety.units)])
-        res["safety"] = {"received": True, "tripped": bool(safety.tripped), "trip_reason": safety.trip_reason,
-                         "peaks": dict(zip(safety.names, map(float, safety.peaks)))}
-    sec.append(s)
-
-    s = Section("Files")
-    s.text("Bags (rosbag2 MCAP) of every run, node logs in `logs/`, all numbers in `results.json`.")
-    s.files([v_["bag"] for v_ in res["runs"].values()] + ["results.json"])
-    sec.append(s)
-
-    (out / "results.json").write_text(json.dumps(res, indent=1, default=float))
-    write_report(out, "Active-HIS rig: identification, LQG design and closed-loop validation (ahis demo)", sec)
-    missing = [p for p in referenced_files(sec) if not (out / p).exists()]
-    if missing:
-        raise DemoError(f"report references missing files: {missing}")

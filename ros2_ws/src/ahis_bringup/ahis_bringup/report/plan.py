@@ -116,3 +116,10 @@ def fmt_duration(seconds: float) -> str:
         return "?"
     m, s = divmod(int(round(max(0.0, seconds))), 60)
     return f"{m:d}:{s:02d}"
+
+
+def grid_text(plan: DemoPlan) -> str:
+    """The plan's frequency grids in words (progress lines, the report's summary)."""
+    g, d = plan.grid_hz, plan.dist_grid_hz
+    text = f"{len(g)} frequencies {g[0]:.3g}–{g[-1]:.3g} Hz"
+    return text if d == g else f"{text} (command → roll), {len(d)} in {d[0]:.3g}–{d[-1]:.3g} Hz (roll moment → roll)"
