@@ -28,7 +28,7 @@ def lqg_comp(name="moderate", **cfg):
 def run_twin(comp, n, moment_knm):
     """Closed loop of the compensator core with the discretised twin (research units)."""
     pd = twin_channels().discrete(TS)
-    x = np.zeros(pd.n_states)
+    x = np.zeros(pd.nstates)
     roll = np.empty(n)
     for k in range(n):
         roll[k] = float((pd.C @ x)[0])

@@ -97,8 +97,8 @@ class TestRealisations:
         np.testing.assert_allclose(d.B, Bd, atol=1e-14)
 
     def test_eq_8_2_has_the_opposite_sign_of_the_printed_h(self):
-        num82, _ = eq_8_2().tf()
-        numh, _ = identified_h().tf()
+        num82, _ = dz.siso_tf(eq_8_2())
+        numh, _ = dz.siso_tf(identified_h())
         assert np.trim_zeros(np.round(num82, 9), "f")[-1] < 0 < np.trim_zeros(numh, "f")[-1]
 
     def test_canonical_and_balanced_realisations_keep_the_transfer_function(self):
@@ -107,7 +107,7 @@ class TestRealisations:
         can = dz.canonical(m)
         w = 1j * np.array([1.0, 14.0, 60.0])
         def frf(s):
-            return np.array([(s.C @ np.linalg.solve(x * np.eye(s.n_states) - s.A, s.B) + s.D)[0, 0] for x in w])
+            return np.array([(s.C @ np.linalg.solve(x * np.eye(s.nstates) - s.A, s.B) + s.D)[0, 0] for x in w])
         np.testing.assert_allclose(frf(bal), frf(m), rtol=1e-8)
         np.testing.assert_allclose(frf(can), frf(m), rtol=1e-8)
         assert np.all(np.diff(hsv) <= 0)
@@ -119,7 +119,7 @@ class TestRealisations:
         # reduced and full agree over the 0.1–10 Hz band of interest within 1 dB except near zeros
         w = 2j * np.pi * np.array([0.1, 1.0, 2.8])
         for x in w:
-            g_full = (full.C @ np.linalg.solve(x * np.eye(full.n_states) - full.A, full.B))[0, 0]
+            g_full = (full.C @ np.linalg.solve(x * np.eye(full.nstates) - full.A, full.B))[0, 0]
             g_red = (red.C @ np.linalg.solve(x * np.eye(2) - red.A, red.B) + red.D)[0, 0]
             assert abs(20 * np.log10(abs(g_red / g_full))) < 1.0
 

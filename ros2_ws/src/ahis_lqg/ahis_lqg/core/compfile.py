@@ -28,7 +28,7 @@ import yaml
 from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S
 from ahis_common.model_units import UNIT_TO_SI
 from ahis_common.paramfile import Field, ParameterFileError, load_parameters
-from ahis_lqg.core.design import StateSpace
+from ahis_lqg.core.design import as_state_space
 from ahis_lqg.core.predict import closed_loop_matrices, compensator_ss
 from ahis_lqg.core.presets import LqgDesign
 
@@ -78,7 +78,7 @@ def load(path: str | Path) -> dict[str, Any]:
             raise ParameterFileError(path, None, f"key '{key}': shape {arr[key].shape}, expected {shape} "
                                      f"(n = {n} states from Ad, single input, single output)")
     comp = compensator_ss(arr["Ad"], arr["Bd"], arr["C"], arr["K"], arr["M"], arr["L"] - arr["Ad"] @ arr["M"])
-    own = StateSpace(arr["Ad"], np.hstack([arr["Bd"], arr["Bd"]]), arr["C"], np.zeros((1, 2)), p["ts"])
+    own = as_state_space(arr["Ad"], np.hstack([arr["Bd"], arr["Bd"]]), arr["C"], np.zeros((1, 2)), p["ts"])
     Acl, _, _ = closed_loop_matrices(own, comp)
     rho = float(np.max(np.abs(np.linalg.eigvals(Acl))))
     if not rho < 1.0:

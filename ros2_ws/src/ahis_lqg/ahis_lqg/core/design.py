@@ -1,9 +1,9 @@
 """LQG design: realisations, LQR, discrete Kalman filter, reduction, pole placement.
 
-Everything here works on plain numpy arrays (A, B, C, D) in the model's own
-units (research units for the identified models, ahis_common.model_units).
-python-control and slycot are used for Riccati solutions, balanced
-truncation and Gramians; the discrete Kalman filter is assembled here because
+Models are python-control ``StateSpace`` objects (:data:`StateSpace`) in the model's own
+units (research units for the identified models, ahis_common.model_units); the designs work on
+their A, B, C, D arrays. python-control and slycot give balanced truncation and Gramians,
+scipy the Riccati solutions; the discrete Kalman filter is assembled here because
 python-control's ``dlqe`` returns only the predictor gain and has no noise
 cross term for the form that runs on the rig.
 
@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import control
 import numpy as np
 import scipy.linalg as sla
 import scipy.signal as sig
@@ -34,28 +35,19 @@ class DesignError(ValueError):
     """A design cannot be carried out (bad shapes, non-stabilisable model, ...)."""
 
 
-@dataclass(frozen=True)
-class StateSpace:
-    """A continuous or discrete LTI model. ``dt`` = 0: continuous; else the sample time [s]."""
+StateSpace = control.StateSpace
+"""The model type of the LQG cores: python-control's (``dt`` = 0: continuous; else the sample time [s])."""
 
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    dt: float = 0.0
 
-    @property
-    def n_states(self) -> int:
-        return self.A.shape[0]
-
-    def tf(self) -> tuple[np.ndarray, np.ndarray]:
-        """SISO numerator and denominator (highest power first)."""
-        num, den = sig.ss2tf(self.A, self.B, self.C, self.D)
-        return np.asarray(num[0]), np.asarray(den)
+def siso_tf(model: StateSpace) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator (highest power first) of a SISO model."""
+    num, den = sig.ss2tf(model.A, model.B, model.C, model.D)
+    return np.asarray(num[0]), np.asarray(den)
 
 
 def as_state_space(A, B, C, D=None, dt: float = 0.0) -> StateSpace:
-    """Realisation **as given**; checks shapes and finiteness."""
+    """The python-control model of this realisation **as given** (no state is removed); DesignError
+    for a bad shape or a non-finite entry."""
     A = np.atleast_2d(np.asarray(A, dtype=float))
     B = np.asarray(B, dtype=float)
     B = B.reshape(-1, 1) if B.ndim == 1 else np.atleast_2d(B)
@@ -73,7 +65,7 @@ def as_state_space(A, B, C, D=None, dt: float = 0.0) -> StateSpace:
     for name, m in (("A", A), ("B", B), ("C", C), ("D", D)):
         if not np.all(np.isfinite(m)):
             raise DesignError(f"{name} contains non-finite values")
-    return StateSpace(A, B, C, D, float(dt))
+    return control.ss(A, B, C, D, float(dt))
 
 
 def from_tf(num, den) -> StateSpace:
@@ -90,7 +82,7 @@ def from_tf(num, den) -> StateSpace:
 
 def canonical(model: StateSpace) -> StateSpace:
     """Controllable canonical realisation (scipy's tf2ss form) of a SISO model."""
-    num, den = model.tf()
+    num, den = siso_tf(model)
     return from_tf(np.trim_zeros(num, "f") if np.any(num) else [0.0], den)
 
 
@@ -100,25 +92,21 @@ def balanced(model: StateSpace) -> tuple[StateSpace, np.ndarray]:
     The Hankel singular values σ_i = sqrt(λ_i(Wc Wo)) (Gramians Wc, Wo) show how
     many states matter (RIG.md §5: two dominant states in the actuator → roll channel).
     """
-    import control
-    sys_ = control.ss(model.A, model.B, model.C, model.D)
     if np.max(np.real(np.linalg.eigvals(model.A))) >= 0:
         raise DesignError("balanced realisation needs a stable model (all poles in the left half plane)")
-    bal = control.balred(sys_, model.n_states, method="truncate")
-    hsv = np.real(np.asarray(control.hsvd(sys_)))
+    bal = control.balred(model, model.nstates, method="truncate")
+    hsv = np.real(np.asarray(control.hsvd(model)))
     return as_state_space(bal.A, bal.B, bal.C, bal.D), hsv
 
 
 def balanced_truncation(model: StateSpace, order: int) -> tuple[StateSpace, np.ndarray]:
     """Reduce a stable model to ``order`` states by balanced truncation (RIG.md §5, §7)."""
-    import control
-    if not 0 < order <= model.n_states:
-        raise DesignError(f"order must be in 1..{model.n_states}, got {order}")
+    if not 0 < order <= model.nstates:
+        raise DesignError(f"order must be in 1..{model.nstates}, got {order}")
     if np.max(np.real(np.linalg.eigvals(model.A))) >= 0:
         raise DesignError("balanced truncation needs a stable model")
-    sys_ = control.ss(model.A, model.B, model.C, model.D)
-    hsv = np.real(np.asarray(control.hsvd(sys_)))
-    red = control.balred(sys_, order, method="truncate")
+    hsv = np.real(np.asarray(control.hsvd(model)))
+    red = control.balred(model, order, method="truncate")
     return as_state_space(red.A, red.B, red.C, red.D), hsv
 
 
@@ -134,7 +122,7 @@ def c2d_zoh(model: StateSpace, ts: float) -> StateSpace:
     big[:n, :n] = model.A
     big[:n, n:] = model.B
     e = sla.expm(big * ts)
-    return StateSpace(e[:n, :n], e[:n, n:], model.C.copy(), model.D.copy(), float(ts))
+    return as_state_space(e[:n, :n], e[:n, n:], model.C, model.D, float(ts))
 
 
 # --------------------------------------------------------------------- LQR

@@ -113,8 +113,8 @@ def design_from_model(req: DesignRequest) -> DesignOutcome:
     if req.preset:
         if req.r is not None:
             raise ValueError("--r goes with --q, not with --preset")
-        if model.n_states != 4:
-            raise ValueError(f"preset weights are for a 4-state model; {req.model} has {model.n_states}")
+        if model.nstates != 4:
+            raise ValueError(f"preset weights are for a 4-state model; {req.model} has {model.nstates}")
         q_diag, r = (1.0, 1.0, req.q33, presets.Q44[req.preset]), 1.0
     else:
         q_diag, r = tuple(req.q), 1.0 if req.r is None else req.r

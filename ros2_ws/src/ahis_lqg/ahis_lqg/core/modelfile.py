@@ -67,7 +67,7 @@ def load_model(path: str | Path) -> tuple[StateSpace, dict[str, Any]]:
 def channels_from(model: StateSpace, dist: StateSpace):
     """PlantChannels of a command model and a separate disturbance model (same output)."""
     from ahis_lqg.core.predict import PlantChannels
-    n1, n2 = model.n_states, dist.n_states
+    n1, n2 = model.nstates, dist.nstates
     A = np.block([[model.A, np.zeros((n1, n2))], [np.zeros((n2, n1)), dist.A]])
     B = np.block([[model.B, np.zeros((n1, 1))], [np.zeros((n2, 1)), dist.B]])
     C = np.hstack([model.C, dist.C])

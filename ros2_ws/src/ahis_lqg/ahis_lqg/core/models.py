@@ -30,7 +30,7 @@ def identified_h() -> StateSpace:
 
 
 def _series(first: StateSpace, second: StateSpace) -> StateSpace:
-    n1, n2 = first.n_states, second.n_states
+    n1, n2 = first.nstates, second.nstates
     A = np.block([[first.A, np.zeros((n1, n2))], [second.B @ first.C, second.A]])
     B = np.vstack([first.B, second.B @ first.D])
     C = np.hstack([second.D @ first.C, second.C])
@@ -46,7 +46,7 @@ def twin_channels() -> PlantChannels:
     cmd = _series(from_tf(twin.COMMAND_TO_DISPLACEMENT.num, twin.COMMAND_TO_DISPLACEMENT.den),
                   from_tf(twin.DISPLACEMENT_TO_ROLL.num, twin.DISPLACEMENT_TO_ROLL.den))
     dist = from_tf(twin.MOMENT_TO_ROLL.num, twin.MOMENT_TO_ROLL.den)
-    n1, n2 = cmd.n_states, dist.n_states
+    n1, n2 = cmd.nstates, dist.nstates
     A = np.block([[cmd.A, np.zeros((n1, n2))], [np.zeros((n2, n1)), dist.A]])
     B = np.block([[cmd.B, np.zeros((n1, 1))], [np.zeros((n2, 1)), dist.B]])
     C = np.hstack([cmd.C, dist.C])

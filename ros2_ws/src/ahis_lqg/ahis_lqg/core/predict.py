@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ahis_lqg.core.design import StateSpace, c2d_zoh
+from ahis_lqg.core.design import StateSpace, as_state_space, c2d_zoh
 
 
 @dataclass(frozen=True)
@@ -34,7 +34,7 @@ class PlantChannels:
     name: str = "plant"
 
     def discrete(self, ts: float) -> StateSpace:
-        return c2d_zoh(StateSpace(self.A, self.B, self.C, np.zeros((1, 2))), ts)
+        return c2d_zoh(as_state_space(self.A, self.B, self.C, np.zeros((1, 2))), ts)
 
 
 def compensator_ss(Ad, Bd, C, K, M, Lw) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -105,8 +105,8 @@ def design_lqg(model: dz.StateSpace, q_diag, r: float, qn: float, rn: float, ts:
     if model.B.shape[1] != 1 or model.C.shape[0] != 1:
         raise dz.DesignError("the compensator is single-input single-output (motor speed → roll)")
     q_diag = np.asarray(q_diag, dtype=float).ravel()
-    if q_diag.size != model.n_states:
-        raise dz.DesignError(f"Q needs {model.n_states} diagonal weights (one per state), got {q_diag.size}")
+    if q_diag.size != model.nstates:
+        raise dz.DesignError(f"Q needs {model.nstates} diagonal weights (one per state), got {q_diag.size}")
     dmodel = dz.c2d_zoh(model, ts)
     res = dz.dlqr(dmodel, np.diag(q_diag), [[r]]) if discrete_lqr else dz.lqr(model, np.diag(q_diag), [[r]])
     kal = dz.dkalman(dmodel, [[qn]], [[rn]])
@@ -155,7 +155,7 @@ class ObserverDesign:
     def observer_system(self):
         """A'' = A − LC − BK, B'' = L, C'' = I (RIG.md §7)."""
         r = self.reduced
-        return r.A - self.L @ r.C - r.B @ self.K, self.L, np.eye(r.n_states)
+        return r.A - self.L @ r.C - r.B @ self.K, self.L, np.eye(r.nstates)
 
 
 def physical_actuator_to_roll() -> dz.StateSpace:
