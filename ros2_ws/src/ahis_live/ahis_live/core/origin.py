@@ -39,6 +39,7 @@ class Verdict:
 
 
 def is_loopback(address: str) -> bool:
+    """True for a loopback address (``127.0.0.1``, ``::1``, ``[::1]``) or ``localhost``."""
     try:
         return ipaddress.ip_address(address.strip("[]")).is_loopback
     except ValueError:
@@ -46,6 +47,7 @@ def is_loopback(address: str) -> bool:
 
 
 def is_wildcard(address: str) -> bool:
+    """True for an address that listens on every interface (``0.0.0.0``, ``::``, or empty)."""
     return address in ("0.0.0.0", "::", "[::]", "")
 
 

@@ -91,6 +91,20 @@ class CouplingMatrices:
 
 
 def coupling_matrices(p: RigParameters) -> CouplingMatrices:
+    """The matrices that couple the half car and the hydraulic circuit (eqs 4.32–4.40).
+
+    Parameters
+    ----------
+    p : RigParameters
+        The rig's parameter set (SI).
+
+    Returns
+    -------
+    CouplingMatrices
+        The cylinder area map ``A_h`` (cylinder forces f = A_h p) and the mass, damping and
+        stiffness terms the circuit adds to the body's equations: ``M_h1, C_h1, K_h1`` from the
+        suspension strokes, ``M_h2, C_h2, K_h2`` from the actuator's.
+    """
     hc, hy = half_car_matrices(p), hydraulic_matrices(p)
     A_h = np.array([[-p.a1, 0, p.a2, 0], [0, -p.a1, 0, p.a2]], dtype=float)
     G1 = hc.G1

@@ -135,6 +135,29 @@ def physical_model(p: RigParameters, sensor_half_spacing_m: float | None = None,
 
 def rig_model(plant_model: str, p: RigParameters, sensor_half_spacing_m: float = 0.7,
               servo_bandwidth_hz: float = DEFAULT_SERVO_BANDWIDTH_HZ) -> LinearModel:
+    """The emulated rig's continuous model.
+
+    Parameters
+    ----------
+    plant_model : {"identified", "physical"}
+        The RIG.md §8 identified twin, or the first-principles model of §3–5.
+    p : RigParameters
+        Parameters of the physical model (unused by the twin).
+    sensor_half_spacing_m : float
+        Half the LVDTs' lateral spacing [m] (roll ↔ displacements).
+    servo_bandwidth_hz : float
+        Bandwidth of the roll actuator's servo [Hz].
+
+    Returns
+    -------
+    LinearModel
+        Inputs, outputs and states named as ``ahis_plant_sim.core.rig`` uses them (SI).
+
+    Raises
+    ------
+    ValueError
+        for an unknown ``plant_model``.
+    """
     if plant_model == "identified":
         return identified_model(sensor_half_spacing_m, servo_bandwidth_hz=servo_bandwidth_hz)
     if plant_model == "physical":

@@ -131,6 +131,8 @@ def encode_command_frame(frame: CommandFrameData) -> bytes:
 
 
 def adc_frame_size(n_channels: int = MIN_CHANNELS) -> int:
+    """Bytes of one ADC frame on the wire with ``n_channels`` 16-bit channels (header, fixed
+    fields, samples, CRC; RIG_BRIDGE_PROTOCOL.md)."""
     return HEADER_SIZE + ADC_FIXED + 2 * n_channels + CRC_SIZE
 
 

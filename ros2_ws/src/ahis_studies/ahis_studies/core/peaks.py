@@ -62,10 +62,13 @@ def peak_table(result: SimulationResult) -> list[PeakRow]:
 
 
 def exceeded(rows: list[PeakRow]) -> list[str]:
+    """Names of the quantities whose peak passed their RIG.md §6 limit."""
     return [r.name for r in rows if r.status == "EXCEEDED"]
 
 
 def peak_table_markdown(rows: list[PeakRow], title: str = "") -> str:
+    """The peak table as Markdown: each quantity's peak, limit, % of limit, time of the peak and
+    status, in display units (``PeakRow.display``)."""
     lines = [f"### {title}", ""] if title else []
     lines += ["| quantity | peak | limit | % of limit | at t [s] | status |", "|---|---:|---:|---:|---:|---|"]
     for r in rows:
@@ -103,6 +106,8 @@ class RollSummary:
 
 
 def roll_summary(result: SimulationResult) -> RollSummary:
+    """Peak and RMS roll, peak bounce, peak differential pressure and peak actuator
+    displacement of one run (SI)."""
     return RollSummary(
         result.system,
         float(np.max(np.abs(result.roll_angle))),
@@ -114,6 +119,7 @@ def roll_summary(result: SimulationResult) -> RollSummary:
 
 
 def comparison_markdown(summaries: list[RollSummary], title: str = "") -> str:
+    """The systems side by side as Markdown (mrad, mm, bar), RMS roll relative to the first."""
     lines = [f"### {title}", ""] if title else []
     base = summaries[0].rms_roll if summaries else 0.0
     lines += ["| system | peak roll [mrad] | RMS roll [mrad] | RMS roll vs " + (summaries[0].system if summaries else "") +
@@ -128,6 +134,7 @@ def comparison_markdown(summaries: list[RollSummary], title: str = "") -> str:
 
 
 def comparison_csv(summaries: list[RollSummary], scenario: str) -> str:
+    """The systems side by side as CSV, one row per system, SI units (column names say which)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["scenario", "system", "peak_roll_rad", "rms_roll_rad", "peak_bounce_m",

@@ -111,6 +111,29 @@ def run_system(kind: str, p: RigParameters, scenario: Scenario, plant: str = "ph
 def run_study(scenario_name: str, p: RigParameters, controller: str = "physical_lqr", plant: str = "physical",
               compare: bool = False, seed: int = 0, settings: ScenarioSettings | None = None,
               out_dir: Path | None = None) -> StudyOutput:
+    """Run one scenario on one plant and controller (``ahis simulate``).
+
+    Parameters
+    ----------
+    scenario_name : one of ahis_studies.core.scenarios.SCENARIOS (e.g. ``road``, ``single-lane-change``)
+    p : the rig's parameters (SI)
+    controller : the controller of the active system (ahis_studies.core.runner)
+    plant : ``physical`` (RIG.md §3–5) or ``identified`` (the §8 twin; no road input)
+    compare : also run the conventional and passive-HIS half cars on the same input
+    seed : random seed of the scenario's input (road profile)
+    settings : scenario settings; None = the defaults
+    out_dir : when given, the plots, tables and CSV are written there (:func:`write_outputs`)
+
+    Returns
+    -------
+    StudyOutput
+        The runs, their peak tables and the files written.
+
+    Raises
+    ------
+    StudyConfigError
+        for an unknown plant, or a road / comparison study on the identified twin.
+    """
     if plant not in ("physical", "identified"):
         raise StudyConfigError(f"unknown plant {plant!r}; use physical or identified")
     if plant == "identified" and (scenario_name == "road" or compare):
@@ -136,6 +159,8 @@ def _slug(text: str) -> str:
 
 def write_outputs(out: StudyOutput, out_dir: Path, p: RigParameters, settings: ScenarioSettings, seed: int,
                   controller: str) -> None:
+    """Write a study's plots, Markdown report and CSV into ``out_dir``; the paths are appended to
+    ``out.files``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     stem = f"{out.scenario.name}_{_slug(out.main.system)}"
     title = f"{out.scenario.name} — {out.main.system}"

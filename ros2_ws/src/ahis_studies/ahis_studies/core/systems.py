@@ -90,6 +90,7 @@ def _mech_signals(Cy: np.ndarray, n_z: int, n_u: int, phi_row: int, xs_row: int)
 
 
 def conventional(p: RigParameters) -> StudySystem:
+    """The half car with conventional (unconnected) suspension, for comparison (no hydraulics)."""
     m = physical.conventional_half_car(p)
     n_z, n_u = m.A.shape[0], m.B.shape[1]
     s = StudySystem("conventional", m.A, m.B, _mech_signals(m.C, n_z, n_u, 3, 2), has_hydraulics=False)
@@ -99,6 +100,7 @@ def conventional(p: RigParameters) -> StudySystem:
 
 
 def passive_his(p: RigParameters) -> StudySystem:
+    """The half car with the passive interconnected circuit (actuator held), with its pressures."""
     m = physical.his_state_space(p, active=False)
     n_z, n_u = m.A.shape[0], m.B.shape[1]
     s = StudySystem("passive HIS", m.A, m.B, _mech_signals(m.C, n_z, n_u, 3, 2), has_hydraulics=True)

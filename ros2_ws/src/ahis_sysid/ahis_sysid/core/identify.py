@@ -83,6 +83,8 @@ def parse_channel(text: str) -> tuple[str, Optional[str]]:
 
 
 def si_unit_of(field_name: str) -> str:
+    """The SI unit of a message field (``"/sensors/lvdt.roll_angle_rad"`` → ``"rad"``), from the
+    known quantities or the field's unit suffix; ``"1"`` when it has none."""
     leaf = field_name.split(".")[-1]
     if leaf in _QUANTITY_OF_FIELD:
         return _QUANTITY_OF_FIELD[leaf][1]

@@ -36,6 +36,7 @@ def _poly_text(coeffs: Sequence[float]) -> str:
 
 
 def tf_text(fit: FitResult) -> str:
+    """The fitted transfer function as text, ``(num) / (den)`` in powers of s (rad/s)."""
     return f"({_poly_text(fit.model.num)}) / ({_poly_text(fit.model.den)})"
 
 
