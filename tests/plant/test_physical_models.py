@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from ahis_plant_sim.core import physical
-from ahis_plant_sim.core.lti import balanced_truncation, hankel_singular_values
+from ahis_plant_sim.core.lti import balanced_truncation, channel, frequency_response, hankel_singular_values
 from ahis_plant_sim.core.parameters import RigParameters
 
 P = RigParameters()
@@ -52,16 +52,17 @@ def test_hydraulic_matrices_have_eq_4_27_structure():
 def test_dc_gains_of_state_space_and_transfer_function_forms_agree():
     ss = physical.his_state_space(P, active=True)
     tf_dc = physical.his_transfer_function_response(P, 0.0)[0]
-    # exact linear algebra on both sides: agreement to rounding (rtol 1e-9)
-    np.testing.assert_allclose(ss.dc_gain(), tf_dc.real, rtol=1e-9, atol=1e-15)
+    # exact linear algebra on both sides: agreement to rounding (rtol 1e-9); entries that are zero in
+    # exact arithmetic come out at the rounding level of the O(1) entries (~1e-14), hence atol 1e-12
+    np.testing.assert_allclose(ss.dcgain(), tf_dc.real, rtol=1e-9, atol=1e-12)
     assert np.all(tf_dc.imag == 0)
 
 
 def test_transfer_function_form_adds_fluid_inertia_only_away_from_dc():
     ss = physical.his_state_space(P, active=True)
-    s = 2j * np.pi * np.array([0.01, 10.0, 50.0])
-    g_tf = physical.his_transfer_function_response(P, s)[:, 3, 3]
-    g_ss = ss.response(s)[:, 3, 3]
+    f = np.array([0.01, 10.0, 50.0])
+    g_tf = physical.his_transfer_function_response(P, 2j * np.pi * f)[:, 3, 3]
+    g_ss = frequency_response(ss, f)[:, 3, 3]
     assert abs(g_tf[0] / g_ss[0] - 1) < 1e-3            # R1, R2 vanish as s -> 0
     assert abs(g_tf[2] / g_ss[2] - 1) > 1e-3             # and matter at high frequency
 
@@ -73,7 +74,7 @@ def test_passive_and_active_his_differ_only_in_the_actuator_column():
     np.testing.assert_array_equal(active.B[:, :3], passive.B)
     assert passive.B.shape[1] == 3 and np.abs(active.B[:, 3]).max() > 0
     # positive actuator displacement rolls the body to the right (φ_s > 0)
-    assert active.dc_gain()[3, 3] > 0
+    assert active.dcgain()[3, 3] > 0
 
 
 def _mode_near(poles: np.ndarray, omega: float) -> complex:
@@ -97,12 +98,12 @@ def test_passive_his_roll_resonance_is_the_source_s_17_5_rad_s():
 
 
 def test_actuator_to_roll_channel_has_two_dominant_hankel_states_and_reduces_to_order_2():
-    chan = physical.his_state_space(P).channel("phi_s", "dx_a")
+    chan = channel(physical.his_state_space(P), "phi_s", "dx_a")
     hsv = hankel_singular_values(chan)
     assert hsv[1] / hsv[2] > 100         # RIG.md §5: two dominant states
     red = balanced_truncation(chan, 2)
     f = np.logspace(-1, 1, 60)
-    full, reduced = chan.frequency_response(f)[:, 0, 0], red.frequency_response(f)[:, 0, 0]
+    full, reduced = frequency_response(chan, f)[:, 0, 0], frequency_response(red, f)[:, 0, 0]
     # 0.1-10 Hz band of interest: the balanced-truncation bound ‖G − G_r‖∞ ≤ 2 Σ_{i>2} σ_i
     assert np.abs(reduced - full).max() <= 2 * hsv[2:].sum()
     peak = np.abs(full).max()

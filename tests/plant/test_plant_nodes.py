@@ -9,6 +9,7 @@ import pytest
 from ahis_bringup.graphcheck import wait_for_publishers
 from ahis_common.ros import call_service, subscription
 from ahis_common.topics import topic
+from ahis_plant_sim.core.lti import frequency_response
 from ahis_plant_sim.core.parameters import RigParameters
 from ahis_plant_sim.core.rig import OUTPUTS, RigEmulator
 from ahis_plant_sim.core.sensors import SensorConfig
@@ -113,7 +114,7 @@ def test_lockstep_sine_disturbance_gives_the_model_roll_amplitude_and_phase(laun
     assert b == round(f0 * len(window) / 1000)
     measured = Y[b] / U[b]
     emu = RigEmulator("identified", RigParameters(), SensorConfig())
-    expected = emu.discrete.response([f0])[0, OUTPUTS.index("roll_angle"), 1]
+    expected = frequency_response(emu.discrete, [f0])[0, OUTPUTS.index("roll_angle"), 1]
     # tolerance 0.2 dB / 2°: sensor noise in the bin is ~0.03 % of the response; what is left of
     # the start transient after the 2 s cosine ramp and 2 s settling is < 1 %
     assert abs(20 * np.log10(abs(measured / expected))) < 0.2

@@ -34,7 +34,7 @@ def test_zoh_step_equals_the_exact_continuous_solution_for_held_inputs(model):
 @pytest.mark.parametrize("model", ["identified", "physical"])
 def test_discretised_models_are_stable_apart_from_the_actuator_integrator(model):
     emu = RigEmulator(model, P, SensorConfig())
-    mags = np.sort(np.abs(np.linalg.eigvals(emu.discrete.Phi)))
+    mags = np.sort(np.abs(np.linalg.eigvals(emu.discrete.A)))
     assert mags[-1] == pytest.approx(1.0) and mags[-2] < 1.0
 
 

@@ -7,7 +7,7 @@ import pytest
 
 from ahis_common.model_units import MOTOR_RAD_S_PER_COMMAND_UNIT
 from ahis_plant_sim.core import rig, twin
-from ahis_plant_sim.core.lti import LinearModel, discretise, tf_response
+from ahis_plant_sim.core.lti import discretise, frequency_response, linear_model, tf_response
 
 TS = 1e-3
 FREQ_HZ = np.linspace(0.1, 10.0, 100)        # the band of interest, 0.1 Hz steps (RIG.md §10)
@@ -18,7 +18,7 @@ O = {name: i for i, name in enumerate(rig.OUTPUTS)}
 @pytest.fixture(scope="module")
 def frf():
     """Discrete FRFs of the twin from (motor command, moment command) to every output (SI)."""
-    G = discretise(rig.identified_model(), TS).response(FREQ_HZ)
+    G = frequency_response(discretise(rig.identified_model(), TS), FREQ_HZ)
     return G[:, :, 0], G[:, :, 1]
 
 
@@ -74,17 +74,17 @@ def test_pressure_channel_auxiliary_poles_stay_within_tolerance_below_10_hz(frf)
 
 def test_twin_command_to_roll_has_the_sign_of_the_eq_8_2_controller_model():
     m = twin.CONTROLLER_MODEL_EQ_8_2
-    eq82 = LinearModel(m["A"], m["B"], m["C"], m["D"])
+    eq82 = linear_model(m["A"], m["B"], m["C"], m["D"])
     num, den = twin.command_to_roll_chain()
     f = np.array([0.02, 0.1, 0.5, 1.0])
     chain = tf_response(num, den, f)
-    model = eq82.frequency_response(f)[:, 0, 0]
+    model = frequency_response(eq82, f)[:, 0, 0]
     # same sign: the two responses are within 90° of each other (an inverted sign gives ≈ 180°)
     assert np.all(np.abs(np.angle(chain / model, deg=True)) < 90)
     # and the low-frequency integrator gains lim s·G(s) are both negative (research units)
     s0 = 2j * np.pi * 1e-4
     assert (s0 * np.polyval(num, s0) / np.polyval(den, s0)).real < 0
-    assert (s0 * eq82.response(s0)[0, 0, 0]).real < 0
+    assert (s0 * eq82(s0)).real < 0
     # the printed direct fit (eq 8.1) has the opposite sign, which is why the twin does not use it
     direct = twin.COMMAND_TO_ROLL_DIRECT.response(f)
     assert np.all(np.abs(np.angle(direct / model, deg=True)) > 90)
@@ -93,7 +93,7 @@ def test_twin_command_to_roll_has_the_sign_of_the_eq_8_2_controller_model():
 def test_twin_in_si_extends_the_actuator_and_rolls_right_for_positive_motor_speed():
     m = rig.identified_model()
     f = np.array([0.05])
-    g = m.frequency_response(f)[0]
+    g = frequency_response(m, f)[0]
     # below the drive pole an integrator: phase ≈ −90° for a positive gain
     assert -100 < np.angle(g[O["actuator_displacement"], 0], deg=True) < -80
     assert -100 < np.angle(g[O["roll_angle"], 0], deg=True) < -80

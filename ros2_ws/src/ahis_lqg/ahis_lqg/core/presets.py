@@ -166,7 +166,7 @@ def physical_actuator_to_roll() -> dz.StateSpace:
     from ahis_plant_sim.core.parameters import default_rig_parameters
     from ahis_plant_sim.core.physical import his_state_space
     m = his_state_space(default_rig_parameters(), active=True)
-    i_in, i_out = m.inputs.index("dx_a"), m.outputs.index("phi_s")
+    i_in, i_out = m.input_labels.index("dx_a"), m.output_labels.index("phi_s")
     return dz.as_state_space(m.A, m.B[:, i_in:i_in + 1], m.C[i_out:i_out + 1, :], m.D[i_out:i_out + 1, i_in:i_in + 1])
 
 

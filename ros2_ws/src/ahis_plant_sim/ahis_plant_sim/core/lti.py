@@ -1,5 +1,5 @@
-"""Linear time-invariant helpers: models, exact ZOH discretisation, frequency responses,
-Hankel singular values and balanced truncation.
+"""Linear time-invariant helpers: python-control models with named signals, exact ZOH
+discretisation, frequency responses in Hz, Hankel singular values and balanced truncation.
 
 Discretisation is always exact zero-order hold by the matrix exponential of the
 block matrix [[A, B], [0, 0]]·Ts, never forward Euler. The exact ZOH of a mode
@@ -8,92 +8,52 @@ within a tick), so no sub-stepping is needed for accuracy of a linear model.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import Sequence
 
+import control
 import numpy as np
 import scipy.linalg
 import scipy.signal
 
 
-@dataclass(frozen=True)
-class LinearModel:
-    """Continuous-time state space ẋ = A x + B u, y = C x + D u, with named signals."""
-
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    inputs: tuple[str, ...] = ()
-    outputs: tuple[str, ...] = ()
-    states: tuple[str, ...] = ()
-
-    @property
-    def n_states(self) -> int:
-        return self.A.shape[0]
-
-    def input_index(self, name: str) -> int:
-        return _index(self.inputs, name, "input")
-
-    def output_index(self, name: str) -> int:
-        return _index(self.outputs, name, "output")
-
-    def channel(self, output: str | int, input: str | int) -> "LinearModel":
-        """The single-input single-output sub-model ``output`` ← ``input``."""
-        i = self.output_index(output) if isinstance(output, str) else output
-        j = self.input_index(input) if isinstance(input, str) else input
-        return LinearModel(self.A, self.B[:, [j]], self.C[[i], :], self.D[[i]][:, [j]],
-                           (self.inputs[j],) if self.inputs else (),
-                           (self.outputs[i],) if self.outputs else (), self.states)
-
-    def poles(self) -> np.ndarray:
-        return np.linalg.eigvals(self.A)
-
-    def dc_gain(self) -> np.ndarray:
-        """G(0) = D − C A⁻¹ B (A must be non-singular)."""
-        return self.D - self.C @ np.linalg.solve(self.A, self.B)
-
-    def response(self, s: np.ndarray | complex) -> np.ndarray:
-        """G(s) = C (sI − A)⁻¹ B + D for each s; shape (len(s), n_out, n_in)."""
-        s_arr = np.atleast_1d(np.asarray(s, dtype=complex))
-        n = self.n_states
-        out = np.empty((s_arr.size, self.C.shape[0], self.B.shape[1]), dtype=complex)
-        for k, sk in enumerate(s_arr):
-            out[k] = self.C @ np.linalg.solve(sk * np.eye(n) - self.A, self.B) + self.D
-        return out
-
-    def frequency_response(self, freq_hz: np.ndarray) -> np.ndarray:
-        """G(j 2π f) for each frequency [Hz]; shape (len(f), n_out, n_in)."""
-        return self.response(2j * np.pi * np.asarray(freq_hz, dtype=float))
+StateSpace = control.StateSpace
+"""The plant cores' model type: python-control's, with named inputs, outputs and states
+(``input_labels``, ``output_labels``, ``state_labels``); ``dt`` = 0 continuous, else Ts [s]."""
 
 
-def _index(names: tuple[str, ...], name: str, what: str) -> int:
+def linear_model(A, B, C, D, inputs: Sequence[str] = (), outputs: Sequence[str] = (),
+                 states: Sequence[str] = (), dt: float = 0.0) -> StateSpace:
+    """ẋ = A x + B u, y = C x + D u (or x[k+1] = A x[k] + B u[k] when ``dt`` > 0), as given: no
+    state is removed. Signals without names are labelled u[i], y[i], x[i] (python-control's)."""
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    B, C, D = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (B, C, D))
+    names = {k: list(v) for k, v in (("inputs", inputs), ("outputs", outputs), ("states", states)) if v}
+    return control.ss(A, B, C, D, dt, **names)
+
+
+def channel(model: StateSpace, output: str | int, input: str | int) -> StateSpace:
+    """The single-input single-output sub-model ``output`` ← ``input`` (by name or index)."""
+    i = _index(model.output_labels, output, "output")
+    j = _index(model.input_labels, input, "input")
+    return linear_model(model.A, model.B[:, [j]], model.C[[i], :], model.D[[i]][:, [j]],
+                        (model.input_labels[j],), (model.output_labels[i],), model.state_labels, model.dt)
+
+
+def frequency_response(model: StateSpace, freq_hz) -> np.ndarray:
+    """G(j 2π f), or G_d(e^{j 2π f Ts}) for a discrete model, at each frequency [Hz];
+    shape (len(f), n_out, n_in)."""
+    w = 2 * np.pi * np.atleast_1d(np.asarray(freq_hz, dtype=float))
+    x = np.exp(1j * w * model.dt) if model.isdtime(strict=True) else 1j * w
+    return np.moveaxis(np.asarray(model(x, squeeze=False)), -1, 0)
+
+
+def _index(names: Sequence[str], name: str | int, what: str) -> int:
+    if isinstance(name, int):
+        return name
     try:
-        return names.index(name)
+        return list(names).index(name)
     except ValueError:
         raise KeyError(f"unknown {what} {name!r}; known: {', '.join(names)}") from None
-
-
-@dataclass(frozen=True)
-class DiscreteModel:
-    """x[k+1] = Phi x[k] + Gamma u[k], y[k] = C x[k] + D u[k], sample time Ts."""
-
-    Phi: np.ndarray
-    Gamma: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    Ts: float
-    inputs: tuple[str, ...] = ()
-    outputs: tuple[str, ...] = ()
-    states: tuple[str, ...] = ()
-
-    def response(self, freq_hz: np.ndarray) -> np.ndarray:
-        """G_d(e^{jωTs}) for each frequency [Hz]; shape (len(f), n_out, n_in)."""
-        z = np.exp(2j * np.pi * np.atleast_1d(np.asarray(freq_hz, dtype=float)) * self.Ts)
-        n = self.Phi.shape[0]
-        out = np.empty((z.size, self.C.shape[0], self.Gamma.shape[1]), dtype=complex)
-        for k, zk in enumerate(z):
-            out[k] = self.C @ np.linalg.solve(zk * np.eye(n) - self.Phi, self.Gamma) + self.D
-        return out
 
 
 def zoh_matrices(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
@@ -110,15 +70,15 @@ def zoh_matrices(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, n
     return E[:n, :n].copy(), E[:n, n:].copy()
 
 
-def discretise(model: LinearModel, Ts: float) -> DiscreteModel:
-    """ZOH-discretise ``model`` at sample time ``Ts`` [s] (see :func:`zoh_matrices`)."""
+def discretise(model: StateSpace, Ts: float) -> StateSpace:
+    """ZOH-discretise ``model`` at sample time ``Ts`` [s] (see :func:`zoh_matrices`); the names stay."""
     Phi, Gamma = zoh_matrices(model.A, model.B, Ts)
-    return DiscreteModel(Phi, Gamma, model.C.copy(), model.D.copy(), Ts,
-                         model.inputs, model.outputs, model.states)
+    return linear_model(Phi, Gamma, model.C, model.D, model.input_labels, model.output_labels,
+                        model.state_labels, Ts)
 
 
 def tf_model(num: list[float] | np.ndarray, den: list[float] | np.ndarray,
-             input: str = "u", output: str = "y") -> LinearModel:
+             input: str = "u", output: str = "y") -> StateSpace:
     """State-space realisation of a proper SISO transfer function num(s)/den(s)."""
     num = np.atleast_1d(np.asarray(num, dtype=float))
     den = np.atleast_1d(np.asarray(den, dtype=float))
@@ -126,8 +86,7 @@ def tf_model(num: list[float] | np.ndarray, den: list[float] | np.ndarray,
         raise ValueError(f"transfer function is improper (numerator degree {num.size - 1} > "
                          f"denominator degree {den.size - 1}); add poles first")
     A, B, C, D = scipy.signal.tf2ss(num, den)
-    n = A.shape[0]
-    return LinearModel(A, B, C, D, (input,), (output,), tuple(f"{output}_x{i}" for i in range(n)))
+    return linear_model(A, B, C, D, (input,), (output,), [f"{output}_x{i}" for i in range(A.shape[0])])
 
 
 def tf_response(num: np.ndarray | list[float], den: np.ndarray | list[float],
@@ -137,17 +96,14 @@ def tf_response(num: np.ndarray | list[float], den: np.ndarray | list[float],
     return np.polyval(num, s) / np.polyval(den, s)
 
 
-def hankel_singular_values(model: LinearModel) -> np.ndarray:
+def hankel_singular_values(model: StateSpace) -> np.ndarray:
     """Hankel singular values (largest first) of a stable model (python-control ``hsvd``)."""
-    import control
-    return np.asarray(control.hsvd(control.ss(model.A, model.B, model.C, model.D)))
+    return np.asarray(control.hsvd(model))
 
 
-def balanced_truncation(model: LinearModel, order: int) -> LinearModel:
+def balanced_truncation(model: StateSpace, order: int) -> StateSpace:
     """Balanced truncation of a stable model to ``order`` states (python-control ``balred``,
     slycot's AB09AD), matching DC gain is not enforced (method 'truncate')."""
-    import control
-    reduced = control.balred(control.ss(model.A, model.B, model.C, model.D), order, method="truncate")
-    return LinearModel(np.asarray(reduced.A), np.asarray(reduced.B), np.asarray(reduced.C),
-                       np.asarray(reduced.D), model.inputs, model.outputs,
-                       tuple(f"balanced_{i}" for i in range(order)))
+    reduced = control.balred(model, order, method="truncate")
+    return linear_model(reduced.A, reduced.B, reduced.C, reduced.D, model.input_labels, model.output_labels,
+                        [f"balanced_{i}" for i in range(order)])

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ahis_plant_sim.core.lti import LinearModel
+from ahis_plant_sim.core.lti import StateSpace, linear_model
 from ahis_plant_sim.core.parameters import RigParameters
 
 MECH_STATES = ("x1", "x2", "x3", "x4", "x1_dot", "x2_dot", "x3_dot", "x4_dot")
@@ -121,7 +121,7 @@ def output_matrix_his(p: RigParameters) -> np.ndarray:
                      [0, 0, -1 / (2 * p.b), 1 / (2 * p.b)]], dtype=float)
 
 
-def conventional_half_car(p: RigParameters) -> LinearModel:
+def conventional_half_car(p: RigParameters) -> StateSpace:
     """Conventional half-car (eqs 4.15–4.19, J taken as 0): state (x, ẋ),
     input (w1, w2, f_r), output (x1, x2, x_s, φ_s)."""
     hc = half_car_matrices(p)
@@ -129,11 +129,11 @@ def conventional_half_car(p: RigParameters) -> LinearModel:
     A = np.block([[np.zeros((4, 4)), np.eye(4)], [-Minv @ hc.K, -Minv @ hc.C]])
     B = np.vstack([np.zeros((4, 3)), Minv @ np.hstack([hc.H, hc.G2])])
     Cy = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0.5, 0.5], [0, 0, -1 / (2 * p.b), 1 / (2 * p.b)]])
-    return LinearModel(A, B, np.hstack([Cy, np.zeros((4, 4))]), np.zeros((4, 3)),
-                       ("w1", "w2", "f_r"), ("x1", "x2", "x_s", "phi_s"), MECH_STATES)
+    return linear_model(A, B, np.hstack([Cy, np.zeros((4, 4))]), np.zeros((4, 3)),
+                        ("w1", "w2", "f_r"), ("x1", "x2", "x_s", "phi_s"), MECH_STATES)
 
 
-def his_state_space(p: RigParameters, active: bool = True) -> LinearModel:
+def his_state_space(p: RigParameters, active: bool = True) -> StateSpace:
     """Active (or passive) HIS half-car in state-space form (eqs 4.42–4.45, R1 = R2 = 0).
 
     A = [[0, I], [−(M−M_h1)⁻¹(K−K_h1), −(M−M_h1)⁻¹(C−C_h1)]],
@@ -150,8 +150,8 @@ def his_state_space(p: RigParameters, active: bool = True) -> LinearModel:
     inputs = ("w1", "w2", "f_r", "dx_a")
     C = np.hstack([output_matrix_his(p), np.zeros((4, 4))])
     n_in = 4 if active else 3
-    return LinearModel(A, B[:, :n_in], C, np.zeros((4, n_in)), inputs[:n_in],
-                       ("dx1", "dx2", "x_s", "phi_s"), MECH_STATES)
+    return linear_model(A, B[:, :n_in], C, np.zeros((4, n_in)), inputs[:n_in],
+                        ("dx1", "dx2", "x_s", "phi_s"), MECH_STATES)
 
 
 def his_transfer_function_response(p: RigParameters, s: np.ndarray | complex) -> np.ndarray:

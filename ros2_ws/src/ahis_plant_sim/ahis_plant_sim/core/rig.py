@@ -27,7 +27,7 @@ from ahis_plant_sim.core import twin
 from ahis_plant_sim.core.actuator import (DISPLACEMENT_LIMIT_M, DRIVE_TIME_CONSTANT_S, METRES_PER_RADIAN,
                                           actuator_chain_matrices)
 from ahis_plant_sim.core.disturbance import DEFAULT_SERVO_BANDWIDTH_HZ, servo_matrices
-from ahis_plant_sim.core.lti import LinearModel, discretise, tf_model
+from ahis_plant_sim.core.lti import StateSpace, discretise, linear_model, tf_model
 from ahis_plant_sim.core.parameters import RigParameters
 from ahis_plant_sim.core.physical import chamber_pressure_rows, his_state_space
 from ahis_plant_sim.core.sensors import SensorChain, SensorConfig
@@ -48,7 +48,7 @@ def _base(drive_time_constant_s: float, servo_bandwidth_hz: float):
 
 def identified_model(sensor_half_spacing_m: float = 0.7,
                      drive_time_constant_s: float = DRIVE_TIME_CONSTANT_S,
-                     servo_bandwidth_hz: float = DEFAULT_SERVO_BANDWIDTH_HZ) -> LinearModel:
+                     servo_bandwidth_hz: float = DEFAULT_SERVO_BANDWIDTH_HZ) -> StateSpace:
     """The digital twin (twin module) as one SI continuous model, inputs :data:`INPUTS`,
     outputs :data:`OUTPUTS`. States: ω, Δx_a, M, u→y (2), w→y (2), u→Δp (4)."""
     Aa, Ba, As, Bs = _base(drive_time_constant_s, servo_bandwidth_hz)
@@ -88,7 +88,7 @@ def identified_model(sensor_half_spacing_m: float = 0.7,
     _actuator_outputs(C)
     states = ("motor_speed", "actuator_displacement", "roll_moment") + tuple(
         f"{name}_{i}" for name, size in (("uy", 2), ("wy", 2), ("up", 4)) for i in range(size))
-    return LinearModel(A, B, C, np.zeros((len(OUTPUTS), 2)), INPUTS, OUTPUTS, states)
+    return linear_model(A, B, C, np.zeros((len(OUTPUTS), 2)), INPUTS, OUTPUTS, states)
 
 
 def _actuator_outputs(C: np.ndarray) -> None:
@@ -100,7 +100,7 @@ def _actuator_outputs(C: np.ndarray) -> None:
 
 def physical_model(p: RigParameters, sensor_half_spacing_m: float | None = None,
                    drive_time_constant_s: float = DRIVE_TIME_CONSTANT_S,
-                   servo_bandwidth_hz: float = DEFAULT_SERVO_BANDWIDTH_HZ) -> LinearModel:
+                   servo_bandwidth_hz: float = DEFAULT_SERVO_BANDWIDTH_HZ) -> StateSpace:
     """The active-HIS half-car (eqs 4.42–4.45) with the actuator chain and the servo, road
     input w = 0, f_r = M/(2b); chamber pressures from eq 4.27. States: ω, Δx_a, M, (x, ẋ)."""
     Aa, Ba, As, Bs = _base(drive_time_constant_s, servo_bandwidth_hz)
@@ -129,12 +129,12 @@ def physical_model(p: RigParameters, sensor_half_spacing_m: float | None = None,
         C[_O[name], 0] = col_v[i] * METRES_PER_RADIAN
     C[_O["differential_pressure"]] = C[_O["pressure_left"]] - C[_O["pressure_right"]]
     _actuator_outputs(C)
-    states = ("motor_speed", "actuator_displacement", "roll_moment") + his.states
-    return LinearModel(A, B, C, np.zeros((len(OUTPUTS), 2)), INPUTS, OUTPUTS, states)
+    states = ("motor_speed", "actuator_displacement", "roll_moment") + tuple(his.state_labels)
+    return linear_model(A, B, C, np.zeros((len(OUTPUTS), 2)), INPUTS, OUTPUTS, states)
 
 
 def rig_model(plant_model: str, p: RigParameters, sensor_half_spacing_m: float = 0.7,
-              servo_bandwidth_hz: float = DEFAULT_SERVO_BANDWIDTH_HZ) -> LinearModel:
+              servo_bandwidth_hz: float = DEFAULT_SERVO_BANDWIDTH_HZ) -> StateSpace:
     """The emulated rig's continuous model.
 
     Parameters
@@ -150,7 +150,7 @@ def rig_model(plant_model: str, p: RigParameters, sensor_half_spacing_m: float =
 
     Returns
     -------
-    LinearModel
+    StateSpace
         Inputs, outputs and states named as ``ahis_plant_sim.core.rig`` uses them (SI).
 
     Raises
@@ -217,9 +217,9 @@ class RigEmulator:
         self.model = rig_model(plant_model, rig, sensors.lvdt_half_spacing_m, servo_bandwidth_hz)
         self.discrete = discretise(self.model, Ts)
         self.Ts = Ts
-        n = self.model.n_states
+        n = self.model.nstates
         self._n = n
-        Phi, Gamma, C = self.discrete.Phi, self.discrete.Gamma, self.model.C
+        Phi, Gamma, C = self.discrete.A, self.discrete.B, self.model.C
         self._big = np.vstack([np.hstack([Phi, Gamma]), np.hstack([C @ Phi, C @ Gamma])])
         self._xu = np.zeros(n + 2)
         self._result = np.zeros(n + len(OUTPUTS))

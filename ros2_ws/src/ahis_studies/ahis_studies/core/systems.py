@@ -34,6 +34,7 @@ import numpy as np
 from ahis_plant_sim.core import actuator as act
 from ahis_plant_sim.core import physical
 from ahis_plant_sim.core.parameters import RigParameters
+from ahis_plant_sim.core.lti import channel
 
 N_DISTURBANCES = 3  # w1, w2, f_r
 
@@ -182,18 +183,18 @@ def active_his_with_actuator_chain(p: RigParameters, name: str) -> StudySystem:
 def roll_stiffness(p: RigParameters, system: str) -> float:
     """Static roll stiffness f_r/φ_s [N/rad] of 'conventional' or 'passive HIS' from the model's DC gain."""
     m = physical.conventional_half_car(p) if system == "conventional" else physical.his_state_space(p, active=False)
-    return 1.0 / float(m.dc_gain()[3, 2])
+    return 1.0 / float(m.dcgain()[3, 2])
 
 
 def passive_roll_resonance(p: RigParameters) -> float:
     """Frequency [rad/s] of the peak of |φ_s/f_r| of the passive HIS (searched over 0.5–100 rad/s)."""
-    m = physical.his_state_space(p, active=False).channel(3, 2)
+    m = channel(physical.his_state_space(p, active=False), 3, 2)
     w = np.linspace(0.5, 100.0, 2000)
-    mag = np.abs(m.response(1j * w)[:, 0, 0])
+    mag = np.abs(m(1j * w))
     k = int(np.argmax(mag))
     # refine on a fine grid around the coarse peak
     wf = np.linspace(w[max(k - 1, 0)], w[min(k + 1, w.size - 1)], 401)
-    return float(wf[np.argmax(np.abs(m.response(1j * wf)[:, 0, 0]))])
+    return float(wf[np.argmax(np.abs(m(1j * wf)))])
 
 
 def identified_twin(p: RigParameters, name: str) -> StudySystem:
@@ -212,14 +213,14 @@ def identified_twin(p: RigParameters, name: str) -> StudySystem:
     E[:, 2] = m.B[:, 1] * 2.0 * p.b
     E[:, 3] = m.B[:, 0]
     n_u = E.shape[1]
-    row = lambda out: (m.C[m.output_index(out)].copy(), np.zeros(n_u))  # noqa: E731
+    row = lambda out: (m.C[m.output_labels.index(out)].copy(), np.zeros(n_u))  # noqa: E731
     zero = (np.zeros(n_z), np.zeros(n_u))
     s = StudySystem(name, m.A, E, {
         "roll_angle": row("roll_angle"), "bounce": zero,
         "actuator_displacement": row("actuator_displacement"), "actuator_speed": row("actuator_speed"),
         "p1": row("pressure_left"), "p2": row("pressure_right"), "p3": zero, "p4": zero,
     }, has_hydraulics=True, has_command_input=True,
-        actuator_state_index=(m.states.index("motor_speed"), m.states.index("actuator_displacement")))
+        actuator_state_index=(m.state_labels.index("motor_speed"), m.state_labels.index("actuator_displacement")))
     s.notes.append("identified twin (RIG.md §8): roll force enters as a commanded roll moment 2b·f_r through "
                    "the roll-actuator servo; no road/bounce channels; p3, p4 not modelled")
     return s
