@@ -13,6 +13,8 @@
 
 The graph runs as real processes (as ``ahis up`` starts them) with the plant in lockstep and is
 stopped at the end, on any error and on Ctrl-C. Progress (stage, frequency, ETA) goes to stderr.
+This module runs the experiments; each bag goes through its stage in ``ahis_bringup.workflow``
+and the report is rendered by ``ahis_bringup.report.demo_report``.
 """
 from __future__ import annotations
 
@@ -307,8 +309,6 @@ def run_experiment(g: Graph, prog: Progress, exp_index: int, key: str, goal) -> 
         raise DemoError(f"run {result.run_name or key} {result.state}: {result.message}")
     return result.bag_path, float(result.elapsed_s), wall
 
-
-# ------------------------------------------------------------------ identification
 
 # ------------------------------------------------------------------ the command
 
