@@ -121,14 +121,18 @@ def test_killing_the_compensator_stops_the_motor_within_the_watchdog_time(graph_
     # (the 1 Hz sine excitation changes every command; after the kill the plant holds the last value)
     i_last = max(i for i in range(1, i_stop + 1)
                  if truths[i].motor_speed_command_rad_s != truths[i - 1].motor_speed_command_rad_s)
-    stop_after_ticks = stop.sequence - truths[i_last].sequence
+    # frames the plant skipped meanwhile (PlantTruth.skipped_ticks: its process was not running, so
+    # no tick could check the watchdog; their physics held the last command) are not watchdog time
+    skipped = stop.skipped_ticks - truths[i_last].skipped_ticks
+    stop_after_ticks = stop.sequence - truths[i_last].sequence - skipped
     assert "watchdog" in stop.stop_reason or "safety" in stop.stop_reason, stop.stop_reason
     # emulated ticks from the last command to the stop: the watchdog time (wall clock, measured on
     # receipt), + the frames a late plant publishes at once to catch up (MAX_CATCH_UP_TICKS: ticks
     # that cost no wall time), + 20 ticks (the plant checks each tick)
-    assert stop_after_ticks <= WATCHDOG_S * 1000 + MAX_CATCH_UP_TICKS + 20, (stop_after_ticks, stop.stop_reason)
+    assert stop_after_ticks <= WATCHDOG_S * 1000 + MAX_CATCH_UP_TICKS + 20, \
+        (stop_after_ticks, f"{skipped} frames skipped not counted", stop.stop_reason)
     wait_until(lambda: statuses[-1].tripped, 30, spin, "the safety trip")
-    print(f"\ncompensator SIGKILL -> plant stop after {stop_after_ticks} ticks: {stop.stop_reason!r}; "
+    print(f"\ncompensator SIGKILL -> plant stop after {stop_after_ticks} ticks ({skipped} skipped): {stop.stop_reason!r}; "
           f"safety: {statuses[-1].trip_reason!r}")
     wait_until(lambda: abs(truths[-1].motor_speed_rad_s) < 1e-3 * L.MAX_MOTOR_SPEED_RAD_S, 30, spin,
                "the motor at rest")
