@@ -19,6 +19,7 @@ and the report is rendered by ``ahis_bringup.report.demo_report``.
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import signal
 import sys
@@ -29,6 +30,7 @@ import numpy as np
 
 from ahis_bringup import workflow as wf
 from ahis_bringup.report import analysis, demo_report
+from ahis_bringup.report.document import in_folder
 from ahis_bringup.report.plan import (DEFAULT_DISTURBANCE_GRID_HZ, DEFAULT_GRID_HZ, MULTISINE_GRID_HZ, DemoPlan, Timing,
                                       fmt_duration, full_grid, grid_text, parse_grid)
 from ahis_bringup.workflow import DemoError
@@ -388,7 +390,7 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
     prog = Progress(plan, n_stages)
     res: dict = {"plant": args.plant, "grid_hz": list(plan.grid_hz), "disturbance_grid_hz": list(plan.dist_grid_hz),
                  "runs": {}, "files": {}}
-    rel = lambda p: str(Path(p).resolve().relative_to(out.resolve()))  # noqa: E731
+    rel = functools.partial(in_folder, out)
     orders_auto = args.orders == "auto"
 
     def run(exp_index: int, key: str, goal, name: str) -> str:

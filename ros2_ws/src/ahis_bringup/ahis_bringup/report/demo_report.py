@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ahis_bringup.report import analysis, plots
-from ahis_bringup.report.document import Section, referenced_files, write_report
+from ahis_bringup.report.document import Section, in_folder, referenced_files, write_report
 from ahis_bringup.report.plan import fmt_duration, grid_text
 from ahis_plant_sim.core.lti import tf_response
 
@@ -36,7 +36,7 @@ def write(out: Path, o) -> None:
     drops = {s: c.plot for s, c in o.drops.items()}
 
     def rel(p) -> str:
-        return str(Path(p).resolve().relative_to(out.resolve()))
+        return in_folder(out, p)
 
     img = out / "plots"
     img.mkdir(exist_ok=True)

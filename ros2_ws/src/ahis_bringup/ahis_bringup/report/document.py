@@ -41,6 +41,11 @@ class Section:
         return self
 
 
+def in_folder(folder: Path, path) -> str:
+    """``path`` relative to the report folder, as the report and results.json reference files."""
+    return str(Path(path).resolve().relative_to(Path(folder).resolve()))
+
+
 def referenced_files(sections: list[Section]) -> list[str]:
     out = []
     for s in sections:

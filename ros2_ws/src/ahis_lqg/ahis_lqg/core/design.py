@@ -1,6 +1,6 @@
 """LQG design: realisations, LQR, discrete Kalman filter, reduction, pole placement.
 
-Models are python-control ``StateSpace`` objects (:data:`StateSpace`) in the model's own
+Models are python-control ``StateSpace`` objects (``ahis_plant_sim.core.lti.StateSpace``) in the model's own
 units (research units for the identified models, ahis_common.model_units); the designs work on
 their A, B, C, D arrays. python-control and slycot give balanced truncation and Gramians,
 scipy the Riccati solutions; the discrete Kalman filter is assembled here because
@@ -25,18 +25,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import control
 import numpy as np
 import scipy.linalg as sla
 import scipy.signal as sig
 
+from ahis_plant_sim.core import lti
+from ahis_plant_sim.core.lti import StateSpace
+
 
 class DesignError(ValueError):
     """A design cannot be carried out (bad shapes, non-stabilisable model, ...)."""
-
-
-StateSpace = control.StateSpace
-"""The model type of the LQG cores: python-control's (``dt`` = 0: continuous; else the sample time [s])."""
 
 
 def siso_tf(model: StateSpace) -> tuple[np.ndarray, np.ndarray]:
@@ -65,7 +63,7 @@ def as_state_space(A, B, C, D=None, dt: float = 0.0) -> StateSpace:
     for name, m in (("A", A), ("B", B), ("C", C), ("D", D)):
         if not np.all(np.isfinite(m)):
             raise DesignError(f"{name} contains non-finite values")
-    return control.ss(A, B, C, D, float(dt))
+    return lti.linear_model(A, B, C, D, dt=float(dt))
 
 
 def from_tf(num, den) -> StateSpace:
@@ -94,9 +92,7 @@ def balanced(model: StateSpace) -> tuple[StateSpace, np.ndarray]:
     """
     if np.max(np.real(np.linalg.eigvals(model.A))) >= 0:
         raise DesignError("balanced realisation needs a stable model (all poles in the left half plane)")
-    bal = control.balred(model, model.nstates, method="truncate")
-    hsv = np.real(np.asarray(control.hsvd(model)))
-    return as_state_space(bal.A, bal.B, bal.C, bal.D), hsv
+    return lti.balanced_truncation(model, model.nstates), np.real(lti.hankel_singular_values(model))
 
 
 def balanced_truncation(model: StateSpace, order: int) -> tuple[StateSpace, np.ndarray]:
@@ -105,24 +101,15 @@ def balanced_truncation(model: StateSpace, order: int) -> tuple[StateSpace, np.n
         raise DesignError(f"order must be in 1..{model.nstates}, got {order}")
     if np.max(np.real(np.linalg.eigvals(model.A))) >= 0:
         raise DesignError("balanced truncation needs a stable model")
-    hsv = np.real(np.asarray(control.hsvd(model)))
-    red = control.balred(model, order, method="truncate")
-    return as_state_space(red.A, red.B, red.C, red.D), hsv
+    return lti.balanced_truncation(model, order), np.real(lti.hankel_singular_values(model))
 
 
 def c2d_zoh(model: StateSpace, ts: float) -> StateSpace:
-    """Zero-order-hold discretisation at ``ts`` (exact for piecewise-constant input).
-
-    [Ad Bd; 0 I] = expm([A B; 0 0]·Ts).
-    """
+    """Zero-order-hold discretisation at ``ts`` (exact for piecewise-constant input; the plant's
+    own, ``ahis_plant_sim.core.lti.discretise``); DesignError for ts ≤ 0."""
     if not ts > 0:
         raise DesignError(f"sample time must be > 0, got {ts}")
-    n, m = model.B.shape
-    big = np.zeros((n + m, n + m))
-    big[:n, :n] = model.A
-    big[:n, n:] = model.B
-    e = sla.expm(big * ts)
-    return as_state_space(e[:n, :n], e[:n, n:], model.C, model.D, float(ts))
+    return lti.discretise(model, float(ts))
 
 
 # --------------------------------------------------------------------- LQR

@@ -64,14 +64,14 @@ def load_model(path: str | Path) -> tuple[StateSpace, dict[str, Any]]:
     return model, meta
 
 
-def channels_from(model: StateSpace, dist: StateSpace):
+def channels_from(model: StateSpace, dist: StateSpace, name: str = "model file"):
     """PlantChannels of a command model and a separate disturbance model (same output)."""
     from ahis_lqg.core.predict import PlantChannels
     n1, n2 = model.nstates, dist.nstates
     A = np.block([[model.A, np.zeros((n1, n2))], [np.zeros((n2, n1)), dist.A]])
     B = np.block([[model.B, np.zeros((n1, 1))], [np.zeros((n2, 1)), dist.B]])
     C = np.hstack([model.C, dist.C])
-    return PlantChannels(A, B, C, name="model file")
+    return PlantChannels(A, B, C, name=name)
 
 
 def eq_8_2_form(num, den) -> dict:

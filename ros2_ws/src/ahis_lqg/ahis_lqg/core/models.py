@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ahis_lqg.core.design import StateSpace, as_state_space, from_tf
+from ahis_lqg.core.modelfile import channels_from
 from ahis_lqg.core.predict import PlantChannels
 from ahis_plant_sim.core import twin
 
@@ -46,11 +47,7 @@ def twin_channels() -> PlantChannels:
     cmd = _series(from_tf(twin.COMMAND_TO_DISPLACEMENT.num, twin.COMMAND_TO_DISPLACEMENT.den),
                   from_tf(twin.DISPLACEMENT_TO_ROLL.num, twin.DISPLACEMENT_TO_ROLL.den))
     dist = from_tf(twin.MOMENT_TO_ROLL.num, twin.MOMENT_TO_ROLL.den)
-    n1, n2 = cmd.nstates, dist.nstates
-    A = np.block([[cmd.A, np.zeros((n1, n2))], [np.zeros((n2, n1)), dist.A]])
-    B = np.block([[cmd.B, np.zeros((n1, 1))], [np.zeros((n2, 1)), dist.B]])
-    C = np.hstack([cmd.C, dist.C])
-    return PlantChannels(A, B, C, name="twin (RIG.md §8 chain u̇→u→y, w→y)")
+    return channels_from(cmd, dist, name="twin (RIG.md §8 chain u̇→u→y, w→y)")
 
 
 def input_disturbance_channels(model: StateSpace) -> PlantChannels:
