@@ -13,6 +13,7 @@ import pytest
 
 from ahis_bringup.graph import available, graph
 from ahis_bringup.procs import executable_path
+from ahis_plant_sim.core.lti import num_den
 from ahis_plant_sim.core.twin import MOMENT_TO_ROLL
 from harness import wait_until
 
@@ -25,7 +26,7 @@ AMPLITUDE_NM = 400.0                   # well inside the rig limits; 400 N·m = 
 # e^-5 < 1 %: the w->y poles s^2 + 1.547 s + 176.7 (RIG.md §8) decay as e^(-0.77 t), 6.5 s. The sweep's
 # 2 s default leaves ~20 % of the 2.2 Hz resonance ringing in the 4 Hz record, whose response is 5x
 # smaller, so two runs whose steps start at different phases disagree far beyond the noise.
-_ROLL_DECAY_PER_S = MOMENT_TO_ROLL.den[1] / 2.0
+_ROLL_DECAY_PER_S = num_den(MOMENT_TO_ROLL)[1][1] / 2.0
 SETTLE_TIME_S = 5.0 / _ROLL_DECAY_PER_S
 SEED = 5
 

@@ -11,7 +11,6 @@ import json
 import re
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -57,11 +56,12 @@ def test_report_has_every_section_and_every_referenced_file_exists(demo_report):
 
 
 def test_identified_command_to_roll_model_matches_the_twin_within_1_db(demo_report):
+    from ahis_plant_sim.core.lti import num_den
     from ahis_plant_sim.core.twin import command_to_roll_chain
     out, _ = demo_report
     res = json.loads((out / "results.json").read_text())
     fit = res["command_fit"]
-    num, den = command_to_roll_chain()
+    num, den = num_den(command_to_roll_chain())
     f = np.array([float(x) for x in GRID.split(",")])
     s = 2j * np.pi * f
     err = 20 * np.log10(np.abs(np.polyval(fit["num"], s) / np.polyval(fit["den"], s))
@@ -86,8 +86,8 @@ def test_the_workflow_stages_rerun_on_the_recorded_bags_give_the_reports_numbers
     res = json.loads((out / "results.json").read_text())
     command = wf.identify(str(out / res["runs"]["command_roll_open"]["bag"]), wf.MOTOR, wf.LVDT,
                           tmp_path / "command", 4, 1, "rerun")
-    np.testing.assert_allclose(command.fit.model.num, res["command_fit"]["num"], rtol=1e-9)
-    np.testing.assert_allclose(command.fit.model.den, res["command_fit"]["den"], rtol=1e-9)
+    np.testing.assert_allclose(command.fit.num, res["command_fit"]["num"], rtol=1e-9)
+    np.testing.assert_allclose(command.fit.den, res["command_fit"]["den"], rtol=1e-9)
     assert (tmp_path / "command" / "MODEL.yaml").exists() and (tmp_path / "command" / "frf.csv").exists()
     rec = wf.drop_record(str(out / res["runs"]["drop_open_loop"]["bag"]))
     assert rec.t.size == rec.roll_mrad.size == rec.moment_knm.size and rec.pre_hold_samples > 0

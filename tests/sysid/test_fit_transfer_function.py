@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from ahis_plant_sim.core.lti import num_den, siso_response, transfer_function
 from ahis_sysid.core.errors import FitError
 from ahis_sysid.core.frf import FrfTable, read_frf_csv
-from ahis_sysid.core.tf_fit import TransferFunction, fit_statistics, fit_transfer_function, point_weights, select_order
+from ahis_sysid.core.tf_fit import fit_statistics, fit_transfer_function, point_weights, select_order
 
 
 @pytest.fixture(scope="module")
@@ -32,15 +33,15 @@ class TestReferenceTables:
         for table, num, den, d, mse, fpe in (
                 (speed_to_displacement, [-5.95], [1, 10.96, 5.859e-11], 3, 0.0002849, 0.0003111),
                 (displacement_to_roll, [12.55, 565.8], [1, 1.336, 165.8], 4, 4.293, 4.885)):
-            model = TransferFunction(num, den)
-            stats = fit_statistics(table.response, model.freqresp(table.omega_rad_s), d)
+            model = transfer_function(num, den)
+            stats = fit_statistics(table.response, model(1j * table.omega_rad_s), d)
             assert stats.mse == pytest.approx(mse, rel=0.01)
             assert stats.fpe == pytest.approx(fpe, rel=0.01)
 
     def test_displacement_to_roll_lands_on_the_reported_model(self, displacement_to_roll):
         fit = fit_transfer_function(displacement_to_roll, 2, 1)
-        assert_allclose(fit.model.num, [12.55, 565.8], rtol=0.01)
-        assert_allclose(fit.model.den, [1, 1.336, 165.8], rtol=0.01)
+        assert_allclose(fit.num, [12.55, 565.8], rtol=0.01)
+        assert_allclose(fit.den, [1, 1.336, 165.8], rtol=0.01)
         assert fit.statistics.mse == pytest.approx(4.293, rel=0.01)
         assert fit.statistics.fpe == pytest.approx(4.885, rel=0.01)
         # RIG's fit % formula is "≈" MATLAB's; ours gives 81.67 against the reported 81.05
@@ -49,26 +50,26 @@ class TestReferenceTables:
 
     def test_speed_to_displacement_unconstrained_optimum_has_the_small_unstable_pole(self, speed_to_displacement):
         fit = fit_transfer_function(speed_to_displacement, 2, 0, enforce_stability=False)
-        poles = np.sort(fit.model.poles.real)
+        poles = np.sort(fit.poles.real)
         assert 0.01 < poles[-1] < 0.04          # RIG.md §11: "a slightly unstable pole near +0.02"
         assert poles[0] == pytest.approx(-10.96, rel=0.01)
-        assert fit.model.num[0] == pytest.approx(-5.95, rel=0.01)
+        assert fit.num[0] == pytest.approx(-5.95, rel=0.01)
         assert not fit.stable
 
     def test_speed_to_displacement_stable_fit_is_the_best_stable_one(self, speed_to_displacement):
         fit = fit_transfer_function(speed_to_displacement, 2, 0)
-        reported = TransferFunction([-5.95], [1, 10.96, 5.859e-11])
+        reported = transfer_function([-5.95], [1, 10.96, 5.859e-11])
         reported_mse = fit_statistics(speed_to_displacement.response,
-                                      reported.freqresp(speed_to_displacement.omega_rad_s), 3).mse
+                                      reported(1j * speed_to_displacement.omega_rad_s), 3).mse
         assert fit.stable and fit.marginal                 # the bound is active: a pole at s = 0
-        assert abs(fit.model.den[-1]) < 1e-9
+        assert abs(fit.den[-1]) < 1e-9
         assert fit.statistics.mse < reported_mse            # "slightly better" than the reported model
         assert fit.statistics.mse == pytest.approx(0.0002849, rel=0.05)
         assert fit.unconstrained is not None and fit.unconstrained.statistics.mse < fit.statistics.mse
 
 
-def _noisy_table(model: TransferFunction, freq_hz: np.ndarray, sigma: float, rng) -> FrfTable:
-    G = model.freqresp(2 * math.pi * freq_hz)
+def _noisy_table(model, freq_hz: np.ndarray, sigma: float, rng) -> FrfTable:
+    G = siso_response(model, freq_hz)
     noise = rng.normal(0, sigma / math.sqrt(2), G.size) + 1j * rng.normal(0, sigma / math.sqrt(2), G.size)
     return FrfTable(freq_hz, G + noise)
 
@@ -79,15 +80,15 @@ class TestMonteCarlo:
         ≤ 2 SE in ≈95 %. With 200 runs the binomial spread of a 68 % rate is 3.3 %, so the
         accepted band 0.55–0.80 is about ±4σ; ≥ 0.88 for the 2-SE rate likewise."""
         rng = np.random.default_rng(20261213)
-        true = TransferFunction([12.55, 565.8], [1, 1.336, 165.8])
+        true = transfer_function([12.55, 565.8], [1, 1.336, 165.8])
         freq = np.arange(1, 32) * 0.1
-        theta = np.concatenate([true.num, true.den[1:]])
+        theta = np.concatenate([num_den(true)[0], num_den(true)[1][1:]])
         within1 = np.zeros(theta.size)
         within2 = np.zeros(theta.size)
         runs = 200
         for _ in range(runs):
             fit = fit_transfer_function(_noisy_table(true, freq, 2.0, rng), 2, 1)
-            est = np.concatenate([fit.model.num, fit.model.den[1:]])
+            est = np.concatenate([fit.num, fit.den[1:]])
             se = np.concatenate([fit.num_std, fit.den_std])
             within1 += np.abs(est - theta) <= se
             within2 += np.abs(est - theta) <= 2 * se
@@ -98,16 +99,16 @@ class TestMonteCarlo:
 
 class TestFitBehaviour:
     def test_exact_data_gives_the_model_back(self):
-        true = TransferFunction([100.5, 6330], [1, 14.58, 190.3, 2280, 24.69])
-        table = FrfTable(np.geomspace(0.05, 20, 60), true.freqresp(2 * math.pi * np.geomspace(0.05, 20, 60)))
+        true = transfer_function([100.5, 6330], [1, 14.58, 190.3, 2280, 24.69])
+        table = FrfTable(np.geomspace(0.05, 20, 60), siso_response(true, np.geomspace(0.05, 20, 60)))
         fit = fit_transfer_function(table, 4, 1)
-        assert_allclose(fit.model.den, true.den, rtol=1e-5)   # noise-free: only solver tolerance
-        assert_allclose(fit.model.num, true.num, rtol=1e-5)
+        assert_allclose(fit.den, num_den(true)[1], rtol=1e-5)   # noise-free: only solver tolerance
+        assert_allclose(fit.num, num_den(true)[0], rtol=1e-5)
         assert fit.statistics.fit_percent > 99.999
 
     def test_order_selection_by_fpe_finds_the_true_orders(self):
         rng = np.random.default_rng(1)
-        true = TransferFunction([-97.64, 1.063e4], [1, 1.547, 176.7])
+        true = transfer_function([-97.64, 1.063e4], [1, 1.547, 176.7])
         table = _noisy_table(true, np.geomspace(0.1, 10, 40), 0.5, rng)
         sel = select_order(table, range(1, 4))
         assert (sel.best.n_poles, sel.best.n_zeros) == (2, 1)
@@ -115,15 +116,15 @@ class TestFitBehaviour:
         assert (sel_aic.best.n_poles, sel_aic.best.n_zeros) == (2, 1)
 
     def test_weights_downweight_a_corrupted_point(self):
-        true = TransferFunction([12.55, 565.8], [1, 1.336, 165.8])
+        true = transfer_function([12.55, 565.8], [1, 1.336, 165.8])
         freq = np.arange(1, 32) * 0.1
-        G = true.freqresp(2 * math.pi * freq)
+        G = siso_response(true, freq)
         G[5] *= 3.0
         w = np.ones(freq.size)
         w[5] = 1e-8
         fit_w = fit_transfer_function(FrfTable(freq, G), 2, 1, weights=w)
         fit_u = fit_transfer_function(FrfTable(freq, G), 2, 1)
-        err = lambda f: np.max(np.abs(f.model.den - true.den) / true.den)  # noqa: E731
+        err = lambda f: np.max(np.abs(f.den - num_den(true)[1]) / num_den(true)[1])  # noqa: E731
         assert err(fit_w) < 1e-4 < err(fit_u)
 
     def test_more_parameters_than_data_is_an_error_naming_the_counts(self):

@@ -4,20 +4,20 @@ from __future__ import annotations
 import json
 import math
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from ahis_plant_sim.core.lti import siso_response, transfer_function
 from ahis_sysid.bag import BagError, BagReader, message_definition
 from ahis_sysid.core.errors import StepDataError
 from ahis_sysid.core.frf import read_frf_csv
 from ahis_sysid.core.identify import identify_bag
 from ahis_sysid.core.synthetic_bag import (StepSpec, TopicSpec, encode_series, simulate_stepped_sine, write_bag,
                                            write_run_bag)
-from ahis_sysid.core.tf_fit import TransferFunction, fit_transfer_function
+from ahis_sysid.core.tf_fit import fit_transfer_function
 
 REPO = Path(__file__).resolve().parents[2]
 W_TO_Y = ([-97.64, 1.063e4], [1, 1.547, 176.7])   # RIG.md §8, kN·m → mrad
@@ -97,8 +97,8 @@ class TestTwinSweep:
         assert len(ident.table) == 20 and ident.missing_steps == []
         fit = fit_transfer_function(ident.table, 2, 1)
         f = np.geomspace(0.1, 10, 200)
-        true = TransferFunction(*W_TO_Y).freqresp(2 * math.pi * f)
-        est = fit.model.freqresp(2 * math.pi * f)
+        true = siso_response(transfer_function(*W_TO_Y), f)
+        est = siso_response(fit.model, f)
         assert np.max(np.abs(20 * np.log10(np.abs(est / true)))) < 1.0
         assert np.max(np.abs(np.degrees(np.angle(est / true)))) < 5.0
 

@@ -10,9 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ahis_plant_sim.core.lti import siso_response, transfer_function
 from ahis_sysid.core.frf import FrfTable, extract_step, read_frf_csv, write_frf_csv
 from ahis_sysid.core.synthetic_bag import lvdt_roll_chain, synthetic_frf
-from ahis_sysid.core.tf_fit import (CHI2_SIGNIFICANCE, TransferFunction, assess, fit_transfer_function,
+from ahis_sysid.core.tf_fit import (CHI2_SIGNIFICANCE, assess, fit_transfer_function,
                                     select_order)
 
 TS = 1e-3
@@ -94,8 +95,8 @@ class TestKnownOrders:
     def test_no_chosen_model_has_a_marginal_or_unstable_pole(self, selections):
         for key, (_, sel) in selections.items():
             b = sel.best
-            zeta = -b.model.poles.real / np.abs(b.model.poles)
-            assert b.stable and not b.marginal and not b.integrator and zeta.min() > 0.01, (key, b.model.poles)
+            zeta = -b.poles.real / np.abs(b.poles)
+            assert b.stable and not b.marginal and not b.integrator and zeta.min() > 0.01, (key, b.poles)
 
     def test_chosen_model_passes_the_chi2_test_and_every_lower_order_fails_it(self, selections):
         for key, (_, sel) in selections.items():
@@ -110,7 +111,7 @@ class TestKnownOrders:
         s = sel.best.statistics
         assert s.weighted_fit_percent is not None and 0 < s.weighted_fit_percent <= 100
         # the unweighted one stays RIG.md §10's definition
-        err = np.linalg.norm(sel.best.model.freqresp(selections[(2, 1), 16, 0][0].omega_rad_s)
+        err = np.linalg.norm(sel.best.model(1j * selections[(2, 1), 16, 0][0].omega_rad_s)
                              - selections[(2, 1), 16, 0][0].response)
         assert s.fit_percent == pytest.approx(100 * (1 - err / np.linalg.norm(selections[(2, 1), 16, 0][0].response)))
 
@@ -119,30 +120,30 @@ class TestRejections:
     def test_a_pole_pair_on_the_jw_axis_is_rejected(self):
         table = FrfTable(np.geomspace(0.5, 5, 10), np.ones(10) + 0j)
         fit = fit_transfer_function(table, 1, 0)
-        fit.model = TransferFunction([1.0, 1.0], [1.0, 1e-12, 157.0, 1.0])
+        fit.model = transfer_function([1.0, 1.0], [1.0, 1e-12, 157.0, 1.0])
         assert any("jω axis" in r for r in assess(fit, table))
 
     def test_a_near_cancellation_and_an_out_of_band_pole_are_rejected(self):
         table = FrfTable(np.geomspace(0.5, 5, 10), np.ones(10) + 0j)
         fit = fit_transfer_function(table, 1, 0)
         fit.n_zeros = 1
-        fit.model = TransferFunction(np.polymul([1, 10.2], [5.0]), np.polymul([1, 10.0], [1, 3.0]))
+        fit.model = transfer_function(np.polymul([1, 10.2], [5.0]), np.polymul([1, 10.0], [1, 3.0]))
         assert any("cancellation" in r for r in assess(fit, table))
-        fit.model = TransferFunction([5.0], np.polymul([1, 1e6], [1, 3.0]))
+        fit.model = transfer_function([5.0], np.polymul([1, 1e6], [1, 3.0]))
         assert any("beyond" in r for r in assess(fit, table))
 
     def test_one_integrator_is_accepted_and_marked(self):
         """The actuator's speed → displacement integrates (RIG.md §8): a real pole at s = 0 is not an overfit."""
         table = FrfTable(np.geomspace(0.5, 5, 10), np.ones(10) + 0j)
         fit = fit_transfer_function(table, 1, 0)
-        fit.model = TransferFunction([-5.95], [1.0, 10.96, 0.0])
+        fit.model = transfer_function([-5.95], [1.0, 10.96, 0.0])
         assert assess(fit, table) == [] and fit.integrator
 
     def test_without_uncertainty_the_rule_is_the_stated_fpe_margin(self):
         num, den, band = MODELS[2, 1]
         f = np.geomspace(*band, 30)
         rng = np.random.default_rng(3)
-        G = TransferFunction(num, den).freqresp(2 * math.pi * f)
+        G = siso_response(transfer_function(num, den), f)
         table = FrfTable(f, G * (1 + 0.01 * (rng.normal(size=30) + 1j * rng.normal(size=30))))
         sel = select_order(table, range(1, 4))
         assert sel.criterion == "fpe" and "5 %" in sel.rule

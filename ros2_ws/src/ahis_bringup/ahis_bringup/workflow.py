@@ -23,6 +23,7 @@ import numpy as np
 
 from ahis_bringup.report import analysis
 from ahis_bringup.report.plan import RESEARCH_ATTENUATION_DB, DemoPlan
+from ahis_plant_sim.core.lti import TransferFunction
 
 LVDT = "/sensors/lvdt.roll_angle_rad"
 MOTOR = "/rig/motor_speed_command.motor_speed_rad_s"
@@ -244,7 +245,7 @@ class DemoOutcome:
     plan: DemoPlan
     results: dict[str, Any]
     command: Identified                      # motor-speed command → roll, open loop, fitted
-    twin_command: tuple[Any, Any]            # the twin's command → roll (num, den), s in rad/s
+    twin_command: TransferFunction           # the twin's command → roll (twin.command_to_roll_chain)
     disturbance: Identified                  # roll moment → roll, open loop, fitted
     closed: dict[str, Identified]            # roll moment → roll per compensator setting (tables)
     closed_loop: ClosedLoop

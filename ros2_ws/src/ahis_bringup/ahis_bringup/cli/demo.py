@@ -34,7 +34,7 @@ from ahis_bringup.report.document import in_folder
 from ahis_bringup.report.plan import (DEFAULT_DISTURBANCE_GRID_HZ, DEFAULT_GRID_HZ, MULTISINE_GRID_HZ, DemoPlan, Timing,
                                       fmt_duration, full_grid, grid_text, parse_grid)
 from ahis_bringup.workflow import DemoError
-from ahis_plant_sim.core.lti import tf_response
+from ahis_plant_sim.core.lti import siso_response
 
 
 def register(sub) -> None:
@@ -413,10 +413,9 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
         raise DemoError(f"--orders auto chose {fit_c.n_poles} poles / {fit_c.n_zeros} zeros for command → roll "
                         "(identification/command_roll/orders.md); the LQG design needs 4 poles and ≤ 3 zeros "
                         "(eq 8.2 form) — rerun with --orders fixed")
-    tn, td = command_to_roll_chain()
     f_band = command.table.freq_hz
-    err_db = analysis.db(fit_c.model.freqresp(2 * np.pi * f_band)) - analysis.db(tf_response(tn, td, f_band))
-    res["command_fit"] = {"num": list(map(float, fit_c.model.num)), "den": list(map(float, fit_c.model.den)),
+    err_db = analysis.db(siso_response(fit_c.model, f_band)) - analysis.db(siso_response(command_to_roll_chain(), f_band))
+    res["command_fit"] = {"num": list(map(float, fit_c.num)), "den": list(map(float, fit_c.den)),
                           "poles": fit_c.n_poles, "zeros": fit_c.n_zeros, "orders": args.orders,
                           "fit_percent": fit_c.statistics.fit_percent, "stable": bool(fit_c.stable),
                           "max_abs_error_vs_twin_db": float(np.max(np.abs(err_db))),
@@ -427,7 +426,7 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
     comp_dir = out / "compensators"
     comp_dir.mkdir(exist_ok=True)
     design_model = comp_dir / "design_model.yaml"
-    write_design_model(design_model, fit_c.model.num, fit_c.model.den,
+    write_design_model(design_model, fit_c.num, fit_c.den,
                        description=f"identified from {rel(bag)} ({fit_c.n_poles} poles, {fit_c.n_zeros} zeros)")
     designs = {}
     for s in plan.settings:
@@ -459,11 +458,11 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
             disturbance = wf.identify(bag, wf.DIST, wf.LVDT, out / "identification" / name, 2, 1,
                                       "roll moment → roll (open loop)", auto=orders_auto)
             fit_d = disturbance.fit
-            res["disturbance_fit"] = {"num": list(map(float, fit_d.model.num)),
-                                      "den": list(map(float, fit_d.model.den)),
+            res["disturbance_fit"] = {"num": list(map(float, fit_d.num)),
+                                      "den": list(map(float, fit_d.den)),
                                       "fit_percent": fit_d.statistics.fit_percent,
                                       "poles": fit_d.n_poles, "zeros": fit_d.n_zeros, "orders": args.orders}
-            plant = channels_from(from_tf(fit_c.model.num, fit_c.model.den), from_tf(fit_d.model.num, fit_d.model.den))
+            plant = channels_from(from_tf(fit_c.num, fit_c.den), from_tf(fit_d.num, fit_d.den))
         else:
             closed[s] = wf.identify(bag, wf.DIST, wf.LVDT, out / "identification" / name, None, 0,
                                     f"roll moment → roll (closed loop, {s})")
@@ -494,7 +493,7 @@ def _workflow(g: Graph, plan: DemoPlan, out: Path, args, t_start: float) -> dict
     res["wall_s"] = time.monotonic() - t_start
     res["lockstep_speed"] = prog.speed()
     try:
-        demo_report.write(out, wf.DemoOutcome(plan, res, command, (tn, td), disturbance, closed, cl, drops, safety))
+        demo_report.write(out, wf.DemoOutcome(plan, res, command, command_to_roll_chain(), disturbance, closed, cl, drops, safety))
     except demo_report.ReportError as exc:
         raise DemoError(str(exc)) from None
     return res

@@ -68,14 +68,11 @@ def as_state_space(A, B, C, D=None, dt: float = 0.0) -> StateSpace:
 
 def from_tf(num, den) -> StateSpace:
     """Controllable canonical realisation of a SISO transfer function (num/den, highest power first)."""
-    num = np.atleast_1d(np.asarray(num, dtype=float))
-    den = np.atleast_1d(np.asarray(den, dtype=float))
-    if den.size < 1 or den[0] == 0:
-        raise DesignError("denominator must have a non-zero leading coefficient")
-    if num.size > den.size:
-        raise DesignError("transfer function is improper (numerator degree > denominator degree)")
-    A, B, C, D = sig.tf2ss(num, den)
-    return as_state_space(A, B, C, D)
+    try:
+        realised = lti.tf_model(num, den)
+    except ValueError as exc:
+        raise DesignError(str(exc)) from None
+    return as_state_space(realised.A, realised.B, realised.C, realised.D)
 
 
 def canonical(model: StateSpace) -> StateSpace:

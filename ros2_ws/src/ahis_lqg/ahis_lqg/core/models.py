@@ -11,6 +11,7 @@ from ahis_lqg.core.design import StateSpace, as_state_space, from_tf
 from ahis_lqg.core.modelfile import channels_from
 from ahis_lqg.core.predict import PlantChannels
 from ahis_plant_sim.core import twin
+from ahis_plant_sim.core.lti import num_den
 
 # The research's models are defined once, in the plant core (RIG.md §7, §8).
 _EQ_8_2 = twin.CONTROLLER_MODEL_EQ_8_2
@@ -27,7 +28,7 @@ def eq_8_2() -> StateSpace:
 
 def identified_h() -> StateSpace:
     """eq 8.1 H(s) as printed (positive sign: opposite to eq 8.2 and the twin)."""
-    return from_tf(twin.COMMAND_TO_ROLL_DIRECT.num, twin.COMMAND_TO_ROLL_DIRECT.den)
+    return from_tf(*num_den(twin.COMMAND_TO_ROLL_DIRECT))
 
 
 def _series(first: StateSpace, second: StateSpace) -> StateSpace:
@@ -44,9 +45,9 @@ def twin_channels() -> PlantChannels:
     The same chain the plant engineer emulates (issue notes): negative command sign
     in research units, like eq 8.2.
     """
-    cmd = _series(from_tf(twin.COMMAND_TO_DISPLACEMENT.num, twin.COMMAND_TO_DISPLACEMENT.den),
-                  from_tf(twin.DISPLACEMENT_TO_ROLL.num, twin.DISPLACEMENT_TO_ROLL.den))
-    dist = from_tf(twin.MOMENT_TO_ROLL.num, twin.MOMENT_TO_ROLL.den)
+    cmd = _series(from_tf(*num_den(twin.COMMAND_TO_DISPLACEMENT)),
+                  from_tf(*num_den(twin.DISPLACEMENT_TO_ROLL)))
+    dist = from_tf(*num_den(twin.MOMENT_TO_ROLL))
     return channels_from(cmd, dist, name="twin (RIG.md §8 chain u̇→u→y, w→y)")
 
 

@@ -1,6 +1,10 @@
 """Linear time-invariant helpers: python-control models with named signals, exact ZOH
 discretisation, frequency responses in Hz, Hankel singular values and balanced truncation.
 
+Every linear model passed between modules is python-control's: :data:`StateSpace` or
+:data:`TransferFunction` (s in rad/s). Frequencies in Hz appear only where a sweep plan, a
+report or a CSV speaks Hz, through :func:`frequency_response` / :func:`siso_response`.
+
 Discretisation is always exact zero-order hold by the matrix exponential of the
 block matrix [[A, B], [0, 0]]·Ts, never forward Euler. The exact ZOH of a mode
 is exact however fast the mode is (a pole at -1e4 rad/s simply decays to e^-10
@@ -19,6 +23,9 @@ import scipy.signal
 StateSpace = control.StateSpace
 """The plant cores' model type: python-control's, with named inputs, outputs and states
 (``input_labels``, ``output_labels``, ``state_labels``); ``dt`` = 0 continuous, else Ts [s]."""
+
+TransferFunction = control.TransferFunction
+"""The identified channels' model type (twin, fits): python-control's; call it at s = jω [rad/s]."""
 
 
 def linear_model(A, B, C, D, inputs: Sequence[str] = (), outputs: Sequence[str] = (),
@@ -77,23 +84,56 @@ def discretise(model: StateSpace, Ts: float) -> StateSpace:
                         model.state_labels, Ts)
 
 
-def tf_model(num: list[float] | np.ndarray, den: list[float] | np.ndarray,
-             input: str = "u", output: str = "y") -> StateSpace:
-    """State-space realisation of a proper SISO transfer function num(s)/den(s)."""
+def transfer_function(num, den, input: str = "u", output: str = "y",
+                      name: str | None = None) -> TransferFunction:
+    """A SISO transfer function num(s)/den(s) with named signals.
+
+    Parameters
+    ----------
+    num, den : array_like
+        Coefficients, highest power of s first (s in rad/s). An improper model (numerator
+        degree above the denominator's) is allowed for frequency responses; :func:`tf_model`
+        refuses it.
+    input, output : str
+        Signal names, by convention with their unit (``"displacement_mm"``).
+    name : str, optional
+        What the model is, for printing.
+
+    Returns
+    -------
+    TransferFunction
+    """
     num = np.atleast_1d(np.asarray(num, dtype=float))
     den = np.atleast_1d(np.asarray(den, dtype=float))
+    return control.tf(num, den, inputs=[input], outputs=[output], name=name)
+
+
+def num_den(model: TransferFunction) -> tuple[np.ndarray, np.ndarray]:
+    """The coefficient arrays (highest power first) of a SISO transfer function."""
+    if model.ninputs != 1 or model.noutputs != 1:
+        raise ValueError(f"num_den needs a SISO model, got {model.noutputs}×{model.ninputs}")
+    return (np.asarray(model.num[0][0], dtype=float).copy(),
+            np.asarray(model.den[0][0], dtype=float).copy())
+
+
+def siso_response(model: StateSpace | TransferFunction, freq_hz) -> np.ndarray:
+    """G(j 2π f) of a SISO model at each frequency [Hz], a 1-D complex array."""
+    return frequency_response(model, freq_hz)[:, 0, 0]
+
+
+def tf_model(num: list[float] | np.ndarray, den: list[float] | np.ndarray,
+             input: str = "u", output: str = "y") -> StateSpace:
+    """State-space realisation (scipy's controllable canonical form) of a proper SISO
+    transfer function num(s)/den(s); raises ValueError for an improper one."""
+    num = np.atleast_1d(np.asarray(num, dtype=float))
+    den = np.atleast_1d(np.asarray(den, dtype=float))
+    if den.size < 1 or den[0] == 0:
+        raise ValueError("denominator must have a non-zero leading coefficient")
     if num.size > den.size:
         raise ValueError(f"transfer function is improper (numerator degree {num.size - 1} > "
                          f"denominator degree {den.size - 1}); add poles first")
     A, B, C, D = scipy.signal.tf2ss(num, den)
     return linear_model(A, B, C, D, (input,), (output,), [f"{output}_x{i}" for i in range(A.shape[0])])
-
-
-def tf_response(num: np.ndarray | list[float], den: np.ndarray | list[float],
-                freq_hz: np.ndarray) -> np.ndarray:
-    """num(jω)/den(jω) at the given frequencies [Hz]."""
-    s = 2j * np.pi * np.asarray(freq_hz, dtype=float)
-    return np.polyval(num, s) / np.polyval(den, s)
 
 
 def hankel_singular_values(model: StateSpace) -> np.ndarray:

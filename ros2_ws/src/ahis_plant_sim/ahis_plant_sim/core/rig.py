@@ -27,7 +27,7 @@ from ahis_plant_sim.core import twin
 from ahis_plant_sim.core.actuator import (DISPLACEMENT_LIMIT_M, DRIVE_TIME_CONSTANT_S, METRES_PER_RADIAN,
                                           actuator_chain_matrices)
 from ahis_plant_sim.core.disturbance import DEFAULT_SERVO_BANDWIDTH_HZ, servo_matrices
-from ahis_plant_sim.core.lti import StateSpace, discretise, linear_model, tf_model
+from ahis_plant_sim.core.lti import StateSpace, discretise, linear_model, num_den, tf_model
 from ahis_plant_sim.core.parameters import RigParameters
 from ahis_plant_sim.core.physical import chamber_pressure_rows, his_state_space
 from ahis_plant_sim.core.sensors import SensorChain, SensorConfig
@@ -52,9 +52,9 @@ def identified_model(sensor_half_spacing_m: float = 0.7,
     """The digital twin (twin module) as one SI continuous model, inputs :data:`INPUTS`,
     outputs :data:`OUTPUTS`. States: ω, Δx_a, M, u→y (2), w→y (2), u→Δp (4)."""
     Aa, Ba, As, Bs = _base(drive_time_constant_s, servo_bandwidth_hz)
-    uy = tf_model(twin.DISPLACEMENT_TO_ROLL.num, twin.DISPLACEMENT_TO_ROLL.den)
-    wy = tf_model(twin.MOMENT_TO_ROLL.num, twin.MOMENT_TO_ROLL.den)
-    up = tf_model(*twin.pressure_channel_proper())
+    uy = tf_model(*num_den(twin.DISPLACEMENT_TO_ROLL))
+    wy = tf_model(*num_den(twin.MOMENT_TO_ROLL))
+    up = tf_model(*num_den(twin.pressure_channel_proper()))
     blocks = [Aa, As, uy.A, wy.A, up.A]
     sizes = [b.shape[0] for b in blocks]
     off = np.cumsum([0] + sizes)

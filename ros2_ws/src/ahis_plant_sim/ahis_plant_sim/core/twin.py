@@ -18,40 +18,27 @@ below 10 Hz; exact ZOH discretisation keeps the fast mode stable (e^{-9.4} per t
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from ahis_common.model_units import DRIVE_POLE_RAD_S
+from ahis_plant_sim.core.lti import TransferFunction, num_den, transfer_function
 
 
-@dataclass(frozen=True)
-class IdentifiedTF:
-    """One identified channel num(s)/den(s) (coefficients highest power first)."""
-
-    name: str
-    num: tuple[float, ...]
-    den: tuple[float, ...]
-    input_unit: str
-    output_unit: str
-
-    def response(self, freq_hz: np.ndarray) -> np.ndarray:
-        s = 2j * np.pi * np.asarray(freq_hz, dtype=float)
-        return np.polyval(self.num, s) / np.polyval(self.den, s)
-
-
-COMMAND_TO_DISPLACEMENT = IdentifiedTF("motor speed command -> actuator displacement",
-                                       (-5.95,), (1.0, 10.96, 5.859e-11), "command_unit", "mm")
-DISPLACEMENT_TO_PRESSURE = IdentifiedTF("actuator displacement -> differential pressure",
-                                        (0.0004764, 0.01676, 0.6295, 2.639, 40.06),
-                                        (1.0, 1.184, 169.6), "mm", "bar")
-DISPLACEMENT_TO_ROLL = IdentifiedTF("actuator displacement -> roll angle",
-                                    (12.55, 565.8), (1.0, 1.336, 165.8), "mm", "mrad")
-MOMENT_TO_ROLL = IdentifiedTF("roll moment -> roll angle",
-                              (-97.64, 1.063e4), (1.0, 1.547, 176.7), "kN·m", "mrad")
-COMMAND_TO_ROLL_DIRECT = IdentifiedTF("motor speed command -> roll angle (direct fit, eq 8.1)",
-                                      (100.5, 6330.0), (1.0, 14.58, 190.3, 2280.0, 24.69),
-                                      "command_unit", "mrad")
+COMMAND_TO_DISPLACEMENT = transfer_function(
+    (-5.95,), (1.0, 10.96, 5.859e-11), "motor_speed_command", "actuator_displacement_mm",
+    "motor speed command -> actuator displacement")
+DISPLACEMENT_TO_PRESSURE = transfer_function(
+    (0.0004764, 0.01676, 0.6295, 2.639, 40.06), (1.0, 1.184, 169.6),
+    "actuator_displacement_mm", "differential_pressure_bar", "actuator displacement -> differential pressure")
+DISPLACEMENT_TO_ROLL = transfer_function(
+    (12.55, 565.8), (1.0, 1.336, 165.8), "actuator_displacement_mm", "roll_mrad",
+    "actuator displacement -> roll angle")
+MOMENT_TO_ROLL = transfer_function(
+    (-97.64, 1.063e4), (1.0, 1.547, 176.7), "roll_moment_kNm", "roll_mrad", "roll moment -> roll angle")
+COMMAND_TO_ROLL_DIRECT = transfer_function(
+    (100.5, 6330.0), (1.0, 14.58, 190.3, 2280.0, 24.69), "motor_speed_command", "roll_mrad",
+    "motor speed command -> roll angle (the printed direct fit, eq 8-1)")  # no "." in a name
 """RIG.md §8 table. The direct u̇→y fit is kept for reference only (see the module note)."""
 
 CONTROLLER_MODEL_EQ_8_2 = {
@@ -65,16 +52,24 @@ CONTROLLER_MODEL_EQ_8_2 = {
 PRESSURE_AUXILIARY_POLE_RAD_S = 2 * math.pi * 1500.0
 """Double auxiliary pole making u→Δp proper (module note)."""
 
-assert abs(COMMAND_TO_DISPLACEMENT.den[1] - DRIVE_POLE_RAD_S) < 1e-12  # the actuator chain's drive pole
+assert abs(num_den(COMMAND_TO_DISPLACEMENT)[1][1] - DRIVE_POLE_RAD_S) < 1e-12  # the actuator chain's drive pole
 
 
-def pressure_channel_proper() -> tuple[np.ndarray, np.ndarray]:
-    """(num, den) of G_up(s)/(1 + s/ω_a)², the realised u→Δp [bar/mm]."""
-    aux = np.polymul([1 / PRESSURE_AUXILIARY_POLE_RAD_S, 1.0], [1 / PRESSURE_AUXILIARY_POLE_RAD_S, 1.0])
-    return np.asarray(DISPLACEMENT_TO_PRESSURE.num, float), np.polymul(DISPLACEMENT_TO_PRESSURE.den, aux)
+def pressure_channel_proper() -> TransferFunction:
+    """G_up(s)/(1 + s/ω_a)², the realised u→Δp [bar/mm] (module note)."""
+    aux = transfer_function([1.0], np.polymul([1 / PRESSURE_AUXILIARY_POLE_RAD_S, 1.0],
+                                              [1 / PRESSURE_AUXILIARY_POLE_RAD_S, 1.0]))
+    return _named(DISPLACEMENT_TO_PRESSURE * aux, DISPLACEMENT_TO_PRESSURE, DISPLACEMENT_TO_PRESSURE,
+                  "actuator displacement -> differential pressure, with the auxiliary poles")
 
 
-def command_to_roll_chain() -> tuple[np.ndarray, np.ndarray]:
-    """(num, den) of the twin's command→roll chain (u̇→u)·(u→y) [mrad per command unit]."""
-    return (np.polymul(COMMAND_TO_DISPLACEMENT.num, DISPLACEMENT_TO_ROLL.num),
-            np.polymul(COMMAND_TO_DISPLACEMENT.den, DISPLACEMENT_TO_ROLL.den))
+def command_to_roll_chain() -> TransferFunction:
+    """The twin's command→roll chain (u̇→u)·(u→y) [mrad per command unit]."""
+    return _named(DISPLACEMENT_TO_ROLL * COMMAND_TO_DISPLACEMENT, COMMAND_TO_DISPLACEMENT, DISPLACEMENT_TO_ROLL,
+                  "motor speed command -> roll angle (twin chain)")
+
+
+def _named(product: TransferFunction, first: TransferFunction, last: TransferFunction,
+           name: str) -> TransferFunction:
+    num, den = num_den(product)
+    return transfer_function(num, den, first.input_labels[0], last.output_labels[0], name)

@@ -7,13 +7,13 @@ MODEL.yaml is what ``bin/ahis design lqg --model`` reads (ARCHITECTURE.md, Units
 from __future__ import annotations
 
 import datetime as _dt
-import math
 from pathlib import Path
 from typing import Optional, Sequence
 
 import numpy as np
 import yaml
 
+from ahis_plant_sim.core.lti import siso_response
 from ahis_sysid.core.frf import FrfTable
 from ahis_sysid.core.tf_fit import FitResult, OrderSelection
 
@@ -37,7 +37,7 @@ def _poly_text(coeffs: Sequence[float]) -> str:
 
 def tf_text(fit: FitResult) -> str:
     """The fitted transfer function as text, ``(num) / (den)`` in powers of s (rad/s)."""
-    return f"({_poly_text(fit.model.num)}) / ({_poly_text(fit.model.den)})"
+    return f"({_poly_text(fit.num)}) / ({_poly_text(fit.den)})"
 
 
 def write_model_yaml(path: str | Path, fit: FitResult, *, input_unit: str, output_unit: str,
@@ -46,7 +46,7 @@ def write_model_yaml(path: str | Path, fit: FitResult, *, input_unit: str, outpu
     path = Path(path)
     s = fit.statistics
     doc = {
-        "tf": {"num": [float(v) for v in fit.model.num], "den": [float(v) for v in fit.model.den]},
+        "tf": {"num": [float(v) for v in fit.num], "den": [float(v) for v in fit.den]},
         "input_unit": input_unit,
         "output_unit": output_unit,
         "statistics": {"fit_percent": s.fit_percent, "mse": s.mse, "fpe": s.fpe, "aic": s.aic,
@@ -82,7 +82,7 @@ def bode_png(path: str | Path, table: FrfTable, fit: Optional[FitResult], *, inp
     ax_p.errorbar(f, phase, yerr=table.std_phase_deg, fmt="o", ms=4, capsize=2, label="measured")
     if fit is not None:
         fd = np.geomspace(f.min() / 1.5, f.max() * 1.5, 400)
-        G = fit.model.freqresp(2 * math.pi * fd)
+        G = siso_response(fit.model, fd)
         model_phase = np.degrees(np.unwrap(np.angle(G)))
         # both are unwrapped; put the model on the data's branch (they may differ by 360°)
         model_phase += 360.0 * round((phase[0] - np.interp(f[0], fd, model_phase)) / 360.0)
@@ -150,18 +150,18 @@ def markdown_report(path: str | Path, fit: Optional[FitResult], table: FrfTable,
                   "fit = 100·(1 − ‖G − Ĝ‖/‖G‖); weighted fit = the same with √w(G − Ĝ), √w·G; "
                   "χ² = Σ 2|G − Ĝ|²/σ² on N − d degrees of freedom.", "",
                   "| coefficient | value | standard error |", "|---|---|---|"]
-        n = len(fit.model.num) - 1
-        for i, (v, e) in enumerate(zip(fit.model.num, fit.num_std)):
+        n = len(fit.num) - 1
+        for i, (v, e) in enumerate(zip(fit.num, fit.num_std)):
             lines.append(f"| b{n - i} | {v:.6g} | {e:.3g} |")
-        m = len(fit.model.den) - 1
-        for i, (v, e) in enumerate(zip(fit.model.den[1:], fit.den_std)):
+        m = len(fit.den) - 1
+        for i, (v, e) in enumerate(zip(fit.den[1:], fit.den_std)):
             lines.append(f"| a{m - 1 - i} | {v:.6g} | {e:.3g} |")
-        lines += ["", "Poles [rad/s]: " + ", ".join(f"{p:.4g}" for p in fit.model.poles), ""]
+        lines += ["", "Poles [rad/s]: " + ", ".join(f"{p:.4g}" for p in fit.poles), ""]
         if fit.unconstrained is not None:
             u = fit.unconstrained
             lines += ["Unconstrained optimum (stability not enforced): "
                       f"G(s) = {tf_text(u)}, fit {u.statistics.fit_percent:.2f} %, MSE {u.statistics.mse:.4g}, "
-                      f"FPE {u.statistics.fpe:.4g}, poles " + ", ".join(f"{p:.4g}" for p in u.model.poles), ""]
+                      f"FPE {u.statistics.fpe:.4g}, poles " + ", ".join(f"{p:.4g}" for p in u.poles), ""]
         for note in fit.notes:
             lines.append(f"- {note}")
         lines.append("")

@@ -82,6 +82,7 @@ from typing import Optional, Sequence
 import numpy as np
 from scipy.optimize import least_squares
 
+from ahis_plant_sim.core.lti import TransferFunction, num_den, transfer_function
 from ahis_sysid.core.errors import FitError
 from ahis_sysid.core.frf import FrfTable
 
@@ -112,36 +113,6 @@ AIC_MARGIN = 2.0
 DEFAULT_STARTS = 3
 """Starting points per candidate order in :func:`select_order` (SK, the candidate with one zero
 fewer, poles spread over the band)."""
-
-
-@dataclass
-class TransferFunction:
-    """Ĝ(s) = num(s)/den(s), coefficients highest power first, s in rad/s."""
-
-    num: np.ndarray
-    den: np.ndarray
-
-    def __post_init__(self) -> None:
-        self.num = np.atleast_1d(np.asarray(self.num, dtype=float))
-        self.den = np.atleast_1d(np.asarray(self.den, dtype=float))
-
-    def __call__(self, s: np.ndarray | complex) -> np.ndarray:
-        return np.polyval(self.num, s) / np.polyval(self.den, s)
-
-    def freqresp(self, omega_rad_s: np.ndarray) -> np.ndarray:
-        return self(1j * np.asarray(omega_rad_s, dtype=float))
-
-    @property
-    def poles(self) -> np.ndarray:
-        return np.roots(self.den)
-
-    @property
-    def zeros(self) -> np.ndarray:
-        return np.roots(self.num)
-
-    def is_stable(self, tolerance: float = 0.0) -> bool:
-        """No pole in the open right half-plane (Re p ≤ tolerance)."""
-        return bool(np.all(self.poles.real <= tolerance)) if len(self.den) > 1 else True
 
 
 @dataclass
@@ -185,22 +156,37 @@ class FitResult:
     integrator: bool = False                             # one real pole at the origin
 
     @property
+    def num(self) -> np.ndarray:
+        """Numerator coefficients b_m … b_0 of :attr:`model` (highest power first)."""
+        return num_den(self.model)[0]
+
+    @property
+    def den(self) -> np.ndarray:
+        """Denominator coefficients 1, a_{n−1} … a_0 of :attr:`model` (highest power first)."""
+        return num_den(self.model)[1]
+
+    @property
+    def poles(self) -> np.ndarray:
+        """Poles of :attr:`model` [rad/s]."""
+        return self.model.poles()
+
+    @property
     def max_pole_real_part(self) -> float:
-        return float(np.max(self.model.poles.real)) if self.n_poles else float("-inf")
+        return float(np.max(self.poles.real)) if self.n_poles else float("-inf")
 
     def as_dict(self) -> dict:
         """Plain-data summary (the `fit --json` keys plus the rest)."""
         s = self.statistics
         out = {
-            "num": [float(v) for v in self.model.num],
-            "den": [float(v) for v in self.model.den],
+            "num": [float(v) for v in self.num],
+            "den": [float(v) for v in self.den],
             "fit_percent": s.fit_percent, "mse": s.mse, "fpe": s.fpe, "aic": s.aic,
             "stable": self.stable, "marginally_stable": self.marginal,
             "n_poles": self.n_poles, "n_zeros": self.n_zeros,
             "n_points": s.n_points, "n_parameters": s.n_parameters,
             "num_std": [float(v) for v in self.num_std],
             "den_std": [0.0] + [float(v) for v in self.den_std],
-            "poles": [[float(p.real), float(p.imag)] for p in self.model.poles],
+            "poles": [[float(p.real), float(p.imag)] for p in self.poles],
             "weighted": self.weighted, "stability_enforced": self.enforce_stability,
             "weighted_fit_percent": s.weighted_fit_percent,
             "chi2": s.chi2, "chi2_dof": s.chi2_dof, "chi2_per_dof": s.chi2_per_dof, "chi2_p": s.chi2_p,
@@ -209,9 +195,9 @@ class FitResult:
         if self.unconstrained is not None:
             u = self.unconstrained
             out["unconstrained"] = {
-                "num": [float(v) for v in u.model.num], "den": [float(v) for v in u.model.den],
+                "num": [float(v) for v in u.num], "den": [float(v) for v in u.den],
                 "fit_percent": u.statistics.fit_percent, "mse": u.statistics.mse, "fpe": u.statistics.fpe,
-                "stable": u.stable, "poles": [[float(p.real), float(p.imag)] for p in u.model.poles],
+                "stable": u.stable, "poles": [[float(p.real), float(p.imag)] for p in u.poles],
             }
         return out
 
@@ -378,15 +364,16 @@ def _unscale(alpha: np.ndarray, beta: np.ndarray, ws: float) -> TransferFunction
     n = alpha.size
     a = alpha * ws ** (n - np.arange(n))
     b = beta * ws ** (n - np.arange(beta.size))
-    return TransferFunction(b[::-1], np.concatenate([[1.0], a[::-1]]))
+    return transfer_function(b[::-1], np.concatenate([[1.0], a[::-1]]))
 
 
 def _coefficient_std(model: TransferFunction, omega: np.ndarray, G: np.ndarray, sqrt_w: np.ndarray,
                      n: int, m: int) -> tuple[np.ndarray, np.ndarray]:
     """Standard errors of (b_m…b_0) and (a_{n−1}…a_0) from the Jacobian at the optimum."""
     s = 1j * omega
-    A = np.polyval(model.den, s)
-    Ghat = np.polyval(model.num, s) / A
+    num, den = num_den(model)
+    A = np.polyval(den, s)
+    Ghat = np.polyval(num, s) / A
     J = np.hstack([-(Ghat / A)[:, None] * _powers(s, n)[:, :n], (1.0 / A)[:, None] * _powers(s, m)])
     J = J * sqrt_w[:, None]
     Jr = np.vstack([J.real, J.imag])
@@ -583,8 +570,7 @@ def _scaled_start(tf: TransferFunction, ws: float, n: int, m: int) -> Optional[n
     The fit of (n, m − 1) is then a start of (n, m) with exactly its response, so adding a
     zero never ends worse than not adding it. Other models: None.
     """
-    den = np.asarray(tf.den, dtype=float)
-    num = np.asarray(tf.num, dtype=float)
+    num, den = num_den(tf)
     if len(den) - 1 != n or len(num) - 1 > m or den[0] != 1.0:
         return None
     alpha = den[::-1][:n] / ws ** (n - np.arange(n))
@@ -617,11 +603,12 @@ def _spread_start(x: np.ndarray, G: np.ndarray, sqrt_w: np.ndarray, n: int, m: i
 def _result(model: TransferFunction, table: FrfTable, w: np.ndarray, sqrt_w: np.ndarray, n: int, m: int,
             ws: float, *, enforce_stability: bool, weighted: bool) -> FitResult:
     omega = table.omega_rad_s
-    Ghat = model.freqresp(omega)
+    Ghat = model(1j * omega)
     stats = fit_statistics(table.response, Ghat, n + m + 1, w if weighted else None, table.sigma_complex())
     num_std, den_std = _coefficient_std(model, omega, table.response, sqrt_w, n, m)
-    stable = model.is_stable(tolerance=STABILITY_TOLERANCE * ws)
-    marginal = stable and n > 0 and bool(np.any(np.abs(model.poles.real) <= STABILITY_TOLERANCE * ws))
+    poles = model.poles()
+    stable = bool(np.all(poles.real <= STABILITY_TOLERANCE * ws))   # none in the open right half-plane
+    marginal = stable and n > 0 and bool(np.any(np.abs(poles.real) <= STABILITY_TOLERANCE * ws))
     return FitResult(model, n, m, stats, num_std, den_std, stable, marginal, enforce_stability, weighted, ws)
 
 
@@ -633,7 +620,7 @@ def assess(fit: FitResult, table: FrfTable) -> list[str]:
     reasons: list[str] = []
     if fit.n_poles == 0:
         return reasons
-    poles = fit.model.poles
+    poles = fit.poles
     ws = fit.frequency_scale_rad_s
     w_max = float(table.omega_rad_s.max())
     mag = np.abs(poles)
@@ -651,8 +638,8 @@ def assess(fit: FitResult, table: FrfTable) -> list[str]:
     fit.integrator = int(np.count_nonzero(at_origin)) == 1
     if np.any(mag > OUT_OF_BAND_FACTOR * w_max):
         reasons.append(f"pole beyond {OUT_OF_BAND_FACTOR:g}× the band ({float(mag.max()):.3g} rad/s)")
-    if fit.n_zeros and np.any(fit.model.num != 0):
-        zeros = np.roots(np.trim_zeros(fit.model.num, "f"))
+    if fit.n_zeros and np.any(fit.num != 0):
+        zeros = np.roots(np.trim_zeros(fit.num, "f"))
         if zeros.size:
             gap = np.abs(poles[:, None] - zeros[None, :])
             rel = gap / np.maximum(mag[:, None], 1e-300)
