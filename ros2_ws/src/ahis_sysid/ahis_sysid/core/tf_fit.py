@@ -167,8 +167,9 @@ class FitResult:
 
     @property
     def poles(self) -> np.ndarray:
-        """Poles of :attr:`model` [rad/s]."""
-        return self.model.poles()
+        """Poles of :attr:`model` [rad/s]: the roots of :attr:`den` (python-control's ``poles()``
+        forms a common denominator first, 8× slower for the same SISO roots)."""
+        return np.roots(self.den)
 
     @property
     def max_pole_real_part(self) -> float:
@@ -606,7 +607,7 @@ def _result(model: TransferFunction, table: FrfTable, w: np.ndarray, sqrt_w: np.
     Ghat = model(1j * omega)
     stats = fit_statistics(table.response, Ghat, n + m + 1, w if weighted else None, table.sigma_complex())
     num_std, den_std = _coefficient_std(model, omega, table.response, sqrt_w, n, m)
-    poles = model.poles()
+    poles = np.roots(num_den(model)[1])
     stable = bool(np.all(poles.real <= STABILITY_TOLERANCE * ws))   # none in the open right half-plane
     marginal = stable and n > 0 and bool(np.any(np.abs(poles.real) <= STABILITY_TOLERANCE * ws))
     return FitResult(model, n, m, stats, num_std, den_std, stable, marginal, enforce_stability, weighted, ws)
