@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import control
 import numpy as np
 import scipy.linalg as sla
 import scipy.signal as sig
@@ -139,34 +140,39 @@ def _weights(Q, R, N, n: int, m: int):
 def lqr(model: StateSpace, Q, R, N=None) -> LqrResult:
     """Continuous LQR: minimise J = ∫ (xᵀQx + uᵀRu + 2xᵀNu) dt (RIG.md §7).
 
-    Solves AᵀS + SA − (SB + N) R⁻¹ (BᵀS + Nᵀ) + Q = 0, K = R⁻¹(BᵀS + Nᵀ).
+    Solves AᵀS + SA − (SB + N) R⁻¹ (BᵀS + Nᵀ) + Q = 0, K = R⁻¹(BᵀS + Nᵀ) (python-control's
+    ``lqr``). Raises DesignError for bad weights or when no stabilising solution exists.
     """
-    A, B = model.A, model.B
-    Q, R, N = _weights(Q, R, N, *B.shape)
-    try:
-        S = sla.solve_continuous_are(A, B, Q, R, s=N)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DesignError(f"continuous Riccati equation has no stabilising solution: {exc}") from None
-    K = np.linalg.solve(R, B.T @ S + N.T)
-    res = A.T @ S + S @ A - (S @ B + N) @ K + Q
-    scale = max(np.linalg.norm(A.T @ S) * 2, np.linalg.norm(Q), np.linalg.norm((S @ B + N) @ K), 1e-300)
-    return LqrResult(K, S, np.linalg.eigvals(A - B @ K), float(np.linalg.norm(res) / scale))
+    return _lqr(model, Q, R, N, discrete=False)
 
 
 def dlqr(model: StateSpace, Q, R, N=None) -> LqrResult:
     """Discrete LQR: minimise Σ xᵀQx + uᵀRu + 2xᵀNu on x_{k+1} = Ad x + Bd u.
 
-    S = AᵀSA − (AᵀSB + N)(R + BᵀSB)⁻¹(BᵀSA + Nᵀ) + Q, K = (R + BᵀSB)⁻¹(BᵀSA + Nᵀ).
+    S = AᵀSA − (AᵀSB + N)(R + BᵀSB)⁻¹(BᵀSA + Nᵀ) + Q, K = (R + BᵀSB)⁻¹(BᵀSA + Nᵀ)
+    (python-control's ``dlqr``). Raises DesignError like :func:`lqr`.
     """
+    return _lqr(model, Q, R, N, discrete=True)
+
+
+def _lqr(model: StateSpace, Q, R, N, *, discrete: bool) -> LqrResult:
     A, B = model.A, model.B
     Q, R, N = _weights(Q, R, N, *B.shape)
+    solve = control.dlqr if discrete else control.lqr
     try:
-        S = sla.solve_discrete_are(A, B, Q, R, s=N)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DesignError(f"discrete Riccati equation has no stabilising solution: {exc}") from None
-    K = np.linalg.solve(R + B.T @ S @ B, B.T @ S @ A + N.T)
-    res = A.T @ S @ A - (A.T @ S @ B + N) @ K + Q - S
-    scale = max(np.linalg.norm(A.T @ S @ A), np.linalg.norm(Q), np.linalg.norm(S), 1e-300)
+        # scipy's Riccati solvers (not slycot's): the gains the presets were checked against
+        K, S, _ = solve(A, B, (Q + Q.T) / 2, (R + R.T) / 2, N, method="scipy")
+    except (np.linalg.LinAlgError, ValueError, control.ControlArgument) as exc:
+        raise DesignError(f"{'discrete' if discrete else 'continuous'} Riccati equation has no "
+                          f"stabilising solution: {exc}") from None
+    K, S = np.asarray(K), np.asarray(S)
+    # the relative residual of the equation each docstring states, as an independent check
+    if discrete:
+        res = A.T @ S @ A - (A.T @ S @ B + N) @ K + Q - S
+        scale = max(np.linalg.norm(A.T @ S @ A), np.linalg.norm(Q), np.linalg.norm(S), 1e-300)
+    else:
+        res = A.T @ S + S @ A - (S @ B + N) @ K + Q
+        scale = max(np.linalg.norm(A.T @ S) * 2, np.linalg.norm(Q), np.linalg.norm((S @ B + N) @ K), 1e-300)
     return LqrResult(K, S, np.linalg.eigvals(A - B @ K), float(np.linalg.norm(res) / scale))
 
 
