@@ -61,11 +61,10 @@ def test_composed_realtime_loop_records_every_sample(launcher, ros_node, tmp_pat
     stop = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=60)
     assert stop.success, stop.message
     counts = bag_sample_counts(stop.bag_path or r.bag_path)
-    counts.pop("missed_deadlines")
-    skipped = counts.pop("skipped_ticks")[0]
-    print("\n" + ", ".join(f"{k}: {rec}/{exp}" for k, (rec, exp) in counts.items()))
+    skipped = counts.skipped_ticks
+    print("\n" + ", ".join(f"{k}: {rec}/{exp}" for k, (rec, exp) in counts.streams.items()))
     for name in STREAMS:
-        recorded, expected = counts[name]
+        recorded, expected = counts.streams[name]
         assert expected > 3000, f"{name}: only {expected} samples in 4 s"
         # a frame the plant skipped (a tick stall past MAX_CATCH_UP_TICKS) fails the test as a lost one does
         assert recorded == expected, (f"{name}: {expected - recorded} of {expected} samples missing; "

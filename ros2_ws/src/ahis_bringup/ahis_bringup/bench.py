@@ -26,6 +26,7 @@ from __future__ import annotations
 import os
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -36,11 +37,40 @@ STREAMS = ("/rig/adc", "/rig/truth", "/sensors/lvdt", "/sensors/pressure", "/rig
 """The 1 kHz streams (one message per tick each) whose completeness a bag shows."""
 
 
-def bag_sample_counts(bag_dir: str | Path, streams: tuple[str, ...] = STREAMS) -> dict[str, tuple[int, int]]:
-    """Per stream: (samples recorded, samples expected = the span of sequence numbers recorded).
+@dataclass(frozen=True)
+class SampleCounts:
+    """What a bag holds of the loop's streams (:func:`bag_sample_counts`)."""
 
-    Also ``"missed_deadlines"`` and ``"skipped_ticks"``: (the largest PlantTruth value of each in the
-    bag, 0); skipped frames were never published, so a bag's missing samples beyond them were lost.
+    streams: dict[str, tuple[int, int]]
+    """Per stream: (samples recorded, samples expected = the span of sequence numbers recorded)."""
+    missed_deadlines: int
+    """The largest PlantTruth.missed_deadlines in the bag."""
+    skipped_ticks: int
+    """The largest PlantTruth.skipped_ticks: frames never published, so missing samples beyond
+    them were lost on the way."""
+
+    @property
+    def recorded(self) -> int:
+        return sum(r for r, _ in self.streams.values())
+
+    @property
+    def expected(self) -> int:
+        return sum(e for _, e in self.streams.values())
+
+
+def bag_sample_counts(bag_dir: str | Path, streams: tuple[str, ...] = STREAMS) -> SampleCounts:
+    """Count each stream's samples in a bag against the span of its sequence numbers.
+
+    Parameters
+    ----------
+    bag_dir : str or Path
+        The bag's folder.
+    streams : tuple of str
+        Topics to count (default: the loop's 1 kHz streams).
+
+    Returns
+    -------
+    SampleCounts
     """
     from ahis_sysid.bag import BagReader
     seqs: dict[str, list[int]] = {s: [] for s in streams}
@@ -50,11 +80,11 @@ def bag_sample_counts(bag_dir: str | Path, streams: tuple[str, ...] = STREAMS) -
         seqs[name].append(int(msg.sequence))
         if name == "/rig/truth":
             missed, skipped = max(missed, int(msg.missed_deadlines)), max(skipped, int(msg.skipped_ticks))
-    out = {"missed_deadlines": (missed, 0), "skipped_ticks": (skipped, 0)}
+    counts = {}
     for name, values in seqs.items():
         u = np.unique(np.asarray(values, dtype=np.int64))
-        out[name] = (int(u.size), int(u[-1] - u[0] + 1) if u.size else 0)
-    return out
+        counts[name] = (int(u.size), int(u[-1] - u[0] + 1) if u.size else 0)
+    return SampleCounts(counts, missed, skipped)
 
 
 def _stats(values: np.ndarray) -> dict[str, float]:
@@ -230,9 +260,6 @@ def lockstep(seconds: float, layout: str = "composed") -> dict[str, Any]:
     finally:
         g.stop()
         lease.release()
-    counts = bag_sample_counts(bag)
-    missed = counts.pop("missed_deadlines")[0]
-    counts.pop("skipped_ticks")   # lockstep never skips
-    return {"layout": layout, "realtime_factor": emulated_s / wall_s, "missed_deadlines": missed,
-            "samples_recorded": sum(c[0] for c in counts.values()),
-            "samples_expected": sum(c[1] for c in counts.values())}
+    counts = bag_sample_counts(bag)   # lockstep never skips a tick
+    return {"layout": layout, "realtime_factor": emulated_s / wall_s, "missed_deadlines": counts.missed_deadlines,
+            "samples_recorded": counts.recorded, "samples_expected": counts.expected}

@@ -297,15 +297,16 @@ def drained_subscription(node: Node, msg_class, name: str, callback: Callable, q
     of one message — an observer of six 1 kHz streams then wakes ~100 times a second
     instead of 6000 (benchmarks/demo_graph_lockstep.py). The topic's history depth
     (ahis_common.topics) must hold what arrives meanwhile; services of the node wait
-    up to ``pace_s`` per paced subscription. ``sub.take_queued()`` handles what is queued now,
-    outside the executor (a watchdog calls it before deciding a stream is silent).
+    up to ``pace_s`` per paced subscription. ``sub.take_queued()`` handles what is queued now
+    (up to ``batch`` messages), outside the executor, and returns how many it took (a watchdog
+    calls it before deciding a stream is silent; the recorder until it returns 0 before closing).
 
     ``batched``: ``callback`` takes the tuple of messages of one wake-up instead (oldest
     first, no info), so a node in the loop can answer only the newest of a backlog.
     """
     holder: list = []
     if batched:
-        def take_batch(first=None) -> None:
+        def take_batch(first=None) -> int:
             sub = holder[0]
             msgs = [] if first is None else [first]
             while len(msgs) < batch:
@@ -316,6 +317,7 @@ def drained_subscription(node: Node, msg_class, name: str, callback: Callable, q
                 msgs.append(taken[0])
             if msgs:
                 callback(tuple(msgs))
+            return len(msgs)
 
         sub = node.create_subscription(msg_class, name, take_batch, qos, raw=raw, **kwargs)
         holder.append(sub)
@@ -323,14 +325,15 @@ def drained_subscription(node: Node, msg_class, name: str, callback: Callable, q
         return sub
     with_info = len(_parameters(callback)) >= 2
 
-    def take_queued() -> None:
+    def take_queued() -> int:
         sub = holder[0]
-        for _ in range(batch):
+        for count in range(batch):
             with sub.handle:
                 taken = sub.handle.take_message(sub.msg_type, raw)
             if taken is None:
-                return
+                return count
             callback(*taken) if with_info else callback(taken[0])
+        return batch
 
     if with_info:
         def on_message(msg, info) -> None:

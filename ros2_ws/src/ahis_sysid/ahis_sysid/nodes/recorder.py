@@ -85,7 +85,7 @@ class Recorder(Node):
             cb = self._callback(t.name, t.name in replay, t.tick_stream)
             sub = drained_subscription(self, t.msg_class, t.ros_name, cb, qos, raw=True, batch=2000,
                                        pace_s=cfg["pace_s"])
-            self.subs.append((sub, cb))
+            self.subs.append(sub)
             if t.tick_stream:
                 self.tick_subs[t.name] = sub
         service_server(self, "record_start", self.on_start)
@@ -214,16 +214,12 @@ class Recorder(Node):
 
     def _drain(self) -> None:
         """Write every message still queued in the subscriptions (taken directly, in order per topic)."""
-        for sub, cb in self.subs:
-            for _ in range(1_000_000):
-                try:
-                    with sub.handle:
-                        taken = sub.handle.take_message(sub.msg_type, True)
-                except Exception:  # noqa: BLE001 - destroyed during shutdown
-                    break
-                if taken is None:
-                    break
-                cb(*taken)
+        for sub in self.subs:
+            try:
+                while sub.take_queued():
+                    pass
+            except Exception:  # noqa: BLE001 - destroyed during shutdown
+                continue
 
     def _finish(self):
         self._drain()

@@ -369,12 +369,9 @@ class SweepManager(Node):
         if not client.service_is_ready() and not client.wait_for_service(timeout_sec=timeout_s):
             raise TimeoutError(f"service {name} is not available (node lost)")
         for attempt in range(2 if resend else 1):
-            done = threading.Event()
-            future = client.call_async(request)
-            future.add_done_callback(lambda _f: done.set())
-            if done.wait(timeout_s):
-                return future.result()
-            client.remove_pending_request(future)
+            response = client.call(request, timeout_sec=timeout_s)   # rclpy drops the pending request on timeout
+            if response is not None:
+                return response
             if resend and attempt == 0:
                 self.get_logger().warning(f"service {name} did not answer within {timeout_s} s; sending the request again")
         raise TimeoutError(f"service {name} did not answer within {timeout_s} s"
