@@ -270,6 +270,8 @@ class TestConfig:
         ({"prediction_horizon_s": -1.0}, "prediction_horizon_s"),
         ({"pressure_slope_window": 1}, "pressure_slope_window"),
         ({"stale_timeout_s": 0.0}, "stale_timeout_s"),
+        ({"watchdog_period_s": 0.05}, "watchdog_rate_hz"),             # > 0.1 s / 4: would only re-arm
+        ({"stale_timeout_s": 0.02, "watchdog_period_s": 0.01}, "watchdog_rate_hz"),
     ])
     def test_inconsistent_config_is_refused_naming_the_key(self, kwargs, needle):
         with pytest.raises(SafetyConfigError, match=needle):

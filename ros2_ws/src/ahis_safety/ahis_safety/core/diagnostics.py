@@ -26,7 +26,21 @@ class StatusEntry:
 
 
 def diagnostic_entries(snap: Snapshot, node_name: str = "safety_monitor") -> list[StatusEntry]:
-    """Three statuses: the latch, the limits (value/peak/limit each), the streams."""
+    """Three statuses: the latch, the limits (value/peak/limit each), the streams.
+
+    Parameters
+    ----------
+    snap : Snapshot
+        The monitor's state (:meth:`SafetyMonitor.snapshot`; SI, limits order).
+    node_name : str, optional
+        Prefix of the status names.
+
+    Returns
+    -------
+    list of StatusEntry
+        The trip latch (level from the snapshot's), the rig limits (RIG.md §6; ERROR at or above a
+        trip level, WARN at or above a warning level) and the streams (STALE when one is stale).
+    """
     latch_level = {LEVEL_OK: DIAG_OK, LEVEL_WARN: DIAG_WARN, LEVEL_TRIP: DIAG_ERROR}[snap.level]
     if snap.tripped and snap.trip is not None:
         latch_msg = f"TRIPPED: {snap.trip.reason}"

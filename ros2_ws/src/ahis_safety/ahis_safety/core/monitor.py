@@ -84,7 +84,18 @@ class SafetyConfigError(ValueError):
 
 
 def trip_fraction_error(value: float) -> str | None:
-    """Why ``value`` cannot be the trip fraction, or None."""
+    """Why ``value`` cannot be the trip fraction, or None.
+
+    Parameters
+    ----------
+    value : float
+        Candidate trip fraction of each limit (dimensionless).
+
+    Returns
+    -------
+    str or None
+        Why it is invalid (it must lie in (CONTROLLER_COMMAND_FRACTION, 1]), or None when it is valid.
+    """
     if L.CONTROLLER_COMMAND_FRACTION < value <= 1.0:
         return None
     return (f"must be in ({L.CONTROLLER_COMMAND_FRACTION}, 1] (above the compensator's command clamp, "
@@ -103,6 +114,10 @@ class SafetyConfig:
     """Samples in the least-squares slope of |ΔP| used for its prediction (≥ 2)."""
     stale_timeout_s: float = 0.1
     """A sensor or (armed) command stream silent this long trips."""
+    watchdog_period_s: float = 0.01
+    """How often the caller runs :meth:`SafetyMonitor.check_watchdogs`; at most a quarter of
+    ``stale_timeout_s``, because a check more than half the timeout after the previous one only
+    re-arms (a slower watchdog would never trip)."""
     command_deadband_rad_s: float = 1e-9
     """|u| above this counts as 'commanding' for the stale-sensor watchdog."""
     drive_time_constant_s: float = 1.0 / DRIVE_POLE_RAD_S
@@ -125,6 +140,11 @@ class SafetyConfig:
                                     f"{self.pressure_per_displacement_pa_per_m}")
         if not (self.stale_timeout_s > 0.0):
             raise SafetyConfigError(f"stale_timeout_s must be > 0, got {self.stale_timeout_s}")
+        if not (0.0 < self.watchdog_period_s <= self.stale_timeout_s / 4):
+            raise SafetyConfigError(
+                f"watchdog_period_s (1/watchdog_rate_hz) must be in (0, stale_timeout_s/4 = "
+                f"{self.stale_timeout_s / 4 * 1e3:.4g} ms], got {self.watchdog_period_s * 1e3:.4g} ms: a check later "
+                "than half the stale timeout only re-arms, so a slower watchdog would never trip")
 
 
 @dataclass
@@ -220,6 +240,22 @@ class SafetyMonitor:
         The command k is applied by the plant over [t_k, t_k+1), so each command
         adds ``v·Ts·(sequence − previous sequence)`` (a gap holds the last value,
         as the plant does).
+
+        Parameters
+        ----------
+        motor_speed_rad_s : float
+            Commanded motor speed u [rad/s]; a non-finite value trips.
+        sequence : int
+            The command's tick sequence (the ADC sample it answers).
+        now_s : float
+            Arrival time [s] on the monitor's monotonic clock (stream liveness).
+        stamp_ns : int, optional
+            Stamp recorded in a resulting trip [ns].
+
+        Returns
+        -------
+        Trip or None
+            The trip this command latched, or None (no trip, or already tripped).
         """
         self._streams["motor_command"].last_s = now_s
         self._streams["motor_command"].count += 1
@@ -246,7 +282,24 @@ class SafetyMonitor:
 
     def on_pressure(self, differential_pa: float, now_s: float, stamp_ns: int = 0,
                     valid: bool = True) -> Trip | None:
-        """One PressureReading: ΔP and its derived quantities, with the slope prediction."""
+        """One PressureReading: ΔP and its derived quantities, with the slope prediction.
+
+        Parameters
+        ----------
+        differential_pa : float
+            Differential pressure ΔP [Pa] (its magnitude is checked); a non-finite value trips.
+        now_s : float
+            Arrival time [s] on the monitor's monotonic clock (stream liveness).
+        stamp_ns : int, optional
+            Stamp recorded in a resulting trip [ns].
+        valid : bool, optional
+            The reading's validity flag; not used by the monitor.
+
+        Returns
+        -------
+        Trip or None
+            The trip this reading latched, or None (no trip, or already tripped).
+        """
         self._streams["pressure"].last_s = now_s
         self._streams["pressure"].count += 1
         if not math.isfinite(differential_pa):
@@ -259,7 +312,26 @@ class SafetyMonitor:
 
     def on_lvdt(self, roll_angle_rad: float, left_m: float, right_m: float, now_s: float,
                 stamp_ns: int = 0) -> Trip | None:
-        """One LvdtReading: only the stream's liveness and finiteness matter here."""
+        """One LvdtReading: only the stream's liveness and finiteness matter here.
+
+        Parameters
+        ----------
+        roll_angle_rad : float
+            Roll angle [rad].
+        left_m : float
+            Left LVDT displacement [m].
+        right_m : float
+            Right LVDT displacement [m].
+        now_s : float
+            Arrival time [s] on the monitor's monotonic clock (stream liveness).
+        stamp_ns : int, optional
+            Stamp recorded in a resulting trip [ns].
+
+        Returns
+        -------
+        Trip or None
+            The trip latched by a non-finite value, or None.
+        """
         self._streams["lvdt"].last_s = now_s
         self._streams["lvdt"].count += 1
         for name, value in (("roll angle", roll_angle_rad), ("left displacement", left_m),
@@ -269,6 +341,13 @@ class SafetyMonitor:
         return None
 
     def on_controller(self, armed: bool) -> None:
+        """The controller's armed state (the stale-stream watchdogs apply while armed).
+
+        Parameters
+        ----------
+        armed : bool
+            Whether the compensator is armed.
+        """
         self._armed = bool(armed)
 
     def check_watchdogs(self, now_s: float, stamp_ns: int = 0) -> Trip | None:
@@ -276,6 +355,18 @@ class SafetyMonitor:
 
         A check that comes late (more than half the timeout after the previous one) only
         re-arms: the monitor was stalled itself, and the streams' messages may be waiting unread.
+
+        Parameters
+        ----------
+        now_s : float
+            Current time [s] on the monitor's monotonic clock.
+        stamp_ns : int, optional
+            Stamp recorded in a resulting trip [ns].
+
+        Returns
+        -------
+        Trip or None
+            The trip latched on the first stale stream, or None (none stale, already tripped, or a late check).
         """
         if self.tripped:
             return None
@@ -291,7 +382,19 @@ class SafetyMonitor:
         return None
 
     def stale_streams(self, now_s: float) -> list[str]:
-        """Streams that count as stale now (only while the system is active)."""
+        """Streams that count as stale now (only while the system is active).
+
+        Parameters
+        ----------
+        now_s : float
+            Current time [s] on the monitor's monotonic clock.
+
+        Returns
+        -------
+        list of str
+            Topic names: pressure and LVDT silent for more than ``stale_timeout_s`` while armed or
+            commanding; the motor command while armed and a sensor stream is alive.
+        """
         timeout = self.config.stale_timeout_s
         commanding = (not math.isfinite(self._command_rad_s)
                       or abs(self._command_rad_s) > self.config.command_deadband_rad_s)
@@ -312,19 +415,48 @@ class SafetyMonitor:
 
     # ------------------------------------------------------------- run / reset
     def start_run(self, run_name: str) -> None:
-        """A new experiment: peaks and the displacement integral start from zero."""
+        """A new experiment: peaks and the displacement integral start from zero.
+
+        Parameters
+        ----------
+        run_name : str
+            The experiment's name (reported in snapshots and diagnostics).
+        """
         self.run_name = run_name
         self._peaks = dict.fromkeys(self.names, 0.0)
         self._displacement_m = 0.0
         self._update_command_quantities()
 
     def set_trip_fraction(self, fraction: float) -> None:
-        """Trip at ``fraction`` of each limit from now on (a running monitor's setting, e.g. a ROS parameter)."""
+        """Trip at ``fraction`` of each limit from now on (a running monitor's setting, e.g. a ROS parameter).
+
+        Parameters
+        ----------
+        fraction : float
+            Trip fraction of each RIG.md §6 limit, in (CONTROLLER_COMMAND_FRACTION, 1].
+
+        Raises
+        ------
+        SafetyConfigError
+            When ``fraction`` is out of that range (the trip levels are then unchanged).
+        """
         self.config = replace(self.config, trip_fraction=fraction)   # SafetyConfigError when out of range
         self.trip_level = {lim.name: fraction * lim.limit for lim in L.LIMITS}
 
     def reset(self, now_s: float) -> ResetAnswer:
-        """The reset service: clear the latch if it is safe (see the module's reset policy)."""
+        """The reset service: clear the latch if it is safe (see the module's reset policy).
+
+        Parameters
+        ----------
+        now_s : float
+            Current time [s] on the monitor's monotonic clock (for the stale-stream check).
+
+        Returns
+        -------
+        ResetAnswer
+            Success and a message: refused with the blockers; accepted, with the peaks and the displacement
+            integral zeroed; when not tripped, success with only the peaks cleared.
+        """
         if not self.tripped:
             self._peaks = dict.fromkeys(self.names, 0.0)
             return ResetAnswer(True, "not tripped; peaks cleared")
@@ -352,6 +484,18 @@ class SafetyMonitor:
 
     # ----------------------------------------------------------------- outputs
     def snapshot(self, now_s: float | None = None) -> Snapshot:
+        """Everything SafetyStatus and /diagnostics carry, as of now.
+
+        Parameters
+        ----------
+        now_s : float or None, optional
+            Current time [s] on the monitor's monotonic clock, for the stale list; None: ``stale`` is empty.
+
+        Returns
+        -------
+        Snapshot
+            Level, latch, and per limit (SI, limits order) value, prediction, peak, warning and trip levels.
+        """
         level = LEVEL_TRIP if self.tripped else (LEVEL_WARN if self.warnings() else LEVEL_OK)
         lims = L.LIMIT_BY_NAME
         return Snapshot(
@@ -368,6 +512,13 @@ class SafetyMonitor:
             displacement_m=self._displacement_m, run_name=self.run_name)
 
     def warnings(self) -> list[str]:
+        """Quantities now at or above their warning level (WARN_FRACTION of the limit).
+
+        Returns
+        -------
+        list of str
+            Their names, in limits order.
+        """
         return [n for n in self.names if self._values[n] >= self.warn[n]]
 
     # ---------------------------------------------------------------- internal
@@ -389,7 +540,13 @@ class SafetyMonitor:
             self._true_speed_estimate_m_s = a * self._true_speed_estimate_m_s + (1.0 - a) * speed_m_s
 
     def pending_travel_m(self) -> float:
-        """Actuator travel still to come if the motor is stopped now: τ·|v̂_true| + |v_cmd|·horizon."""
+        """Actuator travel still to come if the motor is stopped now: τ·|v̂_true| + |v_cmd|·horizon.
+
+        Returns
+        -------
+        float
+            The travel [m] (non-negative).
+        """
         return (self.config.drive_time_constant_s * abs(self._true_speed_estimate_m_s)
                 + abs(self._speed_m_s) * self.config.prediction_horizon_s)
 

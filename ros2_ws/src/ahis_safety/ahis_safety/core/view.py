@@ -48,7 +48,22 @@ class RigView:
 
 
 def bar(fraction: float, width: int, warn_fraction: float = L.WARN_FRACTION) -> str:
-    """``[#####|....]``-style bar of ``fraction`` of the limit (clipped to [0, 1]); '|' marks the warning level."""
+    """``[#####|....]``-style bar of ``fraction`` of the limit (clipped to [0, 1]); '|' marks the warning level.
+
+    Parameters
+    ----------
+    fraction : float
+        Filled fraction of the bar (value / limit); non-finite gives a bar of '?'.
+    width : int
+        Cells between the brackets [characters].
+    warn_fraction : float, optional
+        Fraction where '|' is drawn in an unfilled cell (none at or beyond 1).
+
+    Returns
+    -------
+    str
+        The bar, ``width + 2`` characters.
+    """
     if not math.isfinite(fraction):
         return "[" + "?" * width + "]"
     filled = int(round(min(max(fraction, 0.0), 1.0) * width))
@@ -64,7 +79,22 @@ def _fmt(value: float | None, scale: float = 1.0, spec: str = "8.2f") -> str:
 
 
 def render(view: RigView, width: int = 80, colour: bool = False) -> str:
-    """One frame of the monitor (a multi-line string, no trailing newline)."""
+    """One frame of the monitor (a multi-line string, no trailing newline).
+
+    Parameters
+    ----------
+    view : RigView
+        The latest values (SI; shown in mrad, mm, bar and rpm).
+    width : int, optional
+        Terminal width [characters]: sets the limit bars' width; without colour, lines are cut to it (≥ 20).
+    colour : bool, optional
+        Colour the safety line and the limit rows with ANSI escapes.
+
+    Returns
+    -------
+    str
+        The frame's lines joined by newlines.
+    """
     def c(code: str, text: str) -> str:
         return f"{code}{text}{_RST}" if colour else text
 

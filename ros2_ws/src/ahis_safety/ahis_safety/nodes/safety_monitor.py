@@ -63,6 +63,7 @@ class SafetyMonitorNode(Node):
             self.core = SafetyMonitor(SafetyConfig(
                 trip_fraction=cfg["trip_fraction"], prediction_horizon_s=cfg["prediction_horizon_s"],
                 pressure_slope_window=cfg["pressure_slope_window"], stale_timeout_s=cfg["stale_timeout_s"],
+                watchdog_period_s=1.0 / cfg["watchdog_rate_hz"],
                 drive_time_constant_s=cfg["drive_time_constant_s"],
                 pressure_per_displacement_pa_per_m=cfg["pressure_per_displacement_pa_per_m"]),
                 started_s=time.monotonic())
@@ -78,7 +79,7 @@ class SafetyMonitorNode(Node):
         subscription(self, "controller_status", self.on_controller)
         subscription(self, "sweep_progress", self.on_progress)
         service_server(self, "safety_reset", self.on_reset)
-        self.create_timer(1.0 / cfg["watchdog_rate_hz"], self.on_watchdog)
+        self.create_timer(self.core.config.watchdog_period_s, self.on_watchdog)
         self.create_timer(1.0 / cfg["status_rate_hz"], self.publish_status)
         self.create_timer(1.0 / cfg["diagnostics_rate_hz"], self.publish_diagnostics)
         self.publish_status()
