@@ -22,7 +22,24 @@ class CdrError(ValueError):
 
 
 def leading_stamp_ns(data: bytes) -> int:
-    """``header.stamp`` (or ``clock``) of a serialised message, in integer nanoseconds."""
+    """``header.stamp`` (or ``clock``) of a serialised message, in integer nanoseconds.
+
+    Parameters
+    ----------
+    data : bytes
+        The serialised message (encapsulation header first), at least 12 bytes.
+
+    Returns
+    -------
+    int
+        ``sec · 1e9 + nanosec`` of the leading stamp [ns].
+
+    Raises
+    ------
+    CdrError
+        If ``data`` is shorter than 12 bytes, its encapsulation is not plain CDR / XCDR2 (big or
+        little endian), or ``nanosec`` is not below 1e9.
+    """
     if len(data) < 12:
         raise CdrError(f"CDR message of {len(data)} bytes is too short for a leading stamp (needs 12)")
     kind = bytes(data[:2])

@@ -30,6 +30,16 @@ def is_tick_stream(t: Topic) -> bool:
     """True for the streams published every tick (1 kHz): those are decimated for display.
 
     /clock ticks too in lockstep.
+
+    Parameters
+    ----------
+    t : Topic
+        A topic of ahis_common.topics.
+
+    Returns
+    -------
+    bool
+        ``t.tick_stream``, or True for the ``clock`` topic.
     """
     return t.tick_stream or t.key == "clock"
 
@@ -53,7 +63,19 @@ class Decimator:
         self.seen = 0
 
     def keep(self, stamp_ns: int) -> bool:
-        """Whether the sample stamped ``stamp_ns`` [ns] goes to the display channel."""
+        """Whether the sample stamped ``stamp_ns`` [ns] goes to the display channel.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            Sample time (``header.stamp``) [ns]. A stamp more than two periods before the next grid
+            point (a clock reset) starts a new grid there.
+
+        Returns
+        -------
+        bool
+            True if the sample is kept (always True when ``rate_hz`` is None).
+        """
         self.seen += 1
         p = self.period_ns
         if p is None:
@@ -76,11 +98,41 @@ class RatePlan:
     rates: dict[str, float | None]
 
     def rate(self, topic_name: str) -> float | None:
+        """Display rate of one topic.
+
+        Parameters
+        ----------
+        topic_name : str
+            ROS name of the topic (a key of ``rates``; KeyError otherwise).
+
+        Returns
+        -------
+        float or None
+            Rate [Hz], or None for every sample.
+        """
         return self.rates[topic_name]
 
 
 def parse_rate(text: str, where: str) -> float | None:
-    """One rate value: a number of Hz in (0, 1000], or ``full``."""
+    """One rate value: a number of Hz in (0, 1000], or ``full``.
+
+    Parameters
+    ----------
+    text : str
+        The value, a number of Hz or ``full`` (case-insensitive); surrounding blanks are ignored.
+    where : str
+        What the value belongs to, for the error message.
+
+    Returns
+    -------
+    float or None
+        The rate [Hz], or None for ``full`` (every sample).
+
+    Raises
+    ------
+    RateSpecError
+        If ``text`` is not a number or ``full``, or the rate is outside (0, MAX_DISPLAY_RATE_HZ] Hz.
+    """
     value = text.strip()
     if value.lower() == FULL_RATE:
         return None
@@ -105,6 +157,11 @@ def rate_plan(display_rate_hz: float | str, topic_rates: str = "") -> RatePlan:
     topic_rates : str
         Per-topic overrides, ``"/sensors/pressure=50,/rig/adc=full"`` (ROS names or
         ahis_common.topics keys); an override also applies to a slow topic.
+
+    Returns
+    -------
+    RatePlan
+        Rate [Hz] (None = every sample) of every topic, keyed by ROS name.
 
     Raises
     ------

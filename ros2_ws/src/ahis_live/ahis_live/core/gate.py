@@ -40,6 +40,19 @@ class Site:
     index: str = "index.html"
 
     def lookup(self, path: str) -> tuple[str, bytes] | None:
+        """The document or file a request path names.
+
+        Parameters
+        ----------
+        path : str
+            Request path (query and fragment are ignored); ``/`` or empty names ``index``.
+
+        Returns
+        -------
+        tuple of (str, bytes) or None
+            Content type and body; None for a path into a sub-folder, a hidden name, a backslash, or no
+            such file in ``root``.
+        """
         path = path.split("?", 1)[0].split("#", 1)[0]
         if path in self.documents:
             return self.documents[path]()
@@ -71,7 +84,23 @@ class HeadError(ValueError):
 
 
 def parse_head(head: bytes) -> Request:
-    """Request line and headers of an HTTP/1.1 request head (ending in a blank line)."""
+    """Request line and headers of an HTTP/1.1 request head (ending in a blank line).
+
+    Parameters
+    ----------
+    head : bytes
+        The raw request head, lines separated by CRLF, decoded as latin-1.
+
+    Returns
+    -------
+    Request
+        Method, path, headers (names lower-cased, values stripped) and the raw head.
+
+    Raises
+    ------
+    HeadError
+        Status 400 for a request line that is not ``METHOD PATH HTTP/1.x`` or a malformed header line.
+    """
     try:
         text = head.decode("latin-1")
     except UnicodeDecodeError:   # latin-1 decodes every byte; kept for clarity
@@ -97,9 +126,15 @@ class Gate:
     Parameters
     ----------
     policy : OriginPolicy
+        Host and origin checks applied to every request.
     site : Site
+        Page, files and generated documents served over HTTP.
     upstream_port : int
         Loopback port of the foxglove-sdk WebSocket server.
+    address : str
+        Address to bind (``127.0.0.1`` by default).
+    port : int
+        Port to bind (0 = any free port).
     """
 
     def __init__(self, policy: OriginPolicy, site: Site, upstream_port: int,
@@ -118,7 +153,13 @@ class Gate:
 
     # ---------------------------------------------------------------- life cycle
     def start(self) -> int:
-        """Bind and serve in a daemon thread; returns the bound port. Raises OSError if it cannot bind."""
+        """Bind and serve in a daemon thread; returns the bound port. Raises OSError if it cannot bind.
+
+        Returns
+        -------
+        int
+            The bound TCP port (also stored in ``port``).
+        """
         ready = threading.Event()
         error: list[BaseException] = []
 
@@ -149,6 +190,7 @@ class Gate:
         return self.port
 
     def stop(self) -> None:
+        """Close the server, cancel its connections and stop the thread (waits up to 5 s each); no-op if not running."""
         loop = self._loop
         if loop is None or loop.is_closed():
             return

@@ -39,7 +39,18 @@ class Verdict:
 
 
 def is_loopback(address: str) -> bool:
-    """True for a loopback address (``127.0.0.1``, ``::1``, ``[::1]``) or ``localhost``."""
+    """True for a loopback address (``127.0.0.1``, ``::1``, ``[::1]``) or ``localhost``.
+
+    Parameters
+    ----------
+    address : str
+        IPv4 or IPv6 address (brackets allowed) or host name.
+
+    Returns
+    -------
+    bool
+        True for any loopback IP address (all of 127.0.0.0/8, ``::1``) or exactly ``localhost``.
+    """
     try:
         return ipaddress.ip_address(address.strip("[]")).is_loopback
     except ValueError:
@@ -47,12 +58,39 @@ def is_loopback(address: str) -> bool:
 
 
 def is_wildcard(address: str) -> bool:
-    """True for an address that listens on every interface (``0.0.0.0``, ``::``, or empty)."""
+    """True for an address that listens on every interface (``0.0.0.0``, ``::``, or empty).
+
+    Parameters
+    ----------
+    address : str
+        Bind address.
+
+    Returns
+    -------
+    bool
+        True for ``0.0.0.0``, ``::``, ``[::]`` or the empty string.
+    """
     return address in ("0.0.0.0", "::", "[::]", "")
 
 
 def parse_origins(text: str | Iterable[str]) -> tuple[str, ...]:
-    """Allowed origins from ``"https://a.example, http://b.example:8080"`` (or a list)."""
+    """Allowed origins from ``"https://a.example, http://b.example:8080"`` (or a list).
+
+    Parameters
+    ----------
+    text : str or iterable of str
+        Comma-separated origins, or the origins one per item; blank entries are skipped.
+
+    Returns
+    -------
+    tuple of str
+        The origins, lower-cased, in the given order.
+
+    Raises
+    ------
+    OriginConfigError
+        For an entry that is not ``http://`` or ``https://`` followed by a host (and port), with no path.
+    """
     items = [s.strip() for s in (text.split(",") if isinstance(text, str) else text)]
     out = []
     for item in (i for i in items if i):
@@ -80,7 +118,19 @@ class OriginPolicy:
         self.extra_origins = frozenset(parse_origins(extra_origins))
 
     def hosts(self, port: int) -> frozenset[str]:
-        """``Host`` header values that name this server."""
+        """``Host`` header values that name this server.
+
+        Parameters
+        ----------
+        port : int
+            TCP port the server answers on.
+
+        Returns
+        -------
+        frozenset of str
+            ``name:port`` (lower case) for the loopback names and, unless it is a wildcard, the bind
+            address (IPv6 bracketed); for port 80 also the bare names.
+        """
         names = set(LOOPBACK_NAMES)
         if not is_wildcard(self.bind_address):
             addr = self.bind_address
@@ -89,7 +139,24 @@ class OriginPolicy:
             frozenset(n.lower() for n in names) if port == 80 else frozenset())
 
     def check(self, headers: Mapping[str, str], port: int, websocket: bool) -> Verdict:
-        """Whether a request with these (lower-case keyed) headers is served."""
+        """Whether a request with these (lower-case keyed) headers is served.
+
+        Parameters
+        ----------
+        headers : mapping of str to str
+            Request headers, keys in lower case.
+        port : int
+            TCP port the server answers on (for the ``Host`` check).
+        websocket : bool
+            True for a WebSocket handshake (the ``Sec-Fetch-Site`` rule does not apply to it).
+
+        Returns
+        -------
+        Verdict
+            Allowed, or refused with status 400 (no ``Host``), 421 (``Host`` names another server; not
+            checked when bound to a wildcard address) or 403 (origin not allowed, or a cross-site /
+            same-site non-navigation request without ``Origin``) and the reason.
+        """
         host = headers.get("host", "").strip().lower()
         if not host:
             return Verdict(False, 400, "request without a Host header")

@@ -24,11 +24,32 @@ class Urls:
     foxglove: str
 
     def as_dict(self) -> dict[str, str]:
+        """The three URLs as a dict.
+
+        Returns
+        -------
+        dict of str to str
+            ``{"page": ..., "websocket": ..., "foxglove": ...}``.
+        """
         return {"page": self.page, "websocket": self.websocket, "foxglove": self.foxglove}
 
 
 def urls(address: str, port: int) -> Urls:
-    """The page, WebSocket and Foxglove-app URLs of a live view listening on ``address:port``."""
+    """The page, WebSocket and Foxglove-app URLs of a live view listening on ``address:port``.
+
+    Parameters
+    ----------
+    address : str
+        Bind address; a wildcard (``0.0.0.0``, ``::``, ``[::]`` or empty) is shown as ``127.0.0.1``,
+        an IPv6 address is bracketed.
+    port : int
+        TCP port of the live view.
+
+    Returns
+    -------
+    Urls
+        ``http://host:port/``, ``ws://host:port`` and the Foxglove-app URL that opens that WebSocket.
+    """
     host = "127.0.0.1" if address in ("0.0.0.0", "", "::", "[::]") else address
     if ":" in host and not host.startswith("["):
         host = f"[{host}]"
@@ -44,7 +65,14 @@ def scope_config(trip_fraction: float, display_rate_hz: float | None) -> dict:
     trip_fraction : float
         The safety monitor's trip level as a fraction of each limit (ahis_safety).
     display_rate_hz : float or None
-        Rate of the 1 kHz display channels (None: every sample).
+        Rate of the 1 kHz display channels [Hz] (None: every sample).
+
+    Returns
+    -------
+    dict
+        ``display_rate_hz``, ``tick_period_s`` [s], the channel (topic) names, the motor-speed
+        lines [rpm] (clamp, limit, warn, trip, rated limit, label), the differential-pressure lines
+        [bar] (limit, warn, trip, label), ``warn_fraction`` and ``trip_fraction``.
     """
     speed = L.LIMIT_BY_NAME["motor_speed"]
     dp = L.LIMIT_BY_NAME["differential_pressure"]

@@ -51,11 +51,24 @@ class LqgLaw:
         self._e = 0.0
 
     def reset(self) -> None:
+        """Zero the a-priori and a-posteriori estimates and the innovation."""
         self.x_prior[:] = 0.0
         self.x_post[:] = 0.0
         self._e = 0.0
 
     def update(self, y: float) -> float:
+        """Measurement update x̂ = x̂⁻ + M e, e = y − C x̂⁻; returns the law's command −K x̂.
+
+        Parameters
+        ----------
+        y : float
+            Roll measurement y_k in the design's output unit (normally mrad), finite.
+
+        Returns
+        -------
+        float
+            u_law = −K x̂[k|k] in the design's input unit (normally command units), before limits.
+        """
         self._e = y - float(self.C @ self.x_prior)
         np.multiply(self.M, self._e, out=self.x_post)
         self.x_post += self.x_prior
@@ -67,6 +80,13 @@ class LqgLaw:
         self.x_post[:] = self.x_prior
 
     def advance(self, u_applied: float) -> None:
+        """Time update x̂⁻ ← Ad x̂ + Bd u + Lw e with the command actually applied.
+
+        Parameters
+        ----------
+        u_applied : float
+            Command applied this tick (after limits), in the design's input unit (normally command units).
+        """
         self.x_prior = self.Ad @ self.x_post + self.Bd * u_applied + self.Lw * self._e
 
     @property
@@ -93,11 +113,25 @@ class PidLaw:
         self._primed = 0
 
     def reset(self) -> None:
+        """Zero the filter state and the derivative memory (the next update primes it again)."""
         self.zi[:] = 0.0
         self.y1 = self.y2 = 0.0
         self._primed = 0
 
     def update(self, y: float) -> float:
+        """Filter ``y`` and return the PID command −plant_sign·(Kp·ẏf + Ki·yf + Kd·ÿf).
+
+        Parameters
+        ----------
+        y : float
+            Roll measurement in model output units (normally mrad), finite.
+
+        Returns
+        -------
+        float
+            Command in model input units (normally command units), before limits; the derivatives of the
+            filtered roll yf are backward differences over ts (zero on the first call: no derivative kick).
+        """
         yf = 0.0
         for i, (b0, b1, b2, _a0, a1, a2) in enumerate(self.sos):  # direct form II transposed
             z0, z1 = self.zi[i]
@@ -114,9 +148,17 @@ class PidLaw:
         return -self.sign * (self.kp * d1 + self.ki * yf + self.kd * d2)
 
     def predict_only(self) -> None:
+        """No measurement (NaN): nothing to do; the filter and the derivative memory hold."""
         pass
 
     def advance(self, u_applied: float) -> None:
+        """No-op: the PID has no model state to advance (same interface as :class:`LqgLaw`).
+
+        Parameters
+        ----------
+        u_applied : float
+            Command applied this tick, model input units (unused).
+        """
         pass
 
 
@@ -157,7 +199,19 @@ class Compensator:
         self.nan_count = 0
 
     def set_command_limit(self, max_motor_speed_rad_s: float) -> None:
-        """The clamp on the published command (law + excitation) [rad/s]."""
+        """The clamp on the published command (law + excitation) [rad/s].
+
+        Parameters
+        ----------
+        max_motor_speed_rad_s : float
+            Clamp [rad/s], in (0, MAX_CONTROLLER_MOTOR_SPEED_RAD_S]; also kept in model input units as
+            ``limit_model``.
+
+        Raises
+        ------
+        CompensatorError
+            For a limit outside that range.
+        """
         if not 0 < max_motor_speed_rad_s <= MAX_CONTROLLER_MOTOR_SPEED_RAD_S * (1 + 1e-12):
             raise CompensatorError(f"motor-speed limit must be in (0, {MAX_CONTROLLER_MOTOR_SPEED_RAD_S:.6g}] rad/s "
                                    f"(ahis_common.limits.MAX_CONTROLLER_MOTOR_SPEED_RAD_S, below the safety "
@@ -167,7 +221,21 @@ class Compensator:
 
     # ---------------------------------------------------------------- modes
     def set_mode(self, mode: str, lqg: LqgLaw | None = None) -> None:
-        """Change mode (bumpless). ``lqg``: a new LQG law for mode 'lqg' (starts from zero state)."""
+        """Change mode (bumpless). ``lqg``: a new LQG law for mode 'lqg' (starts from zero state).
+
+        Parameters
+        ----------
+        mode : str
+            One of MODES: 'passive', 'lqg', 'pid', 'integral'.
+        lqg : LqgLaw or None
+            A new LQG law to install (None: keep the current one). If its Ad, Bd and C equal the running
+            law's, it takes over the running estimate; otherwise it keeps its own state.
+
+        Raises
+        ------
+        CompensatorError
+            For an unknown mode, or a law mode with no law configured (and no ``lqg`` given).
+        """
         if mode not in MODES:
             raise CompensatorError(f"unknown mode {mode!r}; known: {', '.join(MODES)}")
         if mode in ("lqg", "pid", "integral") and lqg is None and self.laws[mode] is None:
@@ -185,6 +253,18 @@ class Compensator:
         self.mode = mode
 
     def arm(self, armed: bool) -> None:
+        """Arm or disarm the loop; a change starts a bumpless transfer.
+
+        Parameters
+        ----------
+        armed : bool
+            True: the active law's command reaches the plant; False: disarmed.
+
+        Raises
+        ------
+        CompensatorError
+            When arming while the safety is tripped.
+        """
         if armed and self.tripped:
             raise CompensatorError("safety is tripped: reset the safety monitor before arming")
         if armed != self.armed:
@@ -192,13 +272,42 @@ class Compensator:
         self.armed = armed
 
     def trip(self, tripped: bool) -> None:
+        """Set the safety-trip state; a trip also disarms.
+
+        Parameters
+        ----------
+        tripped : bool
+            True: tripped (command 0, excitation off, disarmed); False clears the trip without re-arming.
+        """
         self.tripped = tripped
         if tripped:
             self.armed = False
 
     # ---------------------------------------------------------------- tick
     def tick(self, y: float, excitation: float = 0.0) -> tuple[float, float, bool, bool]:
-        """One tick in model units: (applied command, unsaturated command, saturated, nan)."""
+        """One tick in model units: (applied command, unsaturated command, saturated, nan).
+
+        Parameters
+        ----------
+        y : float
+            Roll measurement in model output units (normally mrad); not finite: no measurement (the
+            estimators predict only and the command is 0).
+        excitation : float
+            Excitation added to the command, model input units (normally command units); applied only when
+            not tripped and armed or in passive mode.
+
+        Returns
+        -------
+        applied : float
+            Command after the ±``limit_model`` clamp, model input units (0 on NaN, when tripped, or when
+            disarmed in a law mode).
+        requested : float
+            The command before the clamp.
+        saturated : bool
+            The clamp changed the command.
+        nan : bool
+            ``y`` was not finite.
+        """
         nan = not math.isfinite(y)
         outputs = {}
         for name, law in self.laws.items():
@@ -247,6 +356,11 @@ class Compensator:
         does not answer: without it an estimator steps once per command it sends, not once per
         tick, and its model time falls behind the plant's (with 35 % of samples dropped in
         bursts the idle armed loop goes unstable: benchmarks/loop_delay_drop_study.py).
+
+        Parameters
+        ----------
+        y : float, optional
+            Roll measurement in model output units (normally mrad); NaN (default): none, predict only.
         """
         finite = math.isfinite(y)
         for law in self.laws.values():
@@ -258,7 +372,13 @@ class Compensator:
                 law.advance(self._last_applied)
 
     def predict_through(self, missed_ticks: int) -> None:
-        """Ticks whose measurement never arrived (a gap in the sequence): :meth:`observe` without one."""
+        """Ticks whose measurement never arrived (a gap in the sequence): :meth:`observe` without one.
+
+        Parameters
+        ----------
+        missed_ticks : int
+            Number of ticks without a measurement; ≤ 0 does nothing.
+        """
         for _ in range(max(0, int(missed_ticks))):
             self.observe()
 
@@ -267,7 +387,22 @@ class Compensator:
         return not self.tripped and (self.armed or self.mode == "passive")
 
     def tick_si(self, roll_angle_rad: float, excitation_rad_s: float = 0.0) -> TickResult:
-        """:meth:`tick` with SI in and out (the node and the offline simulation call this)."""
+        """:meth:`tick` with SI in and out (the node and the offline simulation call this).
+
+        Parameters
+        ----------
+        roll_angle_rad : float
+            Roll measurement [rad]; not finite: no measurement.
+        excitation_rad_s : float
+            Excitation added to the motor-speed command [rad/s].
+
+        Returns
+        -------
+        TickResult
+            Applied (clamped) and unsaturated motor-speed commands [rad/s], the excitation passed on
+            [rad/s] (0 when it does not reach the plant or on NaN), the saturated and NaN flags and the
+            applied command in model units.
+        """
         y = roll_angle_rad / self.roll_scale
         exc = excitation_rad_s / self.cmd_scale
         applied, requested, saturated, nan = self.tick(y, exc)
@@ -276,7 +411,13 @@ class Compensator:
                           saturated, nan, applied)
 
     def observe_si(self, roll_angle_rad: float) -> None:
-        """:meth:`observe` with the measurement in SI [rad]."""
+        """:meth:`observe` with the measurement in SI [rad].
+
+        Parameters
+        ----------
+        roll_angle_rad : float
+            Roll measurement [rad]; NaN: none.
+        """
         self.observe(roll_angle_rad / self.roll_scale)
 
     @property
@@ -286,7 +427,22 @@ class Compensator:
 
 
 def simulate(comp: Compensator, roll_angle_rad: np.ndarray, excitation_rad_s: np.ndarray | None = None) -> np.ndarray:
-    """Offline run of a compensator over a recorded roll sequence: motor-speed commands [rad/s]."""
+    """Offline run of a compensator over a recorded roll sequence: motor-speed commands [rad/s].
+
+    Parameters
+    ----------
+    comp : Compensator
+        The compensator, in the mode and arming wanted; its state carries on (it is not reset).
+    roll_angle_rad : np.ndarray
+        Roll measurement per tick [rad].
+    excitation_rad_s : np.ndarray or None
+        Excitation per tick [rad/s]; None: zero.
+
+    Returns
+    -------
+    np.ndarray
+        Applied motor-speed command per tick [rad/s] (as many as the shorter of the two sequences).
+    """
     exc = np.zeros(len(roll_angle_rad)) if excitation_rad_s is None else excitation_rad_s
     return np.array([comp.tick_si(float(y), float(e)).motor_speed_rad_s for y, e in zip(roll_angle_rad, exc)])
 
@@ -317,7 +473,18 @@ CONFIG_SCHEMA = {
 
 def load_config(path: str | Path) -> dict:
     """A compensator parameter file (``compensator: ros__parameters:``), checked against
-    CONFIG_SCHEMA and completed with its defaults; ParameterFileError names the bad line."""
+    CONFIG_SCHEMA and completed with its defaults; ParameterFileError names the bad line.
+
+    Parameters
+    ----------
+    path : str or Path
+        The compensator parameter file (YAML).
+
+    Returns
+    -------
+    dict
+        The parameters by CONFIG_SCHEMA name, defaults filled in.
+    """
     return load_parameters(path, CONFIG_SCHEMA, section="compensator")
 
 
@@ -325,6 +492,25 @@ def lqg_law_for(preset: str, ts: float, q33: float = 1.0, noise: str = "sensor")
     """The LQG law of a runnable preset or of a compensator parameter file, and its description.
 
     Raises presets.UnknownPresetError / ParameterFileError / CompensatorError with the reason.
+
+    Parameters
+    ----------
+    preset : str
+        A runnable preset ('moderate', 'aggressive') or the path of a compensator parameter file
+        (ending .yaml/.yml or containing '/'), which must be in command_unit/mrad.
+    ts : float
+        Tick period [s]; a file must have been designed for it (within 1e-12 s).
+    q33 : float
+        A preset's LQR weight on the third state (RIG.md eq. 7.5); unused for a file.
+    noise : str
+        A preset's Kalman noise, 'sensor' or 'printed'; unused for a file.
+
+    Returns
+    -------
+    law : LqgLaw
+        The law, in model units.
+    info : dict
+        'preset', 'input_unit', 'output_unit', 'ts' [s]; for a file also 'max_motor_speed_rad_s' [rad/s].
     """
     from ahis_lqg.core import compfile, presets
     if preset in presets.PRESETS:
@@ -351,7 +537,21 @@ def lqg_law_for(preset: str, ts: float, q33: float = 1.0, noise: str = "sensor")
 
 def command_limit(cfg_limit_rad_s: float, law_info: dict | None = None) -> float:
     """The motor-speed clamp in force: the smallest of the rig's controller limit, the node
-    configuration's (0 = none) and the loaded compensator file's [rad/s]."""
+    configuration's (0 = none) and the loaded compensator file's [rad/s].
+
+    Parameters
+    ----------
+    cfg_limit_rad_s : float
+        The configuration's ``max_motor_speed_rad_s`` [rad/s]; 0: none of its own.
+    law_info : dict or None
+        What :func:`lqg_law_for` returned; its ``max_motor_speed_rad_s`` [rad/s] applies when present
+        and non-zero.
+
+    Returns
+    -------
+    float
+        The clamp [rad/s].
+    """
     limit = MAX_CONTROLLER_MOTOR_SPEED_RAD_S
     if cfg_limit_rad_s:
         limit = min(limit, cfg_limit_rad_s)
@@ -365,6 +565,23 @@ def build(cfg: dict, ts: float, lqg: LqgLaw | None, law_info: dict | None = None
 
     ``law_info`` is what :func:`lqg_law_for` returned with ``lqg``: a compensator
     file's own ``max_motor_speed_rad_s`` lowers the clamp (see :func:`command_limit`).
+
+    Parameters
+    ----------
+    cfg : dict
+        The node configuration by CONFIG_SCHEMA name (missing keys take their defaults); used here:
+        pid_kp, pid_ki, pid_kd, integral_ki, plant_sign, max_motor_speed_rad_s, bumpless_s.
+    ts : float
+        Tick period [s].
+    lqg : LqgLaw or None
+        The LQG law (None: no 'lqg' mode).
+    law_info : dict or None
+        What :func:`lqg_law_for` returned with ``lqg``.
+
+    Returns
+    -------
+    Compensator
+        In 'passive' mode, disarmed, units command_unit/mrad, with the PID and integral laws.
     """
     c = {**{key: f.default for key, f in CONFIG_SCHEMA.items()}, **cfg}
     pid = PidLaw(c["pid_kp"], c["pid_ki"], c["pid_kd"], ts, c["plant_sign"])

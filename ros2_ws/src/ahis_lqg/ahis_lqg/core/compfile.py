@@ -52,7 +52,20 @@ def _matrix(a: np.ndarray) -> list[list[float]]:
 
 
 def write(design: LqgDesign, path: str | Path) -> Path:
-    """Write a designed compensator as a parameter file."""
+    """Write a designed compensator as a parameter file.
+
+    Parameters
+    ----------
+    design : LqgDesign
+        The designed compensator: Ad, Bd, C, K, M, L, ts [s], preset, units and provenance.
+    path : str or Path
+        The file to write (overwritten); the clamp written is MAX_CONTROLLER_MOTOR_SPEED_RAD_S [rad/s].
+
+    Returns
+    -------
+    Path
+        The path written.
+    """
     path = Path(path)
     data = {"compensator": {
         "preset": design.preset, "ts": float(design.ts),
@@ -68,7 +81,21 @@ def write(design: LqgDesign, path: str | Path) -> Path:
 
 
 def load(path: str | Path) -> dict[str, Any]:
-    """Read and validate a parameter file; arrays as numpy. Raises ParameterFileError with the reason."""
+    """Read and validate a parameter file; arrays as numpy. Raises ParameterFileError with the reason.
+
+    Parameters
+    ----------
+    path : str or Path
+        The compensator parameter file.
+
+    Returns
+    -------
+    dict
+        The validated parameters (preset, ts [s], input_unit, output_unit, max_motor_speed_rad_s [rad/s],
+        provenance) with Ad (n x n), Bd (n x 1), C (1 x n), K (1 x n), M (n x 1) and L (n x 1) as arrays,
+        plus Lw = L − Ad M (n x 1) and spectral_radius, the largest |z| of the closed loop with its own
+        model (< 1).
+    """
     p = load_parameters(path, SCHEMA, section="compensator")
     arr = {k: np.asarray(p[k], dtype=float) for k in ("Ad", "Bd", "C", "K", "M", "L")}
     n = arr["Ad"].shape[0]

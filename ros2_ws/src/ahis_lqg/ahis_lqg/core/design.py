@@ -39,14 +39,51 @@ class DesignError(ValueError):
 
 
 def siso_tf(model: StateSpace) -> tuple[np.ndarray, np.ndarray]:
-    """Numerator and denominator (highest power first) of a SISO model."""
+    """Numerator and denominator (highest power first) of a SISO model.
+
+    Parameters
+    ----------
+    model : StateSpace
+        SISO model (n states, one input, one output), in its own units.
+
+    Returns
+    -------
+    num : np.ndarray
+        Numerator coefficients, n + 1 of them (leading zeros kept, scipy ``ss2tf``).
+    den : np.ndarray
+        Denominator coefficients (characteristic polynomial of A), n + 1 of them.
+    """
     num, den = sig.ss2tf(model.A, model.B, model.C, model.D)
     return np.asarray(num[0]), np.asarray(den)
 
 
 def as_state_space(A, B, C, D=None, dt: float = 0.0) -> StateSpace:
     """The python-control model of this realisation **as given** (no state is removed); DesignError
-    for a bad shape or a non-finite entry."""
+    for a bad shape or a non-finite entry.
+
+    Parameters
+    ----------
+    A : array_like
+        State matrix, n x n.
+    B : array_like
+        Input matrix, n x m (a 1-D array is taken as one column, m = 1).
+    C : array_like
+        Output matrix, p x n.
+    D : array_like, optional
+        Feedthrough, p x m; None: zeros.
+    dt : float
+        Sample time [s]; 0 (default): continuous.
+
+    Returns
+    -------
+    StateSpace
+        The model (A, B, C, D) with sample time ``dt``.
+
+    Raises
+    ------
+    DesignError
+        For inconsistent shapes or a non-finite entry.
+    """
     A = np.atleast_2d(np.asarray(A, dtype=float))
     B = np.asarray(B, dtype=float)
     B = B.reshape(-1, 1) if B.ndim == 1 else np.atleast_2d(B)
@@ -68,7 +105,25 @@ def as_state_space(A, B, C, D=None, dt: float = 0.0) -> StateSpace:
 
 
 def from_tf(num, den) -> StateSpace:
-    """Controllable canonical realisation of a SISO transfer function (num/den, highest power first)."""
+    """Controllable canonical realisation of a SISO transfer function (num/den, highest power first).
+
+    Parameters
+    ----------
+    num : array_like
+        Numerator coefficients, highest power first.
+    den : array_like
+        Denominator coefficients, highest power first.
+
+    Returns
+    -------
+    StateSpace
+        Continuous (dt = 0) SISO realisation.
+
+    Raises
+    ------
+    DesignError
+        When the transfer function is rejected (``lti.tf_model`` ValueError) or the realisation is invalid.
+    """
     try:
         realised = lti.tf_model(num, den)
     except ValueError as exc:
@@ -77,7 +132,19 @@ def from_tf(num, den) -> StateSpace:
 
 
 def canonical(model: StateSpace) -> StateSpace:
-    """Controllable canonical realisation (scipy's tf2ss form) of a SISO model."""
+    """Controllable canonical realisation (scipy's tf2ss form) of a SISO model.
+
+    Parameters
+    ----------
+    model : StateSpace
+        SISO model.
+
+    Returns
+    -------
+    StateSpace
+        Controllable canonical realisation of its transfer function; continuous (dt = 0), since it goes
+        through :func:`from_tf`.
+    """
     num, den = siso_tf(model)
     return from_tf(np.trim_zeros(num, "f") if np.any(num) else [0.0], den)
 
@@ -87,6 +154,23 @@ def balanced(model: StateSpace) -> tuple[StateSpace, np.ndarray]:
 
     The Hankel singular values σ_i = sqrt(λ_i(Wc Wo)) (Gramians Wc, Wo) show how
     many states matter (RIG.md §5: two dominant states in the actuator → roll channel).
+
+    Parameters
+    ----------
+    model : StateSpace
+        Stable continuous model (all poles with negative real part), n states.
+
+    Returns
+    -------
+    balanced : StateSpace
+        Balanced realisation with all n states.
+    hsv : np.ndarray
+        The n Hankel singular values (real part).
+
+    Raises
+    ------
+    DesignError
+        When a pole has a real part ≥ 0.
     """
     if np.max(np.real(np.linalg.eigvals(model.A))) >= 0:
         raise DesignError("balanced realisation needs a stable model (all poles in the left half plane)")
@@ -94,7 +178,27 @@ def balanced(model: StateSpace) -> tuple[StateSpace, np.ndarray]:
 
 
 def balanced_truncation(model: StateSpace, order: int) -> tuple[StateSpace, np.ndarray]:
-    """Reduce a stable model to ``order`` states by balanced truncation (RIG.md §5, §7)."""
+    """Reduce a stable model to ``order`` states by balanced truncation (RIG.md §5, §7).
+
+    Parameters
+    ----------
+    model : StateSpace
+        Stable continuous model (all poles with negative real part), n states.
+    order : int
+        Number of states kept, 1..n.
+
+    Returns
+    -------
+    reduced : StateSpace
+        The ``order``-state balanced truncation.
+    hsv : np.ndarray
+        The n Hankel singular values of the full model (real part).
+
+    Raises
+    ------
+    DesignError
+        When ``order`` is outside 1..n or the model is not stable.
+    """
     if not 0 < order <= model.nstates:
         raise DesignError(f"order must be in 1..{model.nstates}, got {order}")
     if np.max(np.real(np.linalg.eigvals(model.A))) >= 0:
@@ -104,7 +208,20 @@ def balanced_truncation(model: StateSpace, order: int) -> tuple[StateSpace, np.n
 
 def c2d_zoh(model: StateSpace, ts: float) -> StateSpace:
     """Zero-order-hold discretisation at ``ts`` (exact for piecewise-constant input; the plant's
-    own, ``ahis_plant_sim.core.lti.discretise``); DesignError for ts ≤ 0."""
+    own, ``ahis_plant_sim.core.lti.discretise``); DesignError for ts ≤ 0.
+
+    Parameters
+    ----------
+    model : StateSpace
+        Continuous model.
+    ts : float
+        Sample time [s], > 0.
+
+    Returns
+    -------
+    StateSpace
+        Discrete model (Ad, Bd, C, D) with sample time ``ts``.
+    """
     if not ts > 0:
         raise DesignError(f"sample time must be > 0, got {ts}")
     return lti.discretise(model, float(ts))
@@ -142,6 +259,23 @@ def lqr(model: StateSpace, Q, R, N=None) -> LqrResult:
 
     Solves AᵀS + SA − (SB + N) R⁻¹ (BᵀS + Nᵀ) + Q = 0, K = R⁻¹(BᵀS + Nᵀ) (python-control's
     ``lqr``). Raises DesignError for bad weights or when no stabilising solution exists.
+
+    Parameters
+    ----------
+    model : StateSpace
+        Continuous model: A (n x n), B (n x m).
+    Q : array_like
+        State weight, n x n, positive semi-definite (symmetrised before use).
+    R : array_like
+        Input weight, m x m, positive definite (symmetrised before use).
+    N : array_like, optional
+        Cross weight, n x m; None: zero.
+
+    Returns
+    -------
+    LqrResult
+        Gain K (m x n, u = −K x), Riccati solution S (n x n), poles eig(A − B K) (s-plane) and the
+        relative Riccati residual.
     """
     return _lqr(model, Q, R, N, discrete=False)
 
@@ -151,6 +285,23 @@ def dlqr(model: StateSpace, Q, R, N=None) -> LqrResult:
 
     S = AᵀSA − (AᵀSB + N)(R + BᵀSB)⁻¹(BᵀSA + Nᵀ) + Q, K = (R + BᵀSB)⁻¹(BᵀSA + Nᵀ)
     (python-control's ``dlqr``). Raises DesignError like :func:`lqr`.
+
+    Parameters
+    ----------
+    model : StateSpace
+        Discrete model: Ad (n x n), Bd (n x m).
+    Q : array_like
+        State weight, n x n, positive semi-definite (symmetrised before use).
+    R : array_like
+        Input weight, m x m, positive definite (symmetrised before use).
+    N : array_like, optional
+        Cross weight, n x m; None: zero.
+
+    Returns
+    -------
+    LqrResult
+        Gain K (m x n, u = −K x), Riccati solution S (n x n), poles eig(Ad − Bd K) (z-plane) and the
+        relative Riccati residual.
     """
     return _lqr(model, Q, R, N, discrete=True)
 
@@ -194,6 +345,31 @@ def dkalman(dmodel: StateSpace, Qn, Rn, Nn=None, G=None) -> KalmanResult:
     E[w wᵀ] = Qn, E[v vᵀ] = Rn, E[w vᵀ] = Nn. G defaults to Bd (process noise
     enters like the input, RIG.md §7 "G = B"). Returns both gains; see the
     module docstring for the form that runs.
+
+    Parameters
+    ----------
+    dmodel : StateSpace
+        Discrete model: Ad (n x n), Bd, C (p x n).
+    Qn : array_like
+        Process-noise covariance E[w wᵀ], q x q (q columns of G), positive semi-definite.
+    Rn : array_like
+        Measurement-noise covariance E[v vᵀ], p x p [output unit²], positive definite.
+    Nn : array_like, optional
+        Cross covariance E[w vᵀ], q x p; None: zero.
+    G : array_like, optional
+        Process-noise input matrix, n x q; None: Bd.
+
+    Returns
+    -------
+    KalmanResult
+        Current-estimate gain M and predictor gain L (n x p), a-priori covariance P and a-posteriori
+        covariance Z (n x n), the relative DARE residual and the estimator poles eig(Ad − L C) (z-plane).
+
+    Raises
+    ------
+    DesignError
+        For bad noise shapes, Rn not positive definite, Qn not positive semi-definite, or no
+        stabilising DARE solution.
     """
     A, C = dmodel.A, dmodel.C
     n, p = A.shape[0], C.shape[0]
@@ -228,7 +404,28 @@ def dkalman(dmodel: StateSpace, Qn, Rn, Nn=None, G=None) -> KalmanResult:
 # ------------------------------------------------------------ pole placement
 
 def acker(A, B, poles) -> np.ndarray:
-    """SISO pole placement by Ackermann's formula: K = e_nᵀ 𝒞⁻¹ φ(A), eig(A − B K) = poles."""
+    """SISO pole placement by Ackermann's formula: K = e_nᵀ 𝒞⁻¹ φ(A), eig(A − B K) = poles.
+
+    Parameters
+    ----------
+    A : array_like
+        State matrix, n x n.
+    B : array_like
+        Input matrix with one column (reshaped to n x 1).
+    poles : array_like
+        The n desired eigenvalues of A − B K (complex ones in conjugate pairs; the real part of the
+        characteristic polynomial is used).
+
+    Returns
+    -------
+    np.ndarray
+        Gain K, 1 x n.
+
+    Raises
+    ------
+    DesignError
+        For more than one input, a pole count other than n, or an uncontrollable (A, B).
+    """
     A = np.atleast_2d(np.asarray(A, dtype=float))
     B = np.asarray(B, dtype=float).reshape(A.shape[0], -1)
     if B.shape[1] != 1:
@@ -248,7 +445,27 @@ def acker(A, B, poles) -> np.ndarray:
 
 
 def place(A, B, poles) -> np.ndarray:
-    """Pole placement K with eig(A − B K) = poles: Ackermann for SISO, scipy place_poles for MIMO."""
+    """Pole placement K with eig(A − B K) = poles: Ackermann for SISO, scipy place_poles for MIMO.
+
+    Parameters
+    ----------
+    A : array_like
+        State matrix, n x n.
+    B : array_like
+        Input matrix, n x m (reshaped to n rows).
+    poles : array_like
+        The n desired eigenvalues of A − B K.
+
+    Returns
+    -------
+    np.ndarray
+        Gain K, m x n.
+
+    Raises
+    ------
+    DesignError
+        From :func:`acker` in the single-input case.
+    """
     B = np.asarray(B, dtype=float).reshape(np.shape(A)[0], -1)
     if B.shape[1] == 1:
         return acker(A, B, poles)
@@ -256,5 +473,18 @@ def place(A, B, poles) -> np.ndarray:
 
 
 def luenberger(model: StateSpace, poles) -> np.ndarray:
-    """Observer gain L with eig(A − L C) = poles, by placement on (Aᵀ, Cᵀ) (RIG.md §7)."""
+    """Observer gain L with eig(A − L C) = poles, by placement on (Aᵀ, Cᵀ) (RIG.md §7).
+
+    Parameters
+    ----------
+    model : StateSpace
+        Model with A (n x n) and C (p x n).
+    poles : array_like
+        The n desired eigenvalues of A − L C.
+
+    Returns
+    -------
+    np.ndarray
+        Observer gain L, n x p.
+    """
     return place(model.A.T, model.C.T, poles).T

@@ -76,7 +76,17 @@ class DesignOutcome:
     rn: float
 
     def summary(self) -> dict[str, Any]:
-        """The design as plain data (``ahis design lqg --json``)."""
+        """The design as plain data (``ahis design lqg --json``).
+
+        Returns
+        -------
+        dict
+            JSON-ready: K, L, M, Ad, Bd, C, ts [s], the estimator form, closed-loop poles as [re, im] (z-plane)
+            and stability, the LQR poles ``continuous_poles`` as [re, im], gain margin [dB], phase margin
+            [deg], peak attenuation [dB] and open-loop peak frequency [Hz], the plant predicted on, the
+            residuals and the weights; on a plant other than the twin also the twin's stability and peak
+            attenuation (when there is a twin prediction).
+        """
         d, pred = self.design, self.prediction
         out: dict[str, Any] = {
             "K": d.K.ravel().tolist(), "L": d.L.ravel().tolist(), "M": d.M.ravel().tolist(),
@@ -106,6 +116,16 @@ def design_from_model(req: DesignRequest) -> DesignOutcome:
         for inconsistent weights (``r`` with a preset, a preset on a model that does not have 4
         states, R ≤ 0, ts ≤ 0); ``ParameterFileError`` (file:line) for a bad model file;
         ``DesignError`` when a Riccati equation has no stabilising solution.
+
+    Parameters
+    ----------
+    req : DesignRequest
+        The model file, LQR and Kalman weights, noise choice and sample time [s].
+
+    Returns
+    -------
+    DesignOutcome
+        The design, its predicted loop (and on the twin for research units) and the weights used.
     """
     model, meta = load_model(req.model)
     if not req.ts > 0:

@@ -43,7 +43,21 @@ def _model(section: str, data: Any, path, located) -> StateSpace:
 
 
 def load_model(path: str | Path) -> tuple[StateSpace, dict[str, Any]]:
-    """(continuous model, metadata) from a MODEL.yaml; ParameterFileError names file:line."""
+    """(continuous model, metadata) from a MODEL.yaml; ParameterFileError names file:line.
+
+    Parameters
+    ----------
+    path : str or Path
+        The MODEL.yaml.
+
+    Returns
+    -------
+    model : StateSpace
+        The continuous command → output model, in the file's units.
+    meta : dict
+        'description', 'input_unit', 'output_unit', 'disturbance' (continuous StateSpace or None) and
+        'path' (str).
+    """
     data, located = read_yaml(path)
     top = validate(data, _TOP, path, located)
     if (top["tf"] is None) == (top["ss"] is None):
@@ -65,7 +79,23 @@ def load_model(path: str | Path) -> tuple[StateSpace, dict[str, Any]]:
 
 
 def channels_from(model: StateSpace, dist: StateSpace, name: str = "model file"):
-    """PlantChannels of a command model and a separate disturbance model (same output)."""
+    """PlantChannels of a command model and a separate disturbance model (same output).
+
+    Parameters
+    ----------
+    model : StateSpace
+        SISO command → output model (n1 states).
+    dist : StateSpace
+        SISO disturbance → the same output model (n2 states).
+    name : str
+        The label of the result.
+
+    Returns
+    -------
+    PlantChannels
+        Block-diagonal A ((n1 + n2) x (n1 + n2)), B columns [command, disturbance], C = [C_model, C_dist];
+        the D terms are not used.
+    """
     from ahis_lqg.core.predict import PlantChannels
     n1, n2 = model.nstates, dist.nstates
     A = np.block([[model.A, np.zeros((n1, n2))], [np.zeros((n2, n1)), dist.A]])
@@ -81,6 +111,23 @@ def eq_8_2_form(num, den) -> dict:
     (x₄ is the deepest integral of the command, x₁ = 4 z₁, x₂ = 64 z₂, x₃ = x₄·… = 1024 z₃,₄
     of the controllable canonical form z), so moderate/aggressive designs on an identified
     model mean the same thing as on eq 8.2 only in this form.
+
+    Parameters
+    ----------
+    num : array_like
+        Numerator coefficients, highest power first, at most 4 (≤ 3 zeros).
+    den : array_like
+        Denominator coefficients, highest power first, exactly 5 (4 poles); both are divided by den[0].
+
+    Returns
+    -------
+    dict
+        'A' (4 x 4), 'B' (4 x 1), 'C' (1 x 4) and 'D' (1 x 1) as nested lists (a MODEL.yaml ``ss`` section).
+
+    Raises
+    ------
+    ValueError
+        When ``den`` does not have 5 coefficients.
     """
     num = np.atleast_1d(np.asarray(num, float))
     den = np.atleast_1d(np.asarray(den, float))
@@ -99,7 +146,19 @@ def eq_8_2_form(num, den) -> dict:
 
 def write_design_model(path, num, den, *, description: str, dist_num=None, dist_den=None) -> None:
     """Write a MODEL.yaml of num/den (command unit → mrad, s in rad/s) in the eq 8.2 form, with an
-    optional disturbance channel (kN·m → mrad), for :func:`load_model` and ``ahis design lqg``."""
+    optional disturbance channel (kN·m → mrad), for :func:`load_model` and ``ahis design lqg``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The MODEL.yaml to write (overwritten).
+    num, den : array_like
+        Command unit → mrad transfer function, highest power first (4 poles, ≤ 3 zeros).
+    description : str
+        The file's description.
+    dist_num, dist_den : array_like, optional
+        Disturbance kN·m → mrad transfer function, highest power first; written when ``dist_num`` is given.
+    """
     doc = {"description": description, "input_unit": "command_unit", "output_unit": "mrad",
            "ss": eq_8_2_form(num, den),
            "notes": {"tf": {"num": [float(v) for v in num], "den": [float(v) for v in den]},

@@ -22,12 +22,23 @@ def eq_8_2() -> StateSpace:
 
     Its transfer function is −(73.42 s + 5842)/(s⁴ + 14.46 s³ + 197.3 s² + 2332 s)
     (RIG.md §7 note): negative sign, like the twin chain below.
+
+    Returns
+    -------
+    StateSpace
+        Continuous 4-state model, input command units, output roll [mrad].
     """
     return as_state_space(_EQ_8_2["A"], _EQ_8_2["B"], _EQ_8_2["C"])
 
 
 def identified_h() -> StateSpace:
-    """eq 8.1 H(s) as printed (positive sign: opposite to eq 8.2 and the twin)."""
+    """eq 8.1 H(s) as printed (positive sign: opposite to eq 8.2 and the twin).
+
+    Returns
+    -------
+    StateSpace
+        Continuous controllable canonical realisation (4 states), command units → roll [mrad].
+    """
     return from_tf(*num_den(twin.COMMAND_TO_ROLL_DIRECT))
 
 
@@ -44,6 +55,11 @@ def twin_channels() -> PlantChannels:
 
     The same chain the plant engineer emulates (issue notes): negative command sign
     in research units, like eq 8.2.
+
+    Returns
+    -------
+    PlantChannels
+        Continuous; inputs motor-speed command [command unit] and roll moment [kN·m], output roll [mrad].
     """
     cmd = _series(from_tf(*num_den(twin.COMMAND_TO_DISPLACEMENT)),
                   from_tf(*num_den(twin.DISPLACEMENT_TO_ROLL)))
@@ -52,5 +68,16 @@ def twin_channels() -> PlantChannels:
 
 
 def input_disturbance_channels(model: StateSpace) -> PlantChannels:
-    """A design model with the disturbance entering like the command (G = B)."""
+    """A design model with the disturbance entering like the command (G = B).
+
+    Parameters
+    ----------
+    model : StateSpace
+        SISO design model: A (n x n), B (n x 1), C (1 x n); its D is not used.
+
+    Returns
+    -------
+    PlantChannels
+        The model with B = [B, B] (command and disturbance columns).
+    """
     return PlantChannels(model.A, np.hstack([model.B, model.B]), model.C, name="design model, w like u")

@@ -34,6 +34,18 @@ class PlantChannels:
     name: str = "plant"
 
     def discrete(self, ts: float) -> StateSpace:
+        """Zero-order-hold discretisation of the two-input plant at ``ts``.
+
+        Parameters
+        ----------
+        ts : float
+            Sample time [s], > 0.
+
+        Returns
+        -------
+        StateSpace
+            Discrete model, inputs [command, disturbance], output roll, D = 0.
+        """
         return c2d_zoh(as_state_space(self.A, self.B, self.C, np.zeros((1, 2))), ts)
 
 
@@ -41,6 +53,32 @@ def compensator_ss(Ad, Bd, C, K, M, Lw) -> tuple[np.ndarray, np.ndarray, np.ndar
     """Discrete state space (Ac, Bc, Cc, Dc) of the current-estimate LQG, y → u.
 
     State: the a-priori estimate x̂[k|k−1] (see ahis_lqg.core.design).
+
+    Parameters
+    ----------
+    Ad : np.ndarray
+        Discrete state matrix, n x n.
+    Bd : np.ndarray
+        Discrete input matrix, n x 1.
+    C : np.ndarray
+        Output matrix, 1 x n.
+    K : np.ndarray
+        LQR gain, 1 x n (u = −K x̂).
+    M : np.ndarray
+        Current-estimate Kalman gain, n x 1.
+    Lw : np.ndarray
+        Noise cross-term correction of the time update, L − Ad M, n x 1.
+
+    Returns
+    -------
+    Ac : np.ndarray
+        (Ad − Bd K)(I − M C) − Lw C, n x n.
+    Bc : np.ndarray
+        (Ad − Bd K) M + Lw, n x 1.
+    Cc : np.ndarray
+        −K (I − M C), 1 x n.
+    Dc : np.ndarray
+        −K M, 1 x 1.
     """
     n = Ad.shape[0]
     F = np.eye(n) - M @ C
@@ -75,7 +113,24 @@ class Prediction:
 
 
 def closed_loop_matrices(plant_d: StateSpace, comp: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Discrete closed loop (plant ⊕ compensator), input w, output roll."""
+    """Discrete closed loop (plant ⊕ compensator), input w, output roll.
+
+    Parameters
+    ----------
+    plant_d : StateSpace
+        Discrete plant, inputs [command, disturbance], output roll (its D is not used).
+    comp : tuple
+        (Ac, Bc, Cc, Dc) of the compensator (:func:`compensator_ss`).
+
+    Returns
+    -------
+    Acl : np.ndarray
+        Closed-loop state matrix, plant states then compensator states.
+    Bcl : np.ndarray
+        Disturbance input column.
+    Ccl : np.ndarray
+        Roll output row.
+    """
     Ac, Bc, Cc, Dc = comp
     Ap, Bp, Cp = plant_d.A, plant_d.B, plant_d.C
     Bu, Bw = Bp[:, :1], Bp[:, 1:2]
@@ -89,7 +144,26 @@ def closed_loop_matrices(plant_d: StateSpace, comp: tuple) -> tuple[np.ndarray, 
 
 def predict(plant: PlantChannels, comp: tuple, ts: float,
             freq_hz: np.ndarray | None = None) -> Prediction:
-    """Disturbance → roll FRF with and without the compensator, margins, attenuation."""
+    """Disturbance → roll FRF with and without the compensator, margins, attenuation.
+
+    Parameters
+    ----------
+    plant : PlantChannels
+        Continuous plant with command and disturbance inputs (discretised here by zero-order hold).
+    comp : tuple
+        (Ac, Bc, Cc, Dc) of the discrete compensator.
+    ts : float
+        Sample time [s].
+    freq_hz : np.ndarray, optional
+        Frequencies [Hz]; None: 400 log-spaced from 0.1 to 10 Hz.
+
+    Returns
+    -------
+    Prediction
+        |roll/w| open and closed loop and the attenuation [dB] at ``freq_hz``, the open-loop peak
+        frequency [Hz], the peak attenuation [dB], the gain margin [dB] and phase margin [deg] (inf
+        when none), closed-loop stability and poles (z-plane).
+    """
     import control
     freq_hz = np.logspace(-1, 1, 400) if freq_hz is None else np.asarray(freq_hz, dtype=float)
     pd = plant.discrete(ts)
@@ -121,7 +195,24 @@ def predict(plant: PlantChannels, comp: tuple, ts: float,
 
 
 def attenuation_at(plant: PlantChannels, comp: tuple, ts: float, freq_hz: float) -> float:
-    """Predicted attenuation [dB] of the roll response to a disturbance sine at ``freq_hz``."""
+    """Predicted attenuation [dB] of the roll response to a disturbance sine at ``freq_hz``.
+
+    Parameters
+    ----------
+    plant : PlantChannels
+        Continuous plant with command and disturbance inputs.
+    comp : tuple
+        (Ac, Bc, Cc, Dc) of the discrete compensator.
+    ts : float
+        Sample time [s].
+    freq_hz : float
+        Disturbance frequency [Hz].
+
+    Returns
+    -------
+    float
+        20·log10|1 − P_u C_d| [dB]; positive: the compensator reduces the roll.
+    """
     pd = plant.discrete(ts)
     z = np.array([np.exp(1j * 2 * np.pi * freq_hz * ts)])
     Pu = _frf(pd.A, pd.B[:, :1], pd.C, np.zeros((1, 1)), z)
@@ -131,7 +222,28 @@ def attenuation_at(plant: PlantChannels, comp: tuple, ts: float, freq_hz: float)
 
 def step_response(plant: PlantChannels, comp: tuple | None, ts: float, duration_s: float = 3.0,
                   input_channel: int = 1) -> tuple[np.ndarray, np.ndarray]:
-    """Roll response to a unit step on the disturbance (channel 1) with/without control."""
+    """Roll response to a unit step on the disturbance (channel 1) with/without control.
+
+    Parameters
+    ----------
+    plant : PlantChannels
+        Continuous plant with command and disturbance inputs.
+    comp : tuple or None
+        (Ac, Bc, Cc, Dc) of the discrete compensator; None: open loop.
+    ts : float
+        Sample time [s].
+    duration_s : float
+        Length of the response [s].
+    input_channel : int
+        Open loop: 0 the command, 1 the disturbance; with ``comp`` the step is on the disturbance.
+
+    Returns
+    -------
+    t : np.ndarray
+        Times [s], round(duration_s / ts) samples from 0.
+    y : np.ndarray
+        Roll per tick, model output units (mrad for research units).
+    """
     n_steps = int(round(duration_s / ts))
     return np.arange(n_steps) * ts, input_response(plant, comp, ts, np.ones(n_steps), input_channel)
 
@@ -142,6 +254,24 @@ def input_response(plant: PlantChannels, comp: tuple | None, ts: float, u: np.nd
 
     ``input_channel`` 1 = the disturbance (with ``comp`` the loop is closed exactly as the
     compensator runs it, :func:`closed_loop_matrices`); y[k] is the output before input k acts.
+
+    Parameters
+    ----------
+    plant : PlantChannels
+        Continuous plant with command and disturbance inputs.
+    comp : tuple or None
+        (Ac, Bc, Cc, Dc) of the discrete compensator; None: open loop.
+    ts : float
+        Sample time [s].
+    u : np.ndarray
+        Input value per tick, model units (command units or kN·m for research units).
+    input_channel : int
+        Open loop: 0 the command, 1 the disturbance; with ``comp`` the input is the disturbance.
+
+    Returns
+    -------
+    np.ndarray
+        Roll per tick, model output units (mrad for research units), from rest.
     """
     pd = plant.discrete(ts)
     if comp is None:

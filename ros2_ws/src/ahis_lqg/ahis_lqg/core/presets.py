@@ -70,6 +70,13 @@ class LqgDesign:
         return self.L - self.Ad @ self.M
 
     def compensator_ss(self):
+        """Discrete state space (Ac, Bc, Cc, Dc) of this compensator, y → u (predict.compensator_ss).
+
+        Returns
+        -------
+        tuple of np.ndarray
+            (Ac, Bc, Cc, Dc), state the a-priori estimate x̂[k|k−1].
+        """
         from ahis_lqg.core.predict import compensator_ss
         return compensator_ss(self.Ad, self.Bd, self.C, self.K, self.M, self.Lw)
 
@@ -81,6 +88,16 @@ def roll_noise_std_mrad(sensor_config=None) -> float:
     quantisation LSB/√12 (ahis_plant_sim.core.sensors); the LVDT gain is
     |6.0037| mm/V (table 6.1) and φ_s = (x_r − x_l)/(2s), so
     σ_φ = √2·σ_x/(2s) (mm over m = mrad).
+
+    Parameters
+    ----------
+    sensor_config : SensorConfig, optional
+        The sensor chain; None: ``SensorConfig()`` defaults.
+
+    Returns
+    -------
+    float
+        σ_φ [mrad].
     """
     from ahis_plant_sim.core.sensors import LVDT_MM_PER_V, SensorConfig
     cfg = sensor_config or SensorConfig()
@@ -90,7 +107,22 @@ def roll_noise_std_mrad(sensor_config=None) -> float:
 
 
 def sensor_noise(sensor_config=None, process_to_measurement: float = PROCESS_TO_MEASUREMENT) -> tuple[float, float]:
-    """(Qn, Rn) from the sensor noise actually present (see the module docstring)."""
+    """(Qn, Rn) from the sensor noise actually present (see the module docstring).
+
+    Parameters
+    ----------
+    sensor_config : SensorConfig, optional
+        The sensor chain; None: ``SensorConfig()`` defaults.
+    process_to_measurement : float
+        The ratio Qn / Rn (a tuning choice).
+
+    Returns
+    -------
+    qn : float
+        Process-noise intensity, Rn·process_to_measurement [command unit² per tick].
+    rn : float
+        Measurement-noise variance σ_φ² [mrad²].
+    """
     rn = roll_noise_std_mrad(sensor_config) ** 2
     return rn * process_to_measurement, rn
 
@@ -99,7 +131,44 @@ def design_lqg(model: dz.StateSpace, q_diag, r: float, qn: float, rn: float, ts:
                preset: str = "custom", discrete_lqr: bool = False, model_name: str = "",
                input_unit: str = "command_unit", output_unit: str = "mrad",
                extra: dict[str, Any] | None = None) -> LqgDesign:
-    """LQR (continuous as in RIG.md §7, or discrete) + discrete Kalman at ``ts`` (ZOH, G = Bd)."""
+    """LQR (continuous as in RIG.md §7, or discrete) + discrete Kalman at ``ts`` (ZOH, G = Bd).
+
+    Parameters
+    ----------
+    model : dz.StateSpace
+        Continuous SISO strictly proper model (D = 0), n states, model units.
+    q_diag : array_like
+        The n diagonal entries of the LQR state weight Q.
+    r : float
+        LQR input weight R.
+    qn : float
+        Kalman process-noise intensity (through Bd) [input unit²].
+    rn : float
+        Kalman measurement-noise variance [output unit², e.g. mrad²].
+    ts : float
+        Sample time [s] of the ZOH model and the Kalman filter.
+    preset : str
+        Name recorded in the design and its provenance.
+    discrete_lqr : bool
+        True: discrete LQR on the ZOH model; False: continuous LQR on ``model``.
+    model_name : str
+        Model label for the provenance.
+    input_unit, output_unit : str
+        The model's units, recorded in the design.
+    extra : dict, optional
+        Merged into the provenance.
+
+    Returns
+    -------
+    LqgDesign
+        Ad (n x n), Bd (n x 1), C (1 x n), K (1 x n), M and L (n x 1), residuals and the LQR closed-loop
+        poles as ``continuous_poles`` (z-plane when ``discrete_lqr``).
+
+    Raises
+    ------
+    dz.DesignError
+        For D ≠ 0, a model that is not SISO, a wrong number of weights, or a failed LQR/Kalman design.
+    """
     if np.any(model.D):
         raise dz.DesignError("the compensator needs a strictly proper model (D = 0)")
     if model.B.shape[1] != 1 or model.C.shape[0] != 1:
@@ -123,7 +192,33 @@ def design_lqg(model: dz.StateSpace, q_diag, r: float, qn: float, rn: float, ts:
 
 def preset_design(name: str, ts: float = 1e-3, q33: float = 1.0, noise: str = "sensor",
                   qn: float | None = None, rn: float | None = None) -> LqgDesign:
-    """A preset of RIG.md §7 (``moderate``, ``aggressive``; ``physical_lqr`` via physical_lqr_design)."""
+    """A preset of RIG.md §7 (``moderate``, ``aggressive``; ``physical_lqr`` via physical_lqr_design).
+
+    Parameters
+    ----------
+    name : str
+        'moderate' or 'aggressive'.
+    ts : float
+        Sample time [s].
+    q33 : float
+        Q weight on the third state: 1 gives the gains that ran on the rig, 1e3 the printed Q.
+    noise : str
+        Default noise: 'sensor' (:func:`sensor_noise`) or 'printed' (Qn = 1, Rn = 1e5).
+    qn, rn : float, optional
+        Override Qn [command unit²] and Rn [mrad²].
+
+    Returns
+    -------
+    LqgDesign
+        The design on eq 8.2 (command units → mrad).
+
+    Raises
+    ------
+    UnknownPresetError
+        For an unknown name or 'physical_lqr'.
+    ValueError
+        For another ``noise``.
+    """
     if name not in PRESETS:
         raise UnknownPresetError(f"unknown preset {name!r}; known: {', '.join(PRESETS)}")
     if name == "physical_lqr":
@@ -153,7 +248,13 @@ class ObserverDesign:
     observer_poles: np.ndarray
 
     def observer_system(self):
-        """A'' = A − LC − BK, B'' = L, C'' = I (RIG.md §7)."""
+        """A'' = A − LC − BK, B'' = L, C'' = I (RIG.md §7).
+
+        Returns
+        -------
+        tuple of np.ndarray
+            A'' (r x r), B'' = L (r x 1) and C'' = I (r x r), r = reduced order.
+        """
         r = self.reduced
         return r.A - self.L @ r.C - r.B @ self.K, self.L, np.eye(r.nstates)
 
@@ -162,6 +263,11 @@ def physical_actuator_to_roll() -> dz.StateSpace:
     """Actuator displacement Δx_a [m] → roll φ_s [rad] of the active-HIS model (RIG.md §5, eqs 4.42–4.45).
 
     From the plant's physical model (ahis_plant_sim.core.physical, RIG.md §2 parameters).
+
+    Returns
+    -------
+    StateSpace
+        Continuous SISO model, input Δx_a [m], output φ_s [rad].
     """
     from ahis_plant_sim.core.parameters import default_rig_parameters
     from ahis_plant_sim.core.physical import his_state_space
@@ -172,7 +278,25 @@ def physical_actuator_to_roll() -> dz.StateSpace:
 
 def physical_lqr_design(order: int = 2, q_diag=(1.0, 10.0), r: float = 0.01,
                         observer_poles=(-200.0, -201.0)) -> ObserverDesign:
-    """RIG.md §7 chapter-4 design: balanced truncation to order 2, LQR, Luenberger at −200, −201."""
+    """RIG.md §7 chapter-4 design: balanced truncation to order 2, LQR, Luenberger at −200, −201.
+
+    Parameters
+    ----------
+    order : int
+        Order of the balanced truncation.
+    q_diag : sequence of float
+        The ``order`` diagonal entries of the LQR state weight Q.
+    r : float
+        LQR input weight R.
+    observer_poles : sequence of float
+        The ``order`` Luenberger observer poles (s-plane) [rad/s].
+
+    Returns
+    -------
+    ObserverDesign
+        The reduced model, the full model's Hankel singular values, K (1 x order), L (order x 1), the
+        LQR residual and closed-loop poles, and the observer poles eig(A − L C).
+    """
     full = physical_actuator_to_roll()
     red, hsv = dz.balanced_truncation(full, order)
     res = dz.lqr(red, np.diag(q_diag), [[r]])

@@ -41,7 +41,38 @@ def idle_armed_run(seconds: float, delay_ticks: int = 0, drop_fraction: float = 
 
     ``answer_every`` n > 1: a backlog — the compensator answers every n-th frame it gets and
     takes the others into its estimator only (:meth:`Compensator.observe`, what the node does
-    with the older readings of a batch)."""
+    with the older readings of a batch).
+
+    Parameters
+    ----------
+    seconds : float
+        Emulated duration [s] (round(seconds / TICK_PERIOD_S) ticks).
+    delay_ticks : int
+        Ticks between a frame and the tick its command is applied from.
+    drop_fraction : float
+        Long-run fraction of dropped frames, in [0, 1).
+    burst_ticks : float
+        Mean length of a drop burst [ticks] (at least 1 used).
+    predict_through : bool
+        Step the estimator through gaps (:meth:`Compensator.predict_through`).
+    preset : str
+        LQG preset or compensator file (:func:`ahis_lqg.core.compensator.lqg_law_for`).
+    seed : int
+        Emulator seed; the drop chain uses ``seed + 1``.
+    answer_every : int
+        n: answer the frames whose tick index is a multiple of n and only observe the others; 1: all.
+
+    Returns
+    -------
+    FaultRun
+        Peak |differential pressure| [Pa], peak |motor speed| [rad/s], roll RMS [rad] (plant truth) and
+        the number of dropped ticks.
+
+    Raises
+    ------
+    ValueError
+        When ``drop_fraction`` is outside [0, 1).
+    """
     from ahis_plant_sim.core.parameters import load_rig_parameters, package_config_dir
     from ahis_plant_sim.core.rig import RigEmulator
     from ahis_plant_sim.core.sensors import load_sensor_config

@@ -31,7 +31,25 @@ ACTUATOR_STATES = ("motor_speed", "actuator_displacement")
 
 def actuator_chain_matrices(drive_time_constant_s: float = DRIVE_TIME_CONSTANT_S
                             ) -> tuple[np.ndarray, np.ndarray]:
-    """(A, B) of ω̇ = (ω_cmd − ω)/τ, Δẋ_a = ω·lead/2π; state (ω [rad/s], Δx_a [m]), input ω_cmd."""
+    """(A, B) of ω̇ = (ω_cmd − ω)/τ, Δẋ_a = ω·lead/2π; state (ω [rad/s], Δx_a [m]), input ω_cmd.
+
+    Parameters
+    ----------
+    drive_time_constant_s : float
+        Time constant τ of the drive's first-order speed filter [s]; must be > 0.
+
+    Returns
+    -------
+    A : numpy.ndarray
+        State matrix, shape (2, 2), of the state (ω [rad/s], Δx_a [m]).
+    B : numpy.ndarray
+        Input matrix, shape (2, 1), of the input ω_cmd [rad/s].
+
+    Raises
+    ------
+    ValueError
+        If ``drive_time_constant_s`` is not > 0.
+    """
     if not drive_time_constant_s > 0:
         raise ValueError(f"drive time constant must be > 0 s, got {drive_time_constant_s}")
     A = np.array([[-1.0 / drive_time_constant_s, 0.0], [METRES_PER_RADIAN, 0.0]])
@@ -40,7 +58,20 @@ def actuator_chain_matrices(drive_time_constant_s: float = DRIVE_TIME_CONSTANT_S
 
 
 def saturate_motor_command(command_rad_s: float) -> tuple[float, bool]:
-    """Clip the motor-speed command at ±MAX_MOTOR_SPEED_RAD_S; (value, saturated)."""
+    """Clip the motor-speed command at ±MAX_MOTOR_SPEED_RAD_S; (value, saturated).
+
+    Parameters
+    ----------
+    command_rad_s : float
+        Requested motor-speed command [rad/s].
+
+    Returns
+    -------
+    value : float
+        The command clipped to [−MAX_MOTOR_SPEED_RAD_S, MAX_MOTOR_SPEED_RAD_S] [rad/s].
+    saturated : bool
+        True when the command was clipped.
+    """
     if command_rad_s > MAX_MOTOR_SPEED_RAD_S:
         return MAX_MOTOR_SPEED_RAD_S, True
     if command_rad_s < -MAX_MOTOR_SPEED_RAD_S:

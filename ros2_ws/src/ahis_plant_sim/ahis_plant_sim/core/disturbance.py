@@ -15,7 +15,25 @@ DEFAULT_SERVO_BANDWIDTH_HZ = 50.0
 
 
 def servo_matrices(bandwidth_hz: float = DEFAULT_SERVO_BANDWIDTH_HZ) -> tuple[np.ndarray, np.ndarray]:
-    """(A, B) of Ṁ = ω_d (M_cmd − M), state M [N·m], input M_cmd [N·m]."""
+    """(A, B) of Ṁ = ω_d (M_cmd − M), state M [N·m], input M_cmd [N·m].
+
+    Parameters
+    ----------
+    bandwidth_hz : float
+        Servo bandwidth f_d [Hz], ω_d = 2π·f_d [rad/s]; must be > 0.
+
+    Returns
+    -------
+    A : numpy.ndarray
+        State matrix [[−ω_d]], shape (1, 1) [1/s].
+    B : numpy.ndarray
+        Input matrix [[ω_d]], shape (1, 1) [1/s].
+
+    Raises
+    ------
+    ValueError
+        If ``bandwidth_hz`` is not > 0.
+    """
     if not bandwidth_hz > 0:
         raise ValueError(f"disturbance servo bandwidth must be > 0 Hz, got {bandwidth_hz}")
     w = 2.0 * math.pi * bandwidth_hz

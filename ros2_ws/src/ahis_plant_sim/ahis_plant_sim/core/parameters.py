@@ -69,6 +69,16 @@ RIG_PARAMETER_SCHEMA = {f.name: Field("float", check="positive", doc=_DOCS[f.nam
 def load_rig_parameters(path: str | Path) -> RigParameters:
     """Read a rig parameter file (layout of config/rig_parameters.yaml).
 
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The YAML file; every RIG.md §2 key is required, SI units.
+
+    Returns
+    -------
+    RigParameters
+        The validated parameter set.
+
     Raises
     ------
     ahis_common.paramfile.ParameterFileError
@@ -78,10 +88,22 @@ def load_rig_parameters(path: str | Path) -> RigParameters:
 
 
 def package_config_dir() -> Path:
-    """The package's config folder: the installed share/ahis_plant_sim/config, else the source tree."""
+    """The package's config folder: the installed share/ahis_plant_sim/config, else the source tree.
+
+    Returns
+    -------
+    pathlib.Path
+        The config directory (``ahis_common.paths.config_dir("ahis_plant_sim")``).
+    """
     return config_dir("ahis_plant_sim")
 
 
 def default_rig_parameters() -> RigParameters:
-    """The package's config/rig_parameters.yaml."""
+    """The package's config/rig_parameters.yaml.
+
+    Returns
+    -------
+    RigParameters
+        The parameters read from that file by :func:`load_rig_parameters`.
+    """
     return load_rig_parameters(package_config_dir() / "rig_parameters.yaml")

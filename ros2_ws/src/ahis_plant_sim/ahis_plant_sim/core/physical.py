@@ -40,7 +40,18 @@ class HalfCarMatrices:
 
 
 def half_car_matrices(p: RigParameters) -> HalfCarMatrices:
-    """Matrices of the augmented half-car (eqs 4.1–4.14)."""
+    """Matrices of the augmented half-car (eqs 4.1–4.14).
+
+    Parameters
+    ----------
+    p : RigParameters
+        The rig's parameter set (SI).
+
+    Returns
+    -------
+    HalfCarMatrices
+        M, C, K (4×4, on x = (x1, x2, x3, x4) [m]), G (4×3), H and J (4×2).
+    """
     m_p = (p.m_s + p.I_s / p.b**2) / 4.0      # eq 4.6
     m_n = (p.m_s - p.I_s / p.b**2) / 4.0
     M = np.array([[p.m_u, 0, 0, 0], [0, p.m_u, 0, 0], [0, 0, m_p, m_n], [0, 0, m_n, m_p]], dtype=float)
@@ -64,7 +75,19 @@ class HydraulicMatrices:
 
 
 def hydraulic_matrices(p: RigParameters) -> HydraulicMatrices:
-    """The active-HIS hydraulic model (eqs 4.20–4.31 solved for p, eq 4.27)."""
+    """The active-HIS hydraulic model (eqs 4.20–4.31 solved for p, eq 4.27).
+
+    Parameters
+    ----------
+    p : RigParameters
+        The rig's parameter set (SI).
+
+    Returns
+    -------
+    HydraulicMatrices
+        S_h, R_h and I_h, each 4×3, mapping (Δx1, Δx2, Δx_a) [m] and its derivatives
+        to the pressures (p1..p4) [Pa].
+    """
     a1, a2, a3, r1, r2, r3 = p.a1, p.a2, p.a3, p.r1, p.r2, p.r3
     S_h = np.array([[a1, -a2, a3], [-a2, a1, -a3], [-a2, a1, -a3], [a1, -a2, a3]]) / p.c_h
     R_h = np.array([
@@ -116,14 +139,37 @@ def coupling_matrices(p: RigParameters) -> CouplingMatrices:
 
 
 def output_matrix_his(p: RigParameters) -> np.ndarray:
-    """Outputs (Δx1, Δx2, x_s, φ_s) from x (eq 4.45, mechanical half)."""
+    """Outputs (Δx1, Δx2, x_s, φ_s) from x (eq 4.45, mechanical half).
+
+    Parameters
+    ----------
+    p : RigParameters
+        The rig's parameter set (SI).
+
+    Returns
+    -------
+    numpy.ndarray
+        Output matrix, shape (4, 4), from x (x1..x4) [m] to (Δx1 [m], Δx2 [m], x_s [m], φ_s [rad]).
+    """
     return np.array([[-1, 0, 1, 0], [0, -1, 0, 1], [0, 0, 0.5, 0.5],
                      [0, 0, -1 / (2 * p.b), 1 / (2 * p.b)]], dtype=float)
 
 
 def conventional_half_car(p: RigParameters) -> StateSpace:
     """Conventional half-car (eqs 4.15–4.19, J taken as 0): state (x, ẋ),
-    input (w1, w2, f_r), output (x1, x2, x_s, φ_s)."""
+    input (w1, w2, f_r), output (x1, x2, x_s, φ_s).
+
+    Parameters
+    ----------
+    p : RigParameters
+        The rig's parameter set (SI).
+
+    Returns
+    -------
+    StateSpace
+        Continuous model, 8 states, inputs w1, w2 [m] and f_r [N], outputs x1, x2, x_s [m]
+        and φ_s [rad].
+    """
     hc = half_car_matrices(p)
     Minv = np.linalg.inv(hc.M)
     A = np.block([[np.zeros((4, 4)), np.eye(4)], [-Minv @ hc.K, -Minv @ hc.C]])
@@ -140,6 +186,19 @@ def his_state_space(p: RigParameters, active: bool = True) -> StateSpace:
     B = [[0], [(M−M_h1)⁻¹ [H G2 K_h2]]], C = eq 4.45 output matrix | 0, D = 0.
     Inputs (w1, w2, f_r, Δx_a); the passive HIS is the same model with Δx_a held at 0,
     i.e. without the last input column.
+
+    Parameters
+    ----------
+    p : RigParameters
+        The rig's parameter set (SI).
+    active : bool
+        True: inputs (w1, w2, f_r, dx_a); False (passive HIS): (w1, w2, f_r).
+
+    Returns
+    -------
+    StateSpace
+        Continuous model, 8 states, inputs w1, w2, dx_a [m] and f_r [N], outputs
+        dx1, dx2, x_s [m] and phi_s [rad].
     """
     hc, cp = half_car_matrices(p), coupling_matrices(p)
     Me = hc.M - cp.M_h1
@@ -160,6 +219,19 @@ def his_transfer_function_response(p: RigParameters, s: np.ndarray | complex) ->
     ((M−M_h1) s² + (C−C_h1) s + (K−K_h1)) X(s) = (R0 + R1 s + R2 s²) U(s),
     R0 = [H G2 K_h2], R1 = [J 0 C_h2], R2 = [0₄ₓ₃ M_h2], u = (w1, w2, f_r, Δx_a);
     output (Δx1, Δx2, x_s, φ_s) = eq 4.45 output matrix · X. Shape (len(s), 4, 4).
+
+    Parameters
+    ----------
+    p : RigParameters
+        The rig's parameter set (SI).
+    s : complex or numpy.ndarray
+        Laplace variable(s) [rad/s], e.g. j·2π·f.
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex response, shape (len(s), 4, 4): rows (Δx1, Δx2, x_s, φ_s), columns
+        (w1, w2, f_r, Δx_a).
     """
     hc, cp = half_car_matrices(p), coupling_matrices(p)
     R0 = np.hstack([hc.H, hc.G2, cp.K_h2])
@@ -179,6 +251,20 @@ def chamber_pressure_rows(p: RigParameters) -> tuple[np.ndarray, np.ndarray, np.
 
     From eq 4.27 with Δx = (G1ᵀ x, Δx_a); the rows of I_h for p1 and p2 are zero, so no
     acceleration is needed. Returns (rows_state (2×8), col_dx_a (2,), col_dx_a_dot (2,)).
+
+    Parameters
+    ----------
+    p : RigParameters
+        The rig's parameter set (SI).
+
+    Returns
+    -------
+    rows_state : numpy.ndarray
+        Shape (2, 8), (p1, p2) [Pa] per state (x [m], ẋ [m/s]).
+    col_dx_a : numpy.ndarray
+        Shape (2,), (p1, p2) [Pa] per Δx_a [m].
+    col_dx_a_dot : numpy.ndarray
+        Shape (2,), (p1, p2) [Pa] per Δẋ_a [m/s].
     """
     hc, hy = half_car_matrices(p), hydraulic_matrices(p)
     G1T = hc.G1.T

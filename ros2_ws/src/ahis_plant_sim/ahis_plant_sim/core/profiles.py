@@ -98,7 +98,19 @@ class Profile:
         return self._lines_hz.copy()
 
     def values(self, t: np.ndarray) -> np.ndarray:
-        """Profile values at profile times ``t`` [s] (vectorised)."""
+        """Profile values at profile times ``t`` [s] (vectorised).
+
+        Parameters
+        ----------
+        t : numpy.ndarray
+            Profile times [s] (t = 0 at the profile's start), any shape.
+
+        Returns
+        -------
+        numpy.ndarray
+            Values in the channel's unit, shape of ``t``: excitation × ramp + offset
+            (the offset alone before t = 0).
+        """
         t = np.asarray(t, dtype=float)
         sp = self.spec
         a = sp.amplitude
@@ -127,7 +139,18 @@ class Profile:
 
     def value(self, t: float) -> float:
         """Profile value at profile time ``t`` [s] (scalar paths for the kinds a 1 kHz tick
-        meets most: a numpy call per tick costs more than the rest of the roll actuator's tick)."""
+        meets most: a numpy call per tick costs more than the rest of the roll actuator's tick).
+
+        Parameters
+        ----------
+        t : float
+            Profile time [s] (t = 0 at the profile's start).
+
+        Returns
+        -------
+        float
+            Value in the channel's unit, the same as :meth:`values` gives.
+        """
         sp = self.spec
         if sp.profile == "none":
             return float(sp.offset)
@@ -165,6 +188,22 @@ def start_tick(start_time_s: float, next_tick: int, tick_period_s: float, past: 
     (``past="refuse"``) or moved to ``next_tick`` (``past="clamp"``); one more than
     MAX_START_LEAD_S after it is refused, so the tick is always a sane uint64.
 
+    Parameters
+    ----------
+    start_time_s : float
+        Requested start, experiment time [s], in [0, MAX_START_TIME_S]; 0 = the next tick.
+    next_tick : int
+        Index of the next tick to be played.
+    tick_period_s : float
+        Tick period [s]; the start is rounded to the nearest tick.
+    past : str
+        ``"clamp"`` moves a start in the past to ``next_tick``; any other value refuses it.
+
+    Returns
+    -------
+    int
+        The tick index the profile starts at.
+
     Raises
     ------
     ProfileError
@@ -187,7 +226,26 @@ def start_tick(start_time_s: float, next_tick: int, tick_period_s: float, past: 
 
 
 def read_profile_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """Read a ``time_s,value`` CSV; times finite and strictly increasing."""
+    """Read a ``time_s,value`` CSV; times finite and strictly increasing.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The CSV file (header ``time_s,value``, at least 2 samples; blank rows skipped).
+
+    Returns
+    -------
+    t : numpy.ndarray
+        Sample times [s], shape (n,).
+    v : numpy.ndarray
+        Sample values (channel unit), shape (n,).
+
+    Raises
+    ------
+    ProfileError
+        Unreadable file, wrong header, a row that is not 2 finite numbers, times not
+        strictly increasing, or fewer than 2 samples (messages name file:line).
+    """
     path = Path(path)
     try:
         with path.open(newline="") as fh:
@@ -218,7 +276,18 @@ def read_profile_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def schroeder_phases(n_lines: int) -> np.ndarray:
-    """φ_k = −π k(k−1)/N, k = 1..N (Schroeder's low-crest-factor phases)."""
+    """φ_k = −π k(k−1)/N, k = 1..N (Schroeder's low-crest-factor phases).
+
+    Parameters
+    ----------
+    n_lines : int
+        Number of lines N.
+
+    Returns
+    -------
+    numpy.ndarray
+        Phases φ_k [rad], shape (N,).
+    """
     k = np.arange(1, n_lines + 1)
     return -np.pi * k * (k - 1) / n_lines
 
@@ -238,6 +307,21 @@ def _unit_peak(lines: np.ndarray, phases: np.ndarray, period_s: float) -> float:
 
 def make_profile(spec: ProfileSpec, amplitude_limit: float, unit: str = "") -> Profile:
     """Validate ``spec`` against the channel's amplitude limit and build the profile.
+
+    Parameters
+    ----------
+    spec : ProfileSpec
+        The request (amplitude and offset in the channel's unit, frequencies [Hz], times [s]).
+    amplitude_limit : float
+        Largest allowed |offset| + peak, channel unit.
+    unit : str
+        The channel's unit, only for the error message.
+
+    Returns
+    -------
+    Profile
+        The validated profile (profile name stripped and lower-cased, numeric fields as float; the
+        kind's default duration applied where ``duration_s`` is 0).
 
     Raises
     ------

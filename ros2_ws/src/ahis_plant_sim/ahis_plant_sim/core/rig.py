@@ -50,7 +50,23 @@ def identified_model(sensor_half_spacing_m: float = 0.7,
                      drive_time_constant_s: float = DRIVE_TIME_CONSTANT_S,
                      servo_bandwidth_hz: float = DEFAULT_SERVO_BANDWIDTH_HZ) -> StateSpace:
     """The digital twin (twin module) as one SI continuous model, inputs :data:`INPUTS`,
-    outputs :data:`OUTPUTS`. States: ω, Δx_a, M, u→y (2), w→y (2), u→Δp (4)."""
+    outputs :data:`OUTPUTS`. States: ω, Δx_a, M, u→y (2), w→y (2), u→Δp (4).
+
+    Parameters
+    ----------
+    sensor_half_spacing_m : float
+        Half the LVDTs' lateral spacing s [m]: lvdt_left = −s·φ_s, lvdt_right = +s·φ_s (no bounce).
+    drive_time_constant_s : float
+        Time constant of the drive's speed filter [s] (see :func:`actuator_chain_matrices`).
+    servo_bandwidth_hz : float
+        Bandwidth of the roll actuator's servo [Hz].
+
+    Returns
+    -------
+    StateSpace
+        Continuous SI model, 11 states, inputs ω_cmd [rad/s] and M_cmd [N·m], outputs
+        :data:`OUTPUTS` (bounce row 0; p_left/p_right = ±Δp/2 about P [Pa]).
+    """
     Aa, Ba, As, Bs = _base(drive_time_constant_s, servo_bandwidth_hz)
     uy = tf_model(*num_den(twin.DISPLACEMENT_TO_ROLL))
     wy = tf_model(*num_den(twin.MOMENT_TO_ROLL))
@@ -102,7 +118,25 @@ def physical_model(p: RigParameters, sensor_half_spacing_m: float | None = None,
                    drive_time_constant_s: float = DRIVE_TIME_CONSTANT_S,
                    servo_bandwidth_hz: float = DEFAULT_SERVO_BANDWIDTH_HZ) -> StateSpace:
     """The active-HIS half-car (eqs 4.42–4.45) with the actuator chain and the servo, road
-    input w = 0, f_r = M/(2b); chamber pressures from eq 4.27. States: ω, Δx_a, M, (x, ẋ)."""
+    input w = 0, f_r = M/(2b); chamber pressures from eq 4.27. States: ω, Δx_a, M, (x, ẋ).
+
+    Parameters
+    ----------
+    p : RigParameters
+        The rig's parameter set (SI).
+    sensor_half_spacing_m : float or None
+        Half the LVDTs' lateral spacing s [m] (lvdt = x_s ∓ s·φ_s); None uses the half track p.b.
+    drive_time_constant_s : float
+        Time constant of the drive's speed filter [s].
+    servo_bandwidth_hz : float
+        Bandwidth of the roll actuator's servo [Hz].
+
+    Returns
+    -------
+    StateSpace
+        Continuous SI model, 11 states, inputs ω_cmd [rad/s] and M_cmd [N·m], outputs
+        :data:`OUTPUTS` (pressures about P [Pa], Δp = p_left − p_right).
+    """
     Aa, Ba, As, Bs = _base(drive_time_constant_s, servo_bandwidth_hz)
     his = his_state_space(p, active=True)
     n = 3 + 8
@@ -241,7 +275,18 @@ class RigEmulator:
 
     # -- commands --------------------------------------------------------------
     def set_motor_speed_command(self, value_rad_s: float) -> bool:
-        """Hold a new motor-speed command; NaN/inf is ignored (counted). Returns accepted."""
+        """Hold a new motor-speed command; NaN/inf is ignored (counted). Returns accepted.
+
+        Parameters
+        ----------
+        value_rad_s : float
+            Motor-speed command ω_cmd [rad/s]; clipped at the limits only in :meth:`step`.
+
+        Returns
+        -------
+        bool
+            True if accepted; False for NaN/inf (the last command is held, ``rejected_commands`` += 1).
+        """
         if not math.isfinite(value_rad_s):
             self.rejected_commands += 1
             return False
@@ -249,7 +294,18 @@ class RigEmulator:
         return True
 
     def set_roll_moment_command(self, value_nm: float) -> bool:
-        """Hold a new roll-moment command [N·m]; NaN/inf is ignored (counted)."""
+        """Hold a new roll-moment command [N·m]; NaN/inf is ignored (counted).
+
+        Parameters
+        ----------
+        value_nm : float
+            Commanded roll moment M_cmd [N·m].
+
+        Returns
+        -------
+        bool
+            True if accepted; False for NaN/inf (the last command is held, ``rejected_commands`` += 1).
+        """
         if not math.isfinite(value_nm):
             self.rejected_commands += 1
             return False
@@ -267,7 +323,13 @@ class RigEmulator:
     # -- ticking ---------------------------------------------------------------
     def sample(self) -> list[float]:
         """ADC voltages (lvdt_left, lvdt_right, pressure_left, pressure_right) at t_k;
-        ``self.sensors.saturated_channels`` has the clip bits."""
+        ``self.sensors.saturated_channels`` has the clip bits.
+
+        Returns
+        -------
+        list of float
+            The four quantised ADC voltages [V] (``self.sensors.voltages``, reused each tick).
+        """
         y = self._y
         P = self.working_pressure_pa
         return self.sensors.sample(y[2], y[3], P + y[5], P + y[6])
@@ -337,5 +399,21 @@ class RigEmulator:
         t.limit_flags = flags
 
     def output(self, name: str) -> float:
-        """Current value of one of :data:`OUTPUTS` (SI, pressures about P)."""
+        """Current value of one of :data:`OUTPUTS` (SI, pressures about P).
+
+        Parameters
+        ----------
+        name : str
+            An output name from :data:`OUTPUTS`.
+
+        Returns
+        -------
+        float
+            The output at the current tick [rad, m, Pa, m/s, rad/s or N·m, by output].
+
+        Raises
+        ------
+        KeyError
+            For a name not in :data:`OUTPUTS`.
+        """
         return float(self._y[_O[name]])

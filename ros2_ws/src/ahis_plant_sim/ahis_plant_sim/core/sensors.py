@@ -46,7 +46,20 @@ class AdcRange:
         return (self.high_v - self.low_v) / (2**self.bits - 1)
 
     def quantise(self, voltage_v: float) -> tuple[float, bool]:
-        """(quantised voltage, saturated). Non-finite input reads as saturated low."""
+        """(quantised voltage, saturated). Non-finite input reads as saturated low.
+
+        Parameters
+        ----------
+        voltage_v : float
+            Transducer voltage [V].
+
+        Returns
+        -------
+        voltage : float
+            The voltage of the nearest ADC code, clipped to [low_v, high_v] [V].
+        saturated : bool
+            True when clipped (or the input was not finite).
+        """
         if not math.isfinite(voltage_v):
             return self.low_v, True
         top = 2**self.bits - 1
@@ -75,20 +88,78 @@ class SensorConfig:
 
     # -- calibrations (RIG.md §9) ------------------------------------------------
     def lvdt_voltage(self, displacement_m: float) -> float:
-        """Inverse LVDT calibration: body displacement about static [m] → volts."""
+        """Inverse LVDT calibration: body displacement about static [m] → volts.
+
+        Parameters
+        ----------
+        displacement_m : float
+            Body displacement at the LVDT about the static position [m] (up positive).
+
+        Returns
+        -------
+        float
+            LVDT voltage [V] (the static voltage at 0; it falls as the body rises).
+        """
         d_mm = LVDT_MM_PER_V * self.lvdt_static_voltage_v + LVDT_OFFSET_MM + 1e3 * displacement_m
         return (d_mm - LVDT_OFFSET_MM) / LVDT_MM_PER_V
 
     def lvdt_displacement(self, voltage_v: float) -> float:
-        """LVDT calibration (table 6.1): volts → body displacement about static [m]."""
+        """LVDT calibration (table 6.1): volts → body displacement about static [m].
+
+        Parameters
+        ----------
+        voltage_v : float
+            LVDT voltage [V].
+
+        Returns
+        -------
+        float
+            Body displacement about the static position [m].
+        """
         return (LVDT_MM_PER_V * voltage_v - LVDT_MM_PER_V * self.lvdt_static_voltage_v) * 1e-3
 
     def pressure_voltage(self, pressure_pa: float, side: str) -> float:
-        """Inverse AST4100 calibration: gauge pressure [Pa] → volts."""
+        """Inverse AST4100 calibration: gauge pressure [Pa] → volts.
+
+        Parameters
+        ----------
+        pressure_pa : float
+            Gauge pressure [Pa].
+        side : str
+            ``"left"`` or ``"right"`` (selects the transducer's offset voltage).
+
+        Returns
+        -------
+        float
+            Transducer voltage [V].
+
+        Raises
+        ------
+        ValueError
+            If ``side`` is neither ``"left"`` nor ``"right"``.
+        """
         return pressure_pa / PA_PER_BAR / PRESSURE_BAR_PER_V + self._offset(side)
 
     def pressure(self, voltage_v: float, side: str) -> float:
-        """AST4100 calibration: volts → gauge pressure [Pa]."""
+        """AST4100 calibration: volts → gauge pressure [Pa].
+
+        Parameters
+        ----------
+        voltage_v : float
+            Transducer voltage [V].
+        side : str
+            ``"left"`` or ``"right"`` (selects the transducer's offset voltage).
+
+        Returns
+        -------
+        float
+            Gauge pressure [Pa].
+
+        Raises
+        ------
+        ValueError
+            If ``side`` is neither ``"left"`` nor ``"right"``.
+        """
         return PRESSURE_BAR_PER_V * (voltage_v - self._offset(side)) * PA_PER_BAR
 
     def _offset(self, side: str) -> float:
@@ -99,10 +170,32 @@ class SensorConfig:
         raise ValueError(f"side must be 'left' or 'right', got {side!r}")
 
     def roll_and_bounce(self, left_m: float, right_m: float) -> tuple[float, float]:
-        """(φ_s [rad], x_s [m]) from the two LVDT displacements."""
+        """(φ_s [rad], x_s [m]) from the two LVDT displacements.
+
+        Parameters
+        ----------
+        left_m : float
+            Left LVDT displacement x_left [m].
+        right_m : float
+            Right LVDT displacement x_right [m].
+
+        Returns
+        -------
+        roll_rad : float
+            φ_s = (x_right − x_left)/(2·lvdt_half_spacing_m) [rad].
+        bounce_m : float
+            x_s = (x_left + x_right)/2 [m].
+        """
         return (right_m - left_m) / (2.0 * self.lvdt_half_spacing_m), 0.5 * (left_m + right_m)
 
     def noise_sigmas_v(self) -> np.ndarray:
+        """Noise standard deviation σ_V = reference_rms_v·10^(−snr_db/20) of each channel.
+
+        Returns
+        -------
+        numpy.ndarray
+            σ_V [V], shape (4,), in :data:`CHANNELS` order; zeros when noise is disabled.
+        """
         if not self.noise_enabled:
             return np.zeros(4)
         f = 10.0 ** (-self.snr_db / 20.0)
@@ -133,12 +226,41 @@ SENSORS_SCHEMA = {
 
 
 def load_sensor_config(path) -> SensorConfig:
-    """Read config/sensors.yaml (ahis_common.paramfile errors name file:line:key)."""
+    """Read config/sensors.yaml (ahis_common.paramfile errors name file:line:key).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The sensor configuration file (layout of SENSORS_SCHEMA).
+
+    Returns
+    -------
+    SensorConfig
+        The validated configuration (see :func:`sensor_config`).
+    """
     return sensor_config(load_parameters(path, SENSORS_SCHEMA), path)
 
 
 def sensor_config(d: dict, source) -> SensorConfig:
-    """The SensorConfig of values validated against SENSORS_SCHEMA (``source`` names them in errors)."""
+    """The SensorConfig of values validated against SENSORS_SCHEMA (``source`` names them in errors).
+
+    Parameters
+    ----------
+    d : dict
+        Nested values as SENSORS_SCHEMA lays them out (sections lvdt, pressure, noise; adc_bits).
+    source : str or pathlib.Path
+        Where the values came from (e.g. the file path), named in the error message.
+
+    Returns
+    -------
+    SensorConfig
+        The configuration; both ADC ranges use ``adc_bits``.
+
+    Raises
+    ------
+    ahis_common.paramfile.ParameterFileError
+        If a section's ``range_high_v`` is not above its ``range_low_v``.
+    """
     from ahis_common.paramfile import ParameterFileError
     for sec in ("lvdt", "pressure"):
         if not d[sec]["range_high_v"] > d[sec]["range_low_v"]:
@@ -184,7 +306,26 @@ class SensorChain:
 
     def sample(self, lvdt_left_m: float, lvdt_right_m: float, pressure_left_pa: float,
                pressure_right_pa: float) -> list[float]:
-        """One tick: fills and returns ``self.voltages`` and ``self.saturated_channels``."""
+        """One tick: fills and returns ``self.voltages`` and ``self.saturated_channels``.
+
+        Parameters
+        ----------
+        lvdt_left_m : float
+            Left LVDT body displacement about static [m].
+        lvdt_right_m : float
+            Right LVDT body displacement about static [m].
+        pressure_left_pa : float
+            Left circuit gauge pressure [Pa].
+        pressure_right_pa : float
+            Right circuit gauge pressure [Pa].
+
+        Returns
+        -------
+        list of float
+            ``self.voltages``: the four quantised voltages with noise [V], :data:`CHANNELS` order
+            (the same list object every tick); bit i of ``self.saturated_channels`` marks a clipped
+            (or non-finite) channel i.
+        """
         if self._i >= self._block:
             self._refill()
         noise = self._noise[self._i]

@@ -56,7 +56,13 @@ assert abs(num_den(COMMAND_TO_DISPLACEMENT)[1][1] - DRIVE_POLE_RAD_S) < 1e-12  #
 
 
 def pressure_channel_proper() -> TransferFunction:
-    """G_up(s)/(1 + s/ω_a)², the realised u→Δp [bar/mm] (module note)."""
+    """G_up(s)/(1 + s/ω_a)², the realised u→Δp [bar/mm] (module note).
+
+    Returns
+    -------
+    TransferFunction
+        Proper SISO model, input actuator_displacement_mm, output differential_pressure_bar.
+    """
     aux = transfer_function([1.0], np.polymul([1 / PRESSURE_AUXILIARY_POLE_RAD_S, 1.0],
                                               [1 / PRESSURE_AUXILIARY_POLE_RAD_S, 1.0]))
     return _named(DISPLACEMENT_TO_PRESSURE * aux, DISPLACEMENT_TO_PRESSURE, DISPLACEMENT_TO_PRESSURE,
@@ -64,7 +70,13 @@ def pressure_channel_proper() -> TransferFunction:
 
 
 def command_to_roll_chain() -> TransferFunction:
-    """The twin's command→roll chain (u̇→u)·(u→y) [mrad per command unit]."""
+    """The twin's command→roll chain (u̇→u)·(u→y) [mrad per command unit].
+
+    Returns
+    -------
+    TransferFunction
+        SISO model, input motor_speed_command [command unit], output roll_mrad [mrad].
+    """
     return _named(DISPLACEMENT_TO_ROLL * COMMAND_TO_DISPLACEMENT, COMMAND_TO_DISPLACEMENT, DISPLACEMENT_TO_ROLL,
                   "motor speed command -> roll angle (twin chain)")
 

@@ -23,10 +23,22 @@ class DeviceClock:
         self.resyncs = 0
 
     def reset(self) -> None:
+        """Forget the anchor, the wrap count and the last stamp (a new link); ``resyncs`` is kept."""
         self.anchor_ns, self._last_us, self._epoch, self._last_stamp = None, None, 0, -1
 
     def device_ns(self, device_us: int) -> int:
-        """The device's own time (unwrapped µs counter) in ns, strictly increasing."""
+        """The device's own time (unwrapped µs counter) in ns, strictly increasing.
+
+        Parameters
+        ----------
+        device_us : int
+            The frame's device timestamp [µs] (u32 counter, wraps at 2³²).
+
+        Returns
+        -------
+        int
+            Unwrapped device time [ns]; the last stamp + 1 ns when it would not exceed it.
+        """
         self._unwrap(device_us)
         stamp = (self._epoch * fr.SEQUENCE_MODULUS + device_us) * 1000
         if stamp <= self._last_stamp:
@@ -40,6 +52,23 @@ class DeviceClock:
         self._last_us = device_us
 
     def stamp_ns(self, device_us: int, host_ns: int) -> int:
+        """Host wall-clock stamp of the sample the device took at ``device_us``.
+
+        Anchors at the first call; re-anchors to ``host_ns`` (counted in ``resyncs``) when the
+        stamp would lie after ``host_ns`` or more than ``resync_s`` before it.
+
+        Parameters
+        ----------
+        device_us : int
+            The frame's device timestamp [µs] (u32 counter, wraps at 2³²).
+        host_ns : int
+            Host wall-clock time when the frame was read [ns].
+
+        Returns
+        -------
+        int
+            The sample's stamp on the host clock [ns], strictly greater than the previous stamp.
+        """
         self._unwrap(device_us)
         t_ns = (self._epoch * fr.SEQUENCE_MODULUS + device_us) * 1000
         if self.anchor_ns is None:

@@ -30,6 +30,18 @@ def crc16_ccitt_false(data: bytes | bytearray | memoryview, crc: int = INIT) -> 
     """CRC-16/CCITT-FALSE of ``data`` (MSB-first, table driven).
 
     ``crc`` lets a caller continue a running CRC over several chunks.
+
+    Parameters
+    ----------
+    data : bytes, bytearray or memoryview
+        The bytes to check (in a frame: version .. end of payload, docs/RIG_BRIDGE_PROTOCOL.md).
+    crc : int, optional
+        Register value to start from: INIT (0xFFFF) for a new CRC, or a previous result to continue it.
+
+    Returns
+    -------
+    int
+        The 16-bit CRC (0..0xFFFF).
     """
     table = _TABLE
     for b in data:

@@ -110,7 +110,24 @@ def _wrap(payload: bytes, frame_type: int, version: int = PROTOCOL_VERSION) -> b
 
 
 def encode_adc_frame(frame: AdcFrameData) -> bytes:
-    """Bytes of one ADC frame (what the device sends each tick)."""
+    """Bytes of one ADC frame (what the device sends each tick).
+
+    Parameters
+    ----------
+    frame : AdcFrameData
+        The sample: MIN_CHANNELS..MAX_CHANNELS (4..8) 12-bit counts; sequence and timestamp_us [µs]
+        are written modulo 2³², flags as their low byte.
+
+    Returns
+    -------
+    bytes
+        The whole frame (sync, header, payload, CRC): 16 + 2·n bytes for n channels.
+
+    Raises
+    ------
+    FramingError
+        When the channel count is outside 4..8 or a count is outside 0..4095.
+    """
     n = len(frame.counts)
     if not MIN_CHANNELS <= n <= MAX_CHANNELS:
         raise FramingError(f"an ADC frame carries {MIN_CHANNELS}..{MAX_CHANNELS} channels, got {n}")
@@ -122,7 +139,24 @@ def encode_adc_frame(frame: AdcFrameData) -> bytes:
 
 
 def encode_command_frame(frame: CommandFrameData) -> bytes:
-    """Bytes of one command frame (what the host sends per command)."""
+    """Bytes of one command frame (what the host sends per command).
+
+    Parameters
+    ----------
+    frame : CommandFrameData
+        The two DAC words (12-bit counts, 0..4095), the answered ADC sequence (written modulo 2³²)
+        and the flags (low byte).
+
+    Returns
+    -------
+    bytes
+        The whole frame (sync, header, payload, CRC): COMMAND_FRAME_SIZE = 18 bytes.
+
+    Raises
+    ------
+    FramingError
+        When a DAC word is outside 0..4095.
+    """
     _check_counts("motor_speed_dac", frame.motor_speed_dac)
     _check_counts("disturbance_dac", frame.disturbance_dac)
     payload = _CMD.pack(frame.flags & 0xFF, frame.sequence % SEQUENCE_MODULUS,
@@ -132,7 +166,18 @@ def encode_command_frame(frame: CommandFrameData) -> bytes:
 
 def adc_frame_size(n_channels: int = MIN_CHANNELS) -> int:
     """Bytes of one ADC frame on the wire with ``n_channels`` 16-bit channels (header, fixed
-    fields, samples, CRC; RIG_BRIDGE_PROTOCOL.md)."""
+    fields, samples, CRC; RIG_BRIDGE_PROTOCOL.md).
+
+    Parameters
+    ----------
+    n_channels : int, optional
+        Channels in the frame (the wire allows 4..8; not checked here).
+
+    Returns
+    -------
+    int
+        Frame size [bytes]: 16 + 2·n_channels.
+    """
     return HEADER_SIZE + ADC_FIXED + 2 * n_channels + CRC_SIZE
 
 
@@ -162,6 +207,13 @@ class DecoderStats:
                 + self.bad_type + self.bad_counts)
 
     def as_dict(self) -> dict[str, int]:
+        """The counters by name, plus the derived ``rejected`` total.
+
+        Returns
+        -------
+        dict of str to int
+            Every counter field, and ``rejected``.
+        """
         d = dict(self.__dict__)
         d["rejected"] = self.rejected
         return d
@@ -192,7 +244,19 @@ class StreamDecoder:
     _last_seq: int | None = None
 
     def feed(self, data: bytes | bytearray | memoryview) -> list[AdcFrameData | CommandFrameData]:
-        """Decode ``data`` appended to the pending bytes; return the valid frames, in order."""
+        """Decode ``data`` appended to the pending bytes; return the valid frames, in order.
+
+        Parameters
+        ----------
+        data : bytes, bytearray or memoryview
+            Bytes just read from the link, any chunking (a frame may span several calls).
+
+        Returns
+        -------
+        list of AdcFrameData or CommandFrameData
+            The valid frames of the ``expect`` type these bytes complete, in stream order (the
+            rejected ones are counted in :attr:`stats`; an incomplete frame waits for more bytes).
+        """
         return list(self._iter_feed(data))
 
     def _iter_feed(self, data) -> Iterator[AdcFrameData | CommandFrameData]:

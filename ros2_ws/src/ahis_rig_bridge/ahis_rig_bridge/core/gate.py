@@ -66,7 +66,25 @@ class CommandGate:
 
     # --- inputs -------------------------------------------------------------
     def motor_command(self, speed_rad_s: float, sequence: int, now: float) -> str | None:
-        """Take a motor-speed command; returns an error text when it is rejected."""
+        """Take a motor-speed command; returns an error text when it is rejected.
+
+        A finite command beyond ±``max_motor_speed_rad_s`` is clamped (counted in ``clamped_commands``);
+        a non-finite one is ignored (counted in ``rejected_commands``) and does not renew the watchdog.
+
+        Parameters
+        ----------
+        speed_rad_s : float
+            Commanded motor speed [rad/s].
+        sequence : int
+            The ADC sequence the command answers (carried in the command frame).
+        now : float
+            Arrival time [s], on the monotonic clock passed to :meth:`output`.
+
+        Returns
+        -------
+        str or None
+            Why the command was rejected, or None when it was taken (possibly clamped).
+        """
         if not math.isfinite(speed_rad_s):
             self.rejected_commands += 1
             return f"motor speed command {speed_rad_s!r} rad/s is not finite; ignored"
@@ -78,6 +96,24 @@ class CommandGate:
         return None
 
     def disturbance_command(self, moment_nm: float, now: float, sequence: int = 0) -> str | None:
+        """Take a roll-moment (disturbance) command; returns an error text when it is rejected.
+
+        Not clamped here; a non-finite one is ignored (counted in ``rejected_commands``).
+
+        Parameters
+        ----------
+        moment_nm : float
+            Commanded roll moment [N·m].
+        now : float
+            Arrival time [s], on the monotonic clock passed to :meth:`output`.
+        sequence : int, optional
+            The ADC sequence the command answers (used by ``pair_commands``).
+
+        Returns
+        -------
+        str or None
+            Why the command was rejected, or None when it was taken.
+        """
         if not math.isfinite(moment_nm):
             self.rejected_commands += 1
             return f"roll moment command {moment_nm!r} N·m is not finite; ignored"
@@ -85,7 +121,21 @@ class CommandGate:
         return None
 
     def safety_status(self, tripped: bool, reason: str = "") -> bool:
-        """Take a SafetyStatus; returns True when it cleared the link-stop latch."""
+        """Take a SafetyStatus; returns True when it cleared the link-stop latch.
+
+        Parameters
+        ----------
+        tripped : bool
+            Whether the safety monitor is tripped (the motor is held at zero while it is).
+        reason : str, optional
+            The trip reason, shown in the output's ``reasons``.
+
+        Returns
+        -------
+        bool
+            True when this status (not tripped, after a tripped one seen since the link loss, with the
+            link up) cleared the link-stop latch.
+        """
         was = self.tripped
         self.tripped, self.trip_reason = bool(tripped), reason
         if self.link_stop_latched and tripped:
@@ -96,16 +146,31 @@ class CommandGate:
         return False
 
     def link_lost(self, reason: str) -> None:
+        """The link is down: latch the link stop (zero motor speed and disturbance until a reset).
+
+        Parameters
+        ----------
+        reason : str
+            Why the link was lost (shown in the output's ``reasons``).
+        """
         self.link_up = False
         self.link_stop_latched = True
         self.link_stop_reason = reason
         self._trip_seen_since_loss = self.tripped
 
     def link_restored(self) -> None:
+        """The link is up again; a link-stop latch stays set until a deliberate reset."""
         self.link_up = True
 
     def reset_link_stop(self) -> tuple[bool, str]:
-        """The deliberate reset of the link-loss latch (operator's act)."""
+        """The deliberate reset of the link-loss latch (operator's act).
+
+        Returns
+        -------
+        tuple of (bool, str)
+            Success and a message for the operator: refused (False) while the link is still down,
+            True when the latch was cleared or none was set.
+        """
         if not self.link_stop_latched:
             return True, "no link stop latched"
         if not self.link_up:
@@ -121,6 +186,19 @@ class CommandGate:
 
     # --- output -------------------------------------------------------------
     def output(self, now: float) -> GateOutput:
+        """What the DACs get now: the motor command unless something holds it at zero, and the moment.
+
+        Parameters
+        ----------
+        now : float
+            Current time [s], on the clock of the commands' ``now``.
+
+        Returns
+        -------
+        GateOutput
+            Motor speed [rad/s] (zero unless enabled), roll moment [N·m] (zero when its stream is stale,
+            the link is down or the link stop is latched), flags, the reasons and the frame's sequence.
+        """
         reasons = []
         if not self.link_up:
             reasons.append("link down")

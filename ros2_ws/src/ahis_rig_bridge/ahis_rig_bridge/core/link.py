@@ -29,7 +29,20 @@ class LinkLost(ConnectionError):
 
 
 def make_raw(fd: int, baud: int | None = None) -> None:
-    """Put a tty in raw 8N1 mode (cfmakeraw), no flow control, optionally at ``baud``."""
+    """Put a tty in raw 8N1 mode (cfmakeraw), no flow control, optionally at ``baud``.
+
+    Parameters
+    ----------
+    fd : int
+        File descriptor of the open tty.
+    baud : int or None, optional
+        Line speed [baud], a key of :data:`BAUD_RATES`; None leaves the speed as it is.
+
+    Raises
+    ------
+    ValueError
+        When ``baud`` is not in :data:`BAUD_RATES`.
+    """
     attrs = termios.tcgetattr(fd)
     iflag, oflag, cflag, lflag, ispeed, ospeed, cc = attrs
     iflag &= ~(termios.IGNBRK | termios.BRKINT | termios.PARMRK | termios.ISTRIP | termios.INLCR
@@ -78,6 +91,7 @@ class SerialLink:
         self.fd = fd
 
     def close(self) -> None:
+        """Close the tty if open (errors ignored); afterwards :attr:`is_open` is False."""
         if self.fd is not None:
             try:
                 os.close(self.fd)
@@ -86,7 +100,25 @@ class SerialLink:
         self.fd = None
 
     def read(self, timeout_s: float, max_bytes: int = 65536) -> bytes:
-        """Bytes available within ``timeout_s`` (b"" when none). Raises LinkLost."""
+        """Bytes available within ``timeout_s`` (b"" when none). Raises LinkLost.
+
+        Parameters
+        ----------
+        timeout_s : float
+            Longest wait for data [s] (0: poll).
+        max_bytes : int, optional
+            Most bytes returned by one call [bytes].
+
+        Returns
+        -------
+        bytes
+            What was read, b"" when nothing arrived within the timeout.
+
+        Raises
+        ------
+        LinkLost
+            When the link is not open, select or read fails, or the tty reports end of file.
+        """
         fd = self._require()
         try:
             ready, _, _ = select.select([fd], [], [], timeout_s)
@@ -107,7 +139,24 @@ class SerialLink:
         return data
 
     def write(self, data: bytes) -> bool:
-        """Write one frame whole or not at all; False (counted) when the tty buffer is full."""
+        """Write one frame whole or not at all; False (counted) when the tty buffer is full.
+
+        Parameters
+        ----------
+        data : bytes
+            One encoded frame.
+
+        Returns
+        -------
+        bool
+            True when written whole (a short write is completed); False, counted in ``write_drops``,
+            when the tty buffer was full and nothing was written.
+
+        Raises
+        ------
+        LinkLost
+            When the link is not open or a write fails.
+        """
         fd = self._require()
         try:
             n = os.write(fd, data)

@@ -30,17 +30,45 @@ class EmulatedRig:
         self.emulator = RigEmulator(plant_model, default_rig_parameters(), sensors, seed=seed, Ts=dt)
 
     def sample(self) -> tuple[float, float, float, float]:
-        """ADC voltages of the state at t_k."""
+        """ADC voltages of the state at t_k.
+
+        Returns
+        -------
+        tuple of float
+            The four voltages [V] (lvdt_left, lvdt_right, pressure_left, pressure_right).
+        """
         return tuple(self.emulator.sample())
 
     def advance(self, motor_speed_rad_s: float, roll_moment_nm: float) -> None:
-        """Hold the commands over [t_k, t_k+1) and step."""
+        """Hold the commands over [t_k, t_k+1) and step.
+
+        Parameters
+        ----------
+        motor_speed_rad_s : float
+            Motor speed command [rad/s].
+        roll_moment_nm : float
+            Roll-disturbance moment command [N·m].
+        """
         em = self.emulator
         em.set_motor_speed_command(motor_speed_rad_s)
         em.set_roll_moment_command(roll_moment_nm)
         em.step()
 
     def step(self, motor_speed_rad_s: float, roll_moment_nm: float) -> tuple[float, float, float, float]:
+        """Sample the ADC voltages at t_k, then hold the commands over [t_k, t_k+1) and step.
+
+        Parameters
+        ----------
+        motor_speed_rad_s : float
+            Motor speed command [rad/s].
+        roll_moment_nm : float
+            Roll-disturbance moment command [N·m].
+
+        Returns
+        -------
+        tuple of float
+            The four voltages [V] at t_k, sampled before the step (as :meth:`sample`).
+        """
         em = self.emulator
         volts = tuple(em.sample())
         em.set_motor_speed_command(motor_speed_rad_s)
@@ -51,5 +79,24 @@ class EmulatedRig:
 
 def make_model(name: str, dt: float = 1e-3, seed: int = 0, noise: bool | None = None,
                sensors_file: str | None = None):
-    """``identified`` / ``physical``: the plant core's emulated rig."""
+    """``identified`` / ``physical``: the plant core's emulated rig.
+
+    Parameters
+    ----------
+    name : str
+        The plant model, ``identified`` or ``physical``.
+    dt : float, optional
+        Tick period [s].
+    seed : int, optional
+        Seed of the sensor noise.
+    noise : bool or None, optional
+        Sensor noise on or off; None keeps the sensor configuration's setting.
+    sensors_file : str or None, optional
+        Path of a sensor configuration file; None: the default SensorConfig.
+
+    Returns
+    -------
+    EmulatedRig
+        The emulated rig.
+    """
     return EmulatedRig(name, seed=seed, dt=dt, sensors_file=sensors_file, noise=noise)

@@ -48,16 +48,49 @@ class Conditioning:
         return self.vref_v / COUNTS_FULL_SCALE / abs(self.gain)
 
     def signal_range_v(self) -> tuple[float, float]:
-        """Signal volts at counts 0 and 4095, sorted."""
+        """Signal volts at counts 0 and 4095, sorted.
+
+        Returns
+        -------
+        tuple of float
+            (lowest, highest) signal voltage the converter spans [V].
+        """
         a, b = self.counts_to_volts(0), self.counts_to_volts(COUNTS_FULL_SCALE)
         return (min(a, b), max(a, b))
 
     def counts_to_volts(self, counts: int) -> float:
-        """Signal volts of an ADC reading: (counts·Vref/4095 − offset)/gain."""
+        """Signal volts of an ADC reading: (counts·Vref/4095 − offset)/gain.
+
+        Parameters
+        ----------
+        counts : int
+            Converter reading [ADC counts] (not range-checked).
+
+        Returns
+        -------
+        float
+            Signal voltage [V].
+        """
         return (counts * self.vref_v / COUNTS_FULL_SCALE - self.offset_v) / self.gain
 
     def volts_to_counts(self, volts: float) -> tuple[int, bool]:
-        """Converter counts of a signal voltage, and whether it was clipped to 0..4095."""
+        """Converter counts of a signal voltage, and whether it was clipped to 0..4095.
+
+        Parameters
+        ----------
+        volts : float
+            Signal voltage [V].
+
+        Returns
+        -------
+        tuple of (int, bool)
+            Converter counts (0..4095, rounded), and True when the value was clipped to that range.
+
+        Raises
+        ------
+        ScalingError
+            When ``volts`` is not finite.
+        """
         if not math.isfinite(volts):
             raise ScalingError(f"cannot convert {volts!r} V to converter counts")
         raw = round((self.offset_v + self.gain * volts) / self.vref_v * COUNTS_FULL_SCALE)
@@ -77,11 +110,29 @@ class AnalogInputs:
     NAMES = ("lvdt_left", "lvdt_right", "pressure_left", "pressure_right")
 
     def channels(self) -> tuple[Conditioning, ...]:
+        """The four amplifiers in message order (:attr:`NAMES`).
+
+        Returns
+        -------
+        tuple of Conditioning
+            lvdt_left, lvdt_right, pressure_left, pressure_right.
+        """
         return tuple(getattr(self, n) for n in self.NAMES)
 
     def to_volts(self, counts) -> tuple[list[float], int]:
         """Signal volts of the first four channels and the saturated-channel bit mask
-        (bit i: channel i at 0 or 4095 counts, i.e. at the ADC range)."""
+        (bit i: channel i at 0 or 4095 counts, i.e. at the ADC range).
+
+        Parameters
+        ----------
+        counts : sequence of int
+            ADC readings [ADC counts] in message order; channels past the fourth are ignored.
+
+        Returns
+        -------
+        tuple of (list of float, int)
+            Signal voltages [V] and the saturated-channel bit mask.
+        """
         volts, sat = [], 0
         for i, (ch, c) in enumerate(zip(self.channels(), counts)):
             volts.append(ch.counts_to_volts(c))
@@ -90,6 +141,23 @@ class AnalogInputs:
         return volts, sat
 
     def to_counts(self, volts) -> tuple[list[int], int]:
+        """Converter counts of the four channels' signal volts and the saturated-channel bit mask.
+
+        Parameters
+        ----------
+        volts : sequence of float
+            Signal voltages [V] in message order; values past the fourth are ignored.
+
+        Returns
+        -------
+        tuple of (list of int, int)
+            Counts [ADC counts] and the bit mask (bit i: channel i clipped, or at 0 or 4095 counts).
+
+        Raises
+        ------
+        ScalingError
+            When a voltage is not finite.
+        """
         out, sat = [], 0
         for i, (ch, v) in enumerate(zip(self.channels(), volts)):
             c, clipped = ch.volts_to_counts(v)
@@ -107,14 +175,48 @@ class ScaledOutput:
     si_per_volt: float      # e.g. rad/s per drive volt, N·m per servo volt
 
     def to_counts(self, value_si: float) -> tuple[int, bool]:
-        """DAC counts for an SI command, and whether the DAC range clipped it."""
+        """DAC counts for an SI command, and whether the DAC range clipped it.
+
+        Parameters
+        ----------
+        value_si : float
+            The command in SI units (rad/s for the motor drive, N·m for the disturbance servo).
+
+        Returns
+        -------
+        tuple of (int, bool)
+            DAC counts (0..4095), and True when the value was clipped to that range.
+
+        Raises
+        ------
+        ScalingError
+            When the value is not finite.
+        """
         return self.amp.volts_to_counts(value_si / self.si_per_volt)
 
     def to_si(self, counts: int) -> float:
+        """SI command that a DAC word drives (the inverse of :meth:`to_counts`).
+
+        Parameters
+        ----------
+        counts : int
+            DAC word [DAC counts].
+
+        Returns
+        -------
+        float
+            The command in SI units (rad/s for the motor drive, N·m for the disturbance servo).
+        """
         return self.amp.counts_to_volts(counts) * self.si_per_volt
 
     def zero_counts(self) -> int:
-        """Counts of a zero command (the amplifier's offset)."""
+        """Counts of a zero command (the amplifier's offset).
+
+        Returns
+        -------
+        int
+            DAC counts of a zero SI command.
+        """
         return self.to_counts(0.0)[0]
 
     @property
@@ -149,7 +251,24 @@ SCALING_SCHEMA = {
 
 
 def scaling_from_config(cfg: dict) -> RigScaling:
-    """RigScaling from a config validated against :data:`SCALING_SCHEMA`."""
+    """RigScaling from a config validated against :data:`SCALING_SCHEMA`.
+
+    Parameters
+    ----------
+    cfg : dict
+        The scaling part of rig_bridge.yaml: ``adc_vref_v`` and ``dac_vref_v`` [V], the amplifier of
+        each of ``channels``, ``motor_drive`` (with ``rad_s_per_volt``) and ``disturbance`` (``nm_per_volt``).
+
+    Returns
+    -------
+    RigScaling
+        The four input channels and the two DAC outputs.
+
+    Raises
+    ------
+    ScalingError
+        When a gain is zero or not finite, or a reference voltage is not > 0 V.
+    """
     adc, dac = cfg["adc_vref_v"], cfg["dac_vref_v"]
     ch = cfg["channels"]
     inputs = AnalogInputs(*(Conditioning(ch[n]["gain"], ch[n]["offset_v"], adc) for n in AnalogInputs.NAMES))

@@ -28,7 +28,24 @@ class LaneChangeError(ValueError):
 
 def transition_lateral_acceleration(distance: np.ndarray, length: float, offset: float,
                                     speed: float) -> np.ndarray:
-    """a_l [m/s²] along one cycloid transition; zero outside 0 ≤ x ≤ length."""
+    """a_l [m/s²] along one cycloid transition; zero outside 0 ≤ x ≤ length.
+
+    Parameters
+    ----------
+    distance : array_like
+        Distance x along the transition from its start [m].
+    length : float
+        Transition length L [m].
+    offset : float
+        Lateral offset Y [m].
+    speed : float
+        Vehicle speed v [m/s].
+
+    Returns
+    -------
+    numpy.ndarray
+        a_l = v²·Y·(2π/L²)·sin(2πx/L) [m/s²], same shape as ``distance``.
+    """
     x = np.asarray(distance, dtype=float)
     inside = (x >= 0.0) & (x <= length)
     return np.where(inside, speed ** 2 * offset * 2.0 * np.pi / length ** 2 * np.sin(2.0 * np.pi * x / length), 0.0)
@@ -42,7 +59,31 @@ def _check(speed: float) -> None:
 def single_lane_change(time: np.ndarray, start_time: float, speed: float,
                        length: float = ISO3888_SECTIONS_M["change"],
                        offset: float = ISO3888_OFFSET_M) -> np.ndarray:
-    """Lateral acceleration [m/s²] of one lane change beginning at ``start_time`` [s]."""
+    """Lateral acceleration [m/s²] of one lane change beginning at ``start_time`` [s].
+
+    Parameters
+    ----------
+    time : array_like
+        Time [s].
+    start_time : float
+        Time the transition starts (x = 0) [s].
+    speed : float
+        Vehicle speed v [m/s] (> 0); x = v·(t − start_time).
+    length : float
+        Transition length L [m] (default: the ISO 3888-1 lane change, 30 m).
+    offset : float
+        Lateral offset Y [m] (default 3.5 m).
+
+    Returns
+    -------
+    numpy.ndarray
+        a_l [m/s²], same shape as ``time``; zero before and after the transition.
+
+    Raises
+    ------
+    LaneChangeError
+        If ``speed`` is not > 0.
+    """
     _check(speed)
     return transition_lateral_acceleration(speed * (np.asarray(time) - start_time), length, offset, speed)
 
@@ -52,6 +93,27 @@ def double_lane_change(time: np.ndarray, start_time: float, speed: float,
     """Lateral acceleration [m/s²] along the ISO 3888-1 course; the entry section starts at ``start_time``.
 
     Out into the side lane (positive a_l first), then back (negative first).
+
+    Parameters
+    ----------
+    time : array_like
+        Time [s].
+    start_time : float
+        Time the entry section starts [s].
+    speed : float
+        Vehicle speed v [m/s] (> 0).
+    offset : float
+        Lateral offset Y of both transitions [m] (default 3.5 m).
+
+    Returns
+    -------
+    numpy.ndarray
+        a_l [m/s²], same shape as ``time``.
+
+    Raises
+    ------
+    LaneChangeError
+        If ``speed`` is not > 0.
     """
     _check(speed)
     s = ISO3888_SECTIONS_M
@@ -63,6 +125,17 @@ def double_lane_change(time: np.ndarray, start_time: float, speed: float,
 
 
 def course_length(kind: str) -> float:
-    """Length of the course [m]: 'single' (entry + change) or 'double' (all sections)."""
+    """Length of the course [m]: 'single' (entry + change) or 'double' (all sections).
+
+    Parameters
+    ----------
+    kind : str
+        ``single``; any other value gives the double lane change.
+
+    Returns
+    -------
+    float
+        Course length [m]: 45 m (single) or 110 m (double).
+    """
     s = ISO3888_SECTIONS_M
     return s["entry"] + s["change"] if kind == "single" else sum(s.values())

@@ -46,12 +46,32 @@ class PeakRow:
         return "warning" if self.peak > WARN_FRACTION * self.limit else "ok"
 
     def display(self) -> tuple[str, float, float]:
+        """The peak and limit in the display unit of DISPLAY_UNITS.
+
+        Returns
+        -------
+        unit : str
+            Display unit.
+        peak, limit : float
+            Peak and limit in that unit.
+        """
         unit, factor = DISPLAY_UNITS[self.name]
         return unit, self.peak * factor, self.limit * factor
 
 
 def peak_table(result: SimulationResult) -> list[PeakRow]:
-    """One row per limit in ahis_common.limits.LIMITS, in that order."""
+    """One row per limit in ahis_common.limits.LIMITS, in that order.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+
+    Returns
+    -------
+    list of PeakRow
+        Max |value| of each monitored quantity (SI), the time it first occurs [s], and its limit.
+    """
     series = result.monitored()
     rows = []
     for lim in LIMITS:
@@ -62,13 +82,37 @@ def peak_table(result: SimulationResult) -> list[PeakRow]:
 
 
 def exceeded(rows: list[PeakRow]) -> list[str]:
-    """Names of the quantities whose peak passed their RIG.md §6 limit."""
+    """Names of the quantities whose peak passed their RIG.md §6 limit.
+
+    Parameters
+    ----------
+    rows : list of PeakRow
+        A peak table.
+
+    Returns
+    -------
+    list of str
+        Names of the rows with status ``EXCEEDED`` (peak > limit), in table order.
+    """
     return [r.name for r in rows if r.status == "EXCEEDED"]
 
 
 def peak_table_markdown(rows: list[PeakRow], title: str = "") -> str:
     """The peak table as Markdown: each quantity's peak, limit, % of limit, time of the peak and
-    status, in display units (``PeakRow.display``)."""
+    status, in display units (``PeakRow.display``).
+
+    Parameters
+    ----------
+    rows : list of PeakRow
+        A peak table.
+    title : str
+        Heading (``### title``) above the table; none if empty.
+
+    Returns
+    -------
+    str
+        The Markdown text, ending in a newline.
+    """
     lines = [f"### {title}", ""] if title else []
     lines += ["| quantity | peak | limit | % of limit | at t [s] | status |", "|---|---:|---:|---:|---:|---|"]
     for r in rows:
@@ -80,7 +124,20 @@ def peak_table_markdown(rows: list[PeakRow], title: str = "") -> str:
 
 
 def peak_table_csv(rows: list[PeakRow], extra: dict[str, str] | None = None) -> str:
-    """CSV with SI and display values; ``extra`` columns (e.g. scenario, system) prefix every row."""
+    """CSV with SI and display values; ``extra`` columns (e.g. scenario, system) prefix every row.
+
+    Parameters
+    ----------
+    rows : list of PeakRow
+        A peak table.
+    extra : dict of str to str, optional
+        Column name → value, written first in every row.
+
+    Returns
+    -------
+    str
+        The CSV text, a header line and one line per row.
+    """
     extra = extra or {}
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -107,7 +164,18 @@ class RollSummary:
 
 def roll_summary(result: SimulationResult) -> RollSummary:
     """Peak and RMS roll, peak bounce, peak differential pressure and peak actuator
-    displacement of one run (SI)."""
+    displacement of one run (SI).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+
+    Returns
+    -------
+    RollSummary
+        Peak |φ_s| and RMS φ_s [rad], peak |x_s| [m], peak |p1 − p2| [Pa], peak |Δx_a| [m].
+    """
     return RollSummary(
         result.system,
         float(np.max(np.abs(result.roll_angle))),
@@ -119,7 +187,20 @@ def roll_summary(result: SimulationResult) -> RollSummary:
 
 
 def comparison_markdown(summaries: list[RollSummary], title: str = "") -> str:
-    """The systems side by side as Markdown (mrad, mm, bar), RMS roll relative to the first."""
+    """The systems side by side as Markdown (mrad, mm, bar), RMS roll relative to the first.
+
+    Parameters
+    ----------
+    summaries : list of RollSummary
+        One per system; the first is the reference of the RMS ratio.
+    title : str
+        Heading (``### title``) above the table; none if empty.
+
+    Returns
+    -------
+    str
+        The Markdown text, ending in a newline.
+    """
     lines = [f"### {title}", ""] if title else []
     base = summaries[0].rms_roll if summaries else 0.0
     lines += ["| system | peak roll [mrad] | RMS roll [mrad] | RMS roll vs " + (summaries[0].system if summaries else "") +
@@ -134,7 +215,20 @@ def comparison_markdown(summaries: list[RollSummary], title: str = "") -> str:
 
 
 def comparison_csv(summaries: list[RollSummary], scenario: str) -> str:
-    """The systems side by side as CSV, one row per system, SI units (column names say which)."""
+    """The systems side by side as CSV, one row per system, SI units (column names say which).
+
+    Parameters
+    ----------
+    summaries : list of RollSummary
+        One per system.
+    scenario : str
+        Scenario name, written in the first column of every row.
+
+    Returns
+    -------
+    str
+        The CSV text, a header line and one line per system.
+    """
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["scenario", "system", "peak_roll_rad", "rms_roll_rad", "peak_bounce_m",

@@ -60,7 +60,20 @@ def _limited(ax, t, values_si, name: str, label: str, color="tab:red") -> None:
 
 
 def plot_run(result: SimulationResult, path: str | Path) -> Path:
-    """Time series of one run: input, roll, actuator, pressures, motor speed/torque, power, flow."""
+    """Time series of one run: input, roll, actuator, pressures, motor speed/torque, power, flow.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    path : str or pathlib.Path
+        PNG file to write.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     m = result.monitored()
     t = result.time
     fig, axes = plt.subplots(4, 2, figsize=(12, 11), sharex=True)
@@ -92,7 +105,20 @@ def plot_run(result: SimulationResult, path: str | Path) -> Path:
 
 
 def plot_comparison(results: list[SimulationResult], path: str | Path) -> Path:
-    """Overlay of conventional / passive HIS / active HIS: input, roll angle, Δp, actuator displacement."""
+    """Overlay of conventional / passive HIS / active HIS: input, roll angle, Δp, actuator displacement.
+
+    Parameters
+    ----------
+    results : list of SimulationResult
+        Runs of one scenario; the input panel and the title are taken from the first.
+    path : str or pathlib.Path
+        PNG file to write.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     fig, axes = plt.subplots(2, 2, figsize=(12, 7.5), sharex=True)
     ax = axes.ravel()
     _input_panel(ax[0], results[0])

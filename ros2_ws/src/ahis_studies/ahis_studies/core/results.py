@@ -39,5 +39,12 @@ class SimulationResult:
         return self.pressures[:, 0] - self.pressures[:, 1]
 
     def monitored(self) -> dict[str, np.ndarray]:
-        """The RIG.md §5 quantities as time series (ahis_common.limits.monitored_quantities)."""
+        """The RIG.md §5 quantities as time series (ahis_common.limits.monitored_quantities).
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            Signed SI series, shape (N,), by quantity name (actuator displacement and speed, axial load,
+            mechanical power, motor speed and torque, volumetric flow, differential pressure).
+        """
         return monitored_quantities(self.actuator_displacement, self.actuator_speed, self.differential_pressure)

@@ -38,7 +38,25 @@ class RoadProfileError(ValueError):
 
 
 def iso8608_psd(spatial_frequency: np.ndarray, road_class: str) -> np.ndarray:
-    """G_d(n) = G_d(n0)·(n/n0)^(−w) [m³] for spatial frequency n [cycles/m]."""
+    """G_d(n) = G_d(n0)·(n/n0)^(−w) [m³] for spatial frequency n [cycles/m].
+
+    Parameters
+    ----------
+    spatial_frequency : array_like
+        Spatial frequency n [cycles/m] (any shape; n = 0 gives inf).
+    road_class : str
+        ISO 8608 class letter A–H (case-insensitive).
+
+    Returns
+    -------
+    numpy.ndarray
+        Displacement PSD G_d(n) [m³], same shape as ``spatial_frequency`` (not limited to the ISO 8608 band).
+
+    Raises
+    ------
+    RoadProfileError
+        For an unknown road class.
+    """
     gd0 = _class_gd(road_class)
     n = np.asarray(spatial_frequency, dtype=float)
     return gd0 * (n / ISO8608_N0) ** (-ISO8608_WAVINESS)
@@ -54,7 +72,31 @@ def _class_gd(road_class: str) -> float:
 
 def iso8608_track(n_samples: int, sample_time: float, speed: float, road_class: str,
                   rng: np.random.Generator) -> np.ndarray:
-    """One track's road displacement w(t) [m], n_samples at sample_time [s], vehicle speed [m/s]."""
+    """One track's road displacement w(t) [m], n_samples at sample_time [s], vehicle speed [m/s].
+
+    Parameters
+    ----------
+    n_samples : int
+        Number of samples N (at least 4).
+    sample_time : float
+        Sample time Ts [s].
+    speed : float
+        Vehicle speed v [m/s] (> 0); temporal frequency f = n·v.
+    road_class : str
+        ISO 8608 class letter A–H (case-insensitive).
+    rng : numpy.random.Generator
+        Source of the uniformly random phases (draws N//2 + 1 values).
+
+    Returns
+    -------
+    numpy.ndarray
+        Road displacement w [m], shape (n_samples,), one-sided PSD G_d(n) inside the ISO 8608 band.
+
+    Raises
+    ------
+    RoadProfileError
+        If ``speed`` <= 0, ``n_samples`` < 4 or the road class is unknown.
+    """
     if speed <= 0:
         raise RoadProfileError(f"vehicle speed must be > 0 m/s, got {speed!r}")
     if n_samples < 4:
@@ -77,11 +119,28 @@ def iso8608_tracks(n_samples: int, sample_time: float, speed: float, road_class:
 
     Parameters
     ----------
-    n_samples, sample_time : grid of the run (samples, s)
-    speed : vehicle speed v [m/s]; temporal frequency f = n·v
-    road_class : ISO 8608 class letter A–H
-    track_correlation : ρ in [0, 1]; w_r = ρ·w_l + √(1−ρ²)·w_ind
-    seed : seed of the phase generator (numpy default_rng)
+    n_samples : int
+        Number of samples of the run's grid.
+    sample_time : float
+        Sample time of the run's grid [s].
+    speed : float
+        Vehicle speed v [m/s]; temporal frequency f = n·v.
+    road_class : str
+        ISO 8608 class letter A–H.
+    track_correlation : float
+        ρ in [0, 1]; w_r = ρ·w_l + √(1−ρ²)·w_ind.
+    seed : int
+        Seed of the phase generator (numpy default_rng).
+
+    Returns
+    -------
+    left, right : numpy.ndarray
+        Road displacement w1, w2 [m] of the left and right track, each shape (n_samples,).
+
+    Raises
+    ------
+    RoadProfileError
+        If ``track_correlation`` is outside [0, 1], or for the settings ``iso8608_track`` refuses.
     """
     if not 0.0 <= track_correlation <= 1.0:
         raise RoadProfileError(f"track_correlation must be in [0, 1], got {track_correlation!r}")

@@ -36,7 +36,20 @@ class Compensator(Protocol):
     An optional ``notes()`` method returns lines for the result's notes (e.g. its own clamping).
     """
 
-    def step(self, roll_angle: float) -> float: ...
+    def step(self, roll_angle: float) -> float:
+        """One tick of the controller.
+
+        Parameters
+        ----------
+        roll_angle : float
+            Measured roll angle φ_s of this tick [rad].
+
+        Returns
+        -------
+        float
+            Motor-speed command [rad/s], held over the tick.
+        """
+        ...
 
 
 class StudyError(RuntimeError):
@@ -67,7 +80,27 @@ def _assemble(system: StudySystem, scenario: Scenario, Z: np.ndarray, U: np.ndar
 
 
 def simulate_open(system: StudySystem, scenario: Scenario, sample_time: float = TICK_SECONDS) -> SimulationResult:
-    """Run an LTI system (no per-tick compensator) from rest."""
+    """Run an LTI system (no per-tick compensator) from rest.
+
+    Parameters
+    ----------
+    system : StudySystem
+        System without a command input.
+    scenario : Scenario
+        Disturbance inputs (w1, w2, f_r) per tick.
+    sample_time : float
+        ZOH step Ts [s]; should be the scenario's sample time (default TICK_SECONDS, 1 ms).
+
+    Returns
+    -------
+    SimulationResult
+        The signals of ``system`` on the scenario's time grid.
+
+    Raises
+    ------
+    StudyError
+        If the system has a command input, or the simulated state is not finite.
+    """
     if system.has_command_input:
         raise StudyError(f"{system.name} needs a compensator (simulate_closed)")
     Phi, Gamma = zoh_matrices(system.F, system.E, sample_time)
@@ -85,7 +118,30 @@ def simulate_open(system: StudySystem, scenario: Scenario, sample_time: float = 
 
 def simulate_closed(system: StudySystem, scenario: Scenario, compensator: Compensator,
                     sample_time: float = TICK_SECONDS) -> SimulationResult:
-    """Run the plant + actuator chain with a per-tick compensator from rest."""
+    """Run the plant + actuator chain with a per-tick compensator from rest.
+
+    Parameters
+    ----------
+    system : StudySystem
+        System with a motor-speed command input and ``actuator_state_index``.
+    scenario : Scenario
+        Disturbance inputs (w1, w2, f_r) per tick.
+    compensator : Compensator
+        Called once per tick with the roll angle [rad]; returns the motor-speed command [rad/s],
+        saturated at the rig limit before it is applied.
+    sample_time : float
+        ZOH step Ts [s]; should be the scenario's sample time (default TICK_SECONDS, 1 ms).
+
+    Returns
+    -------
+    SimulationResult
+        The signals of ``system``; the notes count saturated ticks and ticks at the ±100 mm end stop.
+
+    Raises
+    ------
+    StudyError
+        If the system has no command input, or the simulated state is not finite.
+    """
     if not system.has_command_input or system.actuator_state_index is None:
         raise StudyError(f"{system.name} has no motor-speed command input")
     Phi, Gamma = zoh_matrices(system.F, system.E, sample_time)
@@ -144,6 +200,18 @@ class DiscreteCompensator:
         self._dc = float(np.asarray(self.Dc).ravel()[0])
 
     def step(self, roll_angle: float) -> float:
+        """Output u = Cc ξ + Dc y for this tick, then advance ξ ← Ac ξ + Bc y.
+
+        Parameters
+        ----------
+        roll_angle : float
+            Measured roll angle [rad]; y = roll_angle · roll_to_model.
+
+        Returns
+        -------
+        float
+            Motor-speed command u · model_to_motor [rad/s].
+        """
         y = roll_angle * self.roll_to_model
         u = float(self._cc @ self.state) + self._dc * y
         self.state = self.Ac @ self.state + self._bc * y

@@ -72,6 +72,13 @@ class ScenarioSettings:
     })
 
     def as_dict(self) -> dict:
+        """The settings as a plain dict (dataclasses.asdict; SI values, durations per scenario [s]).
+
+        Returns
+        -------
+        dict
+            Field name → value.
+        """
         return asdict(self)
 
 
@@ -95,7 +102,24 @@ class Scenario:
 
 def roll_force_from_lateral_acceleration(lateral_acceleration, body_mass: float, cg_height: float,
                                          half_track: float):
-    """f_r = m_s·a_l·h/b [N] (RIG.md §3)."""
+    """f_r = m_s·a_l·h/b [N] (RIG.md §3).
+
+    Parameters
+    ----------
+    lateral_acceleration : float or array_like
+        a_l [m/s²].
+    body_mass : float
+        Sprung mass m_s [kg].
+    cg_height : float
+        Height h of the centre of gravity [m].
+    half_track : float
+        Half track b [m].
+
+    Returns
+    -------
+    numpy.ndarray or float
+        Roll force f_r [N], same shape as ``lateral_acceleration``.
+    """
     return body_mass * np.asarray(lateral_acceleration, dtype=float) * cg_height / half_track
 
 
@@ -107,9 +131,30 @@ def build_scenario(name: str, *, body_mass: float, cg_height: float, half_track:
 
     Parameters
     ----------
-    body_mass, cg_height, half_track : m_s [kg], h [m], b [m] for f_r = m_s·a_l·h/b
-    resonance_rad_s : passive roll resonance ω_r used by ``sine-resonant`` [rad/s]
-    seed : seeds the road profile (the only random scenario)
+    name : str
+        Scenario name, one of :data:`SCENARIOS`.
+    body_mass, cg_height, half_track : float
+        m_s [kg], h [m], b [m] for f_r = m_s·a_l·h/b.
+    resonance_rad_s : float
+        Passive roll resonance ω_r used by ``sine-resonant`` [rad/s].
+    settings : ScenarioSettings, optional
+        Amplitudes, speeds and durations; None = the defaults.
+    seed : int
+        Seeds the road profile (the only random scenario).
+    sample_time : float
+        Step of the time grid [s] (default TICK_SECONDS, 1 ms).
+
+    Returns
+    -------
+    Scenario
+        Time [s], a_l [m/s²], f_r [N] and road w1, w2 [m] on round(duration / sample_time) + 1 samples
+        from t = 0, with a description of the inputs.
+
+    Raises
+    ------
+    ScenarioError
+        For an unknown scenario, a negative ``step_rise_time`` or a resonance that is not a positive
+        finite number (``sine-resonant``).
     """
     s = settings or ScenarioSettings()
     if name not in SCENARIOS:

@@ -55,17 +55,41 @@ class LqgTickCompensator:
         self.core.arm(True)
 
     def step(self, roll_angle: float) -> float:
-        """Motor-speed command [rad/s] for the roll angle [rad] of this tick."""
+        """Motor-speed command [rad/s] for the roll angle [rad] of this tick.
+
+        Parameters
+        ----------
+        roll_angle : float
+            Measured roll angle φ_s [rad].
+
+        Returns
+        -------
+        float
+            The compensator's (clamped) motor-speed command [rad/s] (``Compensator.tick_si``).
+        """
         return self.core.tick_si(roll_angle).motor_speed_rad_s
 
     def notes(self) -> list[str]:
+        """Notes for the run's result: how many ticks the compensator clamped its command.
+
+        Returns
+        -------
+        list of str
+            One line if the command was clamped on any tick, else empty.
+        """
         n = self.core.saturation_count
         return [f"command clamped at the compensator's limit ±{self.core.max_motor_speed_rad_s:.4g} rad/s "
                 f"on {n} ticks"] if n else []
 
 
 def node_compensator_config() -> dict:
-    """The compensator node's parameters from its installed configuration file, as the node reads them."""
+    """The compensator node's parameters from its installed configuration file, as the node reads them.
+
+    Returns
+    -------
+    dict
+        ``ahis_lqg/config/compensator.yaml`` as read by ``ahis_lqg.core.compensator.load_config``.
+    """
     from ahis_common.paths import share_dir
     from ahis_lqg.core.compensator import load_config
     return load_config(share_dir("ahis_lqg") / "config" / "compensator.yaml")
@@ -83,7 +107,32 @@ class _LockedActuator:
 
 
 def run_system(kind: str, p: RigParameters, scenario: Scenario, plant: str = "physical") -> SimulationResult:
-    """``kind``: 'conventional', 'passive', 'physical_lqr', 'moderate', 'aggressive'."""
+    """``kind``: 'conventional', 'passive', 'physical_lqr', 'moderate', 'aggressive'.
+
+    Parameters
+    ----------
+    kind : str
+        Controller: one of the names above, or a compensator file (any other value) run like an
+        LQG preset.
+    p : RigParameters
+        The rig's parameters (SI).
+    scenario : Scenario
+        The inputs of the run.
+    plant : str
+        ``identified`` for the RIG.md §8 twin (passive, LQG presets and files only); any other
+        value runs the physical model.
+
+    Returns
+    -------
+    SimulationResult
+        The run.
+
+    Raises
+    ------
+    StudyConfigError
+        For ``conventional`` or ``physical_lqr`` on the identified twin, or a compensator that cannot
+        be built (unknown preset, bad file).
+    """
     if plant == "identified":
         if kind == "passive":
             return runner.simulate_closed(systems.identified_twin(p, "passive HIS (twin)"), scenario,
@@ -115,14 +164,23 @@ def run_study(scenario_name: str, p: RigParameters, controller: str = "physical_
 
     Parameters
     ----------
-    scenario_name : one of ahis_studies.core.scenarios.SCENARIOS (e.g. ``road``, ``single-lane-change``)
-    p : the rig's parameters (SI)
-    controller : the controller of the active system (ahis_studies.core.runner)
-    plant : ``physical`` (RIG.md §3–5) or ``identified`` (the §8 twin; no road input)
-    compare : also run the conventional and passive-HIS half cars on the same input
-    seed : random seed of the scenario's input (road profile)
-    settings : scenario settings; None = the defaults
-    out_dir : when given, the plots, tables and CSV are written there (:func:`write_outputs`)
+    scenario_name : str
+        One of ahis_studies.core.scenarios.SCENARIOS (e.g. ``road``, ``single-lane-change``).
+    p : RigParameters
+        The rig's parameters (SI).
+    controller : str
+        The controller of the active system (see :func:`run_system`: a preset name or a compensator file).
+    plant : str
+        ``physical`` (RIG.md §3–5) or ``identified`` (the §8 twin; no road input).
+    compare : bool
+        Also run the conventional and passive-HIS half cars on the same input (and physical_lqr when
+        ``controller`` is ``passive``).
+    seed : int
+        Random seed of the scenario's input (road profile).
+    settings : ScenarioSettings, optional
+        Scenario settings; None = the defaults.
+    out_dir : pathlib.Path, optional
+        When given, the plots, tables and CSV are written there (:func:`write_outputs`).
 
     Returns
     -------
@@ -160,7 +218,23 @@ def _slug(text: str) -> str:
 def write_outputs(out: StudyOutput, out_dir: Path, p: RigParameters, settings: ScenarioSettings, seed: int,
                   controller: str) -> None:
     """Write a study's plots, Markdown report and CSV into ``out_dir``; the paths are appended to
-    ``out.files``."""
+    ``out.files``.
+
+    Parameters
+    ----------
+    out : StudyOutput
+        The study's runs and peak table; its ``files`` list is extended.
+    out_dir : pathlib.Path
+        Output folder (created if missing).
+    p : RigParameters
+        The rig's parameters, quoted in the report (m_s, h, b).
+    settings : ScenarioSettings
+        The scenario settings (not used in the files written).
+    seed : int
+        The scenario's seed, quoted in the report.
+    controller : str
+        The controller name (not used in the files written).
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     stem = f"{out.scenario.name}_{_slug(out.main.system)}"
     title = f"{out.scenario.name} — {out.main.system}"
@@ -203,6 +277,18 @@ def research_comparison_markdown(outputs: list[StudyOutput], settings: ScenarioS
     displacement expressed in motor revolutions ×60: the source's "motor speed" figures equal it
     (28/25/34 mm → 336/300/408), which suggests they divided the displacement, not the speed,
     by the lead.
+
+    Parameters
+    ----------
+    outputs : list of StudyOutput
+        Studies; those whose scenario has no entry in RESEARCH_PEAKS are skipped.
+    settings : ScenarioSettings
+        Settings of the runs; its ``lateral_acceleration`` [m/s²] is the a_l of the scaling.
+
+    Returns
+    -------
+    str
+        The Markdown paragraph and table, ending in a newline.
     """
     from ahis_common.limits import BALL_SCREW_LEAD_M, RPM_TO_RAD_S
     a = settings.lateral_acceleration

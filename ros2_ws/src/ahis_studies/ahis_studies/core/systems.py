@@ -53,11 +53,29 @@ class StudySystem:
     notes: list[str] = field(default_factory=list)
 
     def derivative(self, name: str) -> tuple[np.ndarray, np.ndarray]:
-        """Row of ṡ for signal s = r_z z (inputs held over the tick: their derivative is not included)."""
+        """Row of ṡ for signal s = r_z z (inputs held over the tick: their derivative is not included).
+
+        Parameters
+        ----------
+        name : str
+            Signal name (a key of ``signals``).
+
+        Returns
+        -------
+        r_z, r_u : numpy.ndarray
+            ``r_z F`` (shape (n_z,)) and ``r_z E`` (shape (n_u,)), so ṡ = (r_z F)·z + (r_z E)·u.
+        """
         rz, _ru = self.signals[name]
         return rz @ self.F, rz @ self.E
 
     def poles(self) -> np.ndarray:
+        """Eigenvalues of F.
+
+        Returns
+        -------
+        numpy.ndarray
+            The continuous-time poles [rad/s] (complex), shape (n_z,).
+        """
         return np.linalg.eigvals(self.F)
 
 
@@ -91,7 +109,18 @@ def _mech_signals(Cy: np.ndarray, n_z: int, n_u: int, phi_row: int, xs_row: int)
 
 
 def conventional(p: RigParameters) -> StudySystem:
-    """The half car with conventional (unconnected) suspension, for comparison (no hydraulics)."""
+    """The half car with conventional (unconnected) suspension, for comparison (no hydraulics).
+
+    Parameters
+    ----------
+    p : RigParameters
+        The rig's parameters (SI).
+
+    Returns
+    -------
+    StudySystem
+        Roll angle and bounce rows; p1..p4 rows are zero.
+    """
     m = physical.conventional_half_car(p)
     n_z, n_u = m.A.shape[0], m.B.shape[1]
     s = StudySystem("conventional", m.A, m.B, _mech_signals(m.C, n_z, n_u, 3, 2), has_hydraulics=False)
@@ -101,7 +130,18 @@ def conventional(p: RigParameters) -> StudySystem:
 
 
 def passive_his(p: RigParameters) -> StudySystem:
-    """The half car with the passive interconnected circuit (actuator held), with its pressures."""
+    """The half car with the passive interconnected circuit (actuator held), with its pressures.
+
+    Parameters
+    ----------
+    p : RigParameters
+        The rig's parameters (SI).
+
+    Returns
+    -------
+    StudySystem
+        Roll angle, bounce and p1..p4 (eq 4.27) rows.
+    """
     m = physical.his_state_space(p, active=False)
     n_z, n_u = m.A.shape[0], m.B.shape[1]
     s = StudySystem("passive HIS", m.A, m.B, _mech_signals(m.C, n_z, n_u, 3, 2), has_hydraulics=True)
@@ -117,6 +157,16 @@ def physical_lqr_for(p: RigParameters):
     for another parameter file this adapter repeats its steps (same functions, same
     weights: balanced truncation to order 2, Q = diag(1, 10), R = 0.01, observer −200, −201)
     on that file's model, so the controller is designed for the plant it runs on.
+
+    Parameters
+    ----------
+    p : RigParameters
+        The rig's parameters (hashable: results are cached for up to 8 parameter sets).
+
+    Returns
+    -------
+    ahis_lqg.core.presets.ObserverDesign
+        Reduced model, Hankel singular values, LQR gain K, observer gain L and their poles.
     """
     from ahis_lqg.core import design as dz
     from ahis_lqg.core import presets
@@ -132,7 +182,21 @@ def physical_lqr_for(p: RigParameters):
 
 
 def active_his_physical_lqr(p: RigParameters, design=None) -> StudySystem:
-    """Closed loop of the active HIS with the chapter-4 observer-based LQR (ideal displacement actuator)."""
+    """Closed loop of the active HIS with the chapter-4 observer-based LQR (ideal displacement actuator).
+
+    Parameters
+    ----------
+    p : RigParameters
+        The rig's parameters (SI).
+    design : ahis_lqg.core.presets.ObserverDesign, optional
+        The controller; None = :func:`physical_lqr_for` ``(p)``.
+
+    Returns
+    -------
+    StudySystem
+        Plant and observer states; inputs (w1, w2, f_r); rows for roll angle, bounce, Δx_a = −K ξ and
+        its first two derivatives, and p1..p4.
+    """
     if design is None:
         design = physical_lqr_for(p)
     m = physical.his_state_space(p, active=True)
@@ -157,7 +221,21 @@ def active_his_physical_lqr(p: RigParameters, design=None) -> StudySystem:
 
 
 def active_his_with_actuator_chain(p: RigParameters, name: str) -> StudySystem:
-    """Active HIS plant + drive filter + ball screw; input u = (w1, w2, f_r, ω_cmd)."""
+    """Active HIS plant + drive filter + ball screw; input u = (w1, w2, f_r, ω_cmd).
+
+    Parameters
+    ----------
+    p : RigParameters
+        The rig's parameters (SI).
+    name : str
+        Name of the system (shown in results and plots).
+
+    Returns
+    -------
+    StudySystem
+        Plant states then the actuator chain (ω, Δx_a); rows for roll angle, bounce, Δx_a, its first
+        two derivatives and p1..p4.
+    """
     m = physical.his_state_space(p, active=True)
     Aa, Ba = act.actuator_chain_matrices()
     n_p = m.A.shape[0]
@@ -181,13 +259,37 @@ def active_his_with_actuator_chain(p: RigParameters, name: str) -> StudySystem:
 
 
 def roll_stiffness(p: RigParameters, system: str) -> float:
-    """Static roll stiffness f_r/φ_s [N/rad] of 'conventional' or 'passive HIS' from the model's DC gain."""
+    """Static roll stiffness f_r/φ_s [N/rad] of 'conventional' or 'passive HIS' from the model's DC gain.
+
+    Parameters
+    ----------
+    p : RigParameters
+        The rig's parameters (SI).
+    system : str
+        ``conventional``; any other value gives the passive HIS.
+
+    Returns
+    -------
+    float
+        1 / (DC gain from f_r to φ_s) [N/rad].
+    """
     m = physical.conventional_half_car(p) if system == "conventional" else physical.his_state_space(p, active=False)
     return 1.0 / float(m.dcgain()[3, 2])
 
 
 def passive_roll_resonance(p: RigParameters) -> float:
-    """Frequency [rad/s] of the peak of |φ_s/f_r| of the passive HIS (searched over 0.5–100 rad/s)."""
+    """Frequency [rad/s] of the peak of |φ_s/f_r| of the passive HIS (searched over 0.5–100 rad/s).
+
+    Parameters
+    ----------
+    p : RigParameters
+        The rig's parameters (SI).
+
+    Returns
+    -------
+    float
+        Roll resonance ω_r [rad/s]: the coarse-grid peak (2000 points), refined on 401 points around it.
+    """
     m = channel(physical.his_state_space(p, active=False), 3, 2)
     w = np.linspace(0.5, 100.0, 2000)
     mag = np.abs(m(1j * w))
@@ -205,6 +307,18 @@ def identified_twin(p: RigParameters, name: str) -> StudySystem:
     M = 2b·f_r (the plant core's convention f_r = M/(2b)). The twin has no road, bounce
     or lower-chamber pressures: road inputs are ignored, bounce and p3, p4 read 0, and
     p1 − p2 is the identified Δp split symmetrically (as the emulator does).
+
+    Parameters
+    ----------
+    p : RigParameters
+        The rig's parameters; only the half track ``p.b`` [m] is used (sensor half spacing, M = 2b·f_r).
+    name : str
+        Name of the system (shown in results and plots).
+
+    Returns
+    -------
+    StudySystem
+        The twin's states; inputs (w1, w2, f_r, ω_cmd) with w1, w2 ignored; a command input.
     """
     from ahis_plant_sim.core import rig
     m = rig.identified_model(sensor_half_spacing_m=p.b)

@@ -110,7 +110,22 @@ class McapWriter:
         self._write_raw(rb.end())
 
     def register_schema(self, name: str, encoding: str, data: bytes) -> int:
-        """Write a Schema record; returns its id (1, 2, ...)."""
+        """Write a Schema record; returns its id (1, 2, ...).
+
+        Parameters
+        ----------
+        name : str
+            Schema name (the message type, e.g. ``pkg/msg/Type``).
+        encoding : str
+            Schema encoding, e.g. ``ros2msg``.
+        data : bytes
+            The schema text.
+
+        Returns
+        -------
+        int
+            The schema id.
+        """
         sid = len(self._schemas) + 1
         schema = Schema(id=sid, name=name, encoding=encoding, data=data)
         self._schemas[sid] = schema
@@ -118,7 +133,24 @@ class McapWriter:
         return sid
 
     def register_channel(self, topic: str, message_encoding: str, schema_id: int, metadata: dict[str, str]) -> int:
-        """Write a Channel record; returns its id (0, 1, ...)."""
+        """Write a Channel record; returns its id (0, 1, ...).
+
+        Parameters
+        ----------
+        topic : str
+            Topic name.
+        message_encoding : str
+            Message encoding, e.g. ``cdr``.
+        schema_id : int
+            Id from :meth:`register_schema` (0: no schema).
+        metadata : dict of str to str
+            Channel metadata (copied).
+
+        Returns
+        -------
+        int
+            The channel id.
+        """
         cid = len(self._channels)
         channel = Channel(id=cid, topic=topic, message_encoding=message_encoding, schema_id=schema_id,
                           metadata=dict(metadata))
@@ -129,6 +161,21 @@ class McapWriter:
         return cid
 
     def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int = 0) -> None:
+        """Append one Message record to the open chunk; the chunk is written once it reaches ``chunk_size``.
+
+        Parameters
+        ----------
+        channel_id : int
+            Id from :meth:`register_channel`.
+        log_time : int
+            Log time [ns].
+        data : bytes
+            The serialized message.
+        publish_time : int
+            Publish time [ns].
+        sequence : int
+            Sequence number (stored modulo 2³²).
+        """
         buf = self._buf
         if not buf:
             self._chunk_start = log_time
@@ -234,7 +281,20 @@ MessagePositions = list[tuple[int, int, int, int]]
 
 
 def message_header(buffer, data_start: int) -> tuple[int, int]:
-    """(sequence, publish time ns) of the Message record whose data starts at ``data_start``."""
+    """(sequence, publish time ns) of the Message record whose data starts at ``data_start``.
+
+    Parameters
+    ----------
+    buffer : bytes-like
+        The buffer holding the record (a chunk's records or the file).
+    data_start : int
+        Offset of the message data in ``buffer``.
+
+    Returns
+    -------
+    tuple of (int, int)
+        The record's sequence number and publish time [ns].
+    """
     (sequence,) = struct.unpack_from("<I", buffer, data_start - 20)
     (publish_time,) = struct.unpack_from("<Q", buffer, data_start - 8)
     return sequence, publish_time
@@ -291,7 +351,22 @@ class RecordScanner:
             self.wanted_ids.add(cid)
 
     def scan(self, on_chunk: Callable[[object, MessagePositions], None]) -> None:
-        """``on_chunk(buffer, positions)`` per chunk and per group of messages outside chunks, in file order."""
+        """``on_chunk(buffer, positions)`` per chunk and per group of messages outside chunks, in file order.
+
+        Stops at DataEnd or the Footer, or at the first record cut short, a chunk that does not
+        decompress or (``validate_crcs``) fails its CRC; ``truncated``/``reason``/``complete`` say which.
+
+        Parameters
+        ----------
+        on_chunk : callable
+            Called with the buffer (decompressed chunk records or the file) and the wanted channels'
+            message positions in it, (channel id, log time ns, data start, data length).
+
+        Raises
+        ------
+        BagError
+            When the file does not start with the MCAP magic or a chunk's compression is unsupported.
+        """
         b = self.buf
         size = len(b)
         if size < 8 or bytes(b[:8]) != MAGIC:

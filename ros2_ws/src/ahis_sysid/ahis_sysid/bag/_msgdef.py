@@ -40,7 +40,23 @@ Field = tuple[str, str, Optional[str]]
 
 
 def short_type(type_name: str) -> str:
-    """``pkg/msg/Type`` or ``pkg/Type`` → ``pkg/Type``."""
+    """``pkg/msg/Type`` or ``pkg/Type`` → ``pkg/Type``.
+
+    Parameters
+    ----------
+    type_name : str
+        A message type name.
+
+    Returns
+    -------
+    str
+        ``pkg/Type``.
+
+    Raises
+    ------
+    BagError
+        For any other form.
+    """
     parts = type_name.split("/")
     if len(parts) == 3 and parts[1] == "msg":
         return f"{parts[0]}/{parts[2]}"
@@ -78,6 +94,18 @@ def parse_ros2msg(root_type: str, text: str) -> dict[str, list[Field]]:
 
     The root definition comes first; dependencies follow, each after a line of
     ``=`` and ``MSG: pkg/Type`` (rosbag2's layout). Constants are skipped.
+
+    Parameters
+    ----------
+    root_type : str
+        The schema's root type (``pkg/msg/Type`` or ``pkg/Type``).
+    text : str
+        The ros2msg schema text.
+
+    Returns
+    -------
+    dict of str to list of Field
+        ``pkg/Type`` → (field type as written, field name, array spec) per field.
     """
     current = short_type(root_type)
     defs: dict[str, list[Field]] = {current: []}
@@ -98,14 +126,45 @@ def parse_ros2msg(root_type: str, text: str) -> dict[str, list[Field]]:
 # ------------------------------------------------------------------ installed interfaces
 
 def ament_prefixes(prefixes: Sequence[str | Path] | None = None) -> list[Path]:
-    """Install prefixes searched for ``share/<pkg>/msg`` (default: AMENT_PREFIX_PATH)."""
+    """Install prefixes searched for ``share/<pkg>/msg`` (default: AMENT_PREFIX_PATH).
+
+    Parameters
+    ----------
+    prefixes : sequence of str or pathlib.Path, optional
+        The prefixes to use; None: the entries of AMENT_PREFIX_PATH.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The prefixes.
+    """
     if prefixes is None:
         prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
     return [Path(p) for p in prefixes]
 
 
 def interface_file(type_name: str, suffix: str, prefixes: Sequence[str | Path] | None = None) -> Path:
-    """The installed ``share/<pkg>/msg/<Type><suffix>`` of a message type."""
+    """The installed ``share/<pkg>/msg/<Type><suffix>`` of a message type.
+
+    Parameters
+    ----------
+    type_name : str
+        ``pkg/msg/Type`` or ``pkg/Type``.
+    suffix : str
+        File suffix, e.g. ``.msg`` or ``.json``.
+    prefixes : sequence of str or pathlib.Path, optional
+        Install prefixes to search (default: AMENT_PREFIX_PATH), first match wins.
+
+    Returns
+    -------
+    pathlib.Path
+        The file.
+
+    Raises
+    ------
+    BagError
+        When no prefix has the file.
+    """
     pkg, name = short_type(type_name).split("/")
     searched = ament_prefixes(prefixes)
     for prefix in searched:
@@ -121,6 +180,23 @@ def message_definition(type_name: str, prefixes: Sequence[str | Path] | None = N
 
     The root ``.msg`` text, then each dependency (depth-first, each once) after
     a line of 80 ``=`` and ``MSG: pkg/Type``.
+
+    Parameters
+    ----------
+    type_name : str
+        ``pkg/msg/Type`` or ``pkg/Type``.
+    prefixes : sequence of str or pathlib.Path, optional
+        Install prefixes to search (default: AMENT_PREFIX_PATH).
+
+    Returns
+    -------
+    str
+        The schema text, ending with a newline.
+
+    Raises
+    ------
+    BagError
+        When the type or one of its dependencies is not installed.
     """
     root = short_type(type_name)
     root_text = interface_file(root, ".msg", prefixes).read_text()
@@ -145,7 +221,25 @@ def message_definition(type_name: str, prefixes: Sequence[str | Path] | None = N
 
 
 def type_description_hash(type_name: str, prefixes: Sequence[str | Path] | None = None) -> str:
-    """RIHS01 type description hash of the installed interface (REP 2011, from its rosidl .json)."""
+    """RIHS01 type description hash of the installed interface (REP 2011, from its rosidl .json).
+
+    Parameters
+    ----------
+    type_name : str
+        ``pkg/msg/Type`` or ``pkg/Type``.
+    prefixes : sequence of str or pathlib.Path, optional
+        Install prefixes to search (default: AMENT_PREFIX_PATH).
+
+    Returns
+    -------
+    str
+        The hash string, ``RIHS01_<hex>``.
+
+    Raises
+    ------
+    BagError
+        When the .json is not installed or has no hash for the type.
+    """
     pkg, name = short_type(type_name).split("/")
     full = f"{pkg}/msg/{name}"
     path = interface_file(type_name, ".json", prefixes)
@@ -182,6 +276,18 @@ class MessageLayout:
         Returns ({field: (byte offset, struct format with byte order)}, [offsets of the uint32
         lengths before them]); another message of the same length whose length slots hold the
         same values has the fields at the same offsets.
+
+        Parameters
+        ----------
+        data : bytes
+            One CDR message, encapsulation header included (offsets count from its first byte).
+        fields : iterable of str
+            Dotted names of scalar numeric fields.
+
+        Returns
+        -------
+        tuple of (dict, list of int)
+            {field: (byte offset, struct format such as ``<d``)} and the offsets of the length slots walked.
 
         Raises
         ------

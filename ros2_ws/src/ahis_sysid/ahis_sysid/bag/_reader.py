@@ -71,6 +71,20 @@ class StepMarker:
 
     @classmethod
     def from_message(cls, msg: Any, log_time_ns: int = 0) -> "StepMarker":
+        """A StepMarker from a decoded ``ahis_msgs/StepMarker`` message.
+
+        Parameters
+        ----------
+        msg : Any
+            The decoded message (attribute access; window stamps as sec/nanosec).
+        log_time_ns : int
+            When it was recorded [ns].
+
+        Returns
+        -------
+        StepMarker
+            The marker, window times in ns.
+        """
         return cls(run_name=str(msg.run_name), kind=str(msg.kind), channel=str(msg.channel),
                    step_index=int(msg.step_index), frequency_hz=float(msg.frequency_hz),
                    amplitude=float(msg.amplitude), periods=int(msg.periods),
@@ -80,7 +94,13 @@ class StepMarker:
                    frequencies_hz=tuple(float(f) for f in msg.frequencies_hz), log_time_ns=int(log_time_ns))
 
     def as_message_dict(self) -> dict[str, Any]:
-        """The message's fields as a nested dict (for an encoder); header stamp = ``log_time_ns``."""
+        """The message's fields as a nested dict (for an encoder); header stamp = ``log_time_ns``.
+
+        Returns
+        -------
+        dict
+            Field name → value; times as ``{"sec", "nanosec"}`` dicts.
+        """
         return {"header": {"stamp": _time(self.log_time_ns), "frame_id": ""}, "run_name": self.run_name,
                 "kind": self.kind, "channel": self.channel, "step_index": self.step_index,
                 "frequency_hz": self.frequency_hz, "amplitude": self.amplitude, "periods": self.periods,
@@ -98,7 +118,23 @@ def _time(ns: int) -> dict[str, int]:
 
 
 def mcap_file_of(bag: str | Path) -> Path:
-    """The MCAP file of a bag directory (metadata.yaml's file, else the only ``*.mcap``) or a file."""
+    """The MCAP file of a bag directory (metadata.yaml's file, else the only ``*.mcap``) or a file.
+
+    Parameters
+    ----------
+    bag : str or pathlib.Path
+        A bag directory or an .mcap file.
+
+    Returns
+    -------
+    pathlib.Path
+        The MCAP file.
+
+    Raises
+    ------
+    BagError
+        When the path does not exist, the directory holds no .mcap file or several.
+    """
     bag = Path(bag)
     if bag.is_file():
         return bag
@@ -124,7 +160,23 @@ def mcap_file_of(bag: str | Path) -> Path:
 
 
 def open_mcap(path: Path):
-    """A read-only memory map of an MCAP file."""
+    """A read-only memory map of an MCAP file.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The file.
+
+    Returns
+    -------
+    mmap.mmap
+        The whole file, read-only.
+
+    Raises
+    ------
+    BagError
+        When the file is empty.
+    """
     with open(path, "rb") as fh:
         try:
             return mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
@@ -190,6 +242,7 @@ class BagReader:
         self._layouts: dict[str, MessageLayout] = {}
 
     def close(self) -> None:
+        """Release the memory map (left to the garbage collector while an array still views it)."""
         try:
             self._buf.close()
         except BufferError:  # an array still views a message outside chunks: the map goes with it
@@ -202,7 +255,18 @@ class BagReader:
         self.close()
 
     def channel(self, topic: str) -> ChannelInfo:
-        """The channel of a topic (BagError listing the bag's topics when absent)."""
+        """The channel of a topic (BagError listing the bag's topics when absent).
+
+        Parameters
+        ----------
+        topic : str
+            Topic name.
+
+        Returns
+        -------
+        ChannelInfo
+            The topic's channel and schema.
+        """
         try:
             return self.channels[topic]
         except KeyError:
@@ -210,7 +274,23 @@ class BagReader:
             raise BagError(f"{self.path}: no topic {topic!r} in the bag (topics: {known})") from None
 
     def layout(self, topic: str) -> MessageLayout:
-        """The CDR layout of a topic's messages, from the schema in the bag."""
+        """The CDR layout of a topic's messages, from the schema in the bag.
+
+        Parameters
+        ----------
+        topic : str
+            Topic name (cached per topic).
+
+        Returns
+        -------
+        MessageLayout
+            The layout.
+
+        Raises
+        ------
+        BagError
+            When the topic is absent or its schema encoding is not ``ros2msg``.
+        """
         layout = self._layouts.get(topic)
         if layout is None:
             ch = self.channel(topic)
@@ -221,11 +301,36 @@ class BagReader:
         return layout
 
     def numeric_fields(self, topic: str) -> list[str]:
-        """Dotted names of a topic's scalar numeric fields, in message order."""
+        """Dotted names of a topic's scalar numeric fields, in message order.
+
+        Parameters
+        ----------
+        topic : str
+            Topic name.
+
+        Returns
+        -------
+        list of str
+            E.g. ``["header.stamp.sec", "header.stamp.nanosec", "sequence", ...]``.
+        """
         return list(self.layout(topic).numeric)
 
     def series(self, topic: str, fields: Iterable[str]) -> TopicSeries:
-        """Numeric fields of a kept topic (BagError naming the topic or field when absent)."""
+        """Numeric fields of a kept topic (BagError naming the topic or field when absent).
+
+        Parameters
+        ----------
+        topic : str
+            Topic name.
+        fields : iterable of str
+            Dotted names of scalar numeric fields (duplicates ignored).
+
+        Returns
+        -------
+        TopicSeries
+            Log times [ns] and one (N,) array per field, in the field's own dtype, in recorded order;
+            empty arrays when the topic was not kept or has no messages.
+        """
         ch = self.channel(topic)
         flds = list(dict.fromkeys(fields))
         layout = self.layout(topic)
@@ -244,6 +349,18 @@ class BagReader:
 
         ``topics``: a subset of the kept topics (default: all kept); messages of equal log time
         come in file order.
+
+        Parameters
+        ----------
+        topics : iterable of str, optional
+            Topics to return; ones not kept are left out.
+        decode : bool
+            Decode each message with ``mcap_ros2``'s dynamic decoder instead of returning its bytes.
+
+        Yields
+        ------
+        tuple of (ChannelInfo, int, Any)
+            The channel, the log time [ns] and the CDR bytes or decoded message.
         """
         names = list(self._kept) if topics is None else [t for t in topics if t in self._kept]
         rows = []   # (log time, part number, start, length, buffer id, topic index)
@@ -266,14 +383,38 @@ class BagReader:
             yield channels[ti], log_time, (decoders[ti](data) if decoders else data)
 
     def step_markers(self, topic: str = STEP_MARKER_TOPIC) -> list[StepMarker]:
-        """The StepMarkers of a kept topic in recorded order ([] if the bag has none)."""
+        """The StepMarkers of a kept topic in recorded order ([] if the bag has none).
+
+        Parameters
+        ----------
+        topic : str
+            The step-marker topic.
+
+        Returns
+        -------
+        list of StepMarker
+            In log-time order.
+        """
         if topic not in self._kept:
             return []
         return [StepMarker.from_message(m, t) for _ch, t, m in self.messages([topic], decode=True)]
 
 
 def read_step_markers(bag: str | Path, topic: str = STEP_MARKER_TOPIC) -> list[StepMarker]:
-    """The StepMarkers of a bag in recorded order (``BagReader(bag, [topic]).step_markers()``)."""
+    """The StepMarkers of a bag in recorded order (``BagReader(bag, [topic]).step_markers()``).
+
+    Parameters
+    ----------
+    bag : str or pathlib.Path
+        A bag directory or an .mcap file.
+    topic : str
+        The step-marker topic.
+
+    Returns
+    -------
+    list of StepMarker
+        In log-time order ([] if the bag has none).
+    """
     with BagReader(bag, [topic]) as reader:
         return reader.step_markers(topic)
 

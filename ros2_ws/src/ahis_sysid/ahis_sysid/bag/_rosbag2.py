@@ -53,7 +53,18 @@ _ENUM_NAMES = {
 
 
 def qos_profiles(spec: QosSpec) -> list[dict[str, Any]]:
-    """``offered_qos_profiles`` of rosbag2 version 9: QosSpec.as_rosbag2 with named policies."""
+    """``offered_qos_profiles`` of rosbag2 version 9: QosSpec.as_rosbag2 with named policies.
+
+    Parameters
+    ----------
+    spec : QosSpec
+        The topic's QoS.
+
+    Returns
+    -------
+    list of dict
+        One profile, its history, reliability, durability and liveliness as names (e.g. ``keep_last``).
+    """
     d = spec.as_rosbag2()
     for key, names in _ENUM_NAMES.items():
         d[key] = names[d[key]]
@@ -61,7 +72,18 @@ def qos_profiles(spec: QosSpec) -> list[dict[str, Any]]:
 
 
 def qos_yaml(spec: QosSpec) -> str:
-    """The same profiles as YAML text (MCAP channel metadata is a string map)."""
+    """The same profiles as YAML text (MCAP channel metadata is a string map).
+
+    Parameters
+    ----------
+    spec : QosSpec
+        The topic's QoS.
+
+    Returns
+    -------
+    str
+        :func:`qos_profiles` as block-style YAML, without the trailing newline.
+    """
     return yaml.safe_dump(qos_profiles(spec), default_flow_style=False, sort_keys=False).strip()
 
 
@@ -99,11 +121,34 @@ class _TopicState:
 
 
 def bag_file_name(name: str) -> str:
+    """The MCAP file name of a bag.
+
+    Parameters
+    ----------
+    name : str
+        The bag name.
+
+    Returns
+    -------
+    str
+        ``<name>_0.mcap``.
+    """
     return f"{name}_0.mcap"
 
 
 def check_bag_name(name: str) -> None:
-    """A bag name is one path component of letters, digits, ``_ . -``."""
+    """A bag name is one path component of letters, digits, ``_ . -``.
+
+    Parameters
+    ----------
+    name : str
+        The bag name to check.
+
+    Raises
+    ------
+    BagError
+        When the name is empty, ``.``/``..`` or holds other characters.
+    """
     if not name or not _NAME_RE.match(name) or name in (".", ".."):
         raise BagError(f"bad bag name {name!r}: use letters, digits, '_', '.', '-' (one directory name)")
 
@@ -148,6 +193,13 @@ class BagWriter:
         self._file.flush()
 
     def add_topic(self, topic: BagTopic) -> None:
+        """Register a topic's channel (and its type's schema, once); a topic already added is ignored.
+
+        Parameters
+        ----------
+        topic : BagTopic
+            Name, type (``pkg/msg/Type``, looked up among the installed interfaces) and QoS.
+        """
         if topic.name in self._topics:
             return
         schema_id = self._schemas.get(topic.type_name)
@@ -167,6 +219,13 @@ class BagWriter:
         return [s.topic for s in self._topics.values()]
 
     def counts(self) -> dict[str, int]:
+        """Messages written so far per topic.
+
+        Returns
+        -------
+        dict of str to int
+            Topic name → message count.
+        """
         return {n: s.count for n, s in self._topics.items()}
 
     @property
@@ -174,7 +233,19 @@ class BagWriter:
         return sum(s.count for s in self._topics.values())
 
     def write(self, topic_name: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
-        """Append one serialized (CDR) message."""
+        """Append one serialized (CDR) message.
+
+        Parameters
+        ----------
+        topic_name : str
+            A topic added before (KeyError otherwise).
+        data : bytes
+            The CDR bytes.
+        log_time_ns : int
+            Log (receive) time [ns since the epoch].
+        publish_time_ns : int, optional
+            Publish time [ns]; default ``log_time_ns``.
+        """
         state = self._topics[topic_name]
         log_time_ns = int(log_time_ns)
         self._writer.add_message(state.channel_id, log_time_ns, data,
@@ -193,7 +264,13 @@ class BagWriter:
         os.fsync(self._file.fileno())
 
     def close(self) -> dict[str, Any]:
-        """Finish the MCAP file (summary, footer) and write metadata.yaml. Returns the metadata."""
+        """Finish the MCAP file (summary, footer) and write metadata.yaml. Returns the metadata.
+
+        Returns
+        -------
+        dict
+            The ``rosbag2_bagfile_information`` document; once closed, what metadata.yaml holds.
+        """
         if self.closed:
             return read_metadata(self.path)
         self._writer.finish()
@@ -210,7 +287,26 @@ class BagWriter:
 def metadata_dict(files: Sequence[str], counts: Sequence[tuple[BagTopic, int]],
                   start_ns: int | None, end_ns: int | None,
                   custom_data: Mapping[str, str] | None = None) -> dict[str, Any]:
-    """rosbag2 version-9 ``rosbag2_bagfile_information``."""
+    """rosbag2 version-9 ``rosbag2_bagfile_information``.
+
+    Parameters
+    ----------
+    files : sequence of str
+        The bag's file names, relative to the bag directory.
+    counts : sequence of (BagTopic, int)
+        Each topic and its message count.
+    start_ns : int or None
+        First log time [ns]; None: no messages (start and duration 0).
+    end_ns : int or None
+        Last log time [ns].
+    custom_data : mapping of str to str, optional
+        rosbag2's ``custom_data`` entries.
+
+    Returns
+    -------
+    dict
+        ``{"rosbag2_bagfile_information": {...}}`` (durations in ns).
+    """
     start = int(start_ns or 0)
     duration = max(0, int(end_ns or 0) - start) if start_ns is not None else 0
     total = sum(c for _t, c in counts)
@@ -249,7 +345,28 @@ def _hash_or_empty(type_name: str) -> str:
 def write_metadata(bag_dir: str | Path, files: Sequence[str], counts: Sequence[tuple[BagTopic, int]],
                    start_ns: int | None, end_ns: int | None,
                    custom_data: Mapping[str, str] | None = None) -> dict[str, Any]:
-    """Write metadata.yaml atomically (temporary file, then rename)."""
+    """Write metadata.yaml atomically (temporary file, then rename).
+
+    Parameters
+    ----------
+    bag_dir : str or pathlib.Path
+        The bag directory.
+    files : sequence of str
+        The bag's file names, relative to ``bag_dir``.
+    counts : sequence of (BagTopic, int)
+        Each topic and its message count.
+    start_ns : int or None
+        First log time [ns].
+    end_ns : int or None
+        Last log time [ns].
+    custom_data : mapping of str to str, optional
+        rosbag2's ``custom_data`` entries.
+
+    Returns
+    -------
+    dict
+        The document written (:func:`metadata_dict`).
+    """
     meta = metadata_dict(files, counts, start_ns, end_ns, custom_data)
     bag_dir = Path(bag_dir)
     tmp = bag_dir / (METADATA_FILE + ".tmp")
@@ -259,7 +376,23 @@ def write_metadata(bag_dir: str | Path, files: Sequence[str], counts: Sequence[t
 
 
 def read_metadata(bag_dir: str | Path) -> dict[str, Any]:
-    """``rosbag2_bagfile_information`` of a bag's metadata.yaml."""
+    """``rosbag2_bagfile_information`` of a bag's metadata.yaml.
+
+    Parameters
+    ----------
+    bag_dir : str or pathlib.Path
+        The bag directory.
+
+    Returns
+    -------
+    dict
+        The ``rosbag2_bagfile_information`` mapping.
+
+    Raises
+    ------
+    BagError
+        When metadata.yaml is missing or is not a rosbag2 metadata file.
+    """
     path = Path(bag_dir) / METADATA_FILE
     if not path.is_file():
         raise BagError(f"{path} does not exist: the recorder did not finish this bag; run 'bin/ahis bag repair {bag_dir}'")
@@ -281,7 +414,19 @@ class BagInfo:
 
 
 def bag_info(bag_dir: str | Path) -> BagInfo:
-    """Topics, counts and duration from metadata.yaml."""
+    """Topics, counts and duration from metadata.yaml.
+
+    Parameters
+    ----------
+    bag_dir : str or pathlib.Path
+        The bag directory.
+
+    Returns
+    -------
+    BagInfo
+        Topics (name, type, count), total count, start and duration [ns]; ``complete`` is False
+        for a bag marked repaired.
+    """
     meta = read_metadata(bag_dir)
     topics = [(t["topic_metadata"]["name"], t["topic_metadata"]["type"], int(t["message_count"]))
               for t in meta["topics_with_message_count"]]
@@ -309,6 +454,22 @@ def repair(bag_dir: str | Path) -> RepairReport:
     it with a proper summary and footer (the original is kept as ``<file>.damaged``
     when it was incomplete) and rebuilds metadata.yaml from what is in it.
     A complete file only gets its metadata.yaml rebuilt.
+
+    Parameters
+    ----------
+    bag_dir : str or pathlib.Path
+        The bag directory.
+
+    Returns
+    -------
+    RepairReport
+        Messages kept (total and per topic), whether the file was complete, why the scan
+        stopped, and the backup's path (None when nothing was rewritten).
+
+    Raises
+    ------
+    BagError
+        When ``bag_dir`` is not a directory, has no MCAP file, or nothing in it is readable.
     """
     bag_dir = Path(bag_dir)
     if not bag_dir.is_dir():

@@ -107,6 +107,11 @@ class FrfTable:
 
         σ_W ≈ |W|·sqrt((ln10/20·σ_dB)² + σ_φ²) (first order: a relative magnitude
         error and a phase error are orthogonal perturbations of W).
+
+        Returns
+        -------
+        numpy.ndarray or None
+            (N_f,) σ_W per point (output unit per input unit), or None when either std column is absent.
         """
         if self.std_magnitude_db is None or self.std_phase_deg is None:
             return None
@@ -114,6 +119,13 @@ class FrfTable:
         return np.abs(self.response) * np.hypot(rel, np.radians(self.std_phase_deg))
 
     def sorted(self) -> "FrfTable":
+        """A copy of the table with its points (and std/coherence columns) in ascending frequency order.
+
+        Returns
+        -------
+        FrfTable
+            The reordered table (stable sort; ``notes`` copied).
+        """
         order = np.argsort(self.freq_hz, kind="stable")
         pick = (lambda a: None if a is None else np.asarray(a)[order])
         return FrfTable(self.freq_hz[order], self.response[order], pick(self.std_magnitude_db),
@@ -144,6 +156,29 @@ def whole_period_length(n_samples: int, sample_period_s: float, fundamental_hz: 
 
     Returns (samples, periods). Raises StepDataError if not even one period fits
     or the sampling cannot resolve the frequency.
+
+    Parameters
+    ----------
+    n_samples : int
+        Samples in the record.
+    sample_period_s : float
+        Sample period Ts [s].
+    fundamental_hz : float
+        Fundamental (excitation) frequency [Hz]; must be positive and finite.
+    step_label : str
+        Prefix of the error messages.
+
+    Returns
+    -------
+    tuple of (int, int)
+        (samples, periods): the record length to use and the whole periods it holds; the full
+        ``n_samples`` when it already spans a whole number of periods (within ``WHOLE_PERIOD_TOLERANCE``).
+
+    Raises
+    ------
+    StepDataError
+        Non-positive or non-finite frequency, fewer than ``MIN_SAMPLES_PER_PERIOD`` samples per
+        period, or less than one whole period in the record.
     """
     if not (fundamental_hz > 0 and math.isfinite(fundamental_hz)):
         raise StepDataError(f"{step_label}: excitation frequency {fundamental_hz!r} Hz is not a positive number")
@@ -172,17 +207,33 @@ def extract_step(output: np.ndarray, input_: np.ndarray, sample_period_s: float,
 
     Parameters
     ----------
-    output, input_ : (N,) output y and input u samples at the tick, aligned
-    sample_period_s : Ts [s]
-    reference : (N,) reference command (the excitation); picks the bin when given
-    frequencies_hz : excited lines (a sine: one frequency; a multisine: every line);
-        None: the single line found as the largest non-DC bin of the reference/input
-    periods : whole periods of the fundamental in the record, if known (else derived)
-    step_index : for messages and bookkeeping
+    output : numpy.ndarray
+        (N,) output samples y at the tick, aligned with ``input_``.
+    input_ : numpy.ndarray
+        (N,) input samples u at the tick.
+    sample_period_s : float
+        Ts [s].
+    reference : numpy.ndarray, optional
+        (N,) reference command (the excitation); picks the bin when given.
+    frequencies_hz : sequence of float, optional
+        Excited lines [Hz] (a sine: one frequency; a multisine: every line);
+        None: the single line found as the largest non-DC bin of the reference/input.
+    periods : int, optional
+        Whole periods of the fundamental in the record, if known (else derived).
+    step_index : int
+        For messages and bookkeeping.
 
     Returns
     -------
-    StepPoint with W = Y(k)/U(k) at each line, and per-period std/coherence when P ≥ 2.
+    StepPoint
+        W = Y(k)/U(k) at each line, and per-period std/coherence when P ≥ 2.
+
+    Raises
+    ------
+    StepDataError
+        Mismatched lengths, fewer than ``MIN_STEP_SAMPLES`` samples, a non-finite sample, no
+        whole period, no excitation, lines outside (0, Nyquist], a marker that disagrees with the
+        reference or the record, or an input with no content at a line.
     """
     label = f"step {step_index}"
     y = np.asarray(output, dtype=float)
@@ -329,7 +380,23 @@ def _fundamental(lines_hz: np.ndarray) -> float:
 
 
 def table_from_steps(points: Sequence[StepPoint]) -> FrfTable:
-    """Concatenate step points into one table sorted by frequency."""
+    """Concatenate step points into one table sorted by frequency.
+
+    Parameters
+    ----------
+    points : sequence of StepPoint
+        The steps' FRF points; a std/coherence column is kept only if every point has it.
+
+    Returns
+    -------
+    FrfTable
+        All points, sorted by frequency.
+
+    Raises
+    ------
+    StepDataError
+        When ``points`` is empty.
+    """
     if not points:
         raise StepDataError("no step gave an FRF point")
     cat = (lambda name: None if any(getattr(p, name) is None for p in points)
@@ -344,12 +411,20 @@ def table_from_steps(points: Sequence[StepPoint]) -> FrfTable:
 def read_frf_csv(path: str | Path, magnitude: Optional[str] = None) -> FrfTable:
     """Read an FRF table (``freq_hz,magnitude_db,phase_deg`` or ``freq_hz,magnitude,phase_deg``).
 
-    Parameters
-    ----------
-    magnitude : 'db' or 'abs' to override what the header says.
-
     Raises FrfTableError naming file:line and column for a missing column, a
     non-numeric or non-finite value, a non-positive frequency or |W| ≤ 0.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The CSV file (lines starting with ``#`` and blank lines are skipped).
+    magnitude : {'db', 'abs'}, optional
+        Override what the header says: magnitude column in dB or absolute.
+
+    Returns
+    -------
+    FrfTable
+        The points sorted by frequency [Hz], with the optional std [dB], [deg] and coherence columns.
     """
     path = Path(path)
     try:
@@ -405,7 +480,20 @@ def read_frf_csv(path: str | Path, magnitude: Optional[str] = None) -> FrfTable:
 
 
 def write_frf_csv(table: FrfTable, path: str | Path) -> Path:
-    """Write the table as ``freq_hz,magnitude_db,phase_deg[,std_magnitude_db,std_phase_deg,coherence]``."""
+    """Write the table as ``freq_hz,magnitude_db,phase_deg[,std_magnitude_db,std_phase_deg,coherence]``.
+
+    Parameters
+    ----------
+    table : FrfTable
+        The points; optional columns are written only when present.
+    path : str or pathlib.Path
+        The CSV file to write (overwritten).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     path = Path(path)
     cols = ["freq_hz", "magnitude_db", "phase_deg"]
     values = [table.freq_hz, table.magnitude_db, table.phase_deg]

@@ -74,7 +74,23 @@ class ChannelSpec:
 
 
 def parse_channel(text: str) -> tuple[str, Optional[str]]:
-    """``TOPIC[.FIELD]`` → (topic, field or None). Topic names hold no dots, so the first dot splits."""
+    """``TOPIC[.FIELD]`` → (topic, field or None). Topic names hold no dots, so the first dot splits.
+
+    Parameters
+    ----------
+    text : str
+        The channel, e.g. ``/sensors/lvdt.roll_angle_rad`` (surrounding blanks ignored).
+
+    Returns
+    -------
+    tuple of (str, str or None)
+        The topic name and the (possibly dotted) field name, or None when no field is given.
+
+    Raises
+    ------
+    IdentificationError
+        When the text does not start with ``/``.
+    """
     text = text.strip()
     if not text.startswith("/"):
         raise IdentificationError(f"channel {text!r} must be an absolute topic name, e.g. /sensors/lvdt.roll_angle_rad")
@@ -84,7 +100,18 @@ def parse_channel(text: str) -> tuple[str, Optional[str]]:
 
 def si_unit_of(field_name: str) -> str:
     """The SI unit of a message field (``"/sensors/lvdt.roll_angle_rad"`` → ``"rad"``), from the
-    known quantities or the field's unit suffix; ``"1"`` when it has none."""
+    known quantities or the field's unit suffix; ``"1"`` when it has none.
+
+    Parameters
+    ----------
+    field_name : str
+        The field (or ``TOPIC.FIELD``); only the part after the last dot is looked at.
+
+    Returns
+    -------
+    str
+        The unit, e.g. ``"rad"``, ``"rad/s"``, ``"N·m"``, ``"Pa"``, ``"m"``, ``"V"``, ``"s"``, or ``"1"``.
+    """
     leaf = field_name.split(".")[-1]
     if leaf in _QUANTITY_OF_FIELD:
         return _QUANTITY_OF_FIELD[leaf][1]
@@ -95,7 +122,26 @@ def si_unit_of(field_name: str) -> str:
 
 
 def model_unit_of(field_name: str, units: str) -> str:
-    """The unit a channel is expressed in for the model (see module docstring)."""
+    """The unit a channel is expressed in for the model (see module docstring).
+
+    Parameters
+    ----------
+    field_name : str
+        The field (or ``TOPIC.FIELD``).
+    units : {'auto', 'research', 'si'}
+        ``si``: the SI unit; ``auto``: the research unit of a research quantity, else SI;
+        ``research``: the research unit, and an error for any other field.
+
+    Returns
+    -------
+    str
+        The unit name (as in ``ahis_common.model_units``, e.g. mrad, kN·m, or an SI unit).
+
+    Raises
+    ------
+    IdentificationError
+        With ``units="research"`` for a field that is not one of the research's quantities.
+    """
     leaf = field_name.split(".")[-1]
     quantity = _QUANTITY_OF_FIELD.get(leaf)
     if units == "si":
@@ -109,7 +155,18 @@ def model_unit_of(field_name: str, units: str) -> str:
 
 
 def si_per_unit(unit: str) -> float:
-    """SI value of one ``unit`` (1 for an SI unit not in UNIT_TO_SI, e.g. V or m/s)."""
+    """SI value of one ``unit`` (1 for an SI unit not in UNIT_TO_SI, e.g. V or m/s).
+
+    Parameters
+    ----------
+    unit : str
+        A unit name, e.g. ``"mrad"``.
+
+    Returns
+    -------
+    float
+        The SI value of one ``unit`` (e.g. 1e-3 for mrad).
+    """
     return UNIT_TO_SI.get(unit, 1.0)
 
 
@@ -207,11 +264,26 @@ def identify_bag(bag_path: str | Path, input_channel: str, output_channel: str, 
 
     Parameters
     ----------
-    input_channel, output_channel : ``TOPIC[.FIELD]``, e.g. /rig/disturbance_command.roll_moment_nm
-    reference_channel : ``TOPIC.FIELD`` of the excitation; default from the markers' channel
-        (disturbance → the roll-moment command, motor_speed → MotorSpeedCommand.excitation_rad_s)
-    units : auto | research | si (module docstring)
-    skip_bad_steps : list a step that gives no point instead of raising
+    bag_path : str or pathlib.Path
+        Bag directory (metadata.yaml + ``<name>_0.mcap``) or an .mcap file.
+    input_channel : str
+        ``TOPIC[.FIELD]`` of the input u, e.g. /rig/disturbance_command.roll_moment_nm
+        (field defaulted from the message type when omitted).
+    output_channel : str
+        ``TOPIC[.FIELD]`` of the output y, e.g. /sensors/lvdt.roll_angle_rad.
+    reference_channel : str, optional
+        ``TOPIC.FIELD`` of the excitation; default from the markers' channel
+        (disturbance → the roll-moment command, motor_speed → MotorSpeedCommand.excitation_rad_s).
+    units : {'auto', 'research', 'si'}
+        Units of the input and output (module docstring).
+    skip_bad_steps : bool
+        List a step that gives no point instead of raising.
+
+    Returns
+    -------
+    BagIdentification
+        The FRF table (W in output unit per input unit), the outcome of every step (ok, missing
+        or bad), the units, the sample period [s] and truncation notes.
 
     Raises
     ------

@@ -36,13 +36,45 @@ def _poly_text(coeffs: Sequence[float]) -> str:
 
 
 def tf_text(fit: FitResult) -> str:
-    """The fitted transfer function as text, ``(num) / (den)`` in powers of s (rad/s)."""
+    """The fitted transfer function as text, ``(num) / (den)`` in powers of s (rad/s).
+
+    Parameters
+    ----------
+    fit : FitResult
+        The fitted model.
+
+    Returns
+    -------
+    str
+        E.g. ``(2.5) / (s^2 + 0.3 s + 40)``; coefficients to 4 significant digits, zero terms left out.
+    """
     return f"({_poly_text(fit.num)}) / ({_poly_text(fit.den)})"
 
 
 def write_model_yaml(path: str | Path, fit: FitResult, *, input_unit: str, output_unit: str,
                      source: str = "", channel: str = "") -> Path:
-    """Write MODEL.yaml (tf highest power first, s in rad/s, units, statistics, provenance)."""
+    """Write MODEL.yaml (tf highest power first, s in rad/s, units, statistics, provenance).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file to write (overwritten).
+    fit : FitResult
+        The model, its statistics and coefficient standard errors.
+    input_unit : str
+        Unit of the model's input, as in ``ahis_common.model_units.UNIT_TO_SI`` (e.g. kN·m).
+    output_unit : str
+        Unit of the model's output (e.g. mrad).
+    source : str
+        Provenance: the bag or table the model was identified from.
+    channel : str
+        Provenance: the channels identified.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     path = Path(path)
     s = fit.statistics
     doc = {
@@ -66,7 +98,28 @@ def write_model_yaml(path: str | Path, fit: FitResult, *, input_unit: str, outpu
 
 def bode_png(path: str | Path, table: FrfTable, fit: Optional[FitResult], *, input_unit: str = "",
              output_unit: str = "", title: str = "") -> Path:
-    """Bode plot: measured points (with ±1σ error bars when known) and the fitted model."""
+    """Bode plot: measured points (with ±1σ error bars when known) and the fitted model.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The PNG file to write.
+    table : FrfTable
+        The measured points (frequency axis in Hz, magnitude in dB, phase in deg).
+    fit : FitResult or None
+        The model drawn over 1/1.5 of the lowest to 1.5× the highest measured frequency; None: points only.
+    input_unit : str
+        Input unit for the magnitude axis label.
+    output_unit : str
+        Output unit for the magnitude axis label.
+    title : str
+        Plot title (none when empty).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -105,7 +158,18 @@ def bode_png(path: str | Path, table: FrfTable, fit: Optional[FitResult], *, inp
 
 
 def candidate_table(selection: OrderSelection) -> list[str]:
-    """The candidates of an order selection as Markdown table lines, then the rule and notes."""
+    """The candidates of an order selection as Markdown table lines, then the rule and notes.
+
+    Parameters
+    ----------
+    selection : OrderSelection
+        The fitted candidates and the chosen one.
+
+    Returns
+    -------
+    list of str
+        Markdown lines: the table (one row per candidate, the chosen one marked), the rule, the notes.
+    """
     from ahis_sysid.core.tf_fit import CHI2_SIGNIFICANCE
     lines = ["| poles | zeros | fit % | weighted fit % | MSE | FPE | AIC | χ²/dof | p(χ²) | stable | rejected because |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -127,7 +191,36 @@ def markdown_report(path: str | Path, fit: Optional[FitResult], table: FrfTable,
                     input_unit: str, output_unit: str, source: str = "",
                     selection: Optional[OrderSelection] = None, extra: Sequence[str] = (),
                     bode_name: str = "") -> Path:
-    """The statistics of a fit (RIG.md §10 definitions) and the FRF points, as Markdown."""
+    """The statistics of a fit (RIG.md §10 definitions) and the FRF points, as Markdown.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The Markdown file to write (overwritten).
+    fit : FitResult or None
+        The chosen model; None: the report has no model section.
+    table : FrfTable
+        The FRF points listed at the end (f [Hz], magnitude [dB], phase [deg], std, coherence).
+    title : str
+        The report's heading.
+    input_unit : str
+        Unit of the input.
+    output_unit : str
+        Unit of the output.
+    source : str
+        The bag or table the points came from (omitted when empty).
+    selection : OrderSelection, optional
+        When given, the order-selection table is included.
+    extra : sequence of str
+        Further Markdown lines placed before the FRF points.
+    bode_name : str
+        File name of a Bode plot to embed (none when empty).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     path = Path(path)
     lines = [f"# {title}", ""]
     if source:

@@ -69,12 +69,48 @@ class ChannelLimits:
     actuator_displacement_max_m: float = LIMIT_BY_NAME["actuator_displacement"].limit
 
     def max_amplitude(self, channel: str) -> float:
+        """The largest allowed excitation amplitude of a channel.
+
+        Parameters
+        ----------
+        channel : str
+            ``"disturbance"``; any other value is taken as ``"motor_speed"``.
+
+        Returns
+        -------
+        float
+            ``disturbance_max_nm`` [N·m] or ``motor_speed_max_rad_s`` [rad/s].
+        """
         return self.disturbance_max_nm if channel == "disturbance" else self.motor_speed_max_rad_s
 
     def default_amplitude(self, channel: str) -> float:
+        """The amplitude used when a request gives none (0).
+
+        Parameters
+        ----------
+        channel : str
+            ``"disturbance"``; any other value is taken as ``"motor_speed"``.
+
+        Returns
+        -------
+        float
+            ``disturbance_default_nm`` [N·m] or ``motor_speed_default_rad_s`` [rad/s].
+        """
         return self.disturbance_default_nm if channel == "disturbance" else self.motor_speed_default_rad_s
 
     def unit(self, channel: str) -> str:
+        """The unit of a channel's amplitude, for messages.
+
+        Parameters
+        ----------
+        channel : str
+            ``"disturbance"``; any other value is taken as ``"motor_speed"``.
+
+        Returns
+        -------
+        str
+            ``"N·m"`` or ``"rad/s"``.
+        """
         return "N·m" if channel == "disturbance" else "rad/s"
 
 
@@ -162,7 +198,22 @@ def _finite(name: str, value: float) -> float:
 
 
 def snap_frequency(f_hz: float, periods: int, fs: float) -> tuple[float, int]:
-    """Eq (1): (f_actual, N) with exactly ``periods`` periods in N whole samples."""
+    """Eq (1): (f_actual, N) with exactly ``periods`` periods in N whole samples.
+
+    Parameters
+    ----------
+    f_hz : float
+        Requested frequency [Hz].
+    periods : int
+        Whole periods P the window must hold.
+    fs : float
+        Sample rate [Hz].
+
+    Returns
+    -------
+    tuple of (float, int)
+        f_actual = P·fs/N [Hz] and N = round(P·fs/f) samples (at least 1).
+    """
     n = max(1, int(round(periods * fs / f_hz)))
     return periods * fs / n, n
 
@@ -172,6 +223,24 @@ def frequency_list(req: SweepRequest, rules: PlanRules = PlanRules()) -> list[fl
 
     At most ``rules.max_steps`` frequencies, each in (0, fs/min_samples_per_period]
     (checked before the list is built, so a huge band cannot stall the caller).
+
+    Parameters
+    ----------
+    req : SweepRequest
+        ``frequencies_hz`` when not empty, else ``start_hz``, ``stop_hz``, ``step_hz`` [Hz]
+        (0 = the defaults 0.1, 10 and 0.1 Hz).
+    rules : PlanRules
+        The bounds (sample rate, samples per period, max steps, min frequency).
+
+    Returns
+    -------
+    list of float
+        The frequencies [Hz], in request order (explicit list) or ascending (band).
+
+    Raises
+    ------
+    SweepRequestError
+        Naming the field at fault.
     """
     f_max = rules.sample_rate_hz / rules.min_samples_per_period
     if req.frequencies_hz:
@@ -210,7 +279,24 @@ def frequency_list(req: SweepRequest, rules: PlanRules = PlanRules()) -> list[fl
 
 def multisine(t_s: np.ndarray, frequencies_hz: Sequence[float], peak: float,
               phases_rad: Sequence[float] | None = None) -> np.ndarray:
-    """Σ a·cos(2π f_k t + φ_k), a chosen so the peak of one period is ``peak``."""
+    """Σ a·cos(2π f_k t + φ_k), a chosen so the peak of one period is ``peak``.
+
+    Parameters
+    ----------
+    t_s : numpy.ndarray
+        (N,) sample times [s]; the peak is normalised over these samples.
+    frequencies_hz : sequence of float
+        (K,) line frequencies f_k [Hz].
+    peak : float
+        Peak |value| of the result over ``t_s`` (the channel's unit).
+    phases_rad : sequence of float, optional
+        (K,) phases φ_k [rad]; default: Schroeder phases, eq (2).
+
+    Returns
+    -------
+    numpy.ndarray
+        (N,) the signal.
+    """
     f = np.asarray(frequencies_hz, float)
     ph = schroeder_phases(len(f)) if phases_rad is None else np.asarray(phases_rad, float)
     unit = np.cos(2 * np.pi * np.outer(t_s, f) + ph).sum(axis=1)
@@ -222,6 +308,20 @@ def plan_sweep(req: SweepRequest, limits: ChannelLimits, rules: PlanRules = Plan
     """Validate a StartSweep request and turn it into whole-sample steps.
 
     Raises SweepRequestError naming the field at fault.
+
+    Parameters
+    ----------
+    req : SweepRequest
+        The request (zero/empty fields take the defaults).
+    limits : ChannelLimits
+        Amplitude limits of the channels and the actuator's displacement limit [m].
+    rules : PlanRules
+        Sampling and size bounds.
+
+    Returns
+    -------
+    SweepPlan
+        One step per frequency (stepped sine, each snapped by eq (1)) or one multisine step.
     """
     fs = rules.sample_rate_hz
     kind = req.kind or "stepped_sine"
@@ -339,7 +439,27 @@ class DropTestPlan:
 
 
 def plan_drop_test(req: DropTestRequest, limits: ChannelLimits, rules: PlanRules = PlanRules()) -> DropTestPlan:
-    """RunDropTest.srv (defaults: hold 3 s, record 5 s, hold moment = disturbance default)."""
+    """RunDropTest.srv (defaults: hold 3 s, record 5 s, hold moment = disturbance default).
+
+    Parameters
+    ----------
+    req : DropTestRequest
+        Hold moment [N·m], hold and record times [s] (0 = default), controller and run name.
+    limits : ChannelLimits
+        The disturbance limit and default [N·m].
+    rules : PlanRules
+        Sample rate [Hz] and maximum duration [s].
+
+    Returns
+    -------
+    DropTestPlan
+        Hold and record lengths in samples at ``rules.sample_rate_hz``.
+
+    Raises
+    ------
+    SweepRequestError
+        A moment beyond the disturbance limit, negative or too long times, or an unknown controller mode.
+    """
     fs = rules.sample_rate_hz
     moment = _finite("hold_moment_nm", req.hold_moment_nm) or limits.disturbance_default_nm
     if abs(moment) > limits.disturbance_max_nm:

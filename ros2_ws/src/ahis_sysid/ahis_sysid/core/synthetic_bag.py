@@ -53,7 +53,24 @@ def _nested(flat: dict[str, Any]) -> dict[str, Any]:
 
 def encode_series(type_name: str, columns: dict[str, np.ndarray], constants: Optional[dict[str, Any]] = None,
                   schema: Optional[str] = None) -> list[bytes]:
-    """CDR bytes of N messages: numeric ``columns`` (dotted names) vary, ``constants`` are fixed."""
+    """CDR bytes of N messages: numeric ``columns`` (dotted names) vary, ``constants`` are fixed.
+
+    Parameters
+    ----------
+    type_name : str
+        Message type, ``pkg/msg/Type``.
+    columns : dict of str to numpy.ndarray
+        Scalar numeric fields (dotted names, e.g. ``header.stamp.sec``) → (N,) values, cast to the field's type.
+    constants : dict of str to Any, optional
+        Fields with one value for every message (dotted names); anything else takes the encoder's default.
+    schema : str, optional
+        The ros2msg schema text; default: :func:`message_definition` of the installed type.
+
+    Returns
+    -------
+    list of bytes
+        N serialized messages.
+    """
     schema = schema or message_definition(type_name)
     template = _encoder(type_name, schema)(_nested(dict(constants or {})))
     offsets, _ = MessageLayout(type_name, schema).offsets(template, columns)
@@ -73,10 +90,22 @@ def write_bag(directory: str | Path, topics: Sequence[TopicSpec],
 
     Parameters
     ----------
-    topics : the channels (index into this list in ``messages``); QoS from ahis_common.topics
-    messages : (topic index, log_time_ns, CDR bytes), in time order
-    truncate_at : if given, cut the .mcap file to this fraction of its length and
-        remove metadata.yaml (a recorder killed mid-run)
+    directory : str or pathlib.Path
+        The bag directory to create (must not exist); its name is the bag name.
+    topics : sequence of TopicSpec
+        The channels (index into this list in ``messages``); QoS from ahis_common.topics.
+    messages : sequence of (int, int, bytes)
+        (topic index, log_time_ns, CDR bytes), in time order.
+    truncate_at : float, optional
+        If given, cut the .mcap file to this fraction of its length and
+        remove metadata.yaml (a recorder killed mid-run).
+    chunk_size : int
+        MCAP chunk size [bytes].
+
+    Returns
+    -------
+    pathlib.Path
+        ``directory``.
     """
     from ahis_common import topics as topic_defs
 
@@ -135,6 +164,37 @@ def simulate_stepped_sine(num: Sequence[float], den: Sequence[float], steps: Seq
     w→y model in kN·m → mrad is driven with input_scale = 1e-3, output_scale = 1e3.
     The command at tick k acts over [t_k, t_k+1); the output at tick k is measured
     at t_k (strictly proper plant: y_k depends on u up to k−1).
+
+    Parameters
+    ----------
+    num : sequence of float
+        Numerator of G(s), highest power first (s in rad/s, model units).
+    den : sequence of float
+        Denominator of G(s), highest power first.
+    steps : sequence of StepSpec
+        The steps in order: a sine of ``amplitude`` (SI input unit) at ``frequency_hz`` [Hz],
+        ``settle_s`` [s] of settling, then ``periods`` recorded periods.
+    sample_period_s : float
+        Tick Ts [s].
+    input_scale : float
+        Model input per SI input unit.
+    output_scale : float
+        Model output per SI output unit.
+    noise_std : float
+        Std of white noise added to the output (SI output unit); 0: none.
+    seed : int
+        Seed of the noise generator.
+    start_ns : int
+        Stamp of the first sample [ns].
+    first_sequence : int
+        Tick sequence number of the first sample.
+    channel : str
+        Excitation channel written into the step markers.
+
+    Returns
+    -------
+    SteppedSineRun
+        Samples at every tick (sequence, stamps [ns], excitation, response) and one StepMarker per step.
     """
     from scipy.signal import cont2discrete, tf2ss
 
@@ -201,6 +261,26 @@ def write_run_bag(directory: str | Path, run: SteppedSineRun, *, channel: str = 
     (motor_speed_rad_s = excitation_rad_s = the input) and the same output.
     ``extra_streams`` adds /rig/adc and /sensors/pressure (load for the benchmarks).
     Step markers go on the step-marker topic at the end of each window (+ ``marker_delay_ns``).
+
+    Parameters
+    ----------
+    directory : str or pathlib.Path
+        The bag directory to create.
+    run : SteppedSineRun
+        The simulated samples and step markers.
+    channel : {'disturbance', 'motor_speed'}
+        Which command topic carries the input (any value other than disturbance: motor speed).
+    extra_streams : bool
+        Also write the ADC and pressure streams.
+    truncate_at : float, optional
+        Cut the .mcap file to this fraction of its length and remove metadata.yaml.
+    marker_delay_ns : int
+        Delay of each step marker after its window's end [ns].
+
+    Returns
+    -------
+    pathlib.Path
+        ``directory``.
     """
     specs = [_spec("lvdt")]
     sec = (run.stamp_ns // 1_000_000_000).astype(np.int64)
@@ -262,6 +342,20 @@ def lvdt_roll_chain(roll_rad: np.ndarray, rng: np.random.Generator, sensor_confi
     from the calibrated displacements. The scalar per-tick :class:`SensorChain` does the same
     one sample at a time (too slow for hundreds of synthetic FRFs); the configuration,
     calibrations and ranges are the chain's own.
+
+    Parameters
+    ----------
+    roll_rad : numpy.ndarray
+        (N,) true roll angle φ [rad].
+    rng : numpy.random.Generator
+        Source of the voltage noise.
+    sensor_config : SensorConfig, optional
+        The chain's configuration; default ``SensorConfig()``.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N,) measured roll angle [rad].
     """
     from ahis_plant_sim.core.sensors import SensorConfig
     c = sensor_config or SensorConfig()
@@ -289,6 +383,30 @@ def synthetic_frf(num: Sequence[float], den: Sequence[float], freqs_hz: Sequence
     LVDT chain (:func:`lvdt_roll_chain`), then :func:`ahis_sysid.core.frf.extract_step` — so
     the points carry the chain's noise and quantisation and their std columns are estimated
     exactly as from a bag.
+
+    Parameters
+    ----------
+    num : sequence of float
+        Numerator of G(s), highest power first (s in rad/s, output in mrad).
+    den : sequence of float
+        Denominator of G(s), highest power first.
+    freqs_hz : sequence of float
+        Frequencies [Hz], each moved to the nearest one with a whole number of samples per period.
+    output_peak_mrad : float
+        Largest output amplitude over the frequencies [mrad].
+    periods : int
+        Whole periods per step.
+    seed : int
+        Seed of the sensor noise.
+    sample_period_s : float
+        Ts [s].
+    sensor_config : SensorConfig, optional
+        The LVDT chain's configuration; default ``SensorConfig()``.
+
+    Returns
+    -------
+    FrfTable
+        The measured points, sorted by frequency.
     """
     from ahis_sysid.core.frf import extract_step, table_from_steps
     rng = np.random.default_rng(seed)

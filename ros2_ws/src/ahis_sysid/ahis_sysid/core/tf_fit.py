@@ -176,7 +176,14 @@ class FitResult:
         return float(np.max(self.poles.real)) if self.n_poles else float("-inf")
 
     def as_dict(self) -> dict:
-        """Plain-data summary (the `fit --json` keys plus the rest)."""
+        """Plain-data summary (the `fit --json` keys plus the rest).
+
+        Returns
+        -------
+        dict
+            Coefficients (highest power first, s in rad/s), statistics, standard errors, poles as
+            [re, im] [rad/s], flags, and an ``unconstrained`` summary when there is one.
+        """
         s = self.statistics
         out = {
             "num": [float(v) for v in self.num],
@@ -212,9 +219,22 @@ def fit_statistics(measured: np.ndarray, fitted: np.ndarray, n_parameters: int,
 
     Parameters
     ----------
-    weights : (N_f,) the fit's weights (weighted fit %, AIC on the weighted SSE), or None
-    sigma : (N_f,) each point's complex standard deviation σ_i (output unit per input
-        unit) for the χ² (module docstring), or None
+    measured : numpy.ndarray
+        (N_f,) measured complex response G_i (output unit per input unit).
+    fitted : numpy.ndarray
+        (N_f,) the model's response Ĝ(jω_i).
+    n_parameters : int
+        d, the model's free coefficients (FPE, AIC, χ² degrees of freedom N − d).
+    weights : numpy.ndarray, optional
+        (N_f,) the fit's weights (weighted fit %, AIC on the weighted SSE), or None.
+    sigma : numpy.ndarray, optional
+        (N_f,) each point's complex standard deviation σ_i (output unit per input
+        unit) for the χ² (module docstring), or None; ignored unless all are finite and > 0.
+
+    Returns
+    -------
+    FitStatistics
+        FPE is inf when d ≥ N; χ² fields are None without a usable ``sigma``.
     """
     measured = np.asarray(measured, dtype=complex)
     err = measured - np.asarray(fitted, dtype=complex)
@@ -436,20 +456,32 @@ def fit_transfer_function(table: FrfTable, n_poles: int, n_zeros: int, *,
 
     Parameters
     ----------
-    table : FRF points (frequencies in Hz, complex response); its std columns, when
-        present, give the χ² statistics (they weight the fit only through ``weights``)
-    n_poles, n_zeros : n ≥ 0 and m ≥ 0; d = n + m + 1 must be < N = 2·N_f
-    weights : (N_f,) per-point weights w_i ≥ 0 on |G_i − Ĝ_i|² (e.g. 1/σ_i²); None = unweighted
-    enforce_stability : constrain the poles to the closed left half-plane (module docstring)
-    starts : starting points (1: the SK estimate only; more: module docstring, "Starts")
-    seed : of the extra starting points
-    start_models : further starting points (e.g. the fit of a lower order: its coefficients
-        padded with zeros), used when ``starts`` > 1
+    table : FrfTable
+        FRF points (frequencies in Hz, complex response); its std columns, when
+        present, give the χ² statistics (they weight the fit only through ``weights``).
+    n_poles : int
+        n ≥ 0; d = n + m + 1 must be < N = 2·N_f.
+    n_zeros : int
+        m ≥ 0.
+    weights : numpy.ndarray, optional
+        (N_f,) per-point weights w_i ≥ 0 on |G_i − Ĝ_i|² (e.g. 1/σ_i²); None = unweighted.
+    enforce_stability : bool
+        Constrain the poles to the closed left half-plane (module docstring).
+    sk_iterations : int
+        Maximum Sanathanan–Koerner iterations after the Levy step.
+    starts : int
+        Starting points (1: the SK estimate only; more: module docstring, "Starts").
+    seed : int
+        Seed of the extra starting points.
+    start_models : sequence of TransferFunction
+        Further starting points (e.g. the fit of a lower order: its coefficients
+        padded with zeros), used when ``starts`` > 1.
 
     Returns
     -------
-    FitResult (the constrained fit when ``enforce_stability``; its ``unconstrained``
-    holds the unconstrained optimum).
+    FitResult
+        The constrained fit when ``enforce_stability``; its ``unconstrained``
+        holds the unconstrained optimum.
 
     Raises
     ------
@@ -617,6 +649,18 @@ def assess(fit: FitResult, table: FrfTable) -> list[str]:
     """Why order selection would reject this fit (empty: accepted); sets ``fit.integrator``.
 
     The tests of the module docstring ("Order selection"), tolerances as its constants.
+
+    Parameters
+    ----------
+    fit : FitResult
+        The candidate; its ``integrator`` flag is set (exactly one pole at the origin).
+    table : FrfTable
+        The points it was fitted to (their highest frequency bounds the poles).
+
+    Returns
+    -------
+    list of str
+        The reasons for rejection; empty when the fit is accepted (or has no poles).
     """
     reasons: list[str] = []
     if fit.n_poles == 0:
@@ -661,7 +705,18 @@ class OrderSelection:
     notes: list[str] = field(default_factory=list)
 
     def passes(self, c: FitResult) -> Optional[bool]:
-        """Whether a candidate passes the χ² test (None without uncertainty)."""
+        """Whether a candidate passes the χ² test (None without uncertainty).
+
+        Parameters
+        ----------
+        c : FitResult
+            A candidate.
+
+        Returns
+        -------
+        bool or None
+            p(χ²) ≥ ``CHI2_SIGNIFICANCE``, or None when the candidate has no χ² p-value.
+        """
         p = c.statistics.chi2_p
         return None if p is None else p >= CHI2_SIGNIFICANCE
 
@@ -672,17 +727,34 @@ def select_order(table: FrfTable, poles: Sequence[int], zeros: Optional[Sequence
                  starts: int = DEFAULT_STARTS, extra_zeros: int = 2) -> OrderSelection:
     """Fit every candidate order and choose the lowest defensible one (module docstring).
 
+    Candidates with more coefficients than the data supports are skipped.
+
     Parameters
     ----------
-    poles : the pole counts n tried (e.g. range(1, 5))
-    zeros : the zero counts m tried for every n; default 0 … n + ``extra_zeros``
-        (the research also fitted more zeros than poles)
-    criterion : 'auto' (χ² when the table has uncertainty, else FPE), 'chi2', 'fpe' or 'aic'
-    weights : per-point fit weights (e.g. 1/σ²), None unweighted
-    proper : skip m > n
-    starts : starting points per candidate (:func:`fit_transfer_function`)
+    table : FrfTable
+        The FRF points.
+    poles : sequence of int
+        The pole counts n tried (e.g. range(1, 5)).
+    zeros : sequence of int, optional
+        The zero counts m tried for every n; default 0 … n + ``extra_zeros``
+        (the research also fitted more zeros than poles).
+    criterion : {'auto', 'chi2', 'fpe', 'aic'}
+        'auto': χ² when the table has uncertainty, else FPE.
+    weights : numpy.ndarray, optional
+        (N_f,) per-point fit weights (e.g. 1/σ²), None unweighted.
+    enforce_stability : bool
+        Passed to :func:`fit_transfer_function` for every candidate.
+    proper : bool
+        Skip m > n.
+    starts : int
+        Starting points per candidate (:func:`fit_transfer_function`).
+    extra_zeros : int
+        With the default ``zeros``: how many more zeros than poles are tried.
 
-    Candidates with more coefficients than the data supports are skipped.
+    Returns
+    -------
+    OrderSelection
+        Every candidate (with its ``rejected`` reasons), the chosen one, the criterion used and the rule.
 
     Raises
     ------
