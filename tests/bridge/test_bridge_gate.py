@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S
+from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S, MAX_ROLL_MOMENT_NM
 from ahis_rig_bridge.core.gate import CommandGate
 
 
@@ -41,6 +41,13 @@ def test_motor_commands_are_clamped_to_the_rig_limit():
     g = armed_gate()
     g.motor_command(1e6, 8, now=0.0)
     assert g.output(now=0.0).motor_speed_rad_s == MAX_MOTOR_SPEED_RAD_S
+    assert g.clamped_commands == 1
+
+
+def test_roll_moment_commands_are_clamped_to_the_actuator_limit():
+    g = armed_gate()
+    g.disturbance_command(-1e6, now=0.0)
+    assert g.output(now=0.0).roll_moment_nm == -MAX_ROLL_MOMENT_NM
     assert g.clamped_commands == 1
 
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S, limit_bit
+from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S, MAX_ROLL_MOMENT_NM, limit_bit
 from ahis_plant_sim.core.lti import zoh_matrices
 from ahis_plant_sim.core.parameters import RigParameters
 from ahis_plant_sim.core.rig import RigEmulator
@@ -61,6 +61,14 @@ def test_non_finite_commands_are_ignored_and_counted():
     assert not emu.set_motor_speed_command(float("nan"))
     assert not emu.set_roll_moment_command(float("inf"))
     assert emu.rejected_commands == 2 and emu.motor_speed_command_rad_s == 5.0
+
+
+def test_a_roll_moment_command_past_the_actuator_limit_is_held_at_it():
+    emu = RigEmulator("identified", P, SensorConfig())
+    assert emu.set_roll_moment_command(1e6)
+    assert emu.roll_moment_command_nm == MAX_ROLL_MOMENT_NM
+    emu.set_roll_moment_command(-1e6)
+    assert emu.roll_moment_command_nm == -MAX_ROLL_MOMENT_NM
 
 
 def test_commands_past_the_speed_limit_are_saturated_and_flagged():

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ahis_common.limits import (ACTUATOR_AREA_M2, BALL_SCREW_EFFICIENCY, BALL_SCREW_LEAD_M,
-                                MAX_MOTOR_SPEED_RAD_S, limit_bit, limit_value)
+                                MAX_MOTOR_SPEED_RAD_S, MAX_ROLL_MOMENT_NM, limit_bit, limit_value)
 from ahis_common.model_units import BAR_PER_PA, KNM_PER_NM, MM_PER_M, MRAD_PER_RAD
 from ahis_common.topics import TICK_PERIOD_S
 from ahis_plant_sim.core import twin
@@ -299,7 +299,8 @@ class RigEmulator:
         Parameters
         ----------
         value_nm : float
-            Commanded roll moment M_cmd [N·m].
+            Commanded roll moment M_cmd [N·m]; held within ±MAX_ROLL_MOMENT_NM (the actuator's
+            limit, ``ahis_common.limits``), whoever publishes it.
 
         Returns
         -------
@@ -309,7 +310,7 @@ class RigEmulator:
         if not math.isfinite(value_nm):
             self.rejected_commands += 1
             return False
-        self.roll_moment_command_nm = float(value_nm)
+        self.roll_moment_command_nm = min(max(float(value_nm), -MAX_ROLL_MOMENT_NM), MAX_ROLL_MOMENT_NM)
         return True
 
     @property

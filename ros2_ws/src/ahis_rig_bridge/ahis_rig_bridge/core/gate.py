@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S
+from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S, MAX_ROLL_MOMENT_NM
 
 
 @dataclass(frozen=True)
@@ -98,7 +98,8 @@ class CommandGate:
     def disturbance_command(self, moment_nm: float, now: float, sequence: int = 0) -> str | None:
         """Take a roll-moment (disturbance) command; returns an error text when it is rejected.
 
-        Not clamped here; a non-finite one is ignored (counted in ``rejected_commands``).
+        A finite command beyond ±MAX_ROLL_MOMENT_NM is clamped (counted in ``clamped_commands``),
+        like the motor's; a non-finite one is ignored (counted in ``rejected_commands``).
 
         Parameters
         ----------
@@ -117,6 +118,9 @@ class CommandGate:
         if not math.isfinite(moment_nm):
             self.rejected_commands += 1
             return f"roll moment command {moment_nm!r} N·m is not finite; ignored"
+        if abs(moment_nm) > MAX_ROLL_MOMENT_NM:
+            self.clamped_commands += 1
+            moment_nm = math.copysign(MAX_ROLL_MOMENT_NM, moment_nm)
         self.moment_nm, self.moment_seq, self.moment_time = moment_nm, int(sequence), now
         return None
 
