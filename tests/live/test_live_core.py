@@ -127,6 +127,15 @@ class TestOriginPolicy:
         v = self.check(OriginPolicy(), host="rebind.evil.example:8765", origin="http://rebind.evil.example:8765")
         assert not v.allowed and v.status == 421
 
+    def test_bound_to_every_interface_a_name_is_refused_unless_allowed_and_an_ip_is_taken(self):
+        p = OriginPolicy("0.0.0.0")
+        v = self.check(p, host="rebind.evil.example:8765", origin="http://rebind.evil.example:8765")
+        assert not v.allowed and v.status == 421 and "--allow-origin" in v.reason   # DNS rebinding
+        assert self.check(p, host="192.168.1.20:8765", origin="http://192.168.1.20:8765").allowed
+        assert self.check(p, host="[fe80::1]:8765", origin="http://[fe80::1]:8765").allowed
+        named = OriginPolicy("0.0.0.0", parse_origins("http://lab-pc:8765"))
+        assert self.check(named, host="lab-pc:8765", origin="http://lab-pc:8765").allowed
+
     def test_missing_host_is_refused(self):
         assert not self.check(OriginPolicy()).allowed
 

@@ -6,7 +6,10 @@ a file or the Foxglove WebSocket is served:
 
 - ``Host`` must name this server (loopback names, or the explicit bind
   address): a page on another site that re-points its own DNS name at
-  127.0.0.1 (DNS rebinding) arrives with its own name and is refused.
+  127.0.0.1 (DNS rebinding) arrives with its own name and is refused. Bound
+  to every interface (``0.0.0.0``), the server cannot know its names: it takes
+  any IP address (a rebinding page cannot arrive with one) and a name only when
+  ``http://<name:port>`` is among the allowed origins (``--allow-origin``).
 - ``Origin``, which browsers send on every WebSocket handshake and every
   cross-origin request, must be the page's own origin (``http://<Host>``) or
   one of ``extra_origins`` (default: the Foxglove web app). A script on any
@@ -153,14 +156,19 @@ class OriginPolicy:
         Returns
         -------
         Verdict
-            Allowed, or refused with status 400 (no ``Host``), 421 (``Host`` names another server; not
-            checked when bound to a wildcard address) or 403 (origin not allowed, or a cross-site /
-            same-site non-navigation request without ``Origin``) and the reason.
+            Allowed, or refused with status 400 (no ``Host``), 421 (``Host`` names another server; bound
+            to a wildcard address: a name that is not an allowed origin's) or 403 (origin not allowed,
+            or a cross-site / same-site non-navigation request without ``Origin``) and the reason.
         """
         host = headers.get("host", "").strip().lower()
         if not host:
             return Verdict(False, 400, "request without a Host header")
-        if not is_wildcard(self.bind_address) and host not in self.hosts(port):
+        if is_wildcard(self.bind_address):
+            if not (_is_ip_host(host) or host in self.hosts(port) or f"http://{host}" in self.extra_origins):
+                return Verdict(False, 421, f"Host {host!r} is a name, and this server listens on every interface: "
+                                           f"open it by IP address, or allow the name with --allow-origin "
+                                           f"http://{host} (a DNS-rebinding page arrives with a name of its own)")
+        elif host not in self.hosts(port):
             return Verdict(False, 421, f"Host {host!r} does not name this server "
                                         f"(expected one of {', '.join(sorted(self.hosts(port)))})")
         origin = headers.get("origin")
@@ -177,3 +185,13 @@ class OriginPolicy:
             return Verdict(False, 403, f"cross-site {headers.get('sec-fetch-dest', 'request')} of this "
                                        "server's files is not allowed")
         return Verdict(True)
+
+
+def _is_ip_host(host: str) -> bool:
+    """A ``Host`` value that is an IP address literal (with or without ``:port``)."""
+    name = host[1:host.index("]")] if host.startswith("[") and "]" in host else host.rsplit(":", 1)[0]
+    try:
+        ipaddress.ip_address(name)
+    except ValueError:
+        return False
+    return True
