@@ -78,3 +78,7 @@ def test_the_design_core_is_callable_without_the_command_line_and_gives_the_pres
         design_from_model(DesignRequest(model=MODELS / "eq_8_2.yaml", preset="moderate", r=2.0))
     with pytest.raises(ValueError, match="--r must be > 0"):
         design_from_model(DesignRequest(model=MODELS / "eq_8_2.yaml", q=(1, 1, 1, 1e5), r=0.0))
+    with pytest.raises(ValueError, match="unknown preset 'moderat'; known: moderate, aggressive"):
+        design_from_model(DesignRequest(model=MODELS / "eq_8_2.yaml", preset="moderat"))
+    with pytest.raises(ValueError, match="--noise must be sensor or printed"):
+        design_from_model(DesignRequest(model=MODELS / "eq_8_2.yaml", preset="moderate", noise="loud"))

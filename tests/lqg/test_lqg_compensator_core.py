@@ -125,6 +125,13 @@ class TestTick:
             comp.set_mode("turbo")
         assert comp.mode == "lqg"
 
+    def test_a_new_lqg_law_does_not_stand_in_for_a_missing_law_of_another_mode(self):
+        comp = lqg_comp()
+        comp.laws["integral"] = None
+        with pytest.raises(core.CompensatorError, match="no law configured"):
+            comp.set_mode("integral", core.lqg_law_for("aggressive", TS)[0])
+        assert comp.mode == "lqg"
+
     def test_physical_lqr_preset_is_refused_with_its_reason(self):
         with pytest.raises(core.CompensatorError, match="displacement"):
             core.lqg_law_for("physical_lqr", TS)

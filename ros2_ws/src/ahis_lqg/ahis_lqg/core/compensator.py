@@ -238,7 +238,8 @@ class Compensator:
         """
         if mode not in MODES:
             raise CompensatorError(f"unknown mode {mode!r}; known: {', '.join(MODES)}")
-        if mode in ("lqg", "pid", "integral") and lqg is None and self.laws[mode] is None:
+        if mode in ("lqg", "pid", "integral") and self.laws[mode] is None \
+                and not (mode == "lqg" and lqg is not None):
             raise CompensatorError(f"mode {mode!r} has no law configured")
         if lqg is not None:
             old = self.laws["lqg"]

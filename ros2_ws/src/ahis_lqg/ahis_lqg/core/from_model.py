@@ -82,7 +82,7 @@ class DesignOutcome:
         -------
         dict
             JSON-ready: K, L, M, Ad, Bd, C, ts [s], the estimator form, closed-loop poles as [re, im] (z-plane)
-            and stability, the LQR poles ``continuous_poles`` as [re, im], gain margin [dB], phase margin
+            and stability, the LQR poles as [re, im] with their plane (``lqr_poles_plane``: s, or z for a discrete LQR), gain margin [dB], phase margin
             [deg], peak attenuation [dB] and open-loop peak frequency [Hz], the plant predicted on, the
             residuals and the weights; on a plant other than the twin also the twin's stability and peak
             attenuation (when there is a twin prediction).
@@ -94,7 +94,8 @@ class DesignOutcome:
             "estimator_form": "current estimate: x̂[k|k] = x̂[k|k-1] + M (y_k - C x̂[k|k-1]); u_k = -K x̂[k|k]",
             "closed_loop_poles": [[float(p.real), float(p.imag)] for p in pred.closed_loop_poles],
             "closed_loop_stable": pred.closed_loop_stable,
-            "lqr_poles_continuous": [[float(p.real), float(p.imag)] for p in np.atleast_1d(d.continuous_poles)],
+            "lqr_poles": [[float(p.real), float(p.imag)] for p in np.atleast_1d(d.lqr_poles)],
+            "lqr_poles_plane": "z" if d.provenance.get("lqr") == "discrete" else "s",
             "gain_margin_db": pred.gain_margin_db, "phase_margin_deg": pred.phase_margin_deg,
             "peak_attenuation_db": pred.peak_attenuation_db, "peak_open_hz": pred.peak_open_hz,
             "predicted_on": self.predicted_on,
@@ -130,7 +131,11 @@ def design_from_model(req: DesignRequest) -> DesignOutcome:
     model, meta = load_model(req.model)
     if not req.ts > 0:
         raise ValueError("--ts must be > 0")
+    if req.noise not in ("sensor", "printed"):
+        raise ValueError(f"--noise must be sensor or printed, not {req.noise!r}")
     if req.preset:
+        if req.preset not in presets.Q44:
+            raise ValueError(f"unknown preset {req.preset!r}; known: {', '.join(presets.Q44)}")
         if req.r is not None:
             raise ValueError("--r goes with --q, not with --preset")
         if model.nstates != 4:

@@ -60,7 +60,7 @@ class LqgDesign:
     provenance: dict[str, Any] = field(default_factory=dict)
     lqr_residual: float = 0.0
     kalman_residual: float = 0.0
-    continuous_poles: np.ndarray | None = None
+    lqr_poles: np.ndarray | None = None     # eig(A − BK): s-plane, z-plane for a discrete LQR
     input_unit: str = "command_unit"
     output_unit: str = "mrad"
 
@@ -162,7 +162,7 @@ def design_lqg(model: dz.StateSpace, q_diag, r: float, qn: float, rn: float, ts:
     -------
     LqgDesign
         Ad (n x n), Bd (n x 1), C (1 x n), K (1 x n), M and L (n x 1), residuals and the LQR closed-loop
-        poles as ``continuous_poles`` (z-plane when ``discrete_lqr``).
+        poles as ``lqr_poles`` (z-plane when ``discrete_lqr``).
 
     Raises
     ------
