@@ -249,6 +249,37 @@ class TestWatchdogsAndNonFinite:
                 trip = trip or mon.check_watchdogs(k * TS)
         assert trip is not None and "motor_speed_command" in trip.reason
 
+    @pytest.mark.parametrize("invalid", ["pressure", "lvdt"])
+    def test_a_transducer_out_of_range_while_armed_trips_as_stale_and_says_so(self, invalid):
+        # a clipped channel is a reading the rig cannot trust: it is counted, it is not liveness
+        mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1), started_s=0.0)
+        mon.on_controller(armed=True)
+        trip = None
+        for k in range(16):               # 1 kHz readings, the watchdog every 10 ms
+            for j in range(10):
+                t = k * 0.01 + j * TS
+                mon.on_pressure(0.0, t, valid=invalid != "pressure")
+                mon.on_lvdt(0.0, 0.0, 0.0, t, valid=invalid != "lvdt")
+            trip = trip or mon.check_watchdogs(k * 0.01 + 0.0099)
+            if k * 0.01 + 0.0099 <= 0.1:
+                assert trip is None, k
+        assert trip is not None and f"/sensors/{invalid}" in trip.reason
+        assert "invalid (clipped) readings" in trip.reason
+
+    def test_an_invalid_pressure_reading_is_still_checked_against_the_trip_level(self):
+        mon = SafetyMonitor()
+        lim = L.LIMIT_BY_NAME["differential_pressure"].limit
+        assert mon.on_pressure(1.2 * lim, 0.0, valid=False) is not None
+        assert mon.trip.quantity == "differential_pressure"
+
+    def test_invalid_readings_while_disarmed_and_idle_are_not_a_trip(self):
+        mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1), started_s=0.0)
+        for k in range(300):
+            mon.on_pressure(0.0, k * TS, valid=False)
+            mon.on_lvdt(0.0, 0.0, 0.0, k * TS, valid=False)
+            if k % 10 == 9:
+                assert mon.check_watchdogs(k * TS) is None
+
     @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
     def test_non_finite_command_trips(self, bad):
         mon = SafetyMonitor()

@@ -188,7 +188,9 @@ class ResetAnswer:
 @dataclass
 class _Stream:
     last_s: float | None = None
+    """Arrival of the last *valid* message [s]: an invalid one is silence to the watchdog."""
     count: int = 0
+    invalid: int = 0
 
 
 class SafetyMonitor:
@@ -293,15 +295,16 @@ class SafetyMonitor:
         stamp_ns : int, optional
             Stamp recorded in a resulting trip [ns].
         valid : bool, optional
-            The reading's validity flag; not used by the monitor.
+            False when a transducer channel clipped. Its ΔP is still checked (a clipped reading
+            understates the magnitude on the clipped side), but it does not keep the stream alive:
+            a transducer that stays out of range while armed or commanding trips as stale.
 
         Returns
         -------
         Trip or None
             The trip this reading latched, or None (no trip, or already tripped).
         """
-        self._streams["pressure"].last_s = now_s
-        self._streams["pressure"].count += 1
+        self._heard("pressure", now_s, valid)
         if not math.isfinite(differential_pa):
             return self._latch(f"non-finite differential pressure ({differential_pa}) from /sensors/pressure",
                                stamp_ns)
@@ -311,7 +314,7 @@ class SafetyMonitor:
         return self._check(stamp_ns, MEASURED + ("mechanical_power",))
 
     def on_lvdt(self, roll_angle_rad: float, left_m: float, right_m: float, now_s: float,
-                stamp_ns: int = 0) -> Trip | None:
+                stamp_ns: int = 0, valid: bool = True) -> Trip | None:
         """One LvdtReading: only the stream's liveness and finiteness matter here.
 
         Parameters
@@ -326,19 +329,29 @@ class SafetyMonitor:
             Arrival time [s] on the monitor's monotonic clock (stream liveness).
         stamp_ns : int, optional
             Stamp recorded in a resulting trip [ns].
+        valid : bool, optional
+            False when an LVDT channel clipped: the reading does not keep the stream alive, so an
+            LVDT that stays out of range while armed or commanding trips as stale.
 
         Returns
         -------
         Trip or None
             The trip latched by a non-finite value, or None.
         """
-        self._streams["lvdt"].last_s = now_s
-        self._streams["lvdt"].count += 1
+        self._heard("lvdt", now_s, valid)
         for name, value in (("roll angle", roll_angle_rad), ("left displacement", left_m),
                             ("right displacement", right_m)):
             if not math.isfinite(value):
                 return self._latch(f"non-finite LVDT {name} ({value}) from /sensors/lvdt", stamp_ns)
         return None
+
+    def _heard(self, key: str, now_s: float, valid: bool) -> None:
+        stream = self._streams[key]
+        stream.count += 1
+        if valid:
+            stream.last_s = now_s
+        else:
+            stream.invalid += 1
 
     def on_controller(self, armed: bool) -> None:
         """The controller's armed state (the stale-stream watchdogs apply while armed).
@@ -377,9 +390,16 @@ class SafetyMonitor:
             return None
         stale = self.stale_streams(now_s)
         if stale:
-            return self._latch(f"stale sensor stream: {stale[0]} (no message for more than "
-                               f"{self.config.stale_timeout_s * 1e3:.0f} ms while armed or commanding)", stamp_ns)
+            return self._latch(f"stale sensor stream: {stale[0]} (no valid message for more "
+                               f"than {self.config.stale_timeout_s * 1e3:.0f} ms while armed or commanding"
+                               f"{self._invalid_note(stale[0])})", stamp_ns)
         return None
+
+    def _invalid_note(self, name: str) -> str:
+        for key, stream in self._streams.items():
+            if topic(key).name == name and stream.invalid:
+                return f"; {stream.invalid} invalid (clipped) readings so far"
+        return ""
 
     def stale_streams(self, now_s: float) -> list[str]:
         """Streams that count as stale now (only while the system is active).

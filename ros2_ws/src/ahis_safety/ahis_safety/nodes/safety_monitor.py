@@ -31,7 +31,7 @@ SCHEMA = {
                            doc="trip at this fraction of each limit (writable at run time)"),
     "prediction_horizon_s": Field("float", check="nonnegative", doc="predictive check x + v*h, |dP| + slope*h: covers the trip -> plant-stop latency [s]"),
     "pressure_slope_window": Field("int", check="positive", doc="samples in the least-squares slope of |dP|"),
-    "stale_timeout_s": Field("float", check="positive", doc="no reading (or armed motor command) for this long -> trip [s]"),
+    "stale_timeout_s": Field("float", check="positive", doc="no valid reading (or armed motor command) for this long -> trip [s]"),
     "drive_time_constant_s": Field("float", check="positive", doc="drive speed-filter time constant"),
     "pressure_per_displacement_pa_per_m": Field("float", check="nonnegative", doc="bound on quasi-static dP per actuator travel [Pa/m]"),
     "watchdog_rate_hz": Field("float", check="positive", doc="how often the stale-stream watchdog runs [Hz]"),
@@ -117,7 +117,7 @@ class SafetyMonitorNode(Node):
     def on_lvdt(self, msg) -> None:
         self._tripped_now(self.core.on_lvdt(float(msg.roll_angle_rad), float(msg.left_displacement_m),
                                             float(msg.right_displacement_m), time.monotonic(),
-                                            stamp_to_ns(msg.header.stamp)))
+                                            stamp_to_ns(msg.header.stamp), bool(msg.valid)))
 
     def on_controller(self, msg) -> None:
         self.core.on_controller(bool(msg.armed))
