@@ -129,3 +129,34 @@ def test_lockstep_device_waits_for_the_command_answering_each_frame(tmp_path):
         link.close()
     finally:
         dev.stop()
+
+
+def test_a_frame_the_tty_cannot_finish_raises_link_lost_within_the_bound():
+    # nobody reads the other end but a quarter frame now and then: a whole frame is refused
+    # (counted) while there is no room at all; when there is room for part of one, that part goes
+    # out and the rest must not block the caller unbounded
+    import os
+    import pty
+    master, slave = pty.openpty()
+    link = SerialLink(os.ttyname(slave), 115200)
+    link.open()
+    frame = bytes(range(200))
+    lost, longest_s = None, 0.0
+    try:
+        for _ in range(10_000):
+            started = time.monotonic()
+            try:
+                if not link.write(frame):
+                    os.read(master, len(frame) // 4)
+            except LinkLost as exc:
+                lost = exc
+                break
+            finally:
+                longest_s = max(longest_s, time.monotonic() - started)
+        assert lost is not None and "mid-frame" in str(lost)
+        # the bound (10 ms) plus one select wait and scheduling slack on a loaded machine
+        assert longest_s < 1.0
+    finally:
+        link.close()
+        os.close(master)
+        os.close(slave)

@@ -14,6 +14,7 @@ import errno
 import os
 import select
 import termios
+import time
 
 BAUD_RATES = {
     9600: termios.B9600, 19200: termios.B19200, 38400: termios.B38400, 57600: termios.B57600,
@@ -64,6 +65,9 @@ def make_raw(fd: int, baud: int | None = None) -> None:
 class SerialLink:
     """One open tty. Not thread-safe for concurrent writes (the caller holds a lock)."""
 
+    FINISH_FRAME_S = 0.01
+    """Longest wait for room to finish a frame whose first bytes went out [s]."""
+
     def __init__(self, path: str, baud: int):
         self.path = path
         self.baud = baud
@@ -84,7 +88,7 @@ class SerialLink:
         try:
             make_raw(fd, self.baud)
             termios.tcflush(fd, termios.TCIOFLUSH)
-            st = os.fstat(fd)
+            os.fstat(fd)  # check_present compares against it later: it must answer now
         except (OSError, termios.error) as exc:
             os.close(fd)
             raise LinkLost(f"{self.path} is not a usable tty: {exc}") from None
@@ -155,7 +159,8 @@ class SerialLink:
         Raises
         ------
         LinkLost
-            When the link is not open or a write fails.
+            When the link is not open, a write fails, or a started frame cannot be finished
+            within :attr:`FINISH_FRAME_S`.
         """
         fd = self._require()
         try:
@@ -166,16 +171,23 @@ class SerialLink:
         except OSError as exc:
             raise LinkLost(f"{self.path}: write failed: {exc.strerror or exc}") from None
         self.bytes_written += n
-        if n != len(data):  # rare on a tty; finish it so the frame is not cut
-            rest = data[n:]
+        rest = data[n:]
+        # rare on a tty: finish the frame (a cut one would desynchronise the device's decoder),
+        # waiting for room a bounded time
+        deadline = time.monotonic() + self.FINISH_FRAME_S
+        while rest:
+            if time.monotonic() > deadline:
+                raise LinkLost(f"{self.path}: write stalled mid-frame ({len(rest)} bytes unsent after "
+                               f"{self.FINISH_FRAME_S * 1e3:.0f} ms)")
             try:
-                while rest:
-                    select.select([], [fd], [], 0.01)
-                    k = os.write(fd, rest)
-                    rest = rest[k:]
-                    self.bytes_written += k
+                select.select([], [fd], [], 0.01)
+                k = os.write(fd, rest)
+            except BlockingIOError:
+                continue
             except OSError as exc:
                 raise LinkLost(f"{self.path}: write failed: {exc.strerror or exc}") from None
+            rest = rest[k:]
+            self.bytes_written += k
         return True
 
     def check_present(self) -> None:
