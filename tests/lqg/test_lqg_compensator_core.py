@@ -268,3 +268,11 @@ def test_dropped_samples_destabilise_the_idle_armed_loop_unless_the_estimator_st
     assert lagging.differential_pressure_peak_pa > warn
     assert stepped.differential_pressure_peak_pa < 0.1 * warn
     assert delayed.differential_pressure_peak_pa < 0.1 * warn
+
+
+@pytest.mark.parametrize("kwargs,needle", [({"answer_every": 0}, "answer_every"), ({"delay_ticks": -1}, "delay_ticks"),
+                                           ({"drop_fraction": 1.0}, "drop_fraction")])
+def test_transport_fault_study_refuses_a_meaningless_fault_with_its_name(kwargs, needle):
+    from ahis_lqg.core.transport_faults import idle_armed_run
+    with pytest.raises(ValueError, match=needle):
+        idle_armed_run(0.01, **kwargs)

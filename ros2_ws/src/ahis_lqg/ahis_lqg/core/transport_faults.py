@@ -71,13 +71,17 @@ def idle_armed_run(seconds: float, delay_ticks: int = 0, drop_fraction: float = 
     Raises
     ------
     ValueError
-        When ``drop_fraction`` is outside [0, 1).
+        When ``drop_fraction`` is outside [0, 1), ``delay_ticks`` is negative or ``answer_every`` < 1.
     """
     from ahis_plant_sim.core.parameters import load_rig_parameters, package_config_dir
     from ahis_plant_sim.core.rig import RigEmulator
     from ahis_plant_sim.core.sensors import load_sensor_config
     if not 0.0 <= drop_fraction < 1.0:
         raise ValueError(f"drop_fraction must be in [0, 1), got {drop_fraction}")
+    if delay_ticks < 0:
+        raise ValueError(f"delay_ticks must be >= 0, got {delay_ticks}")
+    if answer_every < 1:
+        raise ValueError(f"answer_every must be >= 1 (1: answer every frame), got {answer_every}")
     cfg_dir = package_config_dir()
     sensors = load_sensor_config(cfg_dir / "sensors.yaml")
     emu = RigEmulator("identified", load_rig_parameters(cfg_dir / "rig_parameters.yaml"), sensors, seed=seed)
