@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ahis_common.limits import WARN_FRACTION
 from ahis_safety.core.monitor import LEVEL_OK, LEVEL_TRIP, LEVEL_WARN, Snapshot
 
 DIAG_OK, DIAG_WARN, DIAG_ERROR, DIAG_STALE = 0, 1, 2, 3
@@ -45,7 +46,7 @@ def diagnostic_entries(snap: Snapshot, node_name: str = "safety_monitor") -> lis
     if snap.tripped and snap.trip is not None:
         latch_msg = f"TRIPPED: {snap.trip.reason}"
     elif snap.warnings:
-        latch_msg = "warning: " + ", ".join(snap.warnings) + " above 80 % of the limit"
+        latch_msg = "warning: " + ", ".join(snap.warnings) + f" above {WARN_FRACTION:.0%} of the limit"
     else:
         latch_msg = "ok"
     latch = StatusEntry(f"{node_name}: trip latch", latch_level, latch_msg, values=[
@@ -70,7 +71,7 @@ def diagnostic_entries(snap: Snapshot, node_name: str = "safety_monitor") -> lis
             worst = DIAG_ERROR
         elif snap.values[i] >= snap.warn_levels[i]:
             worst = max(worst, DIAG_WARN)
-    msg = {DIAG_OK: "all quantities below 80 % of their limits",
+    msg = {DIAG_OK: f"all quantities below {WARN_FRACTION:.0%} of their limits",
            DIAG_WARN: "above warning level: " + ", ".join(snap.warnings),
            DIAG_ERROR: "a quantity is at or above its trip level"}[worst]
     limits_entry = StatusEntry(f"{node_name}: rig limits (RIG.md §6)", worst, msg, values=limit_values)

@@ -120,7 +120,7 @@ def render(view: RigView, width: int = 80, colour: bool = False) -> str:
         lines.append(f"SWEEP   {view.sweep_run} {view.sweep_state} step {view.sweep_step} "
                      f"{view.sweep_frequency_hz:.2f} Hz  {bar(view.sweep_percent / 100.0, 20, 2.0)} "
                      f"{view.sweep_percent:5.1f} %" + (f"  {view.sweep_message}" if view.sweep_message else ""))
-    lines.append("LIMITS  (value / limit, '|' = 80 % warning; peak since run start)")
+    lines.append(f"LIMITS  (value / limit, '|' = {L.WARN_FRACTION:.0%} warning; peak since run start)")
     bar_w = max(10, width - 62)
     names = view.names or [lim.name for lim in L.LIMITS]
     for i, name in enumerate(names):

@@ -95,7 +95,7 @@ def plot_run(result: SimulationResult, path: str | Path) -> Path:
             ax[3].axhline(sign * 1e-5 * lim_dp, color="red", ls="--", lw=0.8)
     ax[3].set_ylabel("pressure rel. to P [bar]")
     ax[3].set_title(f"HIS pressures: peak |Δp| {1e-5 * np.max(np.abs(dp)):.3g} bar "
-                    f"({100 * np.max(np.abs(dp)) / lim_dp:.0f} % of 28 bar)", fontsize=9)
+                    f"({100 * np.max(np.abs(dp)) / lim_dp:.0f} % of {1e-5 * lim_dp:.3g} bar)", fontsize=9)
     ax[3].legend(loc="best", fontsize=7, ncol=2, framealpha=0.9)
     _limited(ax[4], t, m["motor_speed"], "motor_speed", "motor speed")
     _limited(ax[5], t, m["motor_torque"], "motor_torque", "motor torque")
@@ -131,7 +131,7 @@ def plot_comparison(results: list[SimulationResult], path: str | Path) -> Path:
     lim_dp = LIMIT_BY_NAME["differential_pressure"].limit
     for sign in (1, -1):
         ax[2].axhline(sign * 1e-5 * lim_dp, color="red", ls="--", lw=0.8,
-                      label="limit ±28 bar" if sign > 0 else None)
+                      label=f"limit ±{1e-5 * lim_dp:.3g} bar" if sign > 0 else None)
     ax[1].set_ylabel("roll angle φ_s [mrad]")
     ax[1].set_title("roll angle", fontsize=9)
     ax[2].set_ylabel("differential pressure Δp [bar]")
