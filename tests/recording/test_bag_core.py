@@ -172,3 +172,10 @@ def test_compressed_chunks_open_with_both_readers(tmp_path, compression):
     assert seqs == list(range(100))
     with BagReader(tmp_path / "c") as reader:
         assert [m.sequence for _c, _t, m in reader.messages(decode=True)] == list(range(100))
+
+
+def test_close_returns_the_metadata_document_again_on_a_second_call(tmp_path):
+    w = _write(tmp_path, "twice", ["adc"], 3, close=False)
+    first = w.close()
+    assert first["rosbag2_bagfile_information"]["message_count"] == 3
+    assert w.close() == first

@@ -77,7 +77,7 @@ def qos_yaml(spec: QosSpec) -> str:
     Parameters
     ----------
     spec : QosSpec
-        The topic's QoS.
+        QoS of the channel whose ``offered_qos_profiles`` metadata string this is.
 
     Returns
     -------
@@ -126,7 +126,7 @@ def bag_file_name(name: str) -> str:
     Parameters
     ----------
     name : str
-        The bag name.
+        The bag name, also its directory's name (see :func:`check_bag_name`).
 
     Returns
     -------
@@ -269,10 +269,11 @@ class BagWriter:
         Returns
         -------
         dict
-            The ``rosbag2_bagfile_information`` document; once closed, what metadata.yaml holds.
+            The document metadata.yaml holds, ``{"rosbag2_bagfile_information": {...}}`` (again on
+            a second call, read back from the file).
         """
         if self.closed:
-            return read_metadata(self.path)
+            return {"rosbag2_bagfile_information": read_metadata(self.path)}
         self._writer.finish()
         self._file.flush()
         os.fsync(self._file.fileno())
@@ -298,9 +299,9 @@ def metadata_dict(files: Sequence[str], counts: Sequence[tuple[BagTopic, int]],
     start_ns : int or None
         First log time [ns]; None: no messages (start and duration 0).
     end_ns : int or None
-        Last log time [ns].
+        Last log time [ns]; duration = max(0, end_ns − start_ns), None counting as 0.
     custom_data : mapping of str to str, optional
-        rosbag2's ``custom_data`` entries.
+        rosbag2's ``custom_data`` entries, copied as they are (None: empty).
 
     Returns
     -------
@@ -350,17 +351,9 @@ def write_metadata(bag_dir: str | Path, files: Sequence[str], counts: Sequence[t
     Parameters
     ----------
     bag_dir : str or pathlib.Path
-        The bag directory.
-    files : sequence of str
-        The bag's file names, relative to ``bag_dir``.
-    counts : sequence of (BagTopic, int)
-        Each topic and its message count.
-    start_ns : int or None
-        First log time [ns].
-    end_ns : int or None
-        Last log time [ns].
-    custom_data : mapping of str to str, optional
-        rosbag2's ``custom_data`` entries.
+        The existing bag directory whose metadata.yaml is replaced (a reader never sees half a file).
+    files, counts, start_ns, end_ns, custom_data : see :func:`metadata_dict`
+        Passed to :func:`metadata_dict` unchanged, so ``files`` are relative to ``bag_dir``.
 
     Returns
     -------
@@ -381,7 +374,7 @@ def read_metadata(bag_dir: str | Path) -> dict[str, Any]:
     Parameters
     ----------
     bag_dir : str or pathlib.Path
-        The bag directory.
+        Directory holding metadata.yaml; a bag the recorder did not finish has none.
 
     Returns
     -------
@@ -419,7 +412,7 @@ def bag_info(bag_dir: str | Path) -> BagInfo:
     Parameters
     ----------
     bag_dir : str or pathlib.Path
-        The bag directory.
+        The bag, read via :func:`read_metadata` (its errors pass through); kept as ``BagInfo.path``.
 
     Returns
     -------
@@ -458,7 +451,7 @@ def repair(bag_dir: str | Path) -> RepairReport:
     Parameters
     ----------
     bag_dir : str or pathlib.Path
-        The bag directory.
+        Directory of the damaged bag; metadata.yaml is rebuilt there, an incomplete MCAP file rewritten.
 
     Returns
     -------
