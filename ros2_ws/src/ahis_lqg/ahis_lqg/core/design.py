@@ -289,19 +289,16 @@ def dlqr(model: StateSpace, Q, R, N=None) -> LqrResult:
     Parameters
     ----------
     model : StateSpace
-        Discrete model: Ad (n x n), Bd (n x m).
-    Q : array_like
-        State weight, n x n, positive semi-definite (symmetrised before use).
-    R : array_like
-        Input weight, m x m, positive definite (symmetrised before use).
-    N : array_like, optional
-        Cross weight, n x m; None: zero.
+        Discrete model: Ad (n x n), Bd (n x m); its sample period is not read, the gain is per step.
+    Q, R, N : array_like
+        Shapes and checks as in :func:`lqr` (N optional, None: zero), but they weight one term of
+        the sum, i.e. one sample, not a cost per second as in the continuous integral.
 
     Returns
     -------
     LqrResult
-        Gain K (m x n, u = −K x), Riccati solution S (n x n), poles eig(Ad − Bd K) (z-plane) and the
-        relative Riccati residual.
+        As :func:`lqr`'s, but from the discrete Riccati equation above: its S and residual, and
+        poles eig(Ad − Bd K) in the z-plane (stable inside the unit circle).
     """
     return _lqr(model, Q, R, N, discrete=True)
 
@@ -449,17 +446,16 @@ def place(A, B, poles) -> np.ndarray:
 
     Parameters
     ----------
-    A : array_like
-        State matrix, n x n.
-    B : array_like
-        Input matrix, n x m (reshaped to n rows).
+    A, B : array_like
+        State matrix (n x n) and input matrix (n x m, reshaped to n rows); for m = 1 both go to
+        :func:`acker`, otherwise to scipy's ``place_poles``.
     poles : array_like
-        The n desired eigenvalues of A − B K.
+        The n desired eigenvalues of A − B K (for m > 1 none repeated more than rank(B) times).
 
     Returns
     -------
     np.ndarray
-        Gain K, m x n.
+        Gain K, m x n (``place_poles``' ``gain_matrix`` when m > 1).
 
     Raises
     ------

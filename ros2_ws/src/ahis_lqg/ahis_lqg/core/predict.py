@@ -227,15 +227,15 @@ def step_response(plant: PlantChannels, comp: tuple | None, ts: float, duration_
     Parameters
     ----------
     plant : PlantChannels
-        Continuous plant with command and disturbance inputs.
+        Continuous plant, discretised at ``ts`` by :func:`input_response`, which this calls.
     comp : tuple or None
-        (Ac, Bc, Cc, Dc) of the discrete compensator; None: open loop.
+        (Ac, Bc, Cc, Dc) closing the loop as the compensator runs it; None: the open-loop step.
     ts : float
-        Sample time [s].
+        Tick [s]: spacing of the returned samples and the discretisation period.
     duration_s : float
-        Length of the response [s].
+        Length of the response [s], rounded to a whole number of ticks.
     input_channel : int
-        Open loop: 0 the command, 1 the disturbance; with ``comp`` the step is on the disturbance.
+        Open loop only: the step is on the command (0) or the disturbance (1); ignored with ``comp``.
 
     Returns
     -------

@@ -45,7 +45,8 @@ def half_car_matrices(p: RigParameters) -> HalfCarMatrices:
     Parameters
     ----------
     p : RigParameters
-        The rig's parameter set (SI).
+        Source of the masses (m_s, I_s, m_u), the suspension and tyre springs and dampers
+        (k_s, c_s, k_t, c_t) and the half track b [m] that sets the body's mass split.
 
     Returns
     -------
@@ -80,7 +81,8 @@ def hydraulic_matrices(p: RigParameters) -> HydraulicMatrices:
     Parameters
     ----------
     p : RigParameters
-        The rig's parameter set (SI).
+        Source of the cylinder areas a1..a3 [m²], loss coefficients r1..r3, inertance i_h and
+        the accumulator capacitance c_h (from P0, P, V0, gamma).
 
     Returns
     -------
@@ -119,7 +121,8 @@ def coupling_matrices(p: RigParameters) -> CouplingMatrices:
     Parameters
     ----------
     p : RigParameters
-        The rig's parameter set (SI).
+        The areas a1, a2 build ``A_h``; with the circuit's fields (via :func:`hydraulic_matrices`)
+        they give the M_h, C_h, K_h terms. The mechanical fields are not read (G1 is fixed).
 
     Returns
     -------
@@ -144,7 +147,7 @@ def output_matrix_his(p: RigParameters) -> np.ndarray:
     Parameters
     ----------
     p : RigParameters
-        The rig's parameter set (SI).
+        Only the half track b [m] is read, for the roll angle φ_s = (x4 − x3)/(2b).
 
     Returns
     -------
@@ -162,7 +165,7 @@ def conventional_half_car(p: RigParameters) -> StateSpace:
     Parameters
     ----------
     p : RigParameters
-        The rig's parameter set (SI).
+        Mechanical fields only (masses, springs, dampers, b); the hydraulic ones are not read.
 
     Returns
     -------
@@ -190,7 +193,8 @@ def his_state_space(p: RigParameters, active: bool = True) -> StateSpace:
     Parameters
     ----------
     p : RigParameters
-        The rig's parameter set (SI).
+        The mechanics (masses, springs, dampers), the circuit (a1..a3, r1..r3, i_h, c_h) and b
+        for the output φ_s; only h goes unused.
     active : bool
         True: inputs (w1, w2, f_r, dx_a); False (passive HIS): (w1, w2, f_r).
 
@@ -223,7 +227,8 @@ def his_transfer_function_response(p: RigParameters, s: np.ndarray | complex) ->
     Parameters
     ----------
     p : RigParameters
-        The rig's parameter set (SI).
+        The fields :func:`his_state_space` reads; here they also give the input-rate terms
+        R1 (c_t, C_h2) and R2 (M_h2).
     s : complex or numpy.ndarray
         Laplace variable(s) [rad/s], e.g. j·2π·f.
 
@@ -255,7 +260,8 @@ def chamber_pressure_rows(p: RigParameters) -> tuple[np.ndarray, np.ndarray, np.
     Parameters
     ----------
     p : RigParameters
-        The rig's parameter set (SI).
+        The circuit's areas, losses and capacitance (the S_h, R_h rows of p1, p2); the mechanical
+        fields do not change the result.
 
     Returns
     -------

@@ -57,15 +57,16 @@ def identified_model(sensor_half_spacing_m: float = 0.7,
     sensor_half_spacing_m : float
         Half the LVDTs' lateral spacing s [m]: lvdt_left = −s·φ_s, lvdt_right = +s·φ_s (no bounce).
     drive_time_constant_s : float
-        Time constant of the drive's speed filter [s] (see :func:`actuator_chain_matrices`).
+        Time constant of the drive's speed filter [s] (see :func:`actuator_chain_matrices`), ahead of
+        the twin's displacement channels.
     servo_bandwidth_hz : float
-        Bandwidth of the roll actuator's servo [Hz].
+        Bandwidth of the roll actuator's servo [Hz], whose moment M feeds the twin's moment→roll channel.
 
     Returns
     -------
     StateSpace
-        Continuous SI model, 11 states, inputs ω_cmd [rad/s] and M_cmd [N·m], outputs
-        :data:`OUTPUTS` (bounce row 0; p_left/p_right = ±Δp/2 about P [Pa]).
+        Continuous SI model, 11 states (3 actuator/servo, 8 twin), inputs ω_cmd [rad/s] and
+        M_cmd [N·m], outputs :data:`OUTPUTS` (bounce row 0; p_left/p_right = ±Δp/2 about P [Pa]).
     """
     Aa, Ba, As, Bs = _base(drive_time_constant_s, servo_bandwidth_hz)
     uy = tf_model(*num_den(twin.DISPLACEMENT_TO_ROLL))
@@ -123,19 +124,19 @@ def physical_model(p: RigParameters, sensor_half_spacing_m: float | None = None,
     Parameters
     ----------
     p : RigParameters
-        The rig's parameter set (SI).
+        The half car's and the circuit's parameters, and the half track b for f_r = M/(2b).
     sensor_half_spacing_m : float or None
         Half the LVDTs' lateral spacing s [m] (lvdt = x_s ∓ s·φ_s); None uses the half track p.b.
     drive_time_constant_s : float
-        Time constant of the drive's speed filter [s].
+        Time constant of the drive's speed filter [s]; the chain's Δx_a is the HIS input.
     servo_bandwidth_hz : float
-        Bandwidth of the roll actuator's servo [Hz].
+        Bandwidth of the roll actuator's servo [Hz]; its moment state enters the half car as f_r.
 
     Returns
     -------
     StateSpace
-        Continuous SI model, 11 states, inputs ω_cmd [rad/s] and M_cmd [N·m], outputs
-        :data:`OUTPUTS` (pressures about P [Pa], Δp = p_left − p_right).
+        Continuous SI model, 11 states (ω, Δx_a, M, then the half car's 8), inputs ω_cmd [rad/s]
+        and M_cmd [N·m], outputs :data:`OUTPUTS` (pressures about P [Pa], Δp = p_left − p_right).
     """
     Aa, Ba, As, Bs = _base(drive_time_constant_s, servo_bandwidth_hz)
     his = his_state_space(p, active=True)
@@ -180,7 +181,7 @@ def rig_model(plant_model: str, p: RigParameters, sensor_half_spacing_m: float =
     sensor_half_spacing_m : float
         Half the LVDTs' lateral spacing [m] (roll ↔ displacements).
     servo_bandwidth_hz : float
-        Bandwidth of the roll actuator's servo [Hz].
+        Servo bandwidth [Hz], passed to either model (the drive keeps its default time constant).
 
     Returns
     -------
@@ -285,7 +286,8 @@ class RigEmulator:
         Returns
         -------
         bool
-            True if accepted; False for NaN/inf (the last command is held, ``rejected_commands`` += 1).
+            True if ``value_rad_s`` is now the held command; False for NaN/inf, which keeps the last
+            command and adds one to ``rejected_commands``.
         """
         if not math.isfinite(value_rad_s):
             self.rejected_commands += 1
@@ -305,7 +307,8 @@ class RigEmulator:
         Returns
         -------
         bool
-            True if accepted; False for NaN/inf (the last command is held, ``rejected_commands`` += 1).
+            True if accepted (perhaps clipped to ±MAX_ROLL_MOMENT_NM); False for NaN/inf: the moment
+            command stays as it was and ``rejected_commands`` grows by one.
         """
         if not math.isfinite(value_nm):
             self.rejected_commands += 1

@@ -45,9 +45,9 @@ class EmulatedRig:
         Parameters
         ----------
         motor_speed_rad_s : float
-            Motor speed command [rad/s].
+            Motor speed command [rad/s]; the emulator ignores NaN/inf and clips it at the limits as it steps.
         roll_moment_nm : float
-            Roll-disturbance moment command [N·m].
+            Roll-disturbance moment command [N·m]; NaN/inf is ignored, the rest held within ±MAX_ROLL_MOMENT_NM.
         """
         em = self.emulator
         em.set_motor_speed_command(motor_speed_rad_s)
@@ -59,10 +59,8 @@ class EmulatedRig:
 
         Parameters
         ----------
-        motor_speed_rad_s : float
-            Motor speed command [rad/s].
-        roll_moment_nm : float
-            Roll-disturbance moment command [N·m].
+        motor_speed_rad_s, roll_moment_nm : float
+            The commands [rad/s], [N·m] held after the sample, handled as in :meth:`advance`.
 
         Returns
         -------

@@ -65,7 +65,7 @@ def peak_table(result: SimulationResult) -> list[PeakRow]:
     Parameters
     ----------
     result : SimulationResult
-        The run.
+        The run; its monitored quantities (:meth:`SimulationResult.monitored`) and time axis are read.
 
     Returns
     -------
@@ -87,7 +87,7 @@ def exceeded(rows: list[PeakRow]) -> list[str]:
     Parameters
     ----------
     rows : list of PeakRow
-        A peak table.
+        A peak table (:func:`peak_table`); only each row's ``status`` is tested.
 
     Returns
     -------
@@ -104,14 +104,14 @@ def peak_table_markdown(rows: list[PeakRow], title: str = "") -> str:
     Parameters
     ----------
     rows : list of PeakRow
-        A peak table.
+        A peak table, one Markdown line per row in its order.
     title : str
-        Heading (``### title``) above the table; none if empty.
+        Heading (``### title``, then a blank line) above the table; none if empty.
 
     Returns
     -------
     str
-        The Markdown text, ending in a newline.
+        The Markdown text (heading, header row, one row per quantity), ending in a newline.
     """
     lines = [f"### {title}", ""] if title else []
     lines += ["| quantity | peak | limit | % of limit | at t [s] | status |", "|---|---:|---:|---:|---:|---|"]
@@ -129,14 +129,14 @@ def peak_table_csv(rows: list[PeakRow], extra: dict[str, str] | None = None) -> 
     Parameters
     ----------
     rows : list of PeakRow
-        A peak table.
+        A peak table, one CSV line per row.
     extra : dict of str to str, optional
         Column name → value, written first in every row.
 
     Returns
     -------
     str
-        The CSV text, a header line and one line per row.
+        The CSV text: a header line (the ``extra`` names first), then one line per quantity.
     """
     extra = extra or {}
     buf = io.StringIO()
@@ -169,7 +169,7 @@ def roll_summary(result: SimulationResult) -> RollSummary:
     Parameters
     ----------
     result : SimulationResult
-        The run.
+        The run; its system name, roll angle, bounce, Δp and actuator displacement series are read.
 
     Returns
     -------
@@ -194,12 +194,12 @@ def comparison_markdown(summaries: list[RollSummary], title: str = "") -> str:
     summaries : list of RollSummary
         One per system; the first is the reference of the RMS ratio.
     title : str
-        Heading (``### title``) above the table; none if empty.
+        Heading line ``### title`` over the comparison; an empty title gives none.
 
     Returns
     -------
     str
-        The Markdown text, ending in a newline.
+        The Markdown text, one row per summary in the given order, ending in a newline.
     """
     lines = [f"### {title}", ""] if title else []
     base = summaries[0].rms_roll if summaries else 0.0
@@ -227,7 +227,7 @@ def comparison_csv(summaries: list[RollSummary], scenario: str) -> str:
     Returns
     -------
     str
-        The CSV text, a header line and one line per system.
+        The CSV text: the fixed header (scenario, system, then the SI figures), one line per system.
     """
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")

@@ -65,14 +65,14 @@ def plot_run(result: SimulationResult, path: str | Path) -> Path:
     Parameters
     ----------
     result : SimulationResult
-        The run.
+        The run; its scenario and system name make the figure's title.
     path : str or pathlib.Path
-        PNG file to write.
+        PNG file to write (4 × 2 panels, 90 dpi); an existing file is replaced.
 
     Returns
     -------
     pathlib.Path
-        The file written.
+        ``path`` as a Path, once the figure is saved and closed.
     """
     m = result.monitored()
     t = result.time
@@ -112,12 +112,12 @@ def plot_comparison(results: list[SimulationResult], path: str | Path) -> Path:
     results : list of SimulationResult
         Runs of one scenario; the input panel and the title are taken from the first.
     path : str or pathlib.Path
-        PNG file to write.
+        Where the 2 × 2 overlay is saved as PNG.
 
     Returns
     -------
     pathlib.Path
-        The file written.
+        The written file's path.
     """
     fig, axes = plt.subplots(2, 2, figsize=(12, 7.5), sharex=True)
     ax = axes.ravel()

@@ -114,7 +114,7 @@ def conventional(p: RigParameters) -> StudySystem:
     Parameters
     ----------
     p : RigParameters
-        The rig's parameters (SI).
+        Only its mechanical fields matter (masses, springs, dampers, half track b); no circuit.
 
     Returns
     -------
@@ -135,7 +135,7 @@ def passive_his(p: RigParameters) -> StudySystem:
     Parameters
     ----------
     p : RigParameters
-        The rig's parameters (SI).
+        Gives the passive model and, through the hydraulic matrices, the pressure rows.
 
     Returns
     -------
@@ -187,7 +187,7 @@ def active_his_physical_lqr(p: RigParameters, design=None) -> StudySystem:
     Parameters
     ----------
     p : RigParameters
-        The rig's parameters (SI).
+        The plant closed by the loop, and the parameter set the default ``design`` is made for.
     design : ahis_lqg.core.presets.ObserverDesign, optional
         The controller; None = :func:`physical_lqr_for` ``(p)``.
 
@@ -226,9 +226,9 @@ def active_his_with_actuator_chain(p: RigParameters, name: str) -> StudySystem:
     Parameters
     ----------
     p : RigParameters
-        The rig's parameters (SI).
+        The active HIS plant and its pressure rows; the actuator chain does not depend on it.
     name : str
-        Name of the system (shown in results and plots).
+        Label for results and plots; the study passes ``"active HIS (<preset or file name>)"``.
 
     Returns
     -------
@@ -264,9 +264,9 @@ def roll_stiffness(p: RigParameters, system: str) -> float:
     Parameters
     ----------
     p : RigParameters
-        The rig's parameters (SI).
+        Parameter set of the model whose DC gain is read.
     system : str
-        ``conventional``; any other value gives the passive HIS.
+        ``"conventional"`` selects the unconnected half car; any other value the passive HIS (Δx_a = 0).
 
     Returns
     -------
@@ -283,7 +283,7 @@ def passive_roll_resonance(p: RigParameters) -> float:
     Parameters
     ----------
     p : RigParameters
-        The rig's parameters (SI).
+        Parameter set of the passive HIS whose f_r → φ_s response is scanned.
 
     Returns
     -------
@@ -313,7 +313,7 @@ def identified_twin(p: RigParameters, name: str) -> StudySystem:
     p : RigParameters
         The rig's parameters; only the half track ``p.b`` [m] is used (sensor half spacing, M = 2b·f_r).
     name : str
-        Name of the system (shown in results and plots).
+        Label for results and plots, e.g. ``"passive HIS (twin)"`` (the study marks the twin so).
 
     Returns
     -------

@@ -184,9 +184,9 @@ def message_definition(type_name: str, prefixes: Sequence[str | Path] | None = N
     Parameters
     ----------
     type_name : str
-        ``pkg/msg/Type`` or ``pkg/Type``.
+        The root type, ``pkg/msg/Type`` or ``pkg/Type``; its nested types are found from its fields.
     prefixes : sequence of str or pathlib.Path, optional
-        Install prefixes to search (default: AMENT_PREFIX_PATH).
+        Where each ``.msg`` is looked up, root and dependencies alike (:func:`interface_file`).
 
     Returns
     -------
@@ -226,9 +226,9 @@ def type_description_hash(type_name: str, prefixes: Sequence[str | Path] | None 
     Parameters
     ----------
     type_name : str
-        ``pkg/msg/Type`` or ``pkg/Type``.
+        ``pkg/msg/Type`` or ``pkg/Type``; the hash is the one listed for ``pkg/msg/Type``.
     prefixes : sequence of str or pathlib.Path, optional
-        Install prefixes to search (default: AMENT_PREFIX_PATH).
+        Where the type's rosidl ``.json`` is looked up (:func:`interface_file`).
 
     Returns
     -------

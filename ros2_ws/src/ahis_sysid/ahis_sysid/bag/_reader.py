@@ -260,7 +260,7 @@ class BagReader:
         Parameters
         ----------
         topic : str
-            Topic name.
+            Any topic of the file, kept or not (``channels`` lists them all).
 
         Returns
         -------
@@ -306,7 +306,7 @@ class BagReader:
         Parameters
         ----------
         topic : str
-            Topic name.
+            Topic whose layout (:meth:`layout`) is listed; it need not be kept.
 
         Returns
         -------
@@ -321,7 +321,7 @@ class BagReader:
         Parameters
         ----------
         topic : str
-            Topic name.
+            Topic to extract; one in the file but not kept gives empty arrays.
         fields : iterable of str
             Dotted names of scalar numeric fields (duplicates ignored).
 

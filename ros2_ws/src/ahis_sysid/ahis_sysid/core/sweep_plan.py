@@ -69,42 +69,45 @@ class ChannelLimits:
     actuator_displacement_max_m: float = LIMIT_BY_NAME["actuator_displacement"].limit
 
     def max_amplitude(self, channel: str) -> float:
-        """The largest allowed excitation amplitude of a channel.
+        """The largest excitation amplitude of a channel; :func:`plan_sweep` refuses a request above it.
 
         Parameters
         ----------
         channel : str
-            ``"disturbance"``; any other value is taken as ``"motor_speed"``.
+            Channel whose ceiling is read: ``"disturbance"`` selects the roll-moment limit, any
+            other value the motor-speed clamp (that is, ``"motor_speed"``).
 
         Returns
         -------
         float
-            ``disturbance_max_nm`` [N·m] or ``motor_speed_max_rad_s`` [rad/s].
+            The ceiling: ``disturbance_max_nm`` [N·m] or ``motor_speed_max_rad_s`` [rad/s].
         """
         return self.disturbance_max_nm if channel == "disturbance" else self.motor_speed_max_rad_s
 
     def default_amplitude(self, channel: str) -> float:
-        """The amplitude used when a request gives none (0).
+        """The amplitude used when a request gives none (0); like :meth:`max_amplitude`, but the
+        default fields instead of the ceilings.
 
         Parameters
         ----------
         channel : str
-            ``"disturbance"``; any other value is taken as ``"motor_speed"``.
+            Channel to fill in: the disturbance default for ``"disturbance"``, else the motor-speed one.
 
         Returns
         -------
         float
-            ``disturbance_default_nm`` [N·m] or ``motor_speed_default_rad_s`` [rad/s].
+            ``disturbance_default_nm`` [N·m] or ``motor_speed_default_rad_s`` [rad/s]; not checked
+            against the ceiling here (:func:`plan_sweep` does that).
         """
         return self.disturbance_default_nm if channel == "disturbance" else self.motor_speed_default_rad_s
 
     def unit(self, channel: str) -> str:
-        """The unit of a channel's amplitude, for messages.
+        """The unit of a channel's amplitude, for the refusal messages of :func:`plan_sweep`.
 
         Parameters
         ----------
         channel : str
-            ``"disturbance"``; any other value is taken as ``"motor_speed"``.
+            Channel named in the message; a roll moment for ``"disturbance"``, otherwise a motor speed.
 
         Returns
         -------
