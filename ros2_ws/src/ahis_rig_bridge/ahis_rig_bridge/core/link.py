@@ -88,7 +88,7 @@ class SerialLink:
         try:
             make_raw(fd, self.baud)
             termios.tcflush(fd, termios.TCIOFLUSH)
-            os.fstat(fd)  # check_present compares against it later: it must answer now
+            os.fstat(fd)  # a descriptor fstat cannot answer is no device check_present could verify
         except (OSError, termios.error) as exc:
             os.close(fd)
             raise LinkLost(f"{self.path} is not a usable tty: {exc}") from None
@@ -171,7 +171,11 @@ class SerialLink:
         except OSError as exc:
             raise LinkLost(f"{self.path}: write failed: {exc.strerror or exc}") from None
         self.bytes_written += n
-        rest = data[n:]
+        if n < len(data):
+            self._finish(fd, data[n:])
+        return True
+
+    def _finish(self, fd: int, rest: bytes) -> None:
         # rare on a tty: finish the frame (a cut one would desynchronise the device's decoder),
         # waiting for room a bounded time
         deadline = time.monotonic() + self.FINISH_FRAME_S
@@ -188,7 +192,6 @@ class SerialLink:
                 raise LinkLost(f"{self.path}: write failed: {exc.strerror or exc}") from None
             rest = rest[k:]
             self.bytes_written += k
-        return True
 
     def check_present(self) -> None:
         """Raise LinkLost if the device node vanished or now names another device."""

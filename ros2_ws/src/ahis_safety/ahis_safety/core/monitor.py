@@ -259,8 +259,7 @@ class SafetyMonitor:
         Trip or None
             The trip this command latched, or None (no trip, or already tripped).
         """
-        self._streams["motor_command"].last_s = now_s
-        self._streams["motor_command"].count += 1
+        self._heard("motor_command", now_s, True)
         if not math.isfinite(motor_speed_rad_s):
             self._command_rad_s = motor_speed_rad_s
             return self._latch(f"non-finite motor speed command ({motor_speed_rad_s}) at sequence {sequence}",
@@ -396,10 +395,8 @@ class SafetyMonitor:
         return None
 
     def _invalid_note(self, name: str) -> str:
-        for key, stream in self._streams.items():
-            if topic(key).name == name and stream.invalid:
-                return f"; {stream.invalid} invalid (clipped) readings so far"
-        return ""
+        invalid = {topic(key).name: stream.invalid for key, stream in self._streams.items()}.get(name, 0)
+        return f"; {invalid} invalid (clipped) readings so far" if invalid else ""
 
     def stale_streams(self, now_s: float) -> list[str]:
         """Streams that count as stale now (only while the system is active).
