@@ -12,6 +12,7 @@ stops everything.
 """
 from __future__ import annotations
 
+import functools
 import math
 import threading
 import time
@@ -41,6 +42,15 @@ SCHEMA = core.CONFIG_SCHEMA
 """The node's parameters (one definition, in the core: the offline studies build from the same file)."""
 WRITABLE = ("watchdog_s",)
 """Keys ``ros2 param set`` may change while running (the others are read-only)."""
+
+
+def _under_lock(method):
+    """``method`` run holding the node's lock (why there is one: ``CompensatorNode.__init__``)."""
+    @functools.wraps(method)
+    def locked(self, *args):
+        with self._lock:
+            return method(self, *args)
+    return locked
 
 
 class CompensatorNode(Node):
@@ -165,11 +175,8 @@ class CompensatorNode(Node):
         if self.stale:
             self.stale = False
 
+    @_under_lock
     def on_safety(self, msg) -> None:
-        with self._lock:
-            self._on_safety(msg)
-
-    def _on_safety(self, msg) -> None:
         was = self.comp.tripped
         self.comp.trip(bool(msg.tripped))
         if msg.tripped and not was:
@@ -215,15 +222,10 @@ class CompensatorNode(Node):
             response.message = str(exc)
             self.get_logger().error(f"set_mode refused: {exc}")
         response.mode, response.preset = self.comp.mode, self.preset
-        self.message = response.message
-        self.on_status()
-        return response
+        return self._reported(response)
 
+    @_under_lock
     def on_arm(self, request, response):
-        with self._lock:
-            return self._on_arm(request, response)
-
-    def _on_arm(self, request, response):
         try:
             if request.data and self.config_error and self.comp.mode in ("passive", "lqg") \
                     and self.comp.laws["lqg"] is None:
@@ -236,15 +238,16 @@ class CompensatorNode(Node):
             response.success, response.message = True, "armed" if request.data else "disarmed"
         except core.CompensatorError as exc:
             response.success, response.message = False, str(exc)
+        return self._reported(response)
+
+    def _reported(self, response):
+        """``response``, its message kept as the status message and the status published at once."""
         self.message = response.message
         self.on_status()
         return response
 
+    @_under_lock
     def on_set_excitation(self, request, response):
-        with self._lock:
-            return self._on_set_excitation(request, response)
-
-    def _on_set_excitation(self, request, response):
         try:
             spec = ProfileSpec(request.profile, request.amplitude, request.offset, request.frequency_hz,
                                request.start_hz, request.stop_hz, request.duration_s,
@@ -273,11 +276,8 @@ class CompensatorNode(Node):
         return response
 
     # ------------------------------------------------------------- status
+    @_under_lock
     def on_status(self) -> None:
-        with self._lock:
-            self._on_status()
-
-    def _on_status(self) -> None:
         if self.last_rx_wall is not None and time.monotonic() - self.last_rx_wall > self.cfg["watchdog_s"]:
             if not self.stale:
                 self.stale = True

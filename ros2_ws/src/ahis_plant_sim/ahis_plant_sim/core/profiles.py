@@ -39,10 +39,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ahis_common.checks import finite
+from ahis_common.topics import TICK_RATE_HZ
+
 PROFILE_KINDS = ("none", "sine", "step", "drop", "chirp", "multisine", "file")
 DEFAULT_DURATION_S = {"drop": 2.0, "chirp": 20.0, "multisine": 10.0}
-NYQUIST_HZ = 500.0  # 1 kHz tick (ahis_common.topics.TICK_RATE_HZ)
-TICK_RATE_HZ = 2 * NYQUIST_HZ
 MIN_SAMPLES_PER_PERIOD = 20
 MAX_FREQUENCY_HZ = TICK_RATE_HZ / MIN_SAMPLES_PER_PERIOD   # 50 Hz: ≥ 20 samples per period
 MAX_DURATION_S = 24 * 3600.0         # duration_s, ramp_s
@@ -165,13 +166,7 @@ class Profile:
 
 
 def _finite(name: str, value: float) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ProfileError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ProfileError(f"{name} must be finite, got {value!r}")
-    return v
+    return finite(name, value, ProfileError)
 
 
 def _frequency(name: str, value: float) -> float:

@@ -321,11 +321,17 @@ class PlantNode(Node):
         """Step past tick k; False when the loop must return to the executor (finished, or a
         composed slice is used up: the continue timer resumes it)."""
         self._waiting = False
+        return self._advance_emulated(self._timeout_timer)
+
+    def _advance_emulated(self, timer) -> bool:
+        """Step past tick k in emulated time, waiting for the readers every BACKPRESSURE_TICKS;
+        at the end of the run ``timer`` (the one driving the steps) stops and the run finishes.
+        False once finished."""
         self.advance()
         if self.k % BACKPRESSURE_TICKS == 0:
             self._backpressure()
         if self.finished:
-            self._timeout_timer.cancel()
+            timer.cancel()
             self._finish()
             return False
         return True
@@ -339,12 +345,7 @@ class PlantNode(Node):
 
     def _free_run(self) -> None:
         self.publish_frame(self.k * 1_000_000)
-        self.advance()
-        if self.k % BACKPRESSURE_TICKS == 0:
-            self._backpressure()
-        if self.finished:
-            self._free_run_timer.cancel()
-            self._finish()
+        self._advance_emulated(self._free_run_timer)
 
     # -- realtime ---------------------------------------------------------------------
     def _set_tick_priority(self, offset: int = 0) -> None:

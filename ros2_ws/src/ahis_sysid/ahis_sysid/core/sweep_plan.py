@@ -37,6 +37,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ahis_common.checks import finite
 from ahis_common.limits import BALL_SCREW_LEAD_M, LIMIT_BY_NAME, MAX_CONTROLLER_MOTOR_SPEED_RAD_S
 from ahis_common.topics import TICK_RATE_HZ
 from ahis_plant_sim.core.profiles import schroeder_phases  # one definition, shared with the excitation profiles
@@ -191,13 +192,13 @@ class SweepPlan:
 
 
 def _finite(name: str, value: float) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise SweepRequestError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise SweepRequestError(f"{name} must be finite, got {v!r}")
-    return v
+    return finite(name, value, SweepRequestError)
+
+
+def _check_controller_mode(mode: str) -> None:
+    if mode not in CONTROLLER_MODES:
+        known = ", ".join(repr(m) for m in CONTROLLER_MODES)
+        raise SweepRequestError(f"controller_mode {mode!r} unknown; use one of {known}")
 
 
 def snap_frequency(f_hz: float, periods: int, fs: float) -> tuple[float, int]:
@@ -333,9 +334,7 @@ def plan_sweep(req: SweepRequest, limits: ChannelLimits, rules: PlanRules = Plan
     channel = req.channel or "disturbance"
     if channel not in CHANNELS:
         raise SweepRequestError(f"channel {channel!r} unknown; use one of {', '.join(CHANNELS)}")
-    if req.controller_mode not in CONTROLLER_MODES:
-        known = ", ".join(repr(m) for m in CONTROLLER_MODES)
-        raise SweepRequestError(f"controller_mode {req.controller_mode!r} unknown; use one of {known}")
+    _check_controller_mode(req.controller_mode)
     amplitude = _finite("amplitude", req.amplitude)
     if amplitude < 0:
         raise SweepRequestError(f"amplitude = {amplitude}: must be > 0 (0 = channel default)")
@@ -475,8 +474,7 @@ def plan_drop_test(req: DropTestRequest, limits: ChannelLimits, rules: PlanRules
     if hold + rec > rules.max_duration_s:
         raise SweepRequestError(f"hold_time_s + record_time_s = {hold + rec:.4g} s, beyond the limit of "
                                 f"{rules.max_duration_s:g} s (24 h)")
-    if req.controller_mode not in CONTROLLER_MODES:
-        raise SweepRequestError(f"controller_mode {req.controller_mode!r} unknown")
+    _check_controller_mode(req.controller_mode)
     hold = hold or 3.0
     rec = rec or 5.0
     return DropTestPlan(moment, int(round(hold * fs)), int(round(rec * fs)), req.controller_mode,
