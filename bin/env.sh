@@ -40,6 +40,12 @@ export AMENT_PREFIX_PATH="$_ahis_ament"
 export CMAKE_PREFIX_PATH="$_ahis_ament"
 
 export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
+# Synchronous DDS writes (rmw_fastrtps's default, pinned so a user's environment does not flip it):
+# asynchronous publication moves the send to Fast DDS's thread, and on two cores that made the
+# composed loop worse, not better (bin/ahis bench loop / lockstep, alternating, 2026-12-23:
+# latency p99 73-101 ms vs 5-8 ms, 14-239 bag gaps vs 0, lockstep 1.10-1.47x vs 1.19-1.91x).
+# Set it before sourcing this file to measure the other mode.
+export RMW_FASTRTPS_PUBLICATION_MODE="${RMW_FASTRTPS_PUBLICATION_MODE:-SYNCHRONOUS}"
 export ROS_DOMAIN_ID="${AHIS_DOMAIN_ID:-${ROS_DOMAIN_ID:-42}}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${AHIS_DISCOVERY_RANGE:-LOCALHOST}"
 export PYTHONUNBUFFERED=1

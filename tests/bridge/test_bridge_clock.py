@@ -38,3 +38,15 @@ def test_drift_beyond_the_resync_limit_reanchors_and_wraparound_is_continuous():
 def test_device_time_stamps_are_the_device_clock_itself():
     clk = DeviceClock(resync_s=0.05)
     assert [clk.device_ns(k * 1000) for k in range(3)] == [0, MS, 2 * MS]
+
+
+def test_device_and_host_stamps_keep_separate_orders():
+    # one clock asked for both time bases: a host stamp (~1.7e18 ns) must not push the
+    # device stamps, which start at 0, to "last host stamp + 1 ns", nor the other way round
+    clk = DeviceClock(resync_s=0.05)
+    host = 1_700_000_000 * 1000 * MS
+    assert clk.stamp_ns(1000, host) == host
+    assert clk.device_ns(2000) == 2 * MS
+    assert clk.stamp_ns(3000, host + 2 * MS) == host + 2 * MS
+    clk.reset()
+    assert clk.device_ns(0) == 0

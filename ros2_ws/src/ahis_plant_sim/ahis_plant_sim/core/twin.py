@@ -52,7 +52,9 @@ CONTROLLER_MODEL_EQ_8_2 = {
 PRESSURE_AUXILIARY_POLE_RAD_S = 2 * math.pi * 1500.0
 """Double auxiliary pole making u→Δp proper (module note)."""
 
-assert abs(num_den(COMMAND_TO_DISPLACEMENT)[1][1] - DRIVE_POLE_RAD_S) < 1e-12  # the actuator chain's drive pole
+if abs(num_den(COMMAND_TO_DISPLACEMENT)[1][1] - DRIVE_POLE_RAD_S) > 1e-12:
+    # the two tables state the actuator chain's drive pole twice; an edit to one alone is a bug
+    raise RuntimeError("twin: COMMAND_TO_DISPLACEMENT's drive pole differs from DRIVE_POLE_RAD_S")
 
 
 def pressure_channel_proper() -> TransferFunction:

@@ -19,12 +19,13 @@ class DeviceClock:
         self.anchor_ns: int | None = None
         self._last_us: int | None = None
         self._epoch = 0
-        self._last_stamp = -1
+        self._last = {"device": -1, "host": -1}     # each time base keeps its own order
         self.resyncs = 0
 
     def reset(self) -> None:
-        """Forget the anchor, the wrap count and the last stamp (a new link); ``resyncs`` is kept."""
-        self.anchor_ns, self._last_us, self._epoch, self._last_stamp = None, None, 0, -1
+        """Forget the anchor, the wrap count and the last stamps (a new link); ``resyncs`` is kept."""
+        self.anchor_ns, self._last_us, self._epoch = None, None, 0
+        self._last = {"device": -1, "host": -1}
 
     def device_ns(self, device_us: int) -> int:
         """The device's own time (unwrapped µs counter) in ns, strictly increasing.
@@ -40,10 +41,14 @@ class DeviceClock:
             Unwrapped device time [ns]; the last stamp + 1 ns when it would not exceed it.
         """
         self._unwrap(device_us)
-        stamp = (self._epoch * fr.SEQUENCE_MODULUS + device_us) * 1000
-        if stamp <= self._last_stamp:
-            stamp = self._last_stamp + 1
-        self._last_stamp = stamp
+        return self._after_last("device", (self._epoch * fr.SEQUENCE_MODULUS + device_us) * 1000)
+
+    def _after_last(self, base: str, stamp: int) -> int:
+        """``stamp``, or the last stamp of ``base`` + 1 ns when it would not exceed it."""
+        last = self._last[base]
+        if stamp <= last:
+            stamp = last + 1
+        self._last[base] = stamp
         return stamp
 
     def _unwrap(self, device_us: int) -> None:
@@ -78,7 +83,4 @@ class DeviceClock:
             self.resyncs += 1
             self.anchor_ns = host_ns - t_ns
             stamp = host_ns
-        if stamp <= self._last_stamp:
-            stamp = self._last_stamp + 1
-        self._last_stamp = stamp
-        return stamp
+        return self._after_last("host", stamp)
