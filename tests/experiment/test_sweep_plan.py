@@ -118,3 +118,10 @@ def test_drop_test_defaults_and_limits():
         plan_drop_test(DropTestRequest(hold_moment_nm=-600.0), LIMITS)
     with pytest.raises(SweepRequestError, match="finite"):
         plan_drop_test(DropTestRequest(hold_time_s=float("nan")), LIMITS)
+
+
+@pytest.mark.parametrize("plan, request_type", [(plan_sweep, SweepRequest), (plan_drop_test, DropTestRequest)])
+def test_an_unknown_controller_mode_is_refused_with_the_known_ones(plan, request_type):
+    # the sweep and the drop test refuse it in the same words, listing what is accepted
+    with pytest.raises(SweepRequestError, match=r"controller_mode 'turbo' unknown; use one of .*'lqg'"):
+        plan(request_type(controller_mode="turbo"), LIMITS)
