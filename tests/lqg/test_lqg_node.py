@@ -191,3 +191,35 @@ def test_missing_readings_raise_the_stale_flag(launcher, ros_node):
         assert age and int(age.group(1)) > 50, refused.message
     finally:
         rig.close()
+
+
+def test_arming_is_refused_while_the_readings_arrive_too_old_to_answer(launcher, ros_node):
+    # a real-time process behind its stream from the start: readings are taken by the estimator
+    # and none is answered, so an armed loop would send no command; arming says so, not "armed"
+    import time
+    from ahis_lqg.nodes.compensator import MAX_READING_AGE_NS
+    rig = start(launcher, ros_node)
+    try:
+        assert mode(ros_node, "lqg", "moderate").success
+        old = LvdtReading(sequence=1, roll_angle_rad=1e-3, valid=True)
+        old.header.stamp = stamp_from_ns(time.time_ns() - 2 * MAX_READING_AGE_NS)
+        rig.pub.publish(old)
+        for _ in range(200):
+            rclpy.spin_once(ros_node, timeout_sec=0.05)
+            if any(s.backlog_readings >= 1 for s in rig.status):
+                break
+        assert any(s.backlog_readings >= 1 for s in rig.status), "the old reading was not taken"
+        assert 1 not in rig.commands                      # not answered
+        refused = arm(ros_node)
+        assert not refused.success and "behind the stream" in refused.message, refused.message
+        fresh = LvdtReading(sequence=2, roll_angle_rad=1e-3, valid=True)
+        fresh.header.stamp = stamp_from_ns(time.time_ns())
+        rig.pub.publish(fresh)
+        for _ in range(200):
+            rclpy.spin_once(ros_node, timeout_sec=0.05)
+            if 2 in rig.commands:
+                break
+        assert 2 in rig.commands                           # answered: caught up
+        assert arm(ros_node).success
+    finally:
+        rig.close()

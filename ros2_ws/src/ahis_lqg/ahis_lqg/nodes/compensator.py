@@ -230,6 +230,11 @@ class CompensatorNode(Node):
             if request.data and self.config_error and self.comp.mode in ("passive", "lqg") \
                     and self.comp.laws["lqg"] is None:
                 raise core.CompensatorError(f"arming refused: {self.config_error}")
+            if request.data and self.last_rx_wall is None and self.too_old:
+                # readings arrive and none was answered, so the watchdog below has no time to go by
+                raise core.CompensatorError(f"arming refused: no roll reading answered yet; {self.too_old} arrived "
+                                            f"older than {MAX_READING_AGE_NS * 1e-6:g} ms (this process is behind "
+                                            "the stream: stale)")
             if request.data and self.stale:
                 age_ms = (time.monotonic() - self.last_rx_wall) * 1e3
                 raise core.CompensatorError(f"arming refused: no roll measurement for {age_ms:.0f} ms, more than "
