@@ -37,6 +37,10 @@ STREAMS = ("/rig/adc", "/rig/truth", "/sensors/lvdt", "/sensors/pressure", "/rig
 """The 1 kHz streams (one message per tick each) whose completeness a bag shows."""
 
 
+class BenchError(RuntimeError):
+    """The graph could not be brought to the state a figure needs (up, armed, recording); the text says why."""
+
+
 @dataclass(frozen=True)
 class SampleCounts:
     """What a bag holds of the loop's streams (:func:`bag_sample_counts`)."""
@@ -124,7 +128,7 @@ class _Graph:
             missing = wait_for_nodes(self.node, [s.name for s in specs], timeout_s=120.0)
             dead = [p.name for p in self.procs if not p.alive()]
             if missing or dead:
-                raise RuntimeError(f"graph did not come up: missing {missing}, exited {dead}; logs in {self.log_dir}")
+                raise BenchError(f"graph did not come up: missing {missing}, exited {dead}; logs in {self.log_dir}")
         except BaseException:
             self.__exit__()
             raise
@@ -157,16 +161,16 @@ def _arm_lqg(g: _Graph, status: list, timeout_s: float = 90.0) -> None:
     while not status or status[-1].last_sequence < 500:
         g.spin(0.1)
         if time.monotonic() > deadline:
-            raise RuntimeError("no readings reached the compensator")
+            raise BenchError("no readings reached the compensator")
     r = g.call("set_mode", service("set_mode")[1].Request(mode="lqg", preset="moderate"))
     if not r.success:
-        raise RuntimeError(f"set_mode refused: {r.message}")
+        raise BenchError(f"set_mode refused: {r.message}")
     while True:
         r = g.call("arm", service("arm")[1].Request(data=True))
         if r.success:
             return
         if time.monotonic() > deadline:
-            raise RuntimeError(f"arming refused: {r.message}")
+            raise BenchError(f"the compensator did not arm within {timeout_s:g} s: {r.message}")
         g.spin(0.5)
 
 
@@ -196,7 +200,7 @@ def loop(seconds: float, layout: str = "composed", graph_name: str = "emulated",
         name = f"bench_loop_{layout}"
         r = g.call("record_start", service("record_start")[1].Request(name=name))
         if not r.success:
-            raise RuntimeError(f"recording refused: {r.message}")
+            raise BenchError(f"recording refused: {r.message}")
         g.spin(0.5)
         first = status[-1]
         g.spin(seconds)

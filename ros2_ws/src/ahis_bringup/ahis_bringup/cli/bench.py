@@ -25,12 +25,20 @@ def register(sub) -> None:
 
 def cmd_bench(args) -> int:
     from ahis_bringup import bench
-    if args.bench == "loop":
-        result = bench.loop(args.seconds, args.layout, args.graph, args.tick_priority)
-    else:
-        result = bench.lockstep(args.seconds, args.layout)
+    try:
+        if args.bench == "loop":
+            result = bench.loop(args.seconds, args.layout, args.graph, args.tick_priority)
+        else:
+            result = bench.lockstep(args.seconds, args.layout)
+        status = 0
+    except bench.BenchError as exc:
+        # no figures: the JSON says why, so a script comparing runs records the failure too
+        result = {"bench": args.bench, "layout": args.layout, "graph": getattr(args, "graph", "emulated"),
+                  "seconds": args.seconds, "error": str(exc)}
+        print(f"ahis bench {args.bench}: {exc}", file=sys.stderr, flush=True)
+        status = 1
     print(json.dumps(result) if args.json else json.dumps(result, indent=2), flush=True)
     # the conditions belong with the figures (the machine may be shared): on stderr, JSON stays clean
     print(f"load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}, {os.cpu_count()} CPUs",
           file=sys.stderr, flush=True)
-    return 0
+    return status
