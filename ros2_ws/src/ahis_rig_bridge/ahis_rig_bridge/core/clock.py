@@ -16,16 +16,15 @@ class DeviceClock:
 
     def __init__(self, resync_s: float):
         self.resync_ns = int(resync_s * 1e9)
+        self.resyncs = 0
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the anchor, the wrap count and the last stamps (a new link); ``resyncs`` is kept."""
         self.anchor_ns: int | None = None
         self._last_us: int | None = None
         self._epoch = 0
         self._last = {"device": -1, "host": -1}     # each time base keeps its own order
-        self.resyncs = 0
-
-    def reset(self) -> None:
-        """Forget the anchor, the wrap count and the last stamps (a new link); ``resyncs`` is kept."""
-        self.anchor_ns, self._last_us, self._epoch = None, None, 0
-        self._last = {"device": -1, "host": -1}
 
     def device_ns(self, device_us: int) -> int:
         """The device's own time (unwrapped µs counter) in ns, strictly increasing.
