@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import shutil
 
+import numpy as np
 import pytest
 
 from ahis_common.topics import recorded_topics, topic
@@ -179,3 +180,18 @@ def test_close_returns_the_metadata_document_again_on_a_second_call(tmp_path):
     first = w.close()
     assert first["rosbag2_bagfile_information"]["message_count"] == 3
     assert w.close() == first
+
+
+def test_publish_times_come_back_in_the_order_of_the_series(tmp_path):
+    # _write stamps message i with log time 1 s + i ms and publish time 5 ns before it; small
+    # chunks, so the times span many chunks and the order across them is checked too
+    _write(tmp_path, "pt", ["adc", "lvdt"], 400)
+    with BagReader(tmp_path / "pt", ["/rig/adc"]) as r:
+        series = r.series("/rig/adc", ["sequence"])
+        published = r.publish_times("/rig/adc")
+        assert published.dtype == np.int64 and published.size == 400
+        assert list(published - series.log_time_ns) == [-5] * 400
+        assert list(series.fields["sequence"]) == list(range(400))
+        assert r.publish_times("/sensors/lvdt").size == 0           # in the file, not kept
+        with pytest.raises(bagcore.BagError, match="no_such"):
+            r.publish_times("/no_such")

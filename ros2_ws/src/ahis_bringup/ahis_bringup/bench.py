@@ -7,7 +7,9 @@ issue's fields; the CLI (``ahis_bringup/cli/bench.py``) and the scripts under
 
 - :func:`loop`: real time, compensator armed in LQG moderate, safety monitor and recorder
   running (and recording the window). Latency = the compensator's own stamp → publish
-  figure (ControllerStatus, sampled at its status rate); missed fraction = the gaps in the
+  figure (ControllerStatus, sampled at its status rate); ``command_latency_us`` = the same
+  span for every recorded command (its DDS publish time in the bag minus the stamp of the
+  reading it answers; ``commands_recorded`` of them); missed fraction = the gaps in the
   compensator's reading sequence over the window; also ``backlog_fraction`` (readings
   the compensator took into its estimator without answering: it was behind and answered
   the newest). Emulated graph: period error = |Δ tick start − 1 ms| of the plant's tick
@@ -89,6 +91,11 @@ def bag_sample_counts(bag_dir: str | Path, streams: tuple[str, ...] = STREAMS) -
         u = np.unique(np.asarray(values, dtype=np.int64))
         counts[name] = (int(u.size), int(u[-1] - u[0] + 1) if u.size else 0)
     return SampleCounts(counts, missed, skipped)
+
+
+def _stamps_ns(series) -> np.ndarray:
+    """Header stamps [ns] of a series read with ``header.stamp.sec`` and ``header.stamp.nanosec``."""
+    return series.fields["header.stamp.sec"].astype(np.int64) * 1_000_000_000 + series.fields["header.stamp.nanosec"]
 
 
 def _stats(values: np.ndarray) -> dict[str, float]:
@@ -210,18 +217,22 @@ def loop(seconds: float, layout: str = "composed", graph_name: str = "emulated",
     ticks = int(last.last_sequence - first.last_sequence)
     missed = int(last.missed_samples - first.missed_samples)
     latency = np.array([s.latency_s for s in window]) * 1e6
-    stamps, seqs = [], []
     from ahis_sysid.bag import BagReader
-    for _ch, _t, msg in BagReader(stop.bag_path or r.bag_path, ["/rig/adc"]).messages(decode=True):
-        stamps.append(int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec))
-        seqs.append(int(msg.sequence))
-    st, sq = np.asarray(stamps, dtype=np.int64), np.asarray(seqs, dtype=np.int64)
+    stamp_fields = ["header.stamp.sec", "header.stamp.nanosec", "sequence"]
+    with BagReader(stop.bag_path or r.bag_path, ["/rig/adc", "/rig/motor_speed_command"]) as bag:
+        adc = bag.series("/rig/adc", stamp_fields)
+        cmd = bag.series("/rig/motor_speed_command", stamp_fields)
+        # every recorded command: its DDS publish time against the stamp of the reading it answers
+        cmd_latency = (bag.publish_times("/rig/motor_speed_command") - _stamps_ns(cmd)) / 1e3
+    st, sq = _stamps_ns(adc), adc.fields["sequence"].astype(np.int64)
     order = np.argsort(sq)
     st, sq = st[order], sq[order]
     consecutive = np.diff(sq) == 1
     out = {"layout": layout, "graph": graph_name, "seconds": float(seconds), "ticks": ticks,
            "missed_fraction": missed / ticks if ticks else float("nan"),
            "latency_us": _stats(latency),
+           "command_latency_us": _stats(cmd_latency),
+           "commands_recorded": int(cmd_latency.size),
            "period_error_us": _stats(np.abs(np.diff(st)[consecutive] - 1_000_000) / 1e3),
            "backlog_fraction": int(last.backlog_readings - first.backlog_readings) / ticks if ticks else float("nan"),
            "bag_gaps": int(sq[-1] - sq[0] + 1 - np.unique(sq).size) if sq.size else None}

@@ -343,6 +343,28 @@ class BagReader:
             return TopicSeries(topic, ch.type_name, np.zeros(0, np.int64), {f: np.zeros(0) for f in flds})
         return _extract(ch, layout, flds, p, str(self.path))
 
+    def publish_times(self, topic: str) -> np.ndarray:
+        """Publish times of a kept topic's messages (the recorder writes the DDS source timestamp).
+
+        Parameters
+        ----------
+        topic : str
+            Topic in the file (BagError otherwise); one not kept gives an empty array.
+
+        Returns
+        -------
+        numpy.ndarray
+            int64 publish times [ns], one per message, in the order :meth:`series` gives them.
+        """
+        self.channel(topic)
+        p = self._kept.get(topic)
+        if p is None:
+            return np.zeros(0, np.int64)
+        # the MCAP Message record ends its fixed part with the u64 publish time, just before the data
+        parts = [np.ascontiguousarray(np.frombuffer(buffer, np.uint8)[(starts - 8)[:, None] + np.arange(8)])
+                 .view("<u8").ravel() for buffer, starts, _lengths in p.parts]
+        return np.concatenate(parts).astype(np.int64)
+
     def messages(self, topics: Optional[Iterable[str]] = None, *, decode: bool = False
                  ) -> Iterator[tuple[ChannelInfo, int, Any]]:
         """(channel, log time ns, CDR bytes — or the decoded message with ``decode``) in log-time order.
