@@ -31,8 +31,25 @@ def test_drift_beyond_the_resync_limit_reanchors_and_wraparound_is_continuous():
     a = clk.stamp_ns(top, 5_000 * MS)
     b = clk.stamp_ns(0, 5_000 * MS + MS + 296)       # device µs counter wrapped (2^32 µs)
     assert 0 < b - a <= MS
-    c = clk.stamp_ns(1000, 5_000 * MS + 80 * MS)    # 78 ms behind the host: re-anchor
-    assert c == 5_000 * MS + 80 * MS and clk.resyncs == 1
+    # from here every frame arrives 78 ms behind its stamp: drift once it lasts DRIFT_HOLD_S
+    hold_ms = int(DeviceClock.DRIFT_HOLD_S * 1000)
+    stamps = [clk.stamp_ns(k * 1000, 5_000 * MS + (k + 79) * MS) for k in range(1, hold_ms + 2)]
+    assert clk.resyncs == 1                          # not at the first lagging frame: at the hold's end
+    assert [y - x for x, y in zip(stamps[:-1], stamps[1:-1])] == [MS] * (len(stamps) - 2)   # sample times held
+    assert stamps[-1] == 5_000 * MS + (hold_ms + 1 + 79) * MS                              # then re-anchored
+
+
+def test_frames_read_late_in_one_batch_keep_their_sample_spacing():
+    # the host stalls 200 ms and then reads 200 frames at once: they were sampled 1 ms apart,
+    # and their stamps say so; a stall is not drift, so the anchor stays
+    clk = DeviceClock(resync_s=0.05)
+    host0 = 10_000 * MS
+    on_time = [clk.stamp_ns(k * 1000, host0 + k * MS) for k in range(100)]
+    late = clk.stamps_ns([k * 1000 for k in range(100, 300)], host0 + 300 * MS + 200 * MS)
+    after = clk.stamps_ns([300 * 1000], host0 + 300 * MS + 201 * MS)
+    stamps = on_time + late + after
+    assert [b - a for a, b in zip(stamps, stamps[1:])] == [MS] * (len(stamps) - 1)
+    assert clk.resyncs == 0
 
 
 def test_device_time_stamps_are_the_device_clock_itself():

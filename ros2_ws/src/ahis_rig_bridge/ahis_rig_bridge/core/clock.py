@@ -9,10 +9,15 @@ class DeviceClock:
 
     stamp = anchor + t_device, anchored at the first frame; re-anchored to the
     host clock when the device time runs ahead of the host (the first frame
-    came late: the anchor settles on the fastest delivery) or falls behind by
-    more than ``resync_s`` (crystal drift, ~50 ppm). Stamps stay strictly
-    increasing across a re-anchoring, so consumers may rely on their order.
+    came late: the anchor settles on the fastest delivery) or has fallen behind
+    by more than ``resync_s`` for DRIFT_HOLD_S on end (crystal drift, ~50 ppm,
+    grows that slowly; a host that read late for a while is not drift, and its
+    frames keep their sample times). Stamps stay strictly increasing across a
+    re-anchoring, so consumers may rely on their order.
     """
+
+    DRIFT_HOLD_S = 1.0
+    """How long every frame must lag more than ``resync_s`` before the anchor moves later [s]."""
 
     def __init__(self, resync_s: float):
         self.resync_ns = int(resync_s * 1e9)
@@ -25,6 +30,7 @@ class DeviceClock:
         self._last_us: int | None = None
         self._epoch = 0
         self._last = {"device": -1, "host": -1}     # each time base keeps its own order
+        self._behind_since_ns: int | None = None      # host time of the first frame of a lagging run
 
     def device_ns(self, device_us: int) -> int:
         """The device's own time (unwrapped µs counter) in ns, strictly increasing.
@@ -59,14 +65,16 @@ class DeviceClock:
         """Host wall-clock stamp of the sample the device took at ``device_us``.
 
         Anchors at the first call; re-anchors to ``host_ns`` (counted in ``resyncs``) when the
-        stamp would lie after ``host_ns`` or more than ``resync_s`` before it.
+        stamp would lie after ``host_ns``, or when it has lain more than ``resync_s`` before it
+        for every frame of the last DRIFT_HOLD_S.
 
         Parameters
         ----------
         device_us : int
             The frame's device timestamp [µs] (u32 counter, wraps at 2³²).
         host_ns : int
-            Host wall-clock time when the frame was read [ns].
+            Host wall-clock time by which the device had taken the sample [ns]: when the frame
+            was read (for frames read together, :meth:`stamps_ns` gives each its own).
 
         Returns
         -------
@@ -78,8 +86,39 @@ class DeviceClock:
         if self.anchor_ns is None:
             self.anchor_ns = host_ns - t_ns
         stamp = self.anchor_ns + t_ns
-        if stamp > host_ns or host_ns - stamp > self.resync_ns:
+        behind = host_ns - stamp > self.resync_ns
+        if not behind:
+            self._behind_since_ns = None
+        elif self._behind_since_ns is None:
+            self._behind_since_ns = host_ns
+        if stamp > host_ns or (behind and host_ns - self._behind_since_ns >= self.DRIFT_HOLD_S * 1e9):
             self.resyncs += 1
             self.anchor_ns = host_ns - t_ns
             stamp = host_ns
+            self._behind_since_ns = None
         return self._after_last("host", stamp)
+
+    def stamps_ns(self, device_us: list[int], host_ns: int) -> list[int]:
+        """Host stamps of frames read together at ``host_ns``, oldest first.
+
+        The newest frame was sampled by ``host_ns``, and each older one by ``host_ns`` minus its
+        device-time distance to the newest: that bound, not the read time itself, is what each
+        frame is stamped against, so frames that queued up while the host was late keep their
+        sample spacing instead of all looking just sampled.
+
+        Parameters
+        ----------
+        device_us : list of int
+            The frames' device timestamps [µs] (u32 counter, wraps at 2³²), oldest first.
+        host_ns : int
+            Host wall-clock time when the frames were read [ns].
+
+        Returns
+        -------
+        list of int
+            One stamp per frame [ns], as :meth:`stamp_ns` gives it.
+        """
+        if not device_us:
+            return []
+        newest = device_us[-1]
+        return [self.stamp_ns(t, host_ns - ((newest - t) % fr.SEQUENCE_MODULUS) * 1000) for t in device_us]

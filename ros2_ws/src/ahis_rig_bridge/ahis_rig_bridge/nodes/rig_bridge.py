@@ -224,13 +224,13 @@ class RigBridge(Node):
         return True
 
     def _on_frames(self, frames, now: float) -> None:
-        host_ns = time.time_ns()
-        for f in frames:
+        if self.stamp_source == "device":
+            stamps = [self.clock.device_ns(f.timestamp_us) for f in frames]
+        else:
+            stamps = self.clock.stamps_ns([f.timestamp_us for f in frames], time.time_ns())
+        for f, stamp in zip(frames, stamps):
             msg = self._adc_msg()
-            if self.stamp_source == "device":
-                msg.header.stamp = stamp_from_ns(self.clock.device_ns(f.timestamp_us))
-            else:
-                msg.header.stamp = stamp_from_ns(self.clock.stamp_ns(f.timestamp_us, host_ns))
+            msg.header.stamp = stamp_from_ns(stamp)
             msg.header.frame_id = "rig"
             msg.sequence = self._unwrap_sequence(f.sequence)
             volts, sat = self.scaling.inputs.to_volts(f.counts)
