@@ -192,6 +192,8 @@ def test_publish_times_come_back_in_the_order_of_the_series(tmp_path):
         assert published.dtype == np.int64 and published.size == 400
         assert list(published - series.log_time_ns) == [-5] * 400
         assert list(series.fields["sequence"]) == list(range(400))
+        stamped = r.series("/rig/adc", ["header.stamp.sec", "header.stamp.nanosec"])
+        assert list(stamped.stamps_ns()) == [i * 1_000_000 for i in range(400)]   # _serialize: i ms
         assert r.publish_times("/sensors/lvdt").size == 0           # in the file, not kept
         with pytest.raises(bagcore.BagError, match="no_such"):
             r.publish_times("/no_such")

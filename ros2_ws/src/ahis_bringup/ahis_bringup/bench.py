@@ -93,11 +93,6 @@ def bag_sample_counts(bag_dir: str | Path, streams: tuple[str, ...] = STREAMS) -
     return SampleCounts(counts, missed, skipped)
 
 
-def _stamps_ns(series) -> np.ndarray:
-    """Header stamps [ns] of a series read with ``header.stamp.sec`` and ``header.stamp.nanosec``."""
-    return series.fields["header.stamp.sec"].astype(np.int64) * 1_000_000_000 + series.fields["header.stamp.nanosec"]
-
-
 def _stats(values: np.ndarray) -> dict[str, float]:
     if values.size == 0:
         return {"p50": float("nan"), "p99": float("nan"), "max": float("nan")}
@@ -223,8 +218,8 @@ def loop(seconds: float, layout: str = "composed", graph_name: str = "emulated",
         adc = bag.series("/rig/adc", stamp_fields)
         cmd = bag.series("/rig/motor_speed_command", stamp_fields)
         # every recorded command: its DDS publish time against the stamp of the reading it answers
-        cmd_latency = (bag.publish_times("/rig/motor_speed_command") - _stamps_ns(cmd)) / 1e3
-    st, sq = _stamps_ns(adc), adc.fields["sequence"].astype(np.int64)
+        cmd_latency = (bag.publish_times("/rig/motor_speed_command") - cmd.stamps_ns()) / 1e3
+    st, sq = adc.stamps_ns(), adc.fields["sequence"].astype(np.int64)
     order = np.argsort(sq)
     st, sq = st[order], sq[order]
     consecutive = np.diff(sq) == 1

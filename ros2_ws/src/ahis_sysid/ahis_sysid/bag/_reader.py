@@ -49,6 +49,17 @@ class TopicSeries:
     def __len__(self) -> int:
         return int(self.log_time_ns.size)
 
+    def stamps_ns(self) -> np.ndarray:
+        """Header stamps of the series, read with ``header.stamp.sec`` and ``header.stamp.nanosec``.
+
+        Returns
+        -------
+        numpy.ndarray
+            int64 stamps [ns], one per message (KeyError when those two fields were not read).
+        """
+        return (self.fields["header.stamp.sec"].astype(np.int64) * 1_000_000_000
+                + self.fields["header.stamp.nanosec"].astype(np.int64))
+
 
 @dataclass(frozen=True)
 class StepMarker:

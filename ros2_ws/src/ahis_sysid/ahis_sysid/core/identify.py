@@ -249,7 +249,7 @@ def _window(series: TopicSeries, marker: StepMarker, label: str, what: str) -> t
         window = values[lo:hi]
         return window, ""
     t0, t1 = marker.window_start_ns, marker.window_end_ns
-    stamps = series.fields["header.stamp.sec"].astype(np.int64) * 1_000_000_000 + series.fields["header.stamp.nanosec"]
+    stamps = series.stamps_ns()
     sel = (stamps >= t0) & (stamps < t1)
     got = int(np.count_nonzero(sel))
     if got < n:
@@ -392,8 +392,7 @@ def _sample_period(series: TopicSeries) -> float:
     if "sequence" in series.fields and len(series) > 2:
         seq = series.fields["sequence"].astype(np.int64)
         if "header.stamp.sec" in series.fields:
-            t = series.fields["header.stamp.sec"].astype(np.int64) * 1_000_000_000 + \
-                series.fields["header.stamp.nanosec"].astype(np.int64)
+            t = series.stamps_ns()
         else:
             t = series.log_time_ns
         dseq = np.diff(seq)
