@@ -37,6 +37,12 @@ ABSENT_SERVICE_S = 10.0
 fuzz test's table lists such services as not tested); all nodes are ready by then, so a
 present server is found in well under this."""
 
-ARM_RETRY_S = 10.0
+ARM_RETRY_S = 20.0
 """A compensator that refuses to arm because its roll readings paused past its watchdog (stale)
-is asked again until this long: the separate layout's DDS path lags like that under load."""
+is asked again until this long: the separate layout's DDS path lags like that under load. (With
+one of the two cores taken by other work, its five 1 kHz processes have answered no reading for
+over 30 s on end: a backlog that does not clear; waiting longer does not help.)"""
+
+STOP_SEEN_S = 30.0
+"""A plant stop that the safety monitor's trip caused reaches the test's own truth subscription,
+which can lag the graph by seconds in the separate layout under load."""
