@@ -183,11 +183,11 @@ def test_non_finite_commands_are_refused_and_the_bridge_keeps_running(rig):
                what="valid commands followed again")
 
 
-def test_a_bad_config_file_is_refused_at_start_naming_file_and_line(launcher, tmp_path):
+def test_a_bad_params_file_is_refused_at_start_naming_file_and_line(launcher, tmp_path):
     spec = next(s for s in graph("real") if s.name == "rig_bridge")
     bad = tmp_path / "rig_bridge.yaml"
     bad.write_text(spec.config_path().read_text().replace("command_timeout_s: 0.05", "command_timeout_s: -1"))
-    proc = launcher.node(spec, config_file=str(bad))
+    proc = launcher.node(spec, params_file=bad)
     wait_until(lambda: not proc.alive(), TIMEOUT_S, what="the bridge to exit on a bad config")
     assert proc.popen.returncode == 2
     assert f"{bad}:" in proc.output() and "command_timeout_s" in proc.output() and "must be > 0" in proc.output()

@@ -71,8 +71,9 @@ def test_the_plant_knows_its_clock_mode_from_its_arguments_before_rclpy_starts(t
     assert not lockstep_requested(["--ros-args", "-p", "clock_mode:=realtime"])
     assert not lockstep_requested(["--ros-args"])                      # the installed plant.yaml: realtime
     cfg = tmp_path / "plant.yaml"
-    cfg.write_text("clock_mode: lockstep   # test\n")
-    assert lockstep_requested(["--ros-args", "-p", f"config_file:={cfg}"])
+    cfg.write_text("plant:\n  ros__parameters:\n    clock_mode: lockstep   # test\n")
+    assert lockstep_requested(["--ros-args", "--params-file", str(cfg)])
+    assert not lockstep_requested(["--ros-args", "--params-file", str(cfg), "-p", "clock_mode:=realtime"])
 
 
 class _Recorded:
@@ -111,7 +112,8 @@ def test_the_launch_files_start_every_node_of_the_graph_with_the_parameters_ahis
     specs = {s.name: s for s in G.graph(graph_name)}
     assert set(nodes) == set(specs)
     for name, kw in nodes.items():
-        (params,) = kw["parameters"]
+        *files, params = kw["parameters"]
+        assert files == [str(specs[name].config_path())], name    # the node's installed params file
         expected = specs[name].parameter_values()
         if name == node:
             assert params.pop(parameter).args == (argument,)    # the launch argument's LaunchConfiguration

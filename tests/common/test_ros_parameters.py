@@ -61,7 +61,7 @@ def _declared(node, tmp_path, writable=None):
     from ahis_common.ros_parameters import load_node_configuration
     f = tmp_path / "demo.yaml"
     f.write_text(SCHEMA_TEXT)
-    return load_node_configuration(node, _schema(), f, section="demo", writable=writable)
+    return load_node_configuration(node, _schema(), f, "demo", writable=writable)
 
 
 def test_every_key_is_a_typed_described_parameter_with_its_own_descriptor(make_node, tmp_path):
@@ -69,9 +69,9 @@ def test_every_key_is_a_typed_described_parameter_with_its_own_descriptor(make_n
     node = make_node("demo")
     conf = _declared(node, tmp_path)
     assert conf.values == {"seed": 3, "gain": 0.5, "mode": "slow", "rate_hz": 100.0}
-    descs = {d.name: d for d in node.describe_parameters(["seed", "gain", "mode", "rate_hz", "config_file"])}
+    descs = {d.name: d for d in node.describe_parameters(["seed", "gain", "mode", "rate_hz"])}
     # each its own object: a shared descriptor made every name read back as the last declared
-    assert set(descs) == {"seed", "gain", "mode", "rate_hz", "config_file"}
+    assert set(descs) == {"seed", "gain", "mode", "rate_hz"}
     assert descs["seed"].type == ParameterType.PARAMETER_INTEGER and descs["seed"].description == "random seed"
     assert descs["gain"].type == ParameterType.PARAMETER_DOUBLE and ">" in descs["gain"].additional_constraints
     assert "slow, fast" in descs["mode"].additional_constraints
@@ -153,20 +153,17 @@ def test_writable_keys_are_validated_by_the_schema_and_applied(make_node, tmp_pa
 
 def test_compensator_watchdog_and_safety_trip_fraction_change_at_run_time(make_node, ros_env):
     """The real nodes: a good value takes effect, a bad one is refused with the core's reason."""
-    from ahis_common.paths import share_dir
     from ahis_lqg.nodes.compensator import CompensatorNode
     from ahis_safety.nodes.safety_monitor import SafetyMonitorNode
     from rclpy.parameter import Parameter
-    comp = make_node("compensator", f"config_file:={share_dir('ahis_lqg') / 'config' / 'compensator.yaml'}",
-                     cls=CompensatorNode)
+    comp = make_node("compensator", cls=CompensatorNode)     # its installed params file
     [res] = comp.set_parameters([Parameter("watchdog_s", value=0.2)])
     assert res.successful and comp.cfg["watchdog_s"] == 0.2
     [res] = comp.set_parameters([Parameter("watchdog_s", value=-0.2)])
     assert not res.successful and comp.cfg["watchdog_s"] == 0.2
     [res] = comp.set_parameters([Parameter("preset", value="aggressive")])
     assert not res.successful and "read-only" in res.reason         # /compensator/set_mode does that
-    mon = make_node("safety_monitor", f"config_file:={share_dir('ahis_safety') / 'config' / 'safety.yaml'}",
-                    cls=SafetyMonitorNode)
+    mon = make_node("safety_monitor", cls=SafetyMonitorNode)
     # built beside others in this process, the monitor leaves its scheduling alone (its
     # scheduling_priority applies to its own process only: here it would be every later test's
     # node process too)
@@ -186,25 +183,27 @@ def test_a_bounded_key_is_a_ranged_parameter_and_values_outside_are_refused(make
     from ahis_common.ros_parameters import load_node_configuration
     schema = {"rate_hz": Field("float", bounds=(1.0, 500.0), doc="rate [Hz]"), "depth": Field("int", bounds=(1, 10))}
     f = tmp_path / "b.yaml"
-    f.write_text("rate_hz: 100.0\ndepth: 4\n")
+    f.write_text("bounded:\n  rate_hz: 100.0\n  depth: 4\n")
     node = make_node("bounded")
-    conf = load_node_configuration(node, schema, f)
+    conf = load_node_configuration(node, schema, f, "bounded")
     assert conf.values == {"rate_hz": 100.0, "depth": 4}
     rate, depth = node.describe_parameters(["rate_hz", "depth"])
     assert (rate.floating_point_range[0].from_value, rate.floating_point_range[0].to_value) == (1.0, 500.0)
     assert (depth.integer_range[0].from_value, depth.integer_range[0].to_value) == (1, 10)
     with pytest.raises(ParameterFileError, match=r"key 'depth': must be in \[1, 10\], got 11"):
-        load_node_configuration(make_node("bounded", "depth:=11"), schema, f)
-    f.write_text("rate_hz: 600.0\ndepth: 4\n")
-    with pytest.raises(ParameterFileError, match=rf"{f}:1: key 'rate_hz': must be in \[1, 500\], got 600.0"):
-        load_node_configuration(make_node("bounded2"), schema, f)
+        load_node_configuration(make_node("bounded", "depth:=11"), schema, f, "bounded")
+    f.write_text("bounded:\n  rate_hz: 600.0\n  depth: 4\n")
+    with pytest.raises(ParameterFileError, match=rf"{f}:2: key 'rate_hz': must be in \[1, 500\], got 600.0"):
+        load_node_configuration(make_node("bounded2"), schema, f, "bounded")
 
 
 NESTED_TEXT = """\
-lvdt:
-  gain: 0.5
-  bits: 12
-noise: 3.0
+nest:
+  ros__parameters:
+    lvdt:
+      gain: 0.5
+      bits: 12
+    noise: 3.0
 """
 
 
@@ -215,7 +214,7 @@ def _nested(node, tmp_path):
     f.write_text(NESTED_TEXT)
     schema = {"lvdt": {"gain": Field("float", check="positive", doc="gain [1]"), "bits": Field("int", bounds=(2, 24))},
               "noise": Field("float")}
-    return load_node_configuration(node, schema, f)
+    return load_node_configuration(node, schema, f, "nest")
 
 
 def test_a_nested_section_key_is_the_parameter_section_dot_key(make_node, tmp_path):

@@ -187,13 +187,13 @@ def test_a_board_limit_fault_is_latched_by_the_firmware_and_reported_by_the_brid
     # The host believes the drive amplifier has gain 0.3 (the board was built for 0.25): its
     # full-speed code, 4095, is past the board's limit code 3754 for MAX_MOTOR_SPEED_RAD_S.
     text = default_config_path().read_text()
-    wrong = text.replace("motor_drive:\n    gain: 0.25", "motor_drive:\n    gain: 0.3")
+    wrong = text.replace("motor_drive:\n      gain: 0.25", "motor_drive:\n      gain: 0.3")
     assert wrong != text
     config = tmp_path / "rig_bridge_wrong_gain.yaml"
     config.write_text(wrong)
     _proc, link, log, stats = _start_firmware(launcher, firmware_build, tmp_path, "--max-command-lag", "5000")
     spec = next(s for s in graph("real") if s.name == "rig_bridge")
-    launcher.node(spec, device=str(link), config_file=str(config), link_timeout_s=5.0, command_timeout_s=2.0)
+    launcher.node(spec, params_file=config, device=str(link), link_timeout_s=5.0, command_timeout_s=2.0)
     launcher.wait_ready(["rig_bridge"])
 
     seen = {"seq": None, "diag": {}, "level": None, "message": ""}

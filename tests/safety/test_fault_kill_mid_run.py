@@ -85,9 +85,7 @@ def _flush_period_s() -> float:
     import yaml
     from ahis_bringup.procs import share_dir
     cfg = yaml.safe_load((share_dir("ahis_sysid") / "config" / "recorder.yaml").read_text())
-    section = cfg.get("recorder", cfg)
-    section = section.get("ros__parameters", section)
-    return float(section.get("flush_period_s", 1.0))
+    return float(cfg["recorder"]["ros__parameters"]["flush_period_s"])
 
 
 def test_sweep_manager_killed_mid_run_leaves_a_complete_gapless_record(rig, ros_node):

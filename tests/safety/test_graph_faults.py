@@ -38,7 +38,7 @@ def _plant_watchdog_s() -> float:
     from ahis_bringup.procs import share_dir
     from ahis_common.paramfile import load_parameters
     from ahis_plant_sim.nodes.plant import SCHEMA
-    return load_parameters(share_dir("ahis_plant_sim") / "config" / "plant.yaml", SCHEMA)["command_watchdog_s"]
+    return load_parameters(share_dir("ahis_plant_sim") / "config" / "plant.yaml", SCHEMA, "plant")["command_watchdog_s"]
 
 
 WATCHDOG_S = _plant_watchdog_s()   # the graph's plants run with their installed plant.yaml

@@ -77,7 +77,7 @@ def test_every_thread_of_the_monitor_runs_at_its_real_time_priority(monitor):
     # a normal-priority monitor beside the real-time loop and one CPU hog was descheduled long
     # enough for false stale trips (benchmarks/stream_silence.py); DDS's receive threads count too
     _probe, proc = monitor
-    expected = yaml.safe_load(SAFETY_CONFIG.read_text())["safety_monitor"]["scheduling_priority"]
+    expected = yaml.safe_load(SAFETY_CONFIG.read_text())["safety_monitor"]["ros__parameters"]["scheduling_priority"]
     if "SCHED_FIFO refused" in proc.output():
         pytest.skip("this machine refuses SCHED_FIFO (no CAP_SYS_NICE)")
     tids = [int(t) for t in os.listdir(f"/proc/{proc.pid}/task")]
@@ -123,9 +123,9 @@ def test_non_finite_pressure_trips_and_the_node_stays_alive(monitor):
     assert "non-finite" in probe.latest().trip_reason and proc.alive()
 
 
-def test_bad_config_file_is_refused_naming_file_and_line(launcher, tmp_path):
+def test_a_bad_params_file_is_refused_naming_file_and_line(launcher, tmp_path):
     bad = tmp_path / "safety.yaml"
-    bad.write_text("safety_monitor:\n  trip_fraction: 0.9\n  prediction_horizon_s: -1\n")
-    proc = launcher.node("safety_monitor", config_file=str(bad))
+    bad.write_text("safety_monitor:\n  ros__parameters:\n    trip_fraction: 0.9\n    prediction_horizon_s: -1\n")
+    proc = launcher.node("safety_monitor", params_file=bad)
     assert proc.popen.wait(timeout=60) == 2
-    assert f"{bad}:3" in proc.output() and "prediction_horizon_s" in proc.output()
+    assert f"{bad}:4" in proc.output() and "prediction_horizon_s" in proc.output()

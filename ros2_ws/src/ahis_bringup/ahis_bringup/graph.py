@@ -27,7 +27,7 @@ class NodeSpec:
     name: str                 # node name (also the log file name)
     package: str
     executable: str
-    config: str | None = None  # file in the package's share/config/, passed as -p config_file:=
+    config: str | None = None  # its params file in the package's share/config/, passed as --params-file
     parameters: dict[str, object] = field(default_factory=dict)
     component: str | None = None  # "module:Class" of the node, for a container (loop nodes)
 
@@ -35,17 +35,16 @@ class NodeSpec:
         return share_dir(self.package) / "config" / self.config if self.config else None
 
     def parameter_values(self, overrides: dict[str, object] | None = None) -> dict[str, object]:
-        """The node's ROS parameters: its config file, its parameters, then ``overrides``."""
-        params = dict(self.parameters)
-        cfg = self.config_path()
-        if cfg is not None:
-            params.setdefault("config_file", str(cfg))
-        params.update(overrides or {})
-        return params
+        """The node's ``-p`` parameters: its own, then ``overrides`` (over its params file's)."""
+        return {**self.parameters, **(overrides or {})}
 
     def ros_args(self, overrides: dict[str, object] | None = None, namespace: str = "/") -> list[str]:
-        """``--ros-args`` of this node: its name (in ``namespace``) and :meth:`parameter_values`."""
+        """``--ros-args`` of this node: its name (in ``namespace``), its params file and
+        :meth:`parameter_values`."""
         args = ["--ros-args", "-r", f"__node:={self.name}", *namespace_remaps(namespace)]
+        cfg = self.config_path()
+        if cfg is not None:
+            args += ["--params-file", str(cfg)]
         for key, value in self.parameter_values(overrides).items():
             if isinstance(value, bool):
                 value = "true" if value else "false"
@@ -145,7 +144,8 @@ def launch_description(graph_name: str, arguments: tuple[LaunchArgument, ...] = 
         overrides = {a.parameter: LaunchConfiguration(a.name) for a in arguments if a.node == spec.name}
         actions.append(Node(package=spec.package, executable=spec.executable, name=spec.name, namespace=namespace,
                             remappings=[("/clock", [namespace, "/clock"])],
-                            parameters=[spec.parameter_values(overrides)], output="screen", emulate_tty=True))
+                            parameters=[*([str(spec.config_path())] if spec.config else []),
+                                        spec.parameter_values(overrides)], output="screen", emulate_tty=True))
     return LaunchDescription(actions)
 
 

@@ -1,7 +1,7 @@
 """The README's parameter table: every node's declared ROS parameters, from the descriptors.
 
 Each row is built with ``ahis_common.ros_parameters.descriptor``, the function the nodes declare
-their parameters with, from the node's schema and its shipped configuration file, so the table
+their parameters with, from the node's schema and its installed params file, so the table
 says what ``ros2 param describe`` and ``ros2 param get`` answer on a freshly started node.
 ``bin/ahis params`` prints it; a test keeps the README's copy equal to it.
 """
@@ -11,7 +11,7 @@ import importlib
 from dataclasses import dataclass
 
 from ahis_bringup.graph import EMULATED, LIVE_VIEW, REAL
-from ahis_common.paramfile import load_parameters, read_yaml, validate
+from ahis_common.paramfile import load_parameters, read_yaml
 from ahis_common.ros_parameters import declared, descriptor
 
 SCHEMAS = {
@@ -26,7 +26,7 @@ SCHEMAS = {
     "live_view": "ahis_live.nodes.live_view:SCHEMA",
     "rig_bridge": "ahis_rig_bridge.nodes.rig_bridge:PARAMETERS",
 }
-"""Node name -> its parameter schema (module:attribute); a node not listed declares only config_file."""
+"""Node name -> its parameter schema (module:attribute)."""
 
 BEGIN, END = "<!-- parameter-table:begin (bin/ahis params) -->", "<!-- parameter-table:end -->"
 
@@ -64,18 +64,11 @@ def _constraints(d) -> str:
 def rows() -> list[Row]:
     out = []
     for spec in EMULATED + REAL[:1] + (LIVE_VIEW,):
-        path = spec.config_path()
-        out.append(Row(spec.name, "config_file", "string", "", True,
-                       f"{spec.package}/config/{spec.config}" if spec.config else "", "the node's YAML configuration file"))
-        if spec.name not in SCHEMAS:
-            continue
         schema, writable = _load(SCHEMAS[spec.name])
-        data = read_yaml(path)[0] if path is not None else None
-        if spec.name == "rig_bridge":    # its own parameters beside a nested rig_bridge.yaml
-            values = validate({}, schema, "<rig_bridge defaults>")
-        else:
-            values = load_parameters(path, schema, section=spec.name if isinstance(data, dict) and spec.name in data
-                                     else None)
+        path = spec.config_path()
+        # the section ROS applies to the node: its name's, else the wildcard's
+        section = spec.name if spec.name in read_yaml(path)[0] else "/**"
+        values = load_parameters(path, schema, section=section)
         for key, field, value in declared(schema, values):
             d = descriptor(key, field, read_only=key not in writable)
             out.append(Row(spec.name, key, _type(d), _constraints(d), d.read_only, repr(value), d.description))

@@ -1,7 +1,7 @@
 """A node's configuration as its declared ROS parameters.
 
-The node's YAML file (ROS parameter ``config_file``) gives every key its value, a
-``-p KEY:=VALUE`` (``--ros-args``) overrides it, and the node's schema
+The node's installed params file (its package's ``config/``) gives every key its default, the
+params files and ``-p KEY:=VALUE`` of its ``--ros-args`` override them, and the node's schema
 (:mod:`ahis_common.paramfile`) validates the result. Every scalar key of the schema is
 then a declared ROS parameter with its own typed :class:`ParameterDescriptor`
 (description and constraints from the schema's ``Field``), so ``ros2 param get`` and
@@ -18,7 +18,7 @@ and does nothing is a hazard. Undeclared names are refused (rclpy's default).
 A standard ``--ros-args --params-file FILE`` (``node_name: {ros__parameters: {...}}``, or
 ``/**``) sets the same declared parameters; its section for the node is checked against
 the schema first, so a bad value or an unknown key stops the node with
-``FILE:line: key ...: reason``, as a bad config file does.
+``FILE:line: key ...: reason``.
 """
 from __future__ import annotations
 
@@ -179,7 +179,7 @@ def check_params_files(node: Node, schema: Mapping[str, Any], files: Sequence[Pa
                 raise ParameterFileError(path, loc.line, f"section '{name}' must hold a ros__parameters mapping")
             given = _flat(section["ros__parameters"], loc.children["ros__parameters"])
             known = dict(leaves(schema))
-            # a named section may also set what the node declared already (config_file, use_sim_time)
+            # a named section may also set what the node declared already (use_sim_time)
             unknown = [] if wildcard else sorted(k for k in given if k not in known and not node.has_parameter(k))
             if unknown:
                 raise ParameterFileError(path, given[unknown[0]][1].line,
@@ -265,23 +265,11 @@ class DeclaredConfiguration:
                 self.node.get_logger().info(f"parameter {p.name} = {value!r} (set at run time)")
 
 
-def declare_config_file(node: Node, default: str | Path = "") -> str:
-    return node.declare_parameter(
-        "config_file", str(default),
-        ParameterDescriptor(name="config_file", type=ParameterType.PARAMETER_STRING, read_only=True,
-                            description="the node's YAML configuration file (its keys are the other parameters)")).value
-
-
-def load_node_configuration(node: Node, schema: Mapping[str, Any], default_file: str | Path = "",
-                            section: str | None = None, required: bool = False,
-                            writable: Optional[Mapping[str, Apply]] = None) -> DeclaredConfiguration:
-    """Read ``config_file`` (or ``default_file``; without either: the schema's defaults, or an
-    error when ``required``), apply ``-p`` overrides, validate, declare (see the module docstring)."""
-    path = declare_config_file(node, default_file)
-    if path:
-        cfg = load_parameters(path, schema, section=section)
-    elif required:
-        raise ParameterFileError("<parameter config_file>", None, f"no config_file given ({node.get_name()} needs one)")
-    else:
-        cfg = validate({}, schema, "<schema defaults>")
-    return DeclaredConfiguration(node, schema, cfg, path or "<schema defaults>", writable)
+def load_node_configuration(node: Node, schema: Mapping[str, Any], defaults_file: str | Path,
+                            section: str, writable: Optional[Mapping[str, Apply]] = None) -> DeclaredConfiguration:
+    """The node's configuration: its installed params file ``defaults_file`` (the ``section``
+    of the node's default name, or ``/**``) gives every key its default value; the params files
+    and ``-p`` overrides of the node's ``--ros-args`` set them, as for any ROS node; validated
+    and declared (see the module docstring)."""
+    cfg = load_parameters(defaults_file, schema, section=section)
+    return DeclaredConfiguration(node, schema, cfg, str(defaults_file), writable)

@@ -39,7 +39,11 @@ class BridgeConfig:
 
 def load_bridge_config(path: str | Path) -> BridgeConfig:
     """Read and validate rig_bridge.yaml; ParameterFileError names file:line:key."""
-    cfg = load_parameters(path, SCHEMA, section=SECTION)
+    return bridge_config(load_parameters(path, SCHEMA, section=SECTION), path)
+
+
+def bridge_config(cfg: dict, path: str | Path) -> BridgeConfig:
+    """The BridgeConfig of values validated against SCHEMA (``path``: where they came from)."""
     return BridgeConfig(device=cfg["device"], baud=cfg["baud"], link_timeout_s=cfg["link_timeout_s"],
                         reconnect_period_s=cfg["reconnect_period_s"], command_timeout_s=cfg["command_timeout_s"],
                         status_period_s=cfg["status_period_s"], stamp_resync_s=cfg["stamp_resync_s"],

@@ -14,8 +14,7 @@ from launch_ros.actions import Node
 def generate_launch_description() -> LaunchDescription:
     config = os.path.join(get_package_share_directory("ahis_rig_bridge"), "config", "rig_bridge.yaml")
     return LaunchDescription([
-        DeclareLaunchArgument("device", default_value="", description="tty of the rig microcontroller "
-                                                                       "(empty: the one in rig_bridge.yaml)"),
+        DeclareLaunchArgument("device", default_value="/dev/ttyACM0", description="tty of the rig microcontroller"),
         Node(package="ahis_rig_bridge", executable="rig_bridge", name="rig_bridge", output="screen",
-             emulate_tty=True, parameters=[{"config_file": config, "device": LaunchConfiguration("device")}]),
+             emulate_tty=True, parameters=[config, {"device": LaunchConfiguration("device")}]),
     ])

@@ -32,6 +32,7 @@ from pathlib import Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from ahis_common.paths import config_dir
 from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import qos_profile, run_node
@@ -94,7 +95,7 @@ class LiveView(Node):
         from ahis_safety.core.monitor import SafetyConfig
         from ahis_sysid.bag import message_definition
 
-        p = load_node_configuration(self, SCHEMA, section="live_view").values
+        p = load_node_configuration(self, SCHEMA, config_dir("ahis_live") / "live_view.yaml", "live_view").values
         self.params = p
         plan = rate_plan(p["display_rate_hz"], p["topic_rates"])       # RateSpecError: a ValueError, exit 2
         policy = OriginPolicy(p["address"], parse_origins(p["allowed_origins"]))

@@ -17,6 +17,7 @@ import math
 import threading
 import time
 
+from ahis_common.paths import config_dir
 from ahis_common.paramfile import ParameterFileError
 from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import publisher, service_server, stamp_from_ns, stamp_to_ns, subscription, run_node
@@ -58,7 +59,7 @@ class CompensatorNode(Node):
         """``node_options``: rclpy Node keywords (a container passes ``cli_args``, ``use_global_arguments``)."""
         super().__init__("compensator", **node_options)
         # watchdog_s is read at every status tick: a ROS parameter set takes effect at once
-        self.cfg = load_node_configuration(self, SCHEMA, section="compensator",
+        self.cfg = load_node_configuration(self, SCHEMA, config_dir("ahis_lqg") / "compensator.yaml", "compensator",
                                            writable=dict.fromkeys(WRITABLE)).values   # read at each tick
         self.ts = TICK_PERIOD_S
         # composed layout: on_readings runs in the plant's tick thread (in-process delivery),

@@ -225,20 +225,26 @@ SENSORS_SCHEMA = {
 }
 
 
+SENSORS_SECTION = "/**"
+"""The section of a sensors file: a ROS 2 params file for every node (``/**: {ros__parameters: ...}``),
+so the one file is the sensor nodes' ``--params-file`` and the plant's ``sensors_file``."""
+
+
 def load_sensor_config(path) -> SensorConfig:
     """Read config/sensors.yaml (ahis_common.paramfile errors name file:line:key).
 
     Parameters
     ----------
     path : str or pathlib.Path
-        The sensor configuration file (layout of SENSORS_SCHEMA).
+        The sensor configuration file (a params file: SENSORS_SECTION, ros__parameters laid out
+        as SENSORS_SCHEMA).
 
     Returns
     -------
     SensorConfig
         The validated configuration (see :func:`sensor_config`).
     """
-    return sensor_config(load_parameters(path, SENSORS_SCHEMA), path)
+    return sensor_config(load_parameters(path, SENSORS_SCHEMA, section=SENSORS_SECTION), path)
 
 
 def sensor_config(d: dict, source) -> SensorConfig:

@@ -5,7 +5,7 @@ from rclpy.node import Node
 
 from ahis_common.ros import publisher, subscription
 from ahis_common.topics import topic
-from ahis_plant_sim.core.sensors import SENSORS_SCHEMA, SensorConfig, sensor_config
+from ahis_plant_sim.core.sensors import SENSORS_SCHEMA, SENSORS_SECTION, SensorConfig, sensor_config
 from ahis_plant_sim.nodes._params import load_node_config
 
 
@@ -24,8 +24,8 @@ class SensorNode(Node):
         """``node_options``: rclpy Node keywords (a container passes ``cli_args``, ``use_global_arguments``)."""
         super().__init__(self.NODE_NAME, **node_options)
         # the sensor chain's calibration, shared with the plant's emulation of it: declared read-only
-        values, path = load_node_config(self, "sensors.yaml", SENSORS_SCHEMA)
-        self.config = sensor_config(values, path)
+        self.config = sensor_config(load_node_config(self, "sensors.yaml", SENSORS_SECTION, SENSORS_SCHEMA),
+                                    "ROS parameters")
         self._out = topic(self.OUTPUT).msg_class()
         self._pub = publisher(self, self.OUTPUT)
         self._sub = subscription(self, "adc", self._on_frame)

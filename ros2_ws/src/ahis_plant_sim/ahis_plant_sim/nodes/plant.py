@@ -35,12 +35,13 @@ from rclpy.node import Node
 from ahis_common.paramfile import Field
 from ahis_common.ros import (count_subscribers, in_process_bus, publisher, request_shutdown, run_node, subscription,
                               use_fast_heartbeats, wait_for_observers)
+from ahis_common.ros_parameters import params_files
 from ahis_common.scheduling import PRIORITY_BOUNDS, fifo_thread
 from ahis_common.topics import MAX_CATCH_UP_TICKS, TICK_PERIOD_S, topic
 from ahis_plant_sim.core.parameters import load_rig_parameters
 from ahis_plant_sim.core.rig import PLANT_MODELS, RigEmulator
 from ahis_plant_sim.core.sensors import load_sensor_config
-from ahis_plant_sim.nodes._params import load_node_config, relative_to
+from ahis_plant_sim.nodes._params import data_file, load_node_config
 
 WAITABLE = ("motor_command", "disturbance_command")
 
@@ -57,8 +58,8 @@ SCHEMA = {
     "clock_mode": Field("str", choices=("realtime", "lockstep"), doc="realtime (1 kHz on the steady wall clock) | lockstep (emulated time, publishes /clock)"),
     "seed": Field("int", check="nonnegative", doc="sensor-noise seed; the same seed gives the same streams"),
     "duration_s": Field("float", check="nonnegative", doc="emulated seconds, 0 = forever"),
-    "rig_parameters_file": Field("str", doc="rig parameters (RIG.md §2), relative to the config file"),
-    "sensors_file": Field("str", doc="sensor chain (RIG.md §9), relative to the config file"),
+    "rig_parameters_file": Field("str", doc="rig parameters (RIG.md §2), a relative name: in the package's config/ folder"),
+    "sensors_file": Field("str", doc="sensor chain (RIG.md §9), a relative name: in the package's config/ folder"),
     "disturbance_servo_bandwidth_hz": Field("float", check="positive", doc="roll-disturbance actuator bandwidth, first order [Hz]"),
     "command_watchdog_s": Field("float", check="positive", doc="no motor command for this long (after the first) -> zero motor speed [s]"),
     "lockstep_wait_for": Field("any", check=_check_wait_for, doc="lockstep: topic keys awaited with sequence == k before tick k+1"),
@@ -97,10 +98,10 @@ class PlantNode(Node):
     def __init__(self, **node_options) -> None:
         """``node_options``: rclpy Node keywords (a container passes ``cli_args``, ``use_global_arguments``)."""
         super().__init__("plant", **node_options)
-        cfg, path = load_node_config(self, "plant.yaml", SCHEMA)
+        cfg = load_node_config(self, "plant.yaml", "plant", SCHEMA)
         self.cfg = cfg
-        rig = load_rig_parameters(relative_to(path, cfg["rig_parameters_file"]))
-        sensors = load_sensor_config(relative_to(path, cfg["sensors_file"]))
+        rig = load_rig_parameters(data_file(cfg["rig_parameters_file"]))
+        sensors = load_sensor_config(data_file(cfg["sensors_file"]))
         self.emu = RigEmulator(cfg["plant_model"], rig, sensors, seed=cfg["seed"],
                                servo_bandwidth_hz=cfg["disturbance_servo_bandwidth_hz"])
         self.lockstep = cfg["clock_mode"] == "lockstep"
@@ -473,19 +474,24 @@ class PlantNode(Node):
 
 
 def lockstep_requested(cli_args: list[str]) -> bool:
-    """Whether these arguments run the plant in lockstep (``-p clock_mode:=lockstep``, or its
-    config file says so): known before rclpy starts, for :func:`ahis_common.ros.use_fast_heartbeats`."""
+    """Whether these arguments run the plant in lockstep (``-p clock_mode:=lockstep``, or a
+    params file's, or the installed plant.yaml's): known before rclpy starts, for
+    :func:`ahis_common.ros.use_fast_heartbeats`. ``-p`` wins over files, a later file over an earlier."""
     modes = [a.split(":=", 1)[1] for a in cli_args if a.startswith("clock_mode:=")]
     if modes:
         return modes[-1] == "lockstep"     # the last -p wins, as in ROS
-    cfg = next((a.split(":=", 1)[1] for a in cli_args if a.startswith("config_file:=")), None)
-    try:
-        from ahis_plant_sim.core.parameters import package_config_dir
-        text = Path(cfg or package_config_dir() / "plant.yaml").read_text()
-    except OSError:
-        return False
-    return any(line.split("#")[0].split(":", 1)[-1].strip() == "lockstep"
-               for line in text.splitlines() if line.strip().startswith("clock_mode:"))
+    from ahis_plant_sim.core.parameters import package_config_dir
+    mode = None
+    for path in [package_config_dir() / "plant.yaml", *params_files(cli_args)]:
+        try:
+            text = Path(path).read_text()
+        except OSError:
+            continue
+        for line in text.splitlines():
+            key, _, value = line.split("#")[0].partition(":")
+            if key.strip() == "clock_mode":
+                mode = value.strip()
+    return mode == "lockstep"
 
 
 def main(args: list[str] | None = None) -> int:

@@ -38,7 +38,7 @@ class RollActuatorNode(Node):
     def __init__(self, **node_options) -> None:
         """``node_options``: rclpy Node keywords (a container passes ``cli_args``, ``use_global_arguments``)."""
         super().__init__("roll_actuator", **node_options)
-        cfg, _ = load_node_config(self, "roll_actuator.yaml", SCHEMA)
+        cfg = load_node_config(self, "roll_actuator.yaml", "roll_actuator", SCHEMA)
         self.limit_nm = cfg["max_roll_moment_nm"]
         self._active: Profile = NO_PROFILE
         self._active_start_k = 0

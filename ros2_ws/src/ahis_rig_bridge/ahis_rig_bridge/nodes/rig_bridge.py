@@ -14,25 +14,25 @@ reset: ``/rig_bridge/reset_link_stop`` (std_srvs/Trigger) or the operator's
 safety reset (SafetyStatus tripped → not tripped after the loss). The bridge
 never re-arms anything.
 
-Parameters: ``config_file`` (rig_bridge.yaml, required) and the declared parameters of
-:data:`PARAMETERS` (``ros2 param describe /rig_bridge NAME``), which override or add to the file.
+Parameters: :data:`PARAMETERS`, declared (``ros2 param describe /rig_bridge NAME``); the installed
+rig_bridge.yaml holds their defaults, a ``--params-file`` or ``-p`` sets them.
 """
 from __future__ import annotations
 
 import sys
 import threading
 import time
-from dataclasses import replace
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
-from ahis_common.paramfile import Field, ParameterFileError, validate
+from ahis_common.paramfile import Field
+from ahis_common.paths import config_dir
 from ahis_common.ros import publisher, run_node, service_server, stamp_from_ns, subscription
-from ahis_common.ros_parameters import DeclaredConfiguration, declare_config_file
+from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.topics import topic
 
-from ahis_rig_bridge.config import load_bridge_config
+from ahis_rig_bridge.config import SCHEMA, SECTION, bridge_config
 from ahis_rig_bridge.core import framing as fr
 from ahis_rig_bridge.core.clock import DeviceClock
 from ahis_rig_bridge.core.gate import CommandGate
@@ -48,11 +48,7 @@ GIL_SWITCH_INTERVAL_S = 0.0005
 delay a command callback by up to five ticks."""
 
 PARAMETERS = {
-    "device": Field("str", required=False, default="", doc="the device's tty (empty: the config file's)"),
-    "link_timeout_s": Field("float", required=False, default=0.0, check="nonnegative",
-                            doc="no valid frame for this long -> link lost [s] (0: the config file's)"),
-    "command_timeout_s": Field("float", required=False, default=0.0, check="nonnegative",
-                               doc="no motor command for this long -> zero motor speed [s] (0: the config file's)"),
+    **SCHEMA,
     "stamp_source": Field("str", required=False, default="host", choices=("host", "device"),
                           doc="AdcFrame stamps: host = the device's sample time on the host clock; "
                               "device = the device's own time since its start (a lockstep device's k*Ts)"),
@@ -60,7 +56,8 @@ PARAMETERS = {
                            doc="a command frame carries the older of the motor and roll-moment commands' sequences "
                                "(for a lockstep device: both commands of a sample applied together; real time: off)"),
 }
-"""The bridge's own parameters, beside its config file (ahis_common.ros_parameters: typed, read-only)."""
+"""The bridge's parameters: rig_bridge.yaml's and two of the node's own (ahis_common.ros_parameters:
+typed, read-only)."""
 
 
 class RigBridge(Node):
@@ -68,15 +65,11 @@ class RigBridge(Node):
         """``node_options``: rclpy Node keywords (a container passes ``cli_args``, ``use_global_arguments``)."""
         super().__init__("rig_bridge", **node_options)
         sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
-        path = declare_config_file(self)
-        if not path:
-            raise ParameterFileError("<parameter config_file>", None, "no config_file given (rig_bridge.yaml)")
-        self.cfg = load_bridge_config(path)
-        params = DeclaredConfiguration(self, PARAMETERS, validate({}, PARAMETERS, "<rig_bridge defaults>"),
-                                       "<rig_bridge parameters>").values
-        self.cfg = replace(self.cfg, **{k: params[k] for k in ("link_timeout_s", "command_timeout_s") if params[k] > 0})
+        conf = load_node_configuration(self, PARAMETERS, config_dir("ahis_rig_bridge") / "rig_bridge.yaml", SECTION)
+        params = conf.values
+        self.cfg = bridge_config(params, conf.source)
         self.stamp_source = params["stamp_source"]
-        self.device = params["device"] or self.cfg.device
+        self.device = self.cfg.device
         self.scaling = self.cfg.scaling
         self.gate = CommandGate(self.cfg.command_timeout_s, pair_commands=params["pair_commands"])
         self.decoder = fr.StreamDecoder(expect=fr.ADC_FRAME)
@@ -107,7 +100,7 @@ class RigBridge(Node):
         self._running = True
         self._thread = threading.Thread(target=self._io_loop, name="rig_bridge_io", daemon=True)
         self._thread.start()
-        self.get_logger().info(f"rig bridge on {self.device} ({self.cfg.baud} baud), config {path}")
+        self.get_logger().info(f"rig bridge on {self.device} ({self.cfg.baud} baud)")
 
     # --- command side ---------------------------------------------------------
     def _on_motor(self, msg) -> None:

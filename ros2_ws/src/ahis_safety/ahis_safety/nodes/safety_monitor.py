@@ -18,6 +18,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
+from ahis_common.paths import config_dir
 from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import publisher, run_node, service_server, stamp_from_ns, stamp_to_ns, subscription
@@ -56,7 +57,7 @@ class SafetyMonitorNode(Node):
         whole process's scheduling (``scheduling_priority``); built beside others, in a test or
         a container, it leaves the process as it is."""
         super().__init__("safety_monitor", **node_options)
-        conf = load_node_configuration(self, SCHEMA, section="safety_monitor", required=True,
+        conf = load_node_configuration(self, SCHEMA, config_dir("ahis_safety") / "safety.yaml", "safety_monitor",
                                        writable={WRITABLE[0]: lambda v: self.core.set_trip_fraction(v)})
         cfg, path = conf.values, conf.source
         try:

@@ -30,6 +30,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 
+from ahis_common.paths import config_dir
 from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import drained_subscription, qos_profile, run_node, service_server, use_fast_heartbeats
@@ -64,7 +65,7 @@ def default_bag_root() -> Path:
 class Recorder(Node):
     def __init__(self):
         super().__init__("recorder")
-        cfg = load_node_configuration(self, SCHEMA, section="recorder").values
+        cfg = load_node_configuration(self, SCHEMA, config_dir("ahis_sysid") / "recorder.yaml", "recorder").values
         self.bag_root = Path(cfg["bag_root"] or default_bag_root()).expanduser()
         self.cfg = cfg
         self.sim_time = bool(self.get_parameter("use_sim_time").value)

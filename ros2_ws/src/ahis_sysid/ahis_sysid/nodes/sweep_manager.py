@@ -39,6 +39,7 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
 from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S, MAX_ROLL_MOMENT_NM
+from ahis_common.paths import config_dir
 from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import (publisher, run_node, service_client, service_server, stamp_from_ns, stamp_to_ns,
@@ -106,7 +107,7 @@ class Run:
 class SweepManager(Node):
     def __init__(self):
         super().__init__("sweep_manager")
-        conf = load_node_configuration(self, SCHEMA, section="sweep_manager", required=True)
+        conf = load_node_configuration(self, SCHEMA, config_dir("ahis_sysid") / "sweep_manager.yaml", "sweep_manager")
         cfg, path = conf.values, conf.source
         self.cfg = cfg
         dist_max = min(cfg["disturbance_max_nm"], MAX_ROLL_MOMENT_NM)
