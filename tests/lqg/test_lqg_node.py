@@ -198,7 +198,9 @@ def test_arming_is_refused_while_the_readings_arrive_too_old_to_answer(launcher,
     # and none is answered, so an armed loop would send no command; arming says so, not "armed"
     import time
     from ahis_lqg.nodes.compensator import MAX_READING_AGE_NS
-    rig = start(launcher, ros_node)
+    # a watchdog longer than this test: the last arm comes one fresh reading after the others, and
+    # a loaded machine can take longer than the 50 ms default between them (stale is another test's)
+    rig = start(launcher, ros_node, watchdog_s=30.0)
     try:
         assert mode(ros_node, "lqg", "moderate").success
         old = LvdtReading(sequence=1, roll_angle_rad=1e-3, valid=True)

@@ -179,7 +179,7 @@ def _arm_lqg(g: _Graph, status: list, timeout_s: float = 90.0) -> None:
 def loop(seconds: float, layout: str = "composed", graph_name: str = "emulated",
          tick_priority: int | None = None) -> dict[str, Any]:
     """Real-time loop figures (see the module docstring); ``graph_name`` real = rig bridge + fake device;
-    ``tick_priority``: the plant's SCHED_FIFO tick priority (None: its config file's)."""
+    ``tick_priority``: the plant's SCHED_FIFO tick priority (None: its params file's)."""
     from ahis_bringup.procs import executable_path
     from ahis_common.ros import subscription
     from ahis_common.topics import service

@@ -168,7 +168,7 @@ def processes(specs: tuple[NodeSpec, ...], layout: str = DEFAULT_LAYOUT,
 
     Composed: one :data:`CONTAINER_NAME` process for the loop nodes among ``specs`` (the
     tick owner built last), then one process per other node. Each node keeps its own
-    ``--ros-args`` (name, config file, parameters) in both layouts. ``own_process``: loop
+    ``--ros-args`` (name, params file, parameters) in both layouts. ``own_process``: loop
     nodes that run in a process of their own even when composed (the compensator on its own,
     as on a separate controller computer: it can then fail alone). ``namespace``: the graph's ROS
     namespace (``ahis_common.topics.graph_namespace``), given to every node; a process's node

@@ -8,7 +8,7 @@ Command line (what :func:`ahis_bringup.graph.processes` writes)::
 
 Each ``--node`` section builds one rclpy node from ``module:Class`` with that section's
 arguments only (``cli_args``, ``use_global_arguments=False``), so every node keeps its own
-name, config file and ``-p`` overrides exactly as its own process would. The nodes share
+name, params file and ``-p`` overrides exactly as its own process would. The nodes share
 one context and the in-process bus (``ahis_common.ros.run_container``): the tick owner,
 built last, runs plant → sensors → compensator → plant in its own publish calls.
 """

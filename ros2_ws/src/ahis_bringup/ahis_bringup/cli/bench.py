@@ -13,7 +13,7 @@ def register(sub) -> None:
     lp.add_argument("--graph", choices=("emulated", "real"), default="emulated",
                     help="emulated plant, or rig bridge + fake device [emulated]")
     lp.add_argument("--tick-priority", type=int, default=None, metavar="P",
-                    help="plant tick thread SCHED_FIFO priority, 0 = normal [the plant's config file]")
+                    help="plant tick thread SCHED_FIFO priority, 0 = normal [the plant's installed plant.yaml]")
     ls = bsub.add_parser("lockstep", help="the whole demo graph in lockstep, armed, recording")
     for q in (lp, ls):
         q.add_argument("--seconds", type=float, default=20.0, help="measured (emulated) seconds [20]")

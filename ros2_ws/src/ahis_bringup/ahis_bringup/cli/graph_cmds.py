@@ -32,7 +32,7 @@ def register(sub) -> None:
     p.add_argument("--layout", choices=("composed", "separate"), default="composed",
                    help="composed: the loop's nodes in one rig_loop process (default); separate: a process per node")
     p.add_argument("--clock", choices=("realtime", "lockstep"), default=None,
-                   help="plant clock mode (default: the plant's config file)")
+                   help="plant clock mode (default: the plant's installed plant.yaml)")
     p.add_argument("-p", "--param", action="append", default=[], metavar="NODE.NAME=VALUE",
                    help="override a node parameter, e.g. plant.seed=3 (repeatable)")
     p.add_argument("--timeout", type=float, default=60.0, help="seconds to wait for every node [60]")
