@@ -95,9 +95,10 @@ class TestActiveStep:
 
 
     def test_the_node_configuration_s_clamp_and_fade_in_reach_the_study(self):
-        from ahis_studies.core.study import LqgTickCompensator, node_compensator_config
+        from ahis_lqg.core.compensator import installed_config
+        from ahis_studies.core.study import LqgTickCompensator
         sc = _scenario("step", lateral_acceleration=9.81)
-        cfg = {**node_compensator_config(), "max_motor_speed_rad_s": 5.0}
+        cfg = {**installed_config(), "max_motor_speed_rad_s": 5.0}
         res = runner.simulate_closed(systems.active_his_with_actuator_chain(P, "clamped"), sc,
                                      LqgTickCompensator("moderate", node_config=cfg))
         # the drive filter of a command clipped at 5 rad/s: bounded by it (1e-9 relative rounding),

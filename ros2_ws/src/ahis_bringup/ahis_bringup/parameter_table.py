@@ -28,6 +28,9 @@ SCHEMAS = {
 }
 """Node name -> its parameter schema (module:attribute)."""
 
+NODES = EMULATED + REAL[:1] + (LIVE_VIEW,)
+"""Every node with a params file: the emulated graph, the rig bridge, the live view."""
+
 BEGIN, END = "<!-- parameter-table:begin (bin/ahis params) -->", "<!-- parameter-table:end -->"
 
 
@@ -42,10 +45,16 @@ class Row:
     description: str
 
 
-def _load(ref: str):
-    module, _, attr = ref.partition(":")
+def node_schema(node: str):
+    """The schema of ``node``'s parameters and its writable keys."""
+    module, _, attr = SCHEMAS[node].partition(":")
     mod = importlib.import_module(module)
     return getattr(mod, attr), tuple(getattr(mod, "WRITABLE", ()))
+
+
+def installed_section(spec) -> str:
+    """The section of the node's installed params file that ROS applies to it: its name's, else ``/**``."""
+    return spec.name if spec.name in read_yaml(spec.config_path())[0] else "/**"
 
 
 def _type(d) -> str:
@@ -63,12 +72,9 @@ def _constraints(d) -> str:
 
 def rows() -> list[Row]:
     out = []
-    for spec in EMULATED + REAL[:1] + (LIVE_VIEW,):
-        schema, writable = _load(SCHEMAS[spec.name])
-        path = spec.config_path()
-        # the section ROS applies to the node: its name's, else the wildcard's
-        section = spec.name if spec.name in read_yaml(path)[0] else "/**"
-        values = load_parameters(path, schema, section=section)
+    for spec in NODES:
+        schema, writable = node_schema(spec.name)
+        values = load_parameters(spec.config_path(), schema, section=installed_section(spec))
         for key, field, value in declared(schema, values):
             d = descriptor(key, field, read_only=key not in writable)
             out.append(Row(spec.name, key, _type(d), _constraints(d), d.read_only, repr(value), d.description))

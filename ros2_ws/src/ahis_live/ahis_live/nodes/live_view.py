@@ -48,22 +48,18 @@ from ahis_live.core.page import scope_config, urls
 WEB_DIR = Path(__file__).resolve().parents[1] / "web"
 
 SCHEMA = {
-    "address": Field("str", required=False, default="127.0.0.1",
-                     doc="bind address of the page and WebSocket (127.0.0.1 unless exposed on purpose)"),
-    "port": Field("int", required=False, default=8765, bounds=(0, 65535),
+    "address": Field("str", doc="bind address of the page and WebSocket (127.0.0.1 unless exposed on purpose)"),
+    "port": Field("int", bounds=(0, 65535),
                   doc="TCP port of the page and the Foxglove WebSocket (0 = any free port)"),
-    "display_rate_hz": Field("float", required=False, default=100.0, bounds=(0.001, 1000.0),
+    "display_rate_hz": Field("float", bounds=(0.001, 1000.0),
                              doc="rate [Hz, sample time] of the 1 kHz streams' display channels"),
-    "topic_rates": Field("str", required=False, default="",
-                         doc="per-topic display rates, 'TOPIC=HZ|full' comma-separated"),
-    "allowed_origins": Field("str", required=False, default="https://app.foxglove.dev",
-                             doc="browser origins allowed besides the page's own, comma-separated"),
-    "poll_rate_hz": Field("float", required=False, default=0.0, bounds=(0.0, 1000.0),
+    "topic_rates": Field("str", doc="per-topic display rates, 'TOPIC=HZ|full' comma-separated"),
+    "allowed_origins": Field("str", doc="browser origins allowed besides the page's own, comma-separated"),
+    "poll_rate_hz": Field("float", bounds=(0.0, 1000.0),
                           doc="how often the readers are polled [Hz]; 0 = twice the highest display rate, 10-500 Hz"),
-    "queue_depth": Field("int", required=False, default=2000, bounds=(1, 100000),
+    "queue_depth": Field("int", bounds=(1, 100000),
                          doc="best-effort reader queue per 1 kHz stream [samples]"),
-    "url_file": Field("str", required=False, default="",
-                      doc="write the page/WebSocket/Foxglove URLs (JSON) here once listening"),
+    "url_file": Field("str", doc="write the page/WebSocket/Foxglove URLs (JSON) here once listening"),
 }
 """The live view's parameters (ahis_common.ros_parameters: declared, typed, ranged, read-only)."""
 

@@ -28,6 +28,7 @@ import scipy.signal as sig
 from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S
 from ahis_common.paramfile import Field, load_parameters
 from ahis_common.model_units import UNIT_TO_SI
+from ahis_common.paths import config_dir
 
 MODES = ("passive", "lqg", "pid", "integral")
 
@@ -451,30 +452,31 @@ def simulate(comp: Compensator, roll_angle_rad: np.ndarray, excitation_rad_s: np
 # ------------------------------------------------------------ construction
 
 CONFIG_SCHEMA = {
-    "mode": Field("str", required=False, default="passive", choices=MODES, doc="mode at start (RIG.md §7); change it with /compensator/set_mode"),
-    "preset": Field("str", required=False, default="moderate", doc="LQG design preset at start (RIG.md §7.3)"),
-    "q33": Field("float", required=False, default=1.0, check="positive", doc="LQR weight on the third state (RIG.md eq. 7.5)"),
-    "noise": Field("str", required=False, default="sensor", choices=("sensor", "printed"), doc="Kalman noise covariances: from the sensor model or as printed in the research"),
-    "pid_kp": Field("float", required=False, default=1.0, doc="PID proportional gain [rad/s per rad]"),
-    "pid_ki": Field("float", required=False, default=10.0, doc="PID integral gain [rad/s per rad s]"),
-    "pid_kd": Field("float", required=False, default=0.1, doc="PID derivative gain [rad/s per rad/s]"),
-    "integral_ki": Field("float", required=False, default=1.0, doc="integral-only controller gain [rad/s per rad s]"),
-    "plant_sign": Field("float", required=False, default=-1.0, choices=(-1.0, 1.0), doc="sign of motor speed -> roll (RIG.md §8)"),
-    "bumpless_s": Field("float", required=False, default=0.1, check="nonnegative", doc="ramp time of a mode change [s]"),
-    "watchdog_s": Field("float", required=False, default=0.05, check="positive", doc="no roll reading this long: stale, disarm [s] (writable at run time)"),
-    "status_rate_hz": Field("float", required=False, default=50.0, check="positive", doc="/compensator/status rate [Hz]"),
-    "max_motor_speed_rad_s": Field("float", required=False, default=0.0, check=lambda v: None if
+    "mode": Field("str", choices=MODES, doc="mode at start (RIG.md §7); change it with /compensator/set_mode"),
+    "preset": Field("str", doc="LQG design preset at start (RIG.md §7.3)"),
+    "q33": Field("float", check="positive", doc="LQR weight on the third state (RIG.md eq. 7.5)"),
+    "noise": Field("str", choices=("sensor", "printed"), doc="Kalman noise covariances: from the sensor model or as printed in the research"),
+    "pid_kp": Field("float", doc="PID proportional gain [rad/s per rad]"),
+    "pid_ki": Field("float", doc="PID integral gain [rad/s per rad s]"),
+    "pid_kd": Field("float", doc="PID derivative gain [rad/s per rad/s]"),
+    "integral_ki": Field("float", doc="integral-only controller gain [rad/s per rad s]"),
+    "plant_sign": Field("float", choices=(-1.0, 1.0), doc="sign of motor speed -> roll (RIG.md §8)"),
+    "bumpless_s": Field("float", check="nonnegative", doc="ramp time of a mode change [s]"),
+    "watchdog_s": Field("float", check="positive", doc="no roll reading this long: stale, disarm [s] (writable at run time)"),
+    "status_rate_hz": Field("float", check="positive", doc="/compensator/status rate [Hz]"),
+    "max_motor_speed_rad_s": Field("float", check=lambda v: None if
                                    0 <= v <= MAX_CONTROLLER_MOTOR_SPEED_RAD_S else
                                    f"must be in [0, {MAX_CONTROLLER_MOTOR_SPEED_RAD_S:.6g}] rad/s "
                                    "(0 = ahis_common.limits.MAX_CONTROLLER_MOTOR_SPEED_RAD_S)",
                                    doc="command clamp [rad/s]; 0 = the rig's controller limit (RIG.md §6)"),
 }
-"""The compensator node's parameters (ahis_lqg/config/compensator.yaml): types, defaults, bounds."""
+"""The compensator node's parameters: types, bounds; their defaults are the installed
+ahis_lqg/config/compensator.yaml's (:func:`installed_config`)."""
 
 
 def load_config(path: str | Path) -> dict:
     """A compensator parameter file (``compensator: ros__parameters:``), checked against
-    CONFIG_SCHEMA and completed with its defaults; ParameterFileError names the bad line.
+    CONFIG_SCHEMA (every key); ParameterFileError names the bad line.
 
     Parameters
     ----------
@@ -484,9 +486,14 @@ def load_config(path: str | Path) -> dict:
     Returns
     -------
     dict
-        The parameters by CONFIG_SCHEMA name, defaults filled in.
+        The parameters by CONFIG_SCHEMA name.
     """
     return load_parameters(path, CONFIG_SCHEMA, section="compensator")
+
+
+def installed_config() -> dict:
+    """The installed compensator.yaml: the node's defaults (the one place they are written)."""
+    return load_config(config_dir("ahis_lqg") / "compensator.yaml")
 
 
 def lqg_law_for(preset: str, ts: float, q33: float = 1.0, noise: str = "sensor") -> tuple[LqgLaw, dict]:
@@ -570,7 +577,7 @@ def build(cfg: dict, ts: float, lqg: LqgLaw | None, law_info: dict | None = None
     Parameters
     ----------
     cfg : dict
-        The node configuration by CONFIG_SCHEMA name (missing keys take their defaults); used here:
+        The node configuration by CONFIG_SCHEMA name (a missing key: the installed file's); used here:
         pid_kp, pid_ki, pid_kd, integral_ki, plant_sign, max_motor_speed_rad_s, bumpless_s.
     ts : float
         Tick period [s].
@@ -584,7 +591,7 @@ def build(cfg: dict, ts: float, lqg: LqgLaw | None, law_info: dict | None = None
     Compensator
         In 'passive' mode, disarmed, units command_unit/mrad, with the PID and integral laws.
     """
-    c = {**{key: f.default for key, f in CONFIG_SCHEMA.items()}, **cfg}
+    c = {**installed_config(), **cfg}
     pid = PidLaw(c["pid_kp"], c["pid_ki"], c["pid_kd"], ts, c["plant_sign"])
     integral = PidLaw(0.0, c["integral_ki"], 0.0, ts, c["plant_sign"])
     limit = command_limit(c["max_motor_speed_rad_s"], law_info)

@@ -67,10 +67,9 @@ SCHEMA = {
     "lockstep_start_delay_s": Field("float", check="nonnegative", doc="lockstep: settle time after the awaited publishers appear, before tick 0 [s]"),
     "lockstep_min_subscribers": Field("int", check="nonnegative", doc="lockstep: also wait for this many /rig/adc subscribers before tick 0"),
     "realtime_spin_s": Field("float", check="nonnegative", doc="realtime: sleep until the deadline minus this, then spin on the clock [s]"),
-    "tick_priority": Field("int", required=False, default=50,
-                           bounds=PRIORITY_BOUNDS,
+    "tick_priority": Field("int", bounds=PRIORITY_BOUNDS,
                            doc="realtime, composed layout: SCHED_FIFO priority of the tick thread, 0 = normal"),
-    "timing_report_file": Field("str", required=False, default="", doc="write timing statistics (JSON) here at exit"),
+    "timing_report_file": Field("str", doc="write timing statistics (JSON) here at exit"),
 }
 START_WAIT_LIMIT_S = 10.0
 """Lockstep: start anyway (with a warning) when the awaited publishers are missing this long."""

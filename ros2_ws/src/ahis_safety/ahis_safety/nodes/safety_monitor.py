@@ -38,10 +38,10 @@ SCHEMA = {
     "watchdog_rate_hz": Field("float", check="positive", doc="how often the stale-stream watchdog runs [Hz]"),
     "status_rate_hz": Field("float", check="positive", doc="SafetyStatus rate (also at once on every trip and reset) [Hz]"),
     "diagnostics_rate_hz": Field("float", check="positive", doc="/diagnostics rate [Hz]"),
-    "stream_pace_s": Field("float", required=False, default=0.001, bounds=(0.0, 0.005),
+    "stream_pace_s": Field("float", bounds=(0.0, 0.005),
                            doc="sleep after draining a 1 kHz stream, so wake-ups find batches (adds up to this to "
                                "a trip's latency; 0 doubles the monitor's CPU, see ahis_common.ros.drained_subscription)"),
-    "scheduling_priority": Field("int", required=False, default=40, bounds=PRIORITY_BOUNDS,
+    "scheduling_priority": Field("int", bounds=PRIORITY_BOUNDS,
                                  doc="SCHED_FIFO priority of the whole monitor process, below the rig loop's "
                                      "(ahis_common.scheduling); 0 = normal scheduling"),
 }

@@ -45,7 +45,7 @@ class LqgTickCompensator:
         """``preset_or_file``: a preset (``moderate``, ``aggressive``) or a compensator file written
         by ``ahis design lqg``; ``node_config``: the node's parameters (default: its installed file)."""
         from ahis_lqg.core import compensator as core
-        cfg = node_compensator_config() if node_config is None else node_config
+        cfg = core.installed_config() if node_config is None else node_config
         try:
             law, info = core.lqg_law_for(preset_or_file, TICK_SECONDS, cfg["q33"], cfg["noise"])
         except ValueError as exc:   # unknown preset, a bad file, another tick or units
@@ -80,19 +80,6 @@ class LqgTickCompensator:
         n = self.core.saturation_count
         return [f"command clamped at the compensator's limit ±{self.core.max_motor_speed_rad_s:.4g} rad/s "
                 f"on {n} ticks"] if n else []
-
-
-def node_compensator_config() -> dict:
-    """The compensator node's parameters from its installed configuration file, as the node reads them.
-
-    Returns
-    -------
-    dict
-        ``ahis_lqg/config/compensator.yaml`` as read by ``ahis_lqg.core.compensator.load_config``.
-    """
-    from ahis_common.paths import share_dir
-    from ahis_lqg.core.compensator import load_config
-    return load_config(share_dir("ahis_lqg") / "config" / "compensator.yaml")
 
 
 def _is_file(kind: str) -> bool:

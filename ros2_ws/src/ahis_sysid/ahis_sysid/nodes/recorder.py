@@ -38,19 +38,17 @@ from ahis_common.topics import recorded_topics, topic
 from ahis_sysid.bag import BagError, BagTopic, BagWriter
 
 SCHEMA = {
-    "bag_root": Field("str", required=False, default="",
-                      doc="directory of the bags; '' = <repo>/runs/bags (AHIS_ROOT) or ./runs/bags"),
-    "chunk_size_bytes": Field("int", required=False, default=262144, check="positive", doc="a chunk is written (and flushed) whole at this size [bytes]"),
-    "flush_period_s": Field("float", required=False, default=1.0, check="positive",
+    "bag_root": Field("str", doc="directory of the bags; '' = <repo>/runs/bags (AHIS_ROOT) or ./runs/bags"),
+    "chunk_size_bytes": Field("int", check="positive", doc="a chunk is written (and flushed) whole at this size [bytes]"),
+    "flush_period_s": Field("float", check="positive",
                             doc="the open chunk is closed and flushed at least this often"),
-    "queue_depth": Field("int", required=False, default=5000, check="positive",
+    "queue_depth": Field("int", check="positive",
                          doc="subscription queue per topic (samples), absorbs writer pauses"),
-    "pace_s": Field("float", required=False, default=0.005, check=lambda v: None if 0 <= v <= 0.1 else
+    "pace_s": Field("float", check=lambda v: None if 0 <= v <= 0.1 else
                     "must be in [0, 0.1] s",
                     doc="sleep after each drain so wake-ups find batches (ahis_common.ros.drained_subscription)"),
-    "compression": Field("str", required=False, default="none", choices=("none", "zstd", "lz4"), doc="chunk compression"),
-    "latched_replay": Field("str", required=False, default="/safety/status",
-                            doc="comma-separated latched (state) topics whose last message is written at the start"),
+    "compression": Field("str", choices=("none", "zstd", "lz4"), doc="chunk compression"),
+    "latched_replay": Field("str", doc="comma-separated latched (state) topics whose last message is written at the start"),
 }
 
 STOP_WAIT_MAX_S = 60.0

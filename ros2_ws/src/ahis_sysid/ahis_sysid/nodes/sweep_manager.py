@@ -56,18 +56,18 @@ SCHEMA = {
     "disturbance_default_nm": Field("float", check="positive", doc="roll-moment amplitude when a request gives 0 [N·m]"),
     "motor_speed_max_rad_s": Field("float", required=False, default=MAX_CONTROLLER_MOTOR_SPEED_RAD_S, check="positive", doc="motor-speed excitation amplitude limit [rad/s]"),
     "motor_speed_default_rad_s": Field("float", check="positive", doc="motor-speed excitation amplitude when a request gives 0 [rad/s]"),
-    "min_samples_per_period": Field("int", required=False, default=20, check="positive", doc="highest frequency = 1 kHz / this"),
-    "max_snap_error": Field("float", required=False, default=0.01, check="positive", doc="how far a frequency may move to fit whole periods in whole samples (fraction)"),
-    "ramp_time_s": Field("float", required=False, default=0.5, check="nonnegative", doc="cosine fade-in of each step, at most half the settle time [s]"),
-    "start_lead_s": Field("float", required=False, default=0.2, check="positive",
+    "min_samples_per_period": Field("int", check="positive", doc="highest frequency = 1 kHz / this"),
+    "max_snap_error": Field("float", check="positive", doc="how far a frequency may move to fit whole periods in whole samples (fraction)"),
+    "ramp_time_s": Field("float", check="nonnegative", doc="cosine fade-in of each step, at most half the settle time [s]"),
+    "start_lead_s": Field("float", check="positive",
                           doc="a profile starts this long (experiment time) after it is requested"),
-    "post_roll_s": Field("float", required=False, default=0.2, check="nonnegative", doc="recorded after the excitation ends [s]"),
-    "adc_timeout_s": Field("float", required=False, default=2.0, check="positive", doc="wall time without AdcFrames -> run aborted [s]"),
-    "record_stop_wait_s": Field("float", required=False, default=5.0, bounds=(0.0, 60.0),
+    "post_roll_s": Field("float", check="nonnegative", doc="recorded after the excitation ends [s]"),
+    "adc_timeout_s": Field("float", check="positive", doc="wall time without AdcFrames -> run aborted [s]"),
+    "record_stop_wait_s": Field("float", bounds=(0.0, 60.0),
                                 doc="after a completed run, the longest the recorder keeps recording until "
                                     "every stream of the bag reaches the run's last tick [s]"),
-    "service_timeout_s": Field("float", required=False, default=5.0, check="positive", doc="wait for another node's service answer [s]"),
-    "progress_rate_hz": Field("float", required=False, default=10.0, check="positive", doc="SweepProgress and action feedback rate [Hz]"),
+    "service_timeout_s": Field("float", check="positive", doc="wait for another node's service answer [s]"),
+    "progress_rate_hz": Field("float", check="positive", doc="SweepProgress and action feedback rate [Hz]"),
 }
 
 
