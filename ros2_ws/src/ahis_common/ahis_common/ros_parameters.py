@@ -53,7 +53,7 @@ def descriptor(key: str, spec: Field, read_only: bool = True) -> ParameterDescri
     elif spec.check == "nonnegative":
         constraints.append(">= 0")
     elif callable(spec.check):
-        constraints.append("checked by the node (see its configuration file)")
+        constraints.append("checked by the node's schema (a value outside is refused with the reason)")
     if spec.choices:
         constraints.append("one of " + ", ".join(map(str, spec.choices)))
     d = ParameterDescriptor(name=key, description=spec.doc or key, read_only=read_only,

@@ -492,7 +492,13 @@ def load_config(path: str | Path) -> dict:
 
 
 def installed_config() -> dict:
-    """The installed compensator.yaml: the node's defaults (the one place they are written)."""
+    """The installed compensator.yaml: the node's defaults (the one place they are written).
+
+    Returns
+    -------
+    dict
+        Every CONFIG_SCHEMA key with the installed file's value.
+    """
     return load_config(config_dir("ahis_lqg") / "compensator.yaml")
 
 
