@@ -226,3 +226,22 @@ def test_plant_takes_a_standard_params_file_and_refuses_a_bad_one_naming_its_lin
     _spin_until(ros_node, lambda: q.popen.poll() is not None, PROCESS_EXIT_S, "the plant to exit")
     assert q.popen.returncode == 2
     assert f"{bad}:4: key 'command_watchdog_s': must be > 0" in q.output(), q.output()
+
+
+def test_the_real_time_timing_report_counts_every_frame_of_the_run(launcher, tmp_path):
+    """The plant's timing report (``ahis bench loop`` reads it): ``ticks`` are the tick thread's
+    wake-ups, ``frames`` every tick of the run; a wake-up after a stall publishes the frames it owes
+    (``late_ticks``) or skips them (``missed_ticks``), so both are fractions of the frames, never
+    of the wake-ups (a loaded separate layout reported 146 % missed that way)."""
+    import json
+    report = tmp_path / "timing.json"
+    plant = launcher.node("plant", duration_s=0.5, timing_report_file=str(report))
+    plant.popen.wait(timeout=PROCESS_EXIT_S)
+    assert plant.popen.returncode == 0, plant.output()
+    rep = json.loads(report.read_text())
+    assert rep["frames"] == 500                                       # 0.5 s at 1 kHz
+    # every frame is a wake-up's own, owed by one or skipped; the run can end inside a catch-up
+    # burst, whose owed frames were counted late but not all published
+    from ahis_common.topics import MAX_CATCH_UP_TICKS
+    owed = rep["ticks"] + rep["late_ticks"] + rep["missed_ticks"]
+    assert rep["frames"] <= owed <= rep["frames"] + MAX_CATCH_UP_TICKS, rep

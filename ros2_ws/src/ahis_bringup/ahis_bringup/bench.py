@@ -237,7 +237,7 @@ def loop(seconds: float, layout: str = "composed", graph_name: str = "emulated",
         rep = json.loads(report.read_text())
         if "period_error_us" in rep:
             out["period_error_us"] = rep["period_error_us"]
-            n = max(int(rep["ticks"]), 1)
+            n = max(int(rep["frames"]), 1)
             out["late_fraction"] = rep.get("late_ticks", 0) / n
             out["missed_fraction_plant"] = rep.get("missed_ticks", 0) / n
     return out

@@ -450,7 +450,10 @@ class PlantNode(Node):
             return {"ticks": n}
         err = np.abs(np.diff(starts) - 1_000_000) / 1e3
         late = self._tick_late_ns[:n] / 1e3
-        return {"ticks": int(n), "missed_ticks": int(self.missed_ticks), "late_ticks": int(self.late_ticks),
+        # ticks: the tick thread's wake-ups (timed); frames: every tick of the emulation, the frames a
+        # wake-up published late in a catch-up (late_ticks) and those a stall skipped (missed_ticks)
+        return {"ticks": int(n), "frames": int(self.k), "missed_ticks": int(self.missed_ticks),
+                "late_ticks": int(self.late_ticks),
                 "period_error_us": {"p50": float(np.percentile(err, 50)), "p99": float(np.percentile(err, 99)),
                                     "max": float(err.max())},
                 "lateness_us": {"p50": float(np.percentile(late, 50)), "p99": float(np.percentile(late, 99)),
