@@ -76,6 +76,55 @@ def test_the_plant_knows_its_clock_mode_from_its_arguments_before_rclpy_starts(t
     assert not lockstep_requested(["--ros-args", "--params-file", str(cfg), "-p", "clock_mode:=realtime"])
 
 
+@pytest.mark.parametrize("layout", G.LAYOUTS)
+def test_a_graph_params_file_reaches_every_node_after_its_installed_one(tmp_path, layout):
+    """``ahis up --params-file FILE``: each node gets FILE after its installed params file (a later
+    file wins), and before its -p overrides (which win over both)."""
+    f = tmp_path / "rig.yaml"
+    f.write_text("plant:\n  ros__parameters:\n    seed: 4\n")
+    specs = {s.name: s for s in G.graph("emulated")}
+    procs = G.processes(tuple(specs.values()), layout, {"plant": {"seed": 5}}, params_files=(f,))
+    sections = []
+    for ps in procs:
+        argv = list(ps.argv[1:])
+        if ps.name == G.CONTAINER_NAME:
+            _own, parts = split_sections(argv)
+            sections += [args for _component, args in parts]
+        else:
+            sections.append(argv)
+    assert len(sections) == len(specs)
+    for args in sections:
+        name = args[args.index("-r") + 1].split(":=")[1]
+        files = [args[i + 1] for i, a in enumerate(args) if a == "--params-file"]
+        assert files == [str(specs[name].config_path()), str(f)], name
+        if name == "plant":
+            assert args.index("seed:=5") > args.index(str(f))
+
+
+def test_a_graph_params_file_whose_section_names_no_node_is_refused_with_its_line(tmp_path, monkeypatch, capsys):
+    ok = tmp_path / "ok.yaml"
+    ok.write_text("/**:\n  ros__parameters:\n    use_sim_time: false\n/rig_a/compensator:\n  ros__parameters:\n"
+                  "    watchdog_s: 0.1\nrig_a/plant:\n  ros__parameters:\n    seed: 2\n")
+    G.check_params_file_sections(ok, G.graph("emulated"), "/rig_a")
+    # rclpy applies a section to the node of that full name only: 'plant' is the root namespace's
+    root_only = tmp_path / "root.yaml"
+    root_only.write_text("plant:\n  ros__parameters:\n    seed: 2\n")
+    G.check_params_file_sections(root_only, G.graph("emulated"))
+    from ahis_common.paramfile import ParameterFileError
+    with pytest.raises(ParameterFileError, match="section 'plant' names no node of the graph"):
+        G.check_params_file_sections(root_only, G.graph("emulated"), "/rig_a")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("plant:\n  ros__parameters:\n    seed: 2\nplnt:\n  ros__parameters:\n    seed: 3\n")
+    with pytest.raises(ParameterFileError, match=rf"{bad}:4: section 'plnt' names no node of the graph"):
+        G.check_params_file_sections(bad, G.graph("emulated"))
+    # the command refuses it before starting anything
+    from ahis_bringup.cli.main import main
+    monkeypatch.setenv("AHIS_RUN_DIR", str(tmp_path / "run"))
+    assert main(["up", "--params-file", str(bad)]) == 2
+    assert f"{bad}:4: section 'plnt'" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()
+
+
 class _Recorded:
     """Stands in for one launch / launch_ros class (neither is installed from the package index):
     records what the launch file builds, so the test checks ahis_bringup.graph's glue, not ROS launch."""

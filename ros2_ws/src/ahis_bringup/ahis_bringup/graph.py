@@ -38,22 +38,25 @@ class NodeSpec:
         """The node's ``-p`` parameters: its own, then ``overrides`` (over its params file's)."""
         return {**self.parameters, **(overrides or {})}
 
-    def ros_args(self, overrides: dict[str, object] | None = None, namespace: str = "/") -> list[str]:
-        """``--ros-args`` of this node: its name (in ``namespace``), its params file and
-        :meth:`parameter_values`."""
+    def ros_args(self, overrides: dict[str, object] | None = None, namespace: str = "/",
+                 params_files: tuple[Path, ...] = ()) -> list[str]:
+        """``--ros-args`` of this node: its name (in ``namespace``), its installed params file,
+        then ``params_files`` (a later file wins) and :meth:`parameter_values`."""
         args = ["--ros-args", "-r", f"__node:={self.name}", *namespace_remaps(namespace)]
         cfg = self.config_path()
-        if cfg is not None:
-            args += ["--params-file", str(cfg)]
+        for path in ([cfg] if cfg is not None else []) + list(params_files):
+            args += ["--params-file", str(path)]
         for key, value in self.parameter_values(overrides).items():
             if isinstance(value, bool):
                 value = "true" if value else "false"
             args += ["-p", f"{key}:={value}"]
         return args
 
-    def argv(self, overrides: dict[str, object] | None = None, namespace: str = "/") -> list[str]:
+    def argv(self, overrides: dict[str, object] | None = None, namespace: str = "/",
+             params_files: tuple[Path, ...] = ()) -> list[str]:
         """Command line of this node, as ``ros2 run`` with ``--ros-args`` would give it."""
-        return [str(executable_path(self.package, self.executable)), *self.ros_args(overrides, namespace)]
+        return [str(executable_path(self.package, self.executable)),
+                *self.ros_args(overrides, namespace, params_files)]
 
 
 @dataclass(frozen=True)
@@ -155,6 +158,26 @@ def qualified(node: str, namespace: str = "/") -> str:
     return f"{namespace.strip('/')}/{node}".lstrip("/")
 
 
+def check_params_file_sections(path: Path, specs: tuple[NodeSpec, ...], namespace: str = "/") -> None:
+    """Every section of the params file ``path`` names a node of ``specs`` (``plant``,
+    ``/plant``, ``ns/plant``, ``/ns/plant``) or is ``/**``: a misspelt node name would otherwise be
+    ignored (rclpy applies a node's own sections only). Raises ParameterFileError naming the line;
+    the keys of each section are the node's to check when it starts."""
+    from ahis_common.paramfile import ParameterFileError, read_yaml
+    data, located = read_yaml(path)
+    if not isinstance(data, dict):
+        raise ParameterFileError(path, located.line, "a params file maps node names to {ros__parameters: ...}")
+    names = {"/**", "**"}
+    for s in specs:
+        q = qualified(s.name, namespace)
+        names |= {q, "/" + q}
+    for section in data:
+        if section not in names:
+            raise ParameterFileError(path, located.children[section].line,
+                                     f"section '{section}' names no node of the graph "
+                                     f"(nodes: {', '.join(qualified(s.name, namespace) for s in specs)}; or /**)")
+
+
 def layout_check(layout: str) -> str:
     if layout not in LAYOUTS:
         raise KeyError(f"unknown layout {layout!r}; known: {', '.join(LAYOUTS)}")
@@ -163,7 +186,8 @@ def layout_check(layout: str) -> str:
 
 def processes(specs: tuple[NodeSpec, ...], layout: str = DEFAULT_LAYOUT,
               overrides: dict[str, dict[str, object]] | None = None,
-              own_process: tuple[str, ...] = (), namespace: str = "/") -> list[ProcessSpec]:
+              own_process: tuple[str, ...] = (), namespace: str = "/",
+              params_files: tuple[Path, ...] = ()) -> list[ProcessSpec]:
     """The processes that run ``specs`` in ``layout``, with per-node parameter ``overrides``.
 
     Composed: one :data:`CONTAINER_NAME` process for the loop nodes among ``specs`` (the
@@ -172,7 +196,8 @@ def processes(specs: tuple[NodeSpec, ...], layout: str = DEFAULT_LAYOUT,
     nodes that run in a process of their own even when composed (the compensator on its own,
     as on a separate controller computer: it can then fail alone). ``namespace``: the graph's ROS
     namespace (``ahis_common.topics.graph_namespace``), given to every node; a process's node
-    names are then ``ns/name``.
+    names are then ``ns/name``. ``params_files``: given to every node after its installed one
+    (each node applies its own section and ``/**``; :func:`check_params_file_sections` first).
     """
     overrides = overrides or {}
     layout_check(layout)
@@ -183,11 +208,11 @@ def processes(specs: tuple[NodeSpec, ...], layout: str = DEFAULT_LAYOUT,
         loop.sort(key=lambda s: s.name in TICK_OWNERS)   # stable: the tick owner last
         argv = [str(executable_path("ahis_bringup", CONTAINER_NAME))]
         for s in loop:
-            argv += [NODE_FLAG, s.component, *s.ros_args(overrides.get(s.name), namespace)]
+            argv += [NODE_FLAG, s.component, *s.ros_args(overrides.get(s.name), namespace, params_files)]
         out.append(ProcessSpec(CONTAINER_NAME, tuple(argv), tuple(qualified(s.name, namespace) for s in loop)))
     for s in specs:
         if s not in loop:
-            out.append(ProcessSpec(s.name, tuple(s.argv(overrides.get(s.name), namespace)),
+            out.append(ProcessSpec(s.name, tuple(s.argv(overrides.get(s.name), namespace, params_files)),
                                    (qualified(s.name, namespace),)))
     return out
 

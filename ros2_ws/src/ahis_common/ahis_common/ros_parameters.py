@@ -165,7 +165,8 @@ def params_files(args: Sequence[str]) -> list[Path]:
 def check_params_files(node: Node, schema: Mapping[str, Any], files: Sequence[Path]) -> None:
     """Validate the sections of ``files`` that apply to ``node`` (its name, its full name, ``/**``)
     against ``schema``; raises ParameterFileError naming the file and line."""
-    names = {node.get_name(), node.get_fully_qualified_name(), node.get_fully_qualified_name().lstrip("/")}
+    # the sections rclpy applies: the node's full name, with or without its leading slash
+    names = {node.get_fully_qualified_name(), node.get_fully_qualified_name().lstrip("/")}
     for path in files:
         data, located = read_yaml(path)
         if not isinstance(data, dict):

@@ -35,6 +35,9 @@ def register(sub) -> None:
                    help="plant clock mode (default: the plant's installed plant.yaml)")
     p.add_argument("-p", "--param", action="append", default=[], metavar="NODE.NAME=VALUE",
                    help="override a node parameter, e.g. plant.seed=3 (repeatable)")
+    p.add_argument("--params-file", action="append", default=[], metavar="FILE",
+                   help="a ROS 2 params file for the graph's nodes (a section per node name, or /**), over "
+                        "their installed ones and under -p (repeatable; a later file wins)")
     p.add_argument("--timeout", type=float, default=60.0, help="seconds to wait for every node [60]")
     p.add_argument("--live", action="store_true",
                    help="also start the live view (browser scope + Foxglove WebSocket, 127.0.0.1:8765; "
@@ -90,10 +93,11 @@ def parse_overrides(items: list[str]) -> dict[str, dict[str, str]]:
 def cmd_up(args) -> int:
     import rclpy
 
-    from ahis_bringup.graph import available, graph, processes
+    from ahis_bringup.graph import available, check_params_file_sections, graph, processes
     from ahis_bringup.graphcheck import wait_for_nodes
     from ahis_common.cli import namespace_of
     from ahis_common.errors import UsageError
+    from ahis_common.paramfile import ParameterFileError
     from ahis_common.ros import client_node
 
     namespace = namespace_of(args)
@@ -112,6 +116,12 @@ def cmd_up(args) -> int:
     unknown = set(overrides) - {s.name for s in specs}
     if unknown:
         raise UsageError(f"--param names unknown node(s): {', '.join(sorted(unknown))}")
+    params_files = tuple(Path(f).resolve() for f in args.params_file)
+    for path in params_files:
+        try:
+            check_params_file_sections(path, specs, namespace)
+        except ParameterFileError as exc:
+            raise UsageError(f"--params-file {exc}") from None
     ready = available(specs)
     missing = [s.name for s in specs if s not in ready]
     if missing:
@@ -122,7 +132,7 @@ def cmd_up(args) -> int:
     if any(spec.name == "live_view" for spec in ready):
         (run_dir() / "live_view.json").unlink(missing_ok=True)   # a killed earlier one's
         overrides.setdefault("live_view", {}).setdefault("url_file", str(run_dir() / "live_view.json"))
-    layout = processes(ready, args.layout, overrides, namespace=namespace)
+    layout = processes(ready, args.layout, overrides, namespace=namespace, params_files=params_files)
     procs = [start_process(ps.name, ps.argv, log_dir) for ps in layout]
     state = {"graph": args.graph, "layout": args.layout, "namespace": namespace,
              "domain_id": int(os.environ.get("ROS_DOMAIN_ID", "0")),
