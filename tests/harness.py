@@ -169,16 +169,17 @@ class Launcher:
 
     def graph(self, names: Sequence[str], layout: str = "separate", graph_name: str = "emulated",
               overrides: dict[str, dict[str, object]] | None = None,
-              own_process: tuple[str, ...] = (), namespace: str = "/") -> dict[str, ManagedProcess]:
+              own_process: tuple[str, ...] = (), namespace: str = "/",
+              params_files: tuple[Path, ...] = ()) -> dict[str, ManagedProcess]:
         """Start the nodes ``names`` of a graph in ``layout`` (ahis_bringup.graph.processes), in ROS
-        ``namespace``.
+        ``namespace``, with the graph's ``params_files`` (as ``ahis up --params-file``).
 
         Returns node name (``ns/name`` in a namespace) → its process; in the composed layout the
         loop's nodes share one (but those in ``own_process``).
         """
         specs = tuple(s for s in graph(graph_name) if s.name in names)
         out: dict[str, ManagedProcess] = {}
-        for ps in processes(specs, layout, overrides or {}, own_process, namespace):
+        for ps in processes(specs, layout, overrides or {}, own_process, namespace, params_files):
             proc = self.start(ps.name, ps.argv, nodes=ps.nodes)
             out.update({n: proc for n in ps.nodes})
         return out

@@ -1,8 +1,9 @@
 """Every node of the running emulated graph through rclpy's parameter client (what ``ros2 param``
 uses underneath): ``list`` gives the declared keys of the README table, ``describe`` their types
-and read-only flags, ``get`` the installed params files' values; a read-only key and an
-undeclared name refuse a set; a writable key refuses NaN and out-of-range values with the reason,
-and a good value is applied and read back (issue 16)."""
+and read-only flags, ``get`` the installed params files' values under a graph params file's
+(``ahis up --params-file``); a read-only key and an undeclared name refuse a set; a writable key
+refuses NaN and out-of-range values with the reason, and a good value is applied and read back
+(issue 16)."""
 from __future__ import annotations
 
 import array
@@ -34,11 +35,28 @@ def _python(value):
     return list(v) if isinstance(v, (array.array, tuple, list)) else v
 
 
-def test_every_node_lists_describes_and_gets_its_declared_parameters(launcher, ros_node):
+GRAPH_PARAMS = """\
+plant:
+  ros__parameters:
+    seed: 9
+compensator:
+  ros__parameters:
+    status_rate_hz: 40.0
+/**:
+  ros__parameters:
+    use_sim_time: false
+"""
+"""A graph params file: what it sets, every node's get must show (the rest: the installed files')."""
+SET_BY_GRAPH_FILE = {("plant", "seed"): 9, ("compensator", "status_rate_hz"): 40.0}
+
+
+def test_every_node_lists_describes_and_gets_its_declared_parameters(launcher, ros_node, tmp_path):
     from rcl_interfaces.msg import ParameterType as T
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
-    launcher.graph(NODES, "composed")
+    graph_file = tmp_path / "rig.yaml"
+    graph_file.write_text(GRAPH_PARAMS)
+    launcher.graph(NODES, "composed", params_files=(graph_file,))
     launcher.wait_ready(NODES)
     node = ros_node
     types = {"float": T.PARAMETER_DOUBLE, "int": T.PARAMETER_INTEGER, "bool": T.PARAMETER_BOOL,
@@ -64,7 +82,8 @@ def test_every_node_lists_describes_and_gets_its_declared_parameters(launcher, r
             if row.type in types:
                 assert d.type == types[row.type], (name, key, d.type)
         for key, value in zip(keys, answer(client.get_parameters(keys)).values):
-            assert _python(value) == ast.literal_eval(table[key].value), (name, key)   # the installed file's
+            expected = SET_BY_GRAPH_FILE.get((name, key), ast.literal_eval(table[key].value))
+            assert _python(value) == expected, (name, key)
         read_only = next(k for k in keys if table[k].read_only)
         current = ast.literal_eval(table[read_only].value)
         [res] = answer(client.set_parameters([Parameter(read_only, value=current)])).results
