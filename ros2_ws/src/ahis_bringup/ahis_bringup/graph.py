@@ -159,10 +159,11 @@ def qualified(node: str, namespace: str = "/") -> str:
 
 
 def check_params_file_sections(path: Path, specs: tuple[NodeSpec, ...], namespace: str = "/") -> None:
-    """Every section of the params file ``path`` names a node of ``specs`` (``plant``,
-    ``/plant``, ``ns/plant``, ``/ns/plant``) or is ``/**``: a misspelt node name would otherwise be
-    ignored (rclpy applies a node's own sections only). Raises ParameterFileError naming the line;
-    the keys of each section are the node's to check when it starts."""
+    """Every section of the params file ``path`` names a node of ``specs`` by its full name in
+    ``namespace``, with or without the leading slash (``plant`` / ``/plant`` in the root,
+    ``ns/plant`` / ``/ns/plant`` in ``ns``), or is ``/**``: rclpy applies a section to the node of
+    that full name only, so any other section would be ignored. Raises ParameterFileError naming
+    the line; the keys of each section are the node's to check when it starts."""
     from ahis_common.paramfile import ParameterFileError, read_yaml
     data, located = read_yaml(path)
     if not isinstance(data, dict):
