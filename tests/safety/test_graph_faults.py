@@ -1,9 +1,10 @@
 """Faults on the emulated rig graph (real plant, sensors, compensator, safety monitor; real time),
 in both layouts (ahis_bringup.graph.LAYOUTS) where the fault exists in both.
 
-- Killing the compensator mid-run (in a process of its own beside the composed loop): the
-  plant's command watchdog stops the motor within its watchdog time, PlantTruth says why, and
-  the safety monitor trips on the lost command stream.
+- Killing the compensator mid-run (composed: in a process of its own beside the loop; separate:
+  its own node process, the plant in lockstep): the plant's command watchdog stops the motor
+  within its watchdog time, PlantTruth says why, and the safety monitor trips on the lost
+  command stream.
 - Killing the rig-loop container (composed layout): the plant goes with it (no frame after
   the kill), and the safety monitor, in its own process, trips on the lost streams.
 - An aggressive controller pushed into saturation at the roll resonance: the
@@ -51,6 +52,8 @@ def graph_up(launcher, ros_node, request, layout):
     stale_s = param.get("stale_s")
     if stale_s:   # a longer stale timeout: the test is about limits, not about a loaded machine's stalls
         overrides["safety_monitor"] = {"stale_timeout_s": float(stale_s)}
+    if "plant" in param:
+        overrides["plant"] = dict(param["plant"])
     procs = launcher.graph(NODES, layout, overrides=overrides, own_process=param.get("own_process", ()))
     launcher.wait_ready(NODES)
     truths, statuses = [], []
@@ -93,14 +96,20 @@ def _monitor_sees_commanding(statuses) -> bool:
     return abs(s.values[list(s.names).index("motor_speed")]) > 1.0
 
 
-# The compensator in a process of its own, the rest of the loop composed: it can die alone, as on a
-# separate controller computer. (In the separate layout, five Python processes at 1 kHz fall behind
-# on two cores even quiet - readings reach the compensator over 250 ms late - so a test there
-# measures that backlog, not the watchdog.) The plant's watchdog is measured, not the monitor's:
-# the monitor's stale timeout is long enough not to trip on a loaded machine's stall before the
-# kill; after the kill it must still trip on the lost stream.
-@pytest.mark.parametrize("layout", ["composed"])
-@pytest.mark.parametrize("graph_up", [{"stale_s": 5.0, "own_process": ("compensator",)}], indirect=True)
+# Composed: the compensator in a process of its own, the rest of the loop composed: it can die
+# alone, as on a separate controller computer. Separate: every node its own process, the plant in
+# lockstep. (In real time, five Python processes at 1 kHz fall behind on two cores even quiet -
+# readings reach the compensator over 250 ms late, it refuses them as too old and the watchdog
+# stops the motor before any kill - so a real-time test there would measure that backlog, not
+# the watchdog.) In lockstep the watchdog counts emulated ticks without a command; each such tick
+# waits lockstep_timeout_s of wall time for the command, so a short one keeps the watchdog's 100
+# ticks to a few seconds. The plant's watchdog is measured, not the monitor's: the monitor's stale
+# timeout is long enough not to trip on a loaded machine's stall before the kill; after the kill
+# it must still trip on the lost stream.
+@pytest.mark.parametrize("layout, graph_up", [
+    ("composed", {"stale_s": 5.0, "own_process": ("compensator",)}),
+    ("separate", {"stale_s": 5.0, "plant": {"clock_mode": "lockstep", "lockstep_timeout_s": 0.02}}),
+], indirect=["graph_up"], ids=["composed-realtime", "separate-lockstep"])
 def test_killing_the_compensator_stops_the_motor_within_the_watchdog_time(graph_up, ros_node):
     procs, truths, statuses, spin = graph_up
     _arm(ros_node)
