@@ -3,7 +3,9 @@
 SIGINT, SIGTERM, or the node's own ``request_shutdown``: the spin ends while rclpy's context
 is still valid, ``wind_down()`` runs with the executor still spinning, then ``close()`` stops
 the node's publishing thread and still publishes; exit status 0, nothing in the log of a
-node torn down under its own thread (``harness.SHUTDOWN_FAULTS``).
+node torn down under its own thread (``harness.SHUTDOWN_FAULTS``). A teardown that hangs
+writes every thread's stack to the log (``ahis_common.ros.HUNG_STOP_S``); one that does not,
+nothing.
 """
 from __future__ import annotations
 
@@ -13,12 +15,15 @@ import signal
 import pytest
 import rclpy
 
-from ahis_common.ros import subscription
+from ahis_common.ros import HUNG_STOP_S, subscription
 from conftest import HELPERS
 from harness import shutdown_faults, wait_until
 from timeouts import DISCOVERY_S, NODE_READY_S, PROCESS_EXIT_S
 
 pytestmark = pytest.mark.ros
+
+STACK_DUMP = "most recent call first"
+"""faulthandler's header line of each thread's stack."""
 
 
 def _spin(node) -> None:
@@ -48,6 +53,7 @@ def test_a_signal_winds_down_spinning_then_closes_with_the_context_still_valid(l
     assert proc.popen.returncode == 0, log
     assert not shutdown_faults(log), log
     assert f"{sig.name}: stopping" in log
+    assert STACK_DUMP not in log, log
     assert last.lvdt_left_v >= 5, "the timer did not run during the wind-down"
     # what was built before spinning is out of the collector's walks (a full collection holds the GIL)
     frozen = int(re.search(r"(\d+) objects frozen while spinning", log).group(1))
@@ -77,3 +83,16 @@ def test_a_node_that_asks_for_its_own_shutdown_is_closed_like_on_a_signal(launch
     assert proc.popen.returncode == 0 and not shutdown_faults(log), log
     assert "done: stopping" in log
     assert last.lvdt_left_v >= 5
+
+
+def test_a_teardown_that_hangs_writes_where_it_hangs_to_the_log(launcher, ros_node):
+    hang_s = HUNG_STOP_S + 1.5     # past the dump, well inside PROCESS_EXIT_S
+    proc = launcher.python("stopping_node", HELPERS / "stopping_node.py", "--hang-in-close", str(hang_s))
+    launcher.wait_ready(["stopping_node"], timeout_s=NODE_READY_S)
+    proc.send(signal.SIGINT)
+    wait_until(lambda: not proc.alive(), PROCESS_EXIT_S, lambda: _spin(ros_node), "the helper to exit")
+    log = proc.output()
+    assert proc.popen.returncode == 0, log        # it did end: the dump does not kill
+    dump = log[log.index(STACK_DUMP):] if STACK_DUMP in log else ""
+    assert re.search(r"stopping_node\.py.* in close", dump), f"no stack through close() in the log:\n{log[-3000:]}"
+    assert "closed:" in log

@@ -60,7 +60,11 @@ def test_up_status_down(ros_env, tmp_path):
         down = run(["down"], env=env)
         _kill_leftovers(env)  # never leave a graph in the session's domain, whatever 'down' did
     assert down.returncode == 0 and "stopped" in down.stdout
-    assert "SIGKILL" not in down.stdout, down.stdout      # every node ended within the grace period
+    # every node ended within the grace period; one that hung wrote its threads' stacks to its
+    # log (ahis_common.ros.HUNG_STOP_S) before the SIGKILL
+    killed = [p for p in status["processes"] if p["name"] in down.stdout.partition("SIGKILL:")[2]]
+    assert "SIGKILL" not in down.stdout, down.stdout + "".join(
+        f"\n--- {p['name']} log (end) ---\n{Path(p['log']).read_text(errors='replace')[-6000:]}" for p in killed)
     for p in status["processes"]:
         assert not Path(f"/proc/{p['pid']}").exists() or "Z" in Path(f"/proc/{p['pid']}/stat").read_text().split()[2]
         # 'down' is not their parent (no exit status to read): the log says each node stopped on

@@ -8,7 +8,8 @@
   how many objects the collector had frozen (``gc.get_freeze_count``) while the node spun.
 
 Arguments: ``--slow-start`` sleeps 3 s in the constructor after printing "building";
-``--stop-after N`` asks for its own shutdown (``request_shutdown``) after N timer callbacks.
+``--stop-after N`` asks for its own shutdown (``request_shutdown``) after N timer callbacks;
+``--hang-in-close S`` makes ``close()`` sleep S seconds first (a teardown that hangs).
 """
 import gc
 import sys
@@ -22,7 +23,7 @@ from ahis_common.topics import topic
 
 
 class StoppingNode(Node):
-    def __init__(self, slow_start: bool, stop_after: int) -> None:
+    def __init__(self, slow_start: bool, stop_after: int, hang_in_close_s: float = 0.0) -> None:
         super().__init__("stopping_node")
         if slow_start:
             print("building", flush=True)
@@ -30,6 +31,7 @@ class StoppingNode(Node):
         self.pub = publisher(self, "adc")
         self.msg = topic("adc").msg_class()
         self.stop_after = stop_after
+        self.hang_in_close_s = hang_in_close_s
         self.timer_calls = 0
         self.frozen_while_spinning = 0
         self.winding_down_from: int | None = None
@@ -59,6 +61,7 @@ class StoppingNode(Node):
         return lambda: self.timer_calls >= self.winding_down_from + 5
 
     def close(self) -> None:
+        time.sleep(self.hang_in_close_s)
         self._stop.set()
         self.thread.join(timeout=2.0)
         with self._lock:
@@ -72,7 +75,8 @@ class StoppingNode(Node):
 if __name__ == "__main__":
     argv = sys.argv[1:]
     stop_after = int(argv[argv.index("--stop-after") + 1]) if "--stop-after" in argv else 0
+    hang_s = float(argv[argv.index("--hang-in-close") + 1]) if "--hang-in-close" in argv else 0.0
     # the frame close() publishes must reach a reader that dropped it (a loaded machine): at Fast
     # DDS's 3 s heartbeat the resend comes after run_node's linger has destroyed the writer
     use_fast_heartbeats()
-    raise SystemExit(run_node(lambda: StoppingNode("--slow-start" in argv, stop_after)))
+    raise SystemExit(run_node(lambda: StoppingNode("--slow-start" in argv, stop_after, hang_s)))

@@ -1,6 +1,7 @@
 """Thin rclpy helpers shared by every node (the only rclpy-importing module here)."""
 from __future__ import annotations
 
+import faulthandler
 import gc
 import os
 import signal
@@ -470,6 +471,12 @@ default heartbeat period (3 s) an acknowledgement often takes longer than this, 
 is mostly a bounded grace for the readers, not a guarantee."""
 EXECUTOR_STOP_S = 2.0
 """How long to wait for executor callbacks still running (a multi-threaded executor's) to end."""
+HUNG_STOP_S = 3.0
+"""A process still running this long after a stop request while spinning, after its spin loop
+ended, or after its nodes' wind-down, writes every thread's stack to stderr, its log
+(``faulthandler``). Each step takes well under a second; 3 s is below the 5 s after which
+``ahis down`` and the test harness SIGKILL, so a shutdown that hangs leaves where it hung in
+the log."""
 
 
 class StopRequest:
@@ -499,6 +506,8 @@ class StopRequest:
             if not self._event.is_set():
                 self.reason = reason
                 self._event.set()
+                if self._guard is not None:   # spinning (a node still being built is not hung)
+                    faulthandler.dump_traceback_later(HUNG_STOP_S)
             if self._guard is not None:
                 self._guard.trigger()
 
@@ -644,6 +653,7 @@ def _run(factories: list[Callable[[], Node]], args: list[str], executor_factory:
             announce_ready(node)
         while not stop.is_set():
             executor.spin_once()
+        faulthandler.dump_traceback_later(HUNG_STOP_S)
         for node in nodes:
             node.get_logger().info(f"{stop.reason}: stopping")
         _wind_down(executor, nodes)
@@ -664,6 +674,7 @@ def _run(factories: list[Callable[[], Node]], args: list[str], executor_factory:
         _STOPS.clear()
         rclpy.try_shutdown()
         signals.restore()
+        faulthandler.cancel_dump_traceback_later()
     return 0
 
 
@@ -690,10 +701,14 @@ def _wind_down(executor, nodes: Sequence[Node]) -> None:
         done = wind_down() if callable(wind_down) else None
         if done is not None:
             pending.append(done)
+    if not pending:
+        return
+    faulthandler.cancel_dump_traceback_later()      # a wind-down may take WIND_DOWN_S
     deadline = time.monotonic() + WIND_DOWN_S
     while pending and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.05)
         pending = [done for done in pending if not done()]
+    faulthandler.dump_traceback_later(HUNG_STOP_S)   # the teardown's own time starts now
 
 
 def _linger(nodes: Sequence[Node]) -> None:
