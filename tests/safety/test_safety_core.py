@@ -2,14 +2,16 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from ahis_common import limits as L
 from ahis_common.topics import TICK_PERIOD_S
-from ahis_safety.core.monitor import (LEVEL_OK, LEVEL_TRIP, LEVEL_WARN, SafetyConfig, SafetyConfigError,
-                                      SafetyMonitor)
+from ahis_common.model_units import DRIVE_POLE_RAD_S
+from ahis_safety.core.monitor import (LEVEL_OK, LEVEL_TRIP, LEVEL_WARN, SafetyConfigError, SafetyMonitor,
+                                      installed_config)
 
 TS = TICK_PERIOD_S
 FLOW_SPEED = L.LIMIT_BY_NAME["volumetric_flow"].limit / L.ACTUATOR_AREA_M2   # binding actuator speed, m/s
@@ -82,7 +84,7 @@ class TestPrediction:
         assert dp[k] < 0.9 * lim, "the slope prediction should trip ahead of the measured crossing"
 
     def test_displacement_trips_on_position_plus_speed_times_horizon(self):
-        cfg = SafetyConfig(prediction_horizon_s=0.05)
+        cfg = replace(installed_config(), prediction_horizon_s=0.05)
         mon = SafetyMonitor(cfg)
         v = 0.5 * FLOW_SPEED
         u = L.motor_speed_from_actuator_speed(v)
@@ -191,7 +193,7 @@ class TestLatchAndReset:
 
 class TestWatchdogsAndNonFinite:
     def test_armed_without_pressure_readings_trips_as_stale(self):
-        mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1))
+        mon = SafetyMonitor(replace(installed_config(), stale_timeout_s=0.1))
         mon.on_controller(armed=True)
         mon.on_pressure(0.0, 0.0)
         mon.on_lvdt(0.0, 0.0, 0.0, 0.0)
@@ -206,7 +208,7 @@ class TestWatchdogsAndNonFinite:
     def test_a_stream_not_yet_heard_from_is_stale_only_a_timeout_after_the_monitor_started(self):
         # discovery is per participant: the monitor can match a sensor stream after a test (or an
         # operator) saw it and armed; silence since the start counts, not since arming
-        mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1), started_s=0.0)
+        mon = SafetyMonitor(replace(installed_config(), stale_timeout_s=0.1), started_s=0.0)
         mon.on_lvdt(0.0, 0.0, 0.0, 0.05)
         mon.on_controller(armed=True)
         for k in range(5, 11):             # 50..100 ms after the start, no pressure reading yet
@@ -217,7 +219,7 @@ class TestWatchdogsAndNonFinite:
         assert trip is not None and "/sensors/pressure" in trip.reason
 
     def test_a_late_check_after_the_monitor_itself_stalled_only_rearms(self):
-        mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1))
+        mon = SafetyMonitor(replace(installed_config(), stale_timeout_s=0.1))
         mon.on_controller(armed=True)
         mon.on_pressure(0.0, 0.0)
         mon.on_lvdt(0.0, 0.0, 0.0, 0.0)
@@ -226,11 +228,11 @@ class TestWatchdogsAndNonFinite:
         assert mon.check_watchdogs(0.31) is not None, "still silent at the next regular check: stale"
 
     def test_disarmed_and_idle_silence_is_not_a_trip(self):
-        mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1))
+        mon = SafetyMonitor(replace(installed_config(), stale_timeout_s=0.1))
         assert mon.check_watchdogs(10.0) is None
 
     def test_commanding_without_lvdt_trips_even_when_disarmed(self):
-        mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1))
+        mon = SafetyMonitor(replace(installed_config(), stale_timeout_s=0.1))
         mon.on_pressure(0.0, 0.0)
         mon.on_motor_command(10.0, 0, 0.0)
         mon.on_pressure(0.0, 0.19)
@@ -238,7 +240,7 @@ class TestWatchdogsAndNonFinite:
         assert trip is not None and "/sensors/lvdt" in trip.reason
 
     def test_command_stream_stopping_while_armed_and_ticking_trips(self):
-        mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1))
+        mon = SafetyMonitor(replace(installed_config(), stale_timeout_s=0.1))
         mon.on_controller(armed=True)
         mon.on_motor_command(0.0, 0, 0.0)
         trip = None
@@ -252,7 +254,7 @@ class TestWatchdogsAndNonFinite:
     @pytest.mark.parametrize("invalid", ["pressure", "lvdt"])
     def test_a_transducer_out_of_range_while_armed_trips_as_stale_and_says_so(self, invalid):
         # a clipped channel is a reading the rig cannot trust: it is counted, it is not liveness
-        mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1), started_s=0.0)
+        mon = SafetyMonitor(replace(installed_config(), stale_timeout_s=0.1), started_s=0.0)
         mon.on_controller(armed=True)
         trip = None
         for k in range(16):               # 1 kHz readings, the watchdog every 10 ms
@@ -273,7 +275,7 @@ class TestWatchdogsAndNonFinite:
         assert mon.trip.quantity == "differential_pressure"
 
     def test_invalid_readings_while_disarmed_and_idle_are_not_a_trip(self):
-        mon = SafetyMonitor(SafetyConfig(stale_timeout_s=0.1), started_s=0.0)
+        mon = SafetyMonitor(replace(installed_config(), stale_timeout_s=0.1), started_s=0.0)
         for k in range(300):
             mon.on_pressure(0.0, k * TS, valid=False)
             mon.on_lvdt(0.0, 0.0, 0.0, k * TS, valid=False)
@@ -294,6 +296,11 @@ class TestWatchdogsAndNonFinite:
 
 
 class TestConfig:
+    def test_the_installed_drive_time_constant_is_the_identified_drive_pole(self):
+        # safety.yaml writes tau to 4 digits (0.0912 s); 1/DRIVE_POLE_RAD_S = 0.091241 s (RIG.md §8):
+        # a 0.1 % tolerance accepts that rounding and fails on any other value
+        assert installed_config().drive_time_constant_s == pytest.approx(1.0 / DRIVE_POLE_RAD_S, rel=1e-3)
+
     @pytest.mark.parametrize("kwargs,needle", [
         ({"trip_fraction": 0.7}, "trip_fraction"),
         ({"trip_fraction": L.CONTROLLER_COMMAND_FRACTION}, "command clamp"),
@@ -306,4 +313,4 @@ class TestConfig:
     ])
     def test_inconsistent_config_is_refused_naming_the_key(self, kwargs, needle):
         with pytest.raises(SafetyConfigError, match=needle):
-            SafetyConfig(**kwargs)
+            replace(installed_config(), **kwargs)

@@ -20,7 +20,7 @@ SCHEMAS = {
     "lvdt_sensor": "ahis_plant_sim.core.sensors:SENSORS_SCHEMA",
     "pressure_sensor": "ahis_plant_sim.core.sensors:SENSORS_SCHEMA",
     "compensator": "ahis_lqg.nodes.compensator:SCHEMA",
-    "safety_monitor": "ahis_safety.nodes.safety_monitor:SCHEMA",
+    "safety_monitor": "ahis_safety.core.monitor:SCHEMA",
     "recorder": "ahis_sysid.nodes.recorder:SCHEMA",
     "sweep_manager": "ahis_sysid.nodes.sweep_manager:SCHEMA",
     "live_view": "ahis_live.nodes.live_view:SCHEMA",

@@ -88,7 +88,7 @@ class LiveView(Node):
         import foxglove
         from foxglove import Schema
 
-        from ahis_safety.core.monitor import SafetyConfig
+        from ahis_safety.core.monitor import installed_config
         from ahis_sysid.bag import message_definition
 
         p = load_node_configuration(self, SCHEMA, config_dir("ahis_live") / "live_view.yaml", "live_view").values
@@ -114,7 +114,7 @@ class LiveView(Node):
                 outputs.append(channel(t.name + FULL_RATE_SUFFIX, None))
             self.streams[t.name] = _Stream(t, outputs)
 
-        self.trip_fraction = SafetyConfig().trip_fraction
+        self.trip_fraction = installed_config().trip_fraction
         page_cfg = scope_config(self.trip_fraction, plan.rate(TOPICS["lvdt"].name))
         site = Site(WEB_DIR, {"/config.json": lambda: ("application/json", json.dumps(page_cfg).encode()),
                               "/status.json": lambda: ("application/json", json.dumps(self.status()).encode())})

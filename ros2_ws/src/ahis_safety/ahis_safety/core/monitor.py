@@ -22,7 +22,7 @@ RIG.md §1, before the ball screw turns it into actuator motion):
   ``τ·v_true`` further — exactly to ``x_cmd``. So the only travel the integral
   does not already contain is what the commands still applied between the trip
   and the plant's stop add: the prediction ``x_cmd + v_cmd·horizon`` with a
-  horizon covering that latency (a few ticks; default 20 ms) is the predictive
+  horizon covering that latency (a few ticks; 20 ms in safety.yaml) is the predictive
   check.
 - differential pressure ΔP from /sensors/pressure, and from it the axial load
   F_a = ΔP·a3 and the motor torque T = F_a·lead/(2πη) (eq 2.10, η assumed 0.9,
@@ -33,13 +33,13 @@ RIG.md §1, before the ball screw turns it into actuator motion):
   ``|ΔP| + k_p·(τ·|v̂_true| + |v_cmd|·horizon) + max(0, d|ΔP|/dt)·horizon``:
   v̂_true is the drive filter (τ = 1/DRIVE_POLE_RAD_S = 91 ms, RIG.md §8) run on
   the commands, k_p an upper bound of the quasi-static ΔP per actuator travel
-  (default 4e7 Pa/m: the identified u→Δp DC gain is 40.06/169.6 bar/mm =
+  (4e7 Pa/m in safety.yaml: the identified u→Δp DC gain is 40.06/169.6 bar/mm =
   2.4e7 Pa/m, the physical model's ≈ 3.5e7 Pa/m), and the slope (least squares
   over a short window; ~30 dB SNR, RIG.md §9) covers fast measured dynamics
   over the latency. Without the coasting term the emulated rig's true ΔP
   overshoots the limit by ~6 % after a trip at 90 % (tests/safety/test_safety_vs_plant_truth.py).
 
-Every quantity trips at ``trip_fraction`` (default 0.9) of its limit, warns at
+Every quantity trips at ``trip_fraction`` (0.9 in safety.yaml) of its limit, warns at
 ``ahis_common.limits.WARN_FRACTION`` (0.8): the margin covers what the
 prediction cannot (the body's own motion after the stop, sensor noise).
 
@@ -69,7 +69,9 @@ from collections import deque
 from dataclasses import dataclass, field, replace
 
 from ahis_common import limits as L
-from ahis_common.model_units import DRIVE_POLE_RAD_S
+from ahis_common.paramfile import Field, load_parameters
+from ahis_common.paths import config_dir
+from ahis_common.scheduling import PRIORITY_BOUNDS
 from ahis_common.topics import TICK_PERIOD_S, topic
 
 LEVEL_OK, LEVEL_WARN, LEVEL_TRIP = 0, 1, 2
@@ -102,28 +104,69 @@ def trip_fraction_error(value: float) -> str | None:
             f"ahis_common.limits.CONTROLLER_COMMAND_FRACTION, so saturation is not a trip), got {value}")
 
 
+SCHEMA = {
+    "trip_fraction": Field("float", check=trip_fraction_error,
+                           doc="trip at this fraction of each limit (writable at run time)"),
+    "prediction_horizon_s": Field("float", check="nonnegative", doc="predictive check x + v*h, |dP| + slope*h: covers the trip -> plant-stop latency [s]"),
+    "pressure_slope_window": Field("int", check="positive", doc="samples in the least-squares slope of |dP|"),
+    "stale_timeout_s": Field("float", check="positive", doc="no valid reading (or armed motor command) for this long -> trip [s]"),
+    "drive_time_constant_s": Field("float", check="positive", doc="drive speed-filter time constant"),
+    "pressure_per_displacement_pa_per_m": Field("float", check="nonnegative", doc="bound on quasi-static dP per actuator travel [Pa/m]"),
+    "watchdog_rate_hz": Field("float", check="positive", doc="how often the stale-stream watchdog runs [Hz]"),
+    "status_rate_hz": Field("float", check="positive", doc="SafetyStatus rate (also at once on every trip and reset) [Hz]"),
+    "diagnostics_rate_hz": Field("float", check="positive", doc="/diagnostics rate [Hz]"),
+    "stream_pace_s": Field("float", bounds=(0.0, 0.005),
+                           doc="sleep after draining a 1 kHz stream, so wake-ups find batches (adds up to this to "
+                               "a trip's latency; 0 doubles the monitor's CPU, see ahis_common.ros.drained_subscription)"),
+    "scheduling_priority": Field("int", bounds=PRIORITY_BOUNDS,
+                                 doc="SCHED_FIFO priority of the whole monitor process, below the rig loop's "
+                                     "(ahis_common.scheduling); 0 = normal scheduling"),
+}
+"""The safety monitor node's parameters; their defaults are the installed config/safety.yaml's."""
+WRITABLE = ("trip_fraction",)
+"""Keys ``ros2 param set`` may change while running (the others are read-only)."""
+
+
 @dataclass(frozen=True)
 class SafetyConfig:
-    """Thresholds and watchdog times (config/safety.yaml)."""
+    """Thresholds and watchdog times. The installed values are :func:`installed_config`'s
+    (config/safety.yaml, the one place they are written); change one with
+    ``dataclasses.replace(installed_config(), ...)``."""
 
-    trip_fraction: float = 0.9
-    """Trip at this fraction of each limit (above the 0.8 warning and the 0.85 controller clamp)."""
-    prediction_horizon_s: float = 0.02
+    trip_fraction: float
+    """Trip at this fraction of each limit (above the warning and the controller clamp)."""
+    prediction_horizon_s: float
     """Look-ahead of the predictive check: the trip → plant-stop latency it covers."""
-    pressure_slope_window: int = 20
+    pressure_slope_window: int
     """Samples in the least-squares slope of |ΔP| used for its prediction (≥ 2)."""
-    stale_timeout_s: float = 0.1
+    stale_timeout_s: float
     """A sensor or (armed) command stream silent this long trips."""
-    watchdog_period_s: float = 0.01
+    watchdog_period_s: float
     """How often the caller runs :meth:`SafetyMonitor.check_watchdogs`; at most a quarter of
     ``stale_timeout_s``, because a check more than half the timeout after the previous one only
     re-arms (a slower watchdog would never trip)."""
-    command_deadband_rad_s: float = 1e-9
-    """|u| above this counts as 'commanding' for the stale-sensor watchdog."""
-    drive_time_constant_s: float = 1.0 / DRIVE_POLE_RAD_S
+    drive_time_constant_s: float
     """τ of the drive's first-order speed filter (RIG.md §1, identified pole §8)."""
-    pressure_per_displacement_pa_per_m: float = 4.0e7
+    pressure_per_displacement_pa_per_m: float
     """k_p: upper bound of the quasi-static ΔP per actuator travel (module note)."""
+    command_deadband_rad_s: float = 1e-9
+    """|u| above this counts as 'commanding' for the stale-sensor watchdog (no parameter: a
+    numerical zero, not a tuning)."""
+
+    @classmethod
+    def from_parameters(cls, values: dict) -> "SafetyConfig":
+        """The configuration that the node's parameter ``values`` (:data:`SCHEMA` keys) set.
+
+        Raises
+        ------
+        SafetyConfigError
+            The values are inconsistent (e.g. a watchdog slower than a quarter of the stale timeout).
+        """
+        return cls(trip_fraction=values["trip_fraction"], prediction_horizon_s=values["prediction_horizon_s"],
+                   pressure_slope_window=values["pressure_slope_window"], stale_timeout_s=values["stale_timeout_s"],
+                   watchdog_period_s=1.0 / values["watchdog_rate_hz"],
+                   drive_time_constant_s=values["drive_time_constant_s"],
+                   pressure_per_displacement_pa_per_m=values["pressure_per_displacement_pa_per_m"])
 
     def __post_init__(self) -> None:
         err = trip_fraction_error(self.trip_fraction)
@@ -145,6 +188,13 @@ class SafetyConfig:
                 f"watchdog_period_s (1/watchdog_rate_hz) must be in (0, stale_timeout_s/4 = "
                 f"{self.stale_timeout_s / 4 * 1e3:.4g} ms], got {self.watchdog_period_s * 1e3:.4g} ms: a check later "
                 "than half the stale timeout only re-arms, so a slower watchdog would never trip")
+
+
+def installed_config() -> SafetyConfig:
+    """The installed safety.yaml's configuration (what the node runs with unless its parameters
+    say otherwise)."""
+    path = config_dir("ahis_safety") / "safety.yaml"
+    return SafetyConfig.from_parameters(load_parameters(path, SCHEMA, "safety_monitor"))
 
 
 @dataclass
@@ -205,7 +255,7 @@ class SafetyMonitor:
     def __init__(self, config: SafetyConfig | None = None, started_s: float | None = None):
         """``started_s``: when the monitor started (the callers' clock); a stream never heard
         from is stale ``stale_timeout_s`` after it. None: such a stream is stale at once."""
-        self.config = config or SafetyConfig()
+        self.config = config or installed_config()
         self._started_s = started_s
         self.names = [lim.name for lim in L.LIMITS]
         self.limits = {lim.name: lim.limit for lim in L.LIMITS}

@@ -19,34 +19,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
 from ahis_common.paths import config_dir
-from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import publisher, run_node, service_server, stamp_from_ns, stamp_to_ns, subscription
-from ahis_common.scheduling import PRIORITY_BOUNDS, fifo_process
+from ahis_common.scheduling import fifo_process
 from ahis_common.topics import topic
 from ahis_safety.core.diagnostics import diagnostic_entries
-from ahis_safety.core.monitor import SafetyConfig, SafetyConfigError, SafetyMonitor, Trip, trip_fraction_error
-
-SCHEMA = {
-    "trip_fraction": Field("float", check=trip_fraction_error,
-                           doc="trip at this fraction of each limit (writable at run time)"),
-    "prediction_horizon_s": Field("float", check="nonnegative", doc="predictive check x + v*h, |dP| + slope*h: covers the trip -> plant-stop latency [s]"),
-    "pressure_slope_window": Field("int", check="positive", doc="samples in the least-squares slope of |dP|"),
-    "stale_timeout_s": Field("float", check="positive", doc="no valid reading (or armed motor command) for this long -> trip [s]"),
-    "drive_time_constant_s": Field("float", check="positive", doc="drive speed-filter time constant"),
-    "pressure_per_displacement_pa_per_m": Field("float", check="nonnegative", doc="bound on quasi-static dP per actuator travel [Pa/m]"),
-    "watchdog_rate_hz": Field("float", check="positive", doc="how often the stale-stream watchdog runs [Hz]"),
-    "status_rate_hz": Field("float", check="positive", doc="SafetyStatus rate (also at once on every trip and reset) [Hz]"),
-    "diagnostics_rate_hz": Field("float", check="positive", doc="/diagnostics rate [Hz]"),
-    "stream_pace_s": Field("float", bounds=(0.0, 0.005),
-                           doc="sleep after draining a 1 kHz stream, so wake-ups find batches (adds up to this to "
-                               "a trip's latency; 0 doubles the monitor's CPU, see ahis_common.ros.drained_subscription)"),
-    "scheduling_priority": Field("int", bounds=PRIORITY_BOUNDS,
-                                 doc="SCHED_FIFO priority of the whole monitor process, below the rig loop's "
-                                     "(ahis_common.scheduling); 0 = normal scheduling"),
-}
-WRITABLE = ("trip_fraction",)
-"""Keys ``ros2 param set`` may change while running (the others are read-only)."""
+from ahis_safety.core.monitor import SCHEMA, WRITABLE, SafetyConfig, SafetyConfigError, SafetyMonitor, Trip
 
 RUNNING_STATES = ("starting", "settling", "recording")
 
@@ -61,13 +39,7 @@ class SafetyMonitorNode(Node):
                                        writable={WRITABLE[0]: lambda v: self.core.set_trip_fraction(v)})
         cfg, path = conf.values, conf.source
         try:
-            self.core = SafetyMonitor(SafetyConfig(
-                trip_fraction=cfg["trip_fraction"], prediction_horizon_s=cfg["prediction_horizon_s"],
-                pressure_slope_window=cfg["pressure_slope_window"], stale_timeout_s=cfg["stale_timeout_s"],
-                watchdog_period_s=1.0 / cfg["watchdog_rate_hz"],
-                drive_time_constant_s=cfg["drive_time_constant_s"],
-                pressure_per_displacement_pa_per_m=cfg["pressure_per_displacement_pa_per_m"]),
-                started_s=time.monotonic())
+            self.core = SafetyMonitor(SafetyConfig.from_parameters(cfg), started_s=time.monotonic())
         except SafetyConfigError as exc:
             raise ValueError(f"{path}: {exc}") from None
         self.status_msg_class = topic("safety_status").msg_class
