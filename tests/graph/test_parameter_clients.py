@@ -3,7 +3,7 @@ uses underneath): ``list`` gives the declared keys of the README table, ``descri
 and read-only flags, ``get`` the installed params files' values under a graph params file's
 (``ahis up --params-file``); a read-only key and an undeclared name refuse a set; a writable key
 refuses NaN and out-of-range values with the reason, and a good value is applied and read back
-(issue 16)."""
+(issue 16); the safety monitor's new trip fraction shows in the trip levels its status publishes."""
 from __future__ import annotations
 
 import array
@@ -14,6 +14,7 @@ import pytest
 import rclpy
 
 from ahis_bringup import parameter_table
+from ahis_common.ros import subscription
 from harness import wait_until
 from timeouts import DISCOVERY_S, SERVICE_CALL_S
 
@@ -59,6 +60,8 @@ def test_every_node_lists_describes_and_gets_its_declared_parameters(launcher, r
     launcher.graph(NODES, "composed", params_files=(graph_file,))
     launcher.wait_ready(NODES)
     node = ros_node
+    safety: list = []
+    subscription(node, "safety_status", safety.append)
     types = {"float": T.PARAMETER_DOUBLE, "int": T.PARAMETER_INTEGER, "bool": T.PARAMETER_BOOL,
              "string": T.PARAMETER_STRING, "float[]": T.PARAMETER_DOUBLE_ARRAY}
 
@@ -103,3 +106,8 @@ def test_every_node_lists_describes_and_gets_its_declared_parameters(launcher, r
             assert res.successful, (name, key, res.reason)
             [value] = answer(client.get_parameters([key])).values
             assert _python(value) == good, (name, key)
+    good = WRITABLE[("safety_monitor", "trip_fraction")][0]
+    wait_until(lambda: safety and safety[-1].trip_levels[0] == pytest.approx(good * safety[-1].limits[0]),
+               DISCOVERY_S, lambda: rclpy.spin_once(node, timeout_sec=0.05), "SafetyStatus with the new trip levels")
+    s = safety[-1]
+    assert list(s.trip_levels) == pytest.approx([good * lim for lim in s.limits], rel=1e-12), s.trip_levels

@@ -6,7 +6,7 @@ roll-moment sweep, opens the page in Debian's Chromium (driven over its DevTools
 protocol, tests/helpers/chromium_cdp.py), waits until every trace is drawn over
 most of the time window, checks the page's own counters (samples per channel,
 no decode error, the sweep's progress shown), saves a screenshot and the page's
-PNG export. ``AHIS_UPDATE_DOCS_IMG=1`` copies the screenshot to docs/img/.
+PNG export; a trip fraction set on the running safety monitor moves the page's trip lines. ``AHIS_UPDATE_DOCS_IMG=1`` copies the screenshot to docs/img/.
 """
 from __future__ import annotations
 
@@ -105,6 +105,18 @@ def test_scope_page_draws_a_running_sweep_in_headless_chromium(ros_env, ros_node
         assert base64.b64decode(exported.split(",", 1)[1]).startswith(PNG_MAGIC)
         if os.environ.get("AHIS_UPDATE_DOCS_IMG") == "1":
             shutil.copy(shot, REPO / "docs" / "img" / "live_scope.png")
+
+        # the trip lines follow the monitor's trip fraction, set at run time (as `ros2 param set` does)
+        from rclpy.parameter import Parameter
+        from rclpy.parameter_client import AsyncParameterClient
+        installed = browser.evaluate("ahisScope.cfg.trip_fraction")
+        client = AsyncParameterClient(ros_node, "safety_monitor")
+        assert client.wait_for_services(timeout_sec=30)
+        future = client.set_parameters([Parameter("trip_fraction", value=0.95)])
+        assert wait_for(future.done, 30, node=ros_node) and future.result().results[0].successful
+        browser.wait_for("Math.abs(ahisScope.cfg.trip_fraction - 0.95) < 1e-9", 30)
+        lines = json.loads(browser.evaluate("JSON.stringify(ahisScope.cfg.differential_pressure_bar)"))
+        assert installed != 0.95 and lines["trip"] == pytest.approx(0.95 * lines["limit"], rel=1e-12)
     finally:
         if browser is not None:
             browser.close()

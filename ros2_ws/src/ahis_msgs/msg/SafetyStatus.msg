@@ -12,4 +12,5 @@ string[] units                        # their SI units
 float64[] values                      # latest absolute values
 float64[] peaks                       # peak absolute values since the last reset / run start
 float64[] warn_levels
+float64[] trip_levels                 # the monitor's trip_fraction of each limit (writable at run time)
 float64[] limits

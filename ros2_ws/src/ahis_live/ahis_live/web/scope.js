@@ -92,13 +92,26 @@ function onMessage(topic, m) {
       }
       break;
     case ch.disturbance_command: tr.moment.push(t, m.roll_moment_nm); sampleTime = true; break;
-    case ch.safety_status: state.safety = m; break;
+    case ch.safety_status: state.safety = m; followTripLevel(m); break;
     case ch.sweep_progress: state.progress = m; break;
   }
   if (sampleTime && Number.isFinite(t)) {
     state.endT = Number.isFinite(state.endT) ? Math.max(state.endT, t) : t;
     if (t < state.endT - 600) state.endT = t;       // the graph restarted with a new clock
   }
+}
+
+// The monitor's trip fraction is writable at run time: its status carries the levels in force,
+// and the trip lines follow them (config.json has the installed fraction, for the first frames).
+function followTripLevel(m) {
+  const i = (m.names || []).indexOf("differential_pressure");
+  if (i < 0 || !m.trip_levels || !(m.limits[i] > 0)) return;
+  const f = m.trip_levels[i] / m.limits[i];
+  const c = state.cfg;
+  if (!Number.isFinite(f) || Math.abs(f - c.trip_fraction) < 1e-9) return;
+  c.trip_fraction = f;
+  c.motor_speed_rpm.trip = f * c.motor_speed_rpm.limit;
+  c.differential_pressure_bar.trip = f * c.differential_pressure_bar.limit;
 }
 
 function connect() {

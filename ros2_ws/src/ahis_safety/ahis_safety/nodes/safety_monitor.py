@@ -139,6 +139,7 @@ class SafetyMonitorNode(Node):
         msg.values = [float(v) if math.isfinite(v) else float("nan") for v in snap.values]
         msg.peaks = [float(v) for v in snap.peaks]
         msg.warn_levels = [float(v) for v in snap.warn_levels]
+        msg.trip_levels = [float(v) for v in snap.trip_levels]
         msg.limits = [float(v) for v in snap.limits]
         self.status_pub.publish(msg)
 
