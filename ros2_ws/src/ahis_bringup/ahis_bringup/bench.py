@@ -34,6 +34,8 @@ from typing import Any
 
 import numpy as np
 
+from ahis_common.topics import TICK_PERIOD_S
+
 STREAMS = ("/rig/adc", "/rig/truth", "/sensors/lvdt", "/sensors/pressure", "/rig/motor_speed_command",
            "/rig/disturbance_command")
 """The 1 kHz streams (one message per tick each) whose completeness a bag shows."""
@@ -176,6 +178,27 @@ def _arm_lqg(g: _Graph, status: list, timeout_s: float = 90.0) -> None:
         g.spin(0.5)
 
 
+def _device_delays(timing_file: Path, adc_sequence: np.ndarray, adc_published_ns: np.ndarray) -> dict[str, Any]:
+    """Where a real-graph frame's time goes before the compensator, from the fake device's own
+    record (``fake_device --timing``: sequence and wall time of every frame it wrote):
+    ``device_slip_us``, how far behind its 1 kHz schedule the device wrote each frame of the
+    recorded window (relative to its least-late frame; the device process is starved or not),
+    and ``device_to_bridge_us``, the device's write → the bridge's AdcFrame publish (the pty,
+    the bridge's read and decode)."""
+    sent = np.load(timing_file)["sent"]
+    if not sent.size or not adc_sequence.size:
+        return {}
+    seq, wall = sent[:, 0], sent[:, 1]
+    keep = (seq >= adc_sequence.min()) & (seq <= adc_sequence.max())
+    seq, wall = seq[keep], wall[keep]
+    slip = (wall - wall[0]) - (seq - seq[0]) * int(TICK_PERIOD_S * 1e9)
+    by_seq = dict(zip(seq.tolist(), wall.tolist()))
+    pairs = [(p, by_seq[q]) for q, p in zip(adc_sequence.tolist(), adc_published_ns.tolist()) if q in by_seq]
+    delay = np.array([p - w for p, w in pairs], dtype=np.float64)
+    return {"device_slip_us": _stats((slip - slip.min()) / 1e3),
+            "device_to_bridge_us": _stats(delay / 1e3) if delay.size else None}
+
+
 def loop(seconds: float, layout: str = "composed", graph_name: str = "emulated",
          tick_priority: int | None = None) -> dict[str, Any]:
     """Real-time loop figures (see the module docstring); ``graph_name`` real = rig bridge + fake device;
@@ -193,7 +216,7 @@ def loop(seconds: float, layout: str = "composed", graph_name: str = "emulated",
     else:
         link = work / "rig_tty"
         pre = [("fake_device", [str(executable_path("ahis_rig_bridge", "fake_device")), "--link", str(link),
-                                "--model", "identified"])]
+                                "--model", "identified", "--timing", str(work / "device_timing.npz")])]
         over["rig_bridge"] = {"device": str(link)}
     with _Graph(graph_name, layout, over, work / "logs", pre) as g:
         status: list = []
@@ -216,6 +239,7 @@ def loop(seconds: float, layout: str = "composed", graph_name: str = "emulated",
     stamp_fields = ["header.stamp.sec", "header.stamp.nanosec", "sequence"]
     with BagReader(stop.bag_path or r.bag_path, ["/rig/adc", "/rig/motor_speed_command"]) as bag:
         adc = bag.series("/rig/adc", stamp_fields)
+        adc_published = bag.publish_times("/rig/adc")
         cmd = bag.series("/rig/motor_speed_command", stamp_fields)
         # every recorded command: its DDS publish time against the stamp of the reading it answers
         cmd_latency = (bag.publish_times("/rig/motor_speed_command") - cmd.stamps_ns()) / 1e3
@@ -231,6 +255,9 @@ def loop(seconds: float, layout: str = "composed", graph_name: str = "emulated",
            "period_error_us": _stats(np.abs(np.diff(st)[consecutive] - 1_000_000) / 1e3),
            "backlog_fraction": int(last.backlog_readings - first.backlog_readings) / ticks if ticks else float("nan"),
            "bag_gaps": int(sq[-1] - sq[0] + 1 - np.unique(sq).size) if sq.size else None}
+    device = work / "device_timing.npz"
+    if device.exists():
+        out.update(_device_delays(device, adc.fields["sequence"].astype(np.int64), adc_published))
     report = work / "plant_timing.json"
     if report.exists():
         import json

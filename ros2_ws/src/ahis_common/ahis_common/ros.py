@@ -138,6 +138,33 @@ def in_process_bus(node: Node) -> Optional[InProcessBus]:
     return _BUSES.get(id(node.context)) if _BUSES else None
 
 
+def set_loop_thread_priority(node: Node, priority: int, offset: int = 0) -> None:
+    """SCHED_FIFO at ``priority`` + ``offset`` (at least 1) for the calling thread, when ``node``
+    runs in the composed layout, where the whole loop runs in its tick owner's thread (the
+    plant's tick thread, the rig bridge's I/O thread), as ros2_control's controller manager
+    runs its loop. On a loaded machine a normal-priority loop thread is descheduled for tens of
+    ms, and every publish that wakes the SCHED_FIFO safety monitor hands it the CPU. The
+    executor thread takes ``offset`` -1: it shares the GIL with the loop thread, and a
+    descheduled GIL holder would stall the loop just the same.
+
+    ``priority`` 0 is normal scheduling. In the separate layout the rest of the loop runs in
+    other processes at normal priority, and one real-time process starves them on two cores
+    (measured: the compensator 100 ms behind, stale sensor streams): normal scheduling, said
+    once (``offset`` 0). Without CAP_SYS_NICE: a warning, normal scheduling.
+    """
+    from ahis_common.scheduling import fifo_thread
+    if priority <= 0:
+        return
+    if in_process_bus(node) is None:
+        if offset == 0:
+            node.get_logger().info(f"tick_priority {priority} applies in the composed layout only; normal scheduling")
+        return
+    try:
+        fifo_thread(max(1, priority + offset))
+    except (AttributeError, OSError) as exc:
+        node.get_logger().warning(f"tick_priority {priority}: SCHED_FIFO refused ({exc}); normal scheduling")
+
+
 def publisher(node: Node, key: str):
     """Publisher for the topic ``key`` of ahis_common.topics (name, type, QoS from there).
 

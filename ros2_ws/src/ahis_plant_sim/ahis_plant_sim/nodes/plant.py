@@ -33,10 +33,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from ahis_common.paramfile import Field
-from ahis_common.ros import (count_subscribers, in_process_bus, publisher, request_shutdown, run_node, subscription,
-                              use_fast_heartbeats, wait_for_observers)
+from ahis_common.ros import (count_subscribers, publisher, request_shutdown, run_node, set_loop_thread_priority,
+                              subscription, use_fast_heartbeats, wait_for_observers)
 from ahis_common.ros_parameters import params_files
-from ahis_common.scheduling import PRIORITY_BOUNDS, fifo_thread
+from ahis_common.scheduling import PRIORITY_BOUNDS
 from ahis_common.topics import MAX_CATCH_UP_TICKS, TICK_PERIOD_S, topic
 from ahis_plant_sim.core.parameters import load_rig_parameters
 from ahis_plant_sim.core.rig import PLANT_MODELS, RigEmulator
@@ -157,7 +157,7 @@ class PlantNode(Node):
             self._start_poll_timer = self.create_timer(0.02, self._poll_start, clock=self._steady)
         else:
             sys.setswitchinterval(2e-4)   # the executor thread must not hold the GIL for 5 ms
-            self._set_tick_priority(-1)   # this (the executor's) thread
+            set_loop_thread_priority(self, cfg["tick_priority"], -1)   # this (the executor's) thread
             self._thread = threading.Thread(target=self._realtime_loop, name="plant_tick", daemon=True)
             self._thread.start()
             self._finish_poll = self.create_timer(0.1, self._poll_finished, clock=self._steady)
@@ -348,30 +348,8 @@ class PlantNode(Node):
         self._advance_emulated(self._free_run_timer)
 
     # -- realtime ---------------------------------------------------------------------
-    def _set_tick_priority(self, offset: int = 0) -> None:
-        """SCHED_FIFO for the calling thread at ``tick_priority`` + ``offset`` (as ros2_control's
-        controller manager does), in the composed layout, where the whole loop runs in that thread:
-        on a loaded machine a normal-priority tick thread is descheduled for tens of ms and ticks
-        are skipped. The executor thread gets one level less: it shares the GIL with the tick
-        thread, and a descheduled GIL holder would stall the tick just the same."""
-        prio = self.cfg["tick_priority"]
-        if prio <= 0:
-            return
-        if in_process_bus(self) is None:
-            # separate layout: the rest of the loop runs in other processes at normal priority,
-            # and a real-time plant process starves them on two cores (measured: the compensator
-            # process 100 ms behind, stale sensor streams)
-            if offset == 0:
-                self.get_logger().info(f"tick_priority {prio} applies in the composed layout only; "
-                                       "normal scheduling")
-            return
-        try:
-            fifo_thread(max(1, prio + offset))
-        except (AttributeError, OSError) as exc:
-            self.get_logger().warning(f"tick_priority {prio}: SCHED_FIFO refused ({exc}); normal scheduling")
-
     def _realtime_loop(self) -> None:
-        self._set_tick_priority()
+        set_loop_thread_priority(self, self.cfg["tick_priority"])
         period = 1_000_000
         spin = int(self.cfg["realtime_spin_s"] * 1e9)
         starts, lates, cap = self._tick_start_ns, self._tick_late_ns, self._tick_start_ns.size

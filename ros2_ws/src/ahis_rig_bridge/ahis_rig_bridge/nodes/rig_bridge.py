@@ -28,8 +28,10 @@ from rclpy.node import Node
 
 from ahis_common.paramfile import Field
 from ahis_common.paths import config_dir
-from ahis_common.ros import publisher, run_node, service_server, stamp_from_ns, subscription
+from ahis_common.ros import (publisher, run_node, service_server, set_loop_thread_priority, stamp_from_ns,
+                              subscription)
 from ahis_common.ros_parameters import load_node_configuration
+from ahis_common.scheduling import PRIORITY_BOUNDS
 from ahis_common.topics import topic
 
 from ahis_rig_bridge.config import SCHEMA, SECTION, bridge_config
@@ -55,6 +57,9 @@ PARAMETERS = {
     "pair_commands": Field("bool", required=False, default=False,
                            doc="a command frame carries the older of the motor and roll-moment commands' sequences "
                                "(for a lockstep device: both commands of a sample applied together; real time: off)"),
+    "tick_priority": Field("int", required=False, default=50, bounds=PRIORITY_BOUNDS,
+                           doc="composed layout: SCHED_FIFO priority of the I/O thread, which runs the loop (the "
+                               "executor thread gets one less; above the safety monitor's); 0 = normal scheduling"),
 }
 """The bridge's parameters: rig_bridge.yaml's and two of the node's own (ahis_common.ros_parameters:
 typed, read-only)."""
@@ -69,6 +74,7 @@ class RigBridge(Node):
         params = conf.values
         self.cfg = bridge_config(params, conf.source)
         self.stamp_source = params["stamp_source"]
+        self.tick_priority = params["tick_priority"]
         self.device = self.cfg.device
         self.scaling = self.cfg.scaling
         self.gate = CommandGate(self.cfg.command_timeout_s, pair_commands=params["pair_commands"])
@@ -98,6 +104,7 @@ class RigBridge(Node):
         service_server(self, "bridge_reset", self._on_reset)
         self.create_timer(self.cfg.status_period_s, self._publish_status)
         self._running = True
+        set_loop_thread_priority(self, self.tick_priority, -1)    # this (the executor's) thread
         self._thread = threading.Thread(target=self._io_loop, name="rig_bridge_io", daemon=True)
         self._thread.start()
         self.get_logger().info(f"rig bridge on {self.device} ({self.cfg.baud} baud)")
@@ -164,6 +171,8 @@ class RigBridge(Node):
 
     # --- link side --------------------------------------------------------------
     def _io_loop(self) -> None:
+        # each frame runs the composed loop (sensors, compensator, command write) in this thread
+        set_loop_thread_priority(self, self.tick_priority)
         last_presence = 0.0
         while self._running:
             if not self.link.is_open:
