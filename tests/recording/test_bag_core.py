@@ -19,7 +19,7 @@ def _serialize(key: str, seq: int) -> bytes:
         msg.sequence = seq
     # Fast CDR pads an empty float64[] at the end of a message to 8 bytes; rosbags 0.11.9 rejects
     # that padding ("CDR message size mismatch"), so the arrays carry values as the rig's nodes' do.
-    for name in ("frequencies_hz", "values", "peaks", "warn_levels", "limits", "state_estimate"):
+    for name in ("frequencies_hz", "values", "peaks", "warn_levels", "trip_levels", "limits", "state_estimate"):
         if hasattr(msg, name):
             setattr(msg, name, [float(seq)])
     if hasattr(msg, "header"):

@@ -155,7 +155,16 @@ class SafetyConfig:
 
     @classmethod
     def from_parameters(cls, values: dict) -> "SafetyConfig":
-        """The configuration that the node's parameter ``values`` (:data:`SCHEMA` keys) set.
+        """The configuration that the node's parameter values set.
+
+        Parameters
+        ----------
+        values : dict
+            The :data:`SCHEMA` keys' values (SI units; ``watchdog_rate_hz`` in Hz).
+
+        Returns
+        -------
+        SafetyConfig
 
         Raises
         ------
@@ -191,8 +200,13 @@ class SafetyConfig:
 
 
 def installed_config() -> SafetyConfig:
-    """The installed safety.yaml's configuration (what the node runs with unless its parameters
-    say otherwise)."""
+    """The installed safety.yaml's configuration.
+
+    Returns
+    -------
+    SafetyConfig
+        What the node runs with unless its parameters say otherwise.
+    """
     path = config_dir("ahis_safety") / "safety.yaml"
     return SafetyConfig.from_parameters(load_parameters(path, SCHEMA, "safety_monitor"))
 
