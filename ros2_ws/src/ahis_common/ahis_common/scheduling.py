@@ -1,11 +1,10 @@
 """SCHED_FIFO for the loop's threads and for the safety monitor (Linux; no rclpy).
 
-Priorities, highest first: the loop's thread in the rig-loop container (the plant's tick thread
-or the rig bridge's I/O thread: ``tick_priority``, 50 by default), the container's executor
-thread (one less), the safety monitor's whole process
-(``scheduling_priority``, 40 by default), then everything else at normal scheduling. Setting a
-real-time policy needs CAP_SYS_NICE (root, or ``setcap``); without it the callers warn and run at
-normal scheduling.
+Priorities, highest first: the loop's thread in the rig-loop container (the plant's tick
+thread or the rig bridge's I/O thread: ``tick_priority``, 50 by default), the container's
+executor thread (one less), the safety monitor's whole process (``scheduling_priority``, 40 by
+default), then everything else at normal scheduling. Setting a real-time policy needs
+CAP_SYS_NICE (root, or ``setcap``); without it the callers warn and run at normal scheduling.
 
 A real-time policy is inherited by every thread and process started afterwards (SCHED_RESET_ON_FORK
 would stop that for threads too, and DDS starts threads later), so only a process's own ``main``

@@ -61,7 +61,7 @@ PARAMETERS = {
                            doc="composed layout: SCHED_FIFO priority of the I/O thread, which runs the loop (the "
                                "executor thread gets one less; above the safety monitor's); 0 = normal scheduling"),
 }
-"""The bridge's parameters: rig_bridge.yaml's and two of the node's own (ahis_common.ros_parameters:
+"""The bridge's parameters: rig_bridge.yaml's and three of the node's own (ahis_common.ros_parameters:
 typed, read-only)."""
 
 
