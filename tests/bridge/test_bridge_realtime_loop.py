@@ -28,7 +28,10 @@ from timeouts import DISCOVERY_S, NODE_READY_S, SERVICE_CALL_S
 pytestmark = [pytest.mark.ros, pytest.mark.solo]
 
 NODES = ("rig_bridge", "lvdt_sensor", "pressure_sensor", "roll_actuator", "compensator", "safety_monitor", "recorder")
-STREAMS = ("/rig/adc", "/sensors/lvdt", "/sensors/pressure", "/rig/motor_speed_command")
+STREAMS = ("/rig/adc", "/sensors/lvdt", "/sensors/pressure")
+"""What every frame read gives. Not the motor command: the compensator leaves a reading older
+than MAX_READING_AGE_NS unanswered by design, and the fake device (a normal-priority process)
+sometimes writes frames that late on a loaded machine (CI: 5 of 4 837 commands)."""
 RECORD_S = 4.0
 
 
