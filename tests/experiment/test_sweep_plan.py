@@ -9,7 +9,7 @@ import pytest
 from ahis_common.limits import MAX_MOTOR_SPEED_RAD_S
 from ahis_sysid.core.sweep_plan import (
     ChannelLimits, DropTestRequest, SweepRequest, SweepRequestError, multisine, plan_drop_test, plan_sweep,
-    schroeder_phases, snap_frequency,
+    request_from, schroeder_phases, snap_frequency,
 )
 
 LIMITS = ChannelLimits(disturbance_max_nm=500.0, disturbance_default_nm=50.0)
@@ -125,3 +125,36 @@ def test_an_unknown_controller_mode_is_refused_with_the_known_ones(plan, request
     # the sweep and the drop test refuse it in the same words, listing what is accepted
     with pytest.raises(SweepRequestError, match=r"controller_mode 'turbo' unknown; use one of .*'lqg'"):
         plan(request_type(controller_mode="turbo"), LIMITS)
+
+
+@pytest.mark.parametrize("cls, interfaces", [
+    (SweepRequest, ["ahis_msgs.srv:StartSweep.Request", "ahis_msgs.action:Sweep.Goal"]),
+    (DropTestRequest, ["ahis_msgs.srv:RunDropTest.Request", "ahis_msgs.action:DropTest.Goal"]),
+])
+def test_a_request_is_read_by_field_name_from_its_service_request_and_its_action_goal(cls, interfaces):
+    import importlib
+    from dataclasses import fields
+
+    names = {f.name for f in fields(cls)}
+    for spec in interfaces:
+        module, _, path = spec.partition(":")
+        kind, part = path.split(".")
+        msg_class = getattr(getattr(importlib.import_module(module), kind), part)
+        assert set(msg_class.get_fields_and_field_types()) == names, spec   # nothing dropped, nothing extra
+        msg = msg_class()
+        for f in fields(cls):
+            value = getattr(msg, f.name)
+            if isinstance(value, str):
+                setattr(msg, f.name, f"{f.name}-text")
+            elif isinstance(value, float):
+                setattr(msg, f.name, float(len(f.name)))
+            elif isinstance(value, int):
+                setattr(msg, f.name, len(f.name))
+            else:
+                setattr(msg, f.name, [1.5, 2.5])
+        req = request_from(cls, msg)
+        for f in fields(cls):
+            got = getattr(req, f.name)
+            assert got == (tuple(getattr(msg, f.name)) if isinstance(got, tuple) else getattr(msg, f.name)), f.name
+        if cls is SweepRequest:
+            assert req.frequencies_hz == (1.5, 2.5)   # float64[] arrives as array.array, kept as a tuple

@@ -22,6 +22,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from ahis_common.paramfile import ParameterFileError
+from ahis_common.scheduling import fifo_thread
 from ahis_common.topics import QosSpec, Topic, graph_namespace, namespace_remaps, relative, service, topic
 
 
@@ -152,7 +153,6 @@ def set_loop_thread_priority(node: Node, priority: int, offset: int = 0) -> None
     (measured: the compensator 100 ms behind, stale sensor streams): normal scheduling, said
     once (``offset`` 0). Without CAP_SYS_NICE: a warning, normal scheduling.
     """
-    from ahis_common.scheduling import fifo_thread
     if priority <= 0:
         return
     if in_process_bus(node) is None:

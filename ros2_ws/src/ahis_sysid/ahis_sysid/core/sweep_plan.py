@@ -32,7 +32,7 @@ test: hold + record) ≤ ``max_duration_s`` (24 h) of experiment time.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Sequence
 
 import numpy as np
@@ -133,7 +133,18 @@ class PlanRules:
 
 
 @dataclass(frozen=True)
-class SweepRequest:
+class RunSettings:
+    """The fields every experiment request shares (StartSweep.srv, RunDropTest.srv and their
+    action goals): the controller to run under ("" = leave it as it is) and the run's name
+    ("" = generated)."""
+
+    controller_mode: str = ""
+    controller_preset: str = ""
+    run_name: str = ""
+
+
+@dataclass(frozen=True)
+class SweepRequest(RunSettings):
     """StartSweep.srv fields (zero/empty = default)."""
 
     kind: str = ""
@@ -146,9 +157,30 @@ class SweepRequest:
     settle_time_s: float = 0.0
     settle_cycles: int = 0
     record_periods: int = 0
-    controller_mode: str = ""
-    controller_preset: str = ""
-    run_name: str = ""
+
+
+def request_from(cls: type, fields_of) -> RunSettings:
+    """A request (``SweepRequest`` or ``DropTestRequest``) read by field name from ``fields_of``:
+    the service request or the action goal, which carry the same fields. A sequence field
+    (``float64[]`` arrives as an ``array.array``) is kept as a tuple.
+
+    Parameters
+    ----------
+    cls : type
+        ``SweepRequest`` or ``DropTestRequest``.
+    fields_of : object
+        Anything with an attribute per field of ``cls``.
+
+    Returns
+    -------
+    RunSettings
+        An instance of ``cls``; nothing is checked yet (:func:`plan_sweep`, :func:`plan_drop_test`).
+    """
+    values = {}
+    for f in fields(cls):
+        value = getattr(fields_of, f.name)
+        values[f.name] = tuple(value) if isinstance(f.default, tuple) else value
+    return cls(**values)
 
 
 @dataclass(frozen=True)
@@ -412,13 +444,12 @@ def plan_sweep(req: SweepRequest, limits: ChannelLimits, rules: PlanRules = Plan
 
 
 @dataclass(frozen=True)
-class DropTestRequest:
+class DropTestRequest(RunSettings):
+    """RunDropTest.srv fields (zero/empty = default)."""
+
     hold_moment_nm: float = 0.0
     hold_time_s: float = 0.0
     record_time_s: float = 0.0
-    controller_mode: str = ""
-    controller_preset: str = ""
-    run_name: str = ""
 
 
 @dataclass(frozen=True)

@@ -47,6 +47,7 @@ from ahis_common.ros import (publisher, run_node, service_client, service_server
 from ahis_common.topics import TICK_RATE_HZ, action, relative, service, topic
 from ahis_sysid.core.sweep_plan import (
     ChannelLimits, DropTestRequest, PlanRules, SweepRequest, SweepRequestError, plan_drop_test, plan_sweep,
+    request_from,
 )
 from ahis_sysid.experiment_client import NOT_READY
 
@@ -182,10 +183,7 @@ class SweepManager(Node):
     def _start_sweep(self, request, response) -> Run | None:
         """Plan and start a sweep from StartSweep's request fields (a Sweep goal has the same); fills
         ``response`` (StartSweep's) and returns the running Run, or None when refused."""
-        req = SweepRequest(request.kind, request.channel, tuple(request.frequencies_hz), request.start_hz,
-                           request.stop_hz, request.step_hz, request.amplitude, request.settle_time_s,
-                           int(request.settle_cycles), int(request.record_periods), request.controller_mode,
-                           request.controller_preset, request.run_name)
+        req = request_from(SweepRequest, request)
 
         def planned() -> Run:
             plan = plan_sweep(req, self.limits, self.rules)
@@ -201,8 +199,7 @@ class SweepManager(Node):
 
     def _start_drop_test(self, request, response) -> Run | None:
         """As :meth:`_start_sweep`, for a drop test (RunDropTest's request fields, a DropTest goal's)."""
-        req = DropTestRequest(request.hold_moment_nm, request.hold_time_s, request.record_time_s,
-                              request.controller_mode, request.controller_preset, request.run_name)
+        req = request_from(DropTestRequest, request)
 
         def planned() -> Run:
             plan = plan_drop_test(req, self.limits, self.rules)
