@@ -39,3 +39,34 @@ def test_fifo_process_covers_the_threads_that_exist_and_what_is_started_later():
     assert set(policies.values()) == {(os.SCHED_FIFO, 3)}
     # so is a process it starts: why only a process's own main may call it (the safety monitor's)
     assert result["grandchild"] == os.SCHED_FIFO
+
+
+TEARDOWN_CHILD = """
+import json, os, threading
+from ahis_common import scheduling
+gate = threading.Event()
+workers = [threading.Thread(target=gate.wait) for _ in range(3)]
+for w in workers:
+    w.start()
+try:
+    scheduling.fifo_process(3)     # as the safety monitor runs, or the composed loop's threads
+except PermissionError:
+    pass
+cpu = scheduling.one_cpu_for_teardown()
+tids = sorted(int(t) for t in os.listdir("/proc/self/task"))
+print(json.dumps({"cpu": cpu, "threads": {t: [sorted(os.sched_getaffinity(t)), scheduling.policy(t)] for t in tids}}))
+gate.set()
+"""
+
+
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="needs two CPUs to show the move to one")
+def test_teardown_puts_every_thread_on_one_cpu_at_normal_scheduling():
+    out = subprocess.run([sys.executable, "-c", TEARDOWN_CHILD], capture_output=True, text=True, timeout=60,
+                         check=True)
+    result = json.loads(out.stdout)
+    threads = result["threads"]
+    assert len(threads) >= 4                  # the main thread and the three workers
+    assert result["cpu"] in os.sched_getaffinity(0)
+    for tid, (cpus, policy) in threads.items():
+        assert cpus == [result["cpu"]], tid
+        assert tuple(policy) == (os.SCHED_OTHER, 0), tid

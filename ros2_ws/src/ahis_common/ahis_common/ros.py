@@ -22,7 +22,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from ahis_common.paramfile import ParameterFileError
-from ahis_common.scheduling import fifo_thread
+from ahis_common.scheduling import fifo_thread, one_cpu_for_teardown
 from ahis_common.topics import QosSpec, Topic, graph_namespace, namespace_remaps, relative, service, topic
 
 
@@ -618,8 +618,9 @@ def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None,
        spins until then, at most :data:`WIND_DOWN_S`;
     3. the executor stops (running callbacks end); each node's optional ``close()`` runs — it
        stops the node's own threads and may still publish (outputs zeroed, bags finalised);
-    4. the writers linger (:data:`LINGER_S`) for their readers' acknowledgements; nodes are
-       destroyed, the context is shut down. Exit status 0.
+    4. the writers linger (:data:`LINGER_S`) for their readers' acknowledgements; every thread
+       moves to one CPU at normal scheduling (:func:`ahis_common.scheduling.one_cpu_for_teardown`);
+       nodes are destroyed, the context is shut down. Exit status 0.
 
     A :class:`ParameterFileError` or ``ValueError`` raised while building the node is printed
     as one line and gives exit status 2.
@@ -693,6 +694,7 @@ def _run(factories: list[Callable[[], Node]], args: list[str], executor_factory:
         for node in reversed(nodes):
             _close(node)
         _linger(nodes)
+        one_cpu_for_teardown()   # the last destroy_node deletes the DDS participant
         for node in reversed(nodes):
             node.destroy_node()
         if composed:

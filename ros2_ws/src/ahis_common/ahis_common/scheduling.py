@@ -43,3 +43,27 @@ def policy(tid: int | None = None) -> tuple[int, int]:
     """(scheduling policy, priority) of thread ``tid`` (default: the calling thread)."""
     tid = threading.get_native_id() if tid is None else tid
     return os.sched_getscheduler(tid), os.sched_getparam(tid).sched_priority
+
+
+def one_cpu_for_teardown() -> int:
+    """Move every thread of this process to one CPU at normal scheduling; returns that CPU.
+
+    For the DDS teardown at the end of a process: deleting the Fast DDS participant (rclpy's
+    last ``destroy_node``, or the participant factory at exit) first waits until no discovery
+    callback is running, and in the Fast DDS 2.14 of these wheels that wait does not block:
+    it spins, taking and releasing the participant's listener mutex, which the callback's
+    thread needs once more to finish (eProsima/Fast-DDS#6513). With that thread woken on the
+    other CPU the spinner takes the mutex back first nearly every time, for seconds (seen in
+    CI as a node that needed SIGKILL after SIGINT). On one CPU the woken thread preempts the
+    spinner right at the release and finishes. A SCHED_FIFO spinner would never be preempted
+    by a normal-priority DDS thread, hence normal scheduling for every thread.
+    """
+    cpu = min(os.sched_getaffinity(0))
+    for name in os.listdir("/proc/self/task"):
+        tid = int(name)
+        try:
+            os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+            os.sched_setaffinity(tid, {cpu})
+        except OSError:
+            continue          # the thread ended meanwhile
+    return cpu
