@@ -53,8 +53,8 @@ def one_cpu_for_teardown() -> int:
     callback is running, and in the Fast DDS 2.14 of these wheels that wait does not block:
     it spins, taking and releasing the participant's listener mutex, which the callback's
     thread needs once more to finish (eProsima/Fast-DDS#6513). With that thread woken on the
-    other CPU the spinner takes the mutex back first nearly every time, for seconds (seen in
-    CI as a node that needed SIGKILL after SIGINT). On one CPU the woken thread preempts the
+    other CPU the spinner takes the mutex back first nearly every time, for seconds (the
+    process then needs SIGKILL after SIGINT). On one CPU the woken thread preempts the
     spinner right at the release and finishes. A SCHED_FIFO spinner would never be preempted
     by a normal-priority DDS thread, hence normal scheduling for every thread.
     """
