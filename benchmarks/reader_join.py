@@ -1,0 +1,124 @@
+"""Does an outside reader that joins while the rig is armed disturb the loop?
+
+    bin/env.sh python benchmarks/reader_join.py [--tries 5] [--hold 6] [--profile FILE]
+
+The composed real-time loop runs with LQG moderate armed and no disturbance, beside the safety
+monitor. Each try starts a new process that subscribes to every 1 kHz stream with the topics'
+own QoS (what `ahis monitor`, the live view or a stock ``ros2 topic echo`` does), keeps it for
+``--hold`` seconds, and stops it. For each try the script reports the compensator's missed
+readings (ControllerStatus.missed_samples) from just before the join until the reader has gone,
+and any safety trip; after a trip it resets the monitor and arms again for the next try.
+
+A reader joining must cost the loop nothing: the goal is 0 missed readings and no trip in every
+try. Measured 2026-12-24 (slowed shared machine): 2 of 5 joins tripped the monitor with
+234-236 missed readings, a 333 ms stall of the tick thread less the plant's 100-tick catch-up
+(see the session notes: Fast DDS opening the new reader's shared-memory port in the writing
+thread).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "tests"))
+
+from harness import Launcher, isolated_env  # noqa: E402
+
+LOOP = ("plant", "lvdt_sensor", "pressure_sensor", "roll_actuator", "compensator", "safety_monitor")
+READER = """
+import rclpy
+from ahis_common.ros import subscription
+from ahis_common.topics import TOPICS
+rclpy.init()
+node = rclpy.create_node("joining_reader")
+subs = [subscription(node, key, lambda _m: None) for key, t in TOPICS.items() if t.tick_stream]
+while rclpy.ok():
+    rclpy.spin_once(node, timeout_sec=0.05)
+"""
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--tries", type=int, default=5, help="joins, one after the other [5]")
+    ap.add_argument("--hold", type=float, default=6.0, help="seconds each reader stays [6]")
+    ap.add_argument("--profile", type=Path, default=None, help="Fast DDS profile for every process")
+    args = ap.parse_args(argv)
+
+    env, lease = isolated_env(args.profile)
+    import rclpy
+    from ahis_common.ros import call_service, subscription
+    from ahis_common.topics import service
+
+    rclpy.init()
+    node = rclpy.create_node("bench_reader_join")
+    status: list = [None]
+    trips: list[str] = []
+
+    def on_status(msg) -> None:
+        status[0] = msg
+
+    def on_safety(msg) -> None:
+        if msg.tripped and (not trips or trips[-1] != msg.trip_reason):
+            trips.append(msg.trip_reason)
+
+    subscription(node, "controller_status", on_status)
+    subscription(node, "safety_status", on_safety)
+    launcher = Launcher(Path(tempfile.mkdtemp(prefix="ahis_bench_")), env, probe=lambda: node)
+
+    def spin(seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.01)
+
+    def arm() -> None:
+        for name, req in (("set_mode", service("set_mode")[1].Request(mode="lqg", preset="moderate")),
+                          ("arm", service("arm")[1].Request(data=True))):
+            r = call_service(node, name, req, timeout_s=60)
+            assert r.success, f"{name}: {r.message}"
+
+    results = []
+    try:
+        launcher.graph(LOOP, "composed", overrides={"plant": {"clock_mode": "realtime"}})
+        launcher.wait_ready(list(LOOP))
+        spin(2.0)
+        arm()
+        for i in range(args.tries):
+            spin(3.0)                      # settled, armed, no reader
+            before, n_trips = status[0], len(trips)
+            reader = subprocess.Popen([sys.executable, "-c", READER], env=env, stderr=subprocess.DEVNULL)
+            spin(args.hold)
+            reader.terminate()             # the leave is part of the try, as an operator's Ctrl-C
+            reader.wait(timeout=30)
+            spin(2.0)
+            after = status[0]
+            tripped = trips[n_trips:]
+            results.append((int(after.missed_samples - before.missed_samples), after.armed, tripped))
+            print(f"  join {i + 1}: missed +{results[-1][0]}, armed {after.armed}"
+                  + (f", trip: {tripped[0]}" if tripped else ""), flush=True)
+            if tripped or not after.armed:
+                r = call_service(node, "safety_reset", service("safety_reset")[1].Request(), timeout_s=60)
+                assert r.success, f"safety_reset: {r.message}"
+                spin(1.0)
+                arm()
+    finally:
+        launcher.stop_all()
+        node.destroy_node()
+        rclpy.try_shutdown()
+        lease.release()
+    disturbed = sum(1 for missed, armed, tripped in results if missed or tripped or not armed)
+    print(f"reader joins while armed (composed real-time loop, LQG moderate, no disturbance), "
+          f"{args.tries} tries of {args.hold:g} s; profile {env['FASTDDS_DEFAULT_PROFILES_FILE']}; "
+          f"load average {os.getloadavg()[0]:.1f}")
+    print(f"  disturbed: {disturbed} of {len(results)} (goal 0); missed per join "
+          f"{[m for m, _a, _t in results]}; trips {sum(1 for _m, _a, t in results if t)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
