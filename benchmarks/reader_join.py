@@ -59,13 +59,15 @@ def main(argv: list[str] | None = None) -> int:
     node = rclpy.create_node("bench_reader_join")
     status: list = [None]
     trips: list[str] = []
+    was_tripped = [False]
 
     def on_status(msg) -> None:
         status[0] = msg
 
     def on_safety(msg) -> None:
-        if msg.tripped and (not trips or trips[-1] != msg.trip_reason):
+        if msg.tripped and not was_tripped[0]:
             trips.append(msg.trip_reason)
+        was_tripped[0] = msg.tripped
 
     subscription(node, "controller_status", on_status)
     subscription(node, "safety_status", on_safety)
