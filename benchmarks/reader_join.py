@@ -10,10 +10,10 @@ readings (ControllerStatus.missed_samples) from just before the join until the r
 and any safety trip; after a trip it resets the monitor and arms again for the next try.
 
 A reader joining must cost the loop nothing: the goal is 0 missed readings and no trip in every
-try. Measured 2026-12-24 (slowed shared machine): 2 of 5 joins tripped the monitor with
-234-236 missed readings, a 333 ms stall of the tick thread less the plant's 100-tick catch-up
-(see the session notes: Fast DDS opening the new reader's shared-memory port in the writing
-thread).
+try. Measured 2026-12-24 08:35-08:41 (slowed shared machine, nothing else running), two runs of
+``--tries 6``: 5 of 6 and 1 of 6 joins disturbed the loop (trips on stale sensor streams, 234-235
+missed readings: a 333 ms stall of the tick thread less the plant's 100-tick catch-up; see the
+session notes: Fast DDS opening the new reader's shared-memory port in the writing thread).
 """
 from __future__ import annotations
 
