@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -28,7 +27,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests"))
 
-from harness import Launcher, isolated_env  # noqa: E402
+from harness import Launcher, arm_compensator, isolated_env  # noqa: E402
 
 LOOP = ("plant", "lvdt_sensor", "pressure_sensor", "roll_actuator", "compensator", "safety_monitor")
 READER = """
@@ -38,8 +37,11 @@ from ahis_common.topics import TOPICS
 rclpy.init()
 node = rclpy.create_node("joining_reader")
 subs = [subscription(node, key, lambda _m: None) for key, t in TOPICS.items() if t.tick_stream]
-while rclpy.ok():
-    rclpy.spin_once(node, timeout_sec=0.05)
+try:
+    while rclpy.ok():
+        rclpy.spin_once(node, timeout_sec=0.05)
+except (KeyboardInterrupt, RuntimeError):   # SIGINT is how the reader leaves (rclpy raises either)
+    pass
 """
 
 
@@ -79,10 +81,10 @@ def main(argv: list[str] | None = None) -> int:
             rclpy.spin_once(node, timeout_sec=0.01)
 
     def arm() -> None:
-        for name, req in (("set_mode", service("set_mode")[1].Request(mode="lqg", preset="moderate")),
-                          ("arm", service("arm")[1].Request(data=True))):
-            r = call_service(node, name, req, timeout_s=60)
-            assert r.success, f"{name}: {r.message}"
+        r = call_service(node, "set_mode", service("set_mode")[1].Request(mode="lqg", preset="moderate"), timeout_s=60)
+        assert r.success, f"set_mode: {r.message}"
+        r = arm_compensator(node)
+        assert r.success, f"arm: {r.message}"
 
     results = []
     try:
@@ -93,10 +95,9 @@ def main(argv: list[str] | None = None) -> int:
         for i in range(args.tries):
             spin(3.0)                      # settled, armed, no reader
             before, n_trips = status[0], len(trips)
-            reader = subprocess.Popen([sys.executable, "-c", READER], env=env, stderr=subprocess.DEVNULL)
+            reader = launcher.start(f"reader_{i + 1}", [sys.executable, "-c", READER], nodes=["joining_reader"])
             spin(args.hold)
-            reader.terminate()             # the leave is part of the try, as an operator's Ctrl-C
-            reader.wait(timeout=30)
+            reader.stop()                  # the leave is part of the try: SIGINT, as an operator's Ctrl-C
             spin(2.0)
             after = status[0]
             tripped = trips[n_trips:]

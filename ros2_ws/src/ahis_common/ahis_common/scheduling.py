@@ -30,12 +30,12 @@ def fifo_process(priority: int) -> list[int]:
     included: they were started before any node code runs); threads started later inherit it
     from their creator. Returns the thread ids changed; raises OSError when the first is refused."""
     changed = []
-    for name in sorted(os.listdir("/proc/self/task")):
+    for tid in _thread_ids():
         try:
-            fifo_thread(priority, int(name))
+            fifo_thread(priority, tid)
         except ProcessLookupError:
             continue          # the thread ended meanwhile
-        changed.append(int(name))
+        changed.append(tid)
     return changed
 
 
@@ -59,11 +59,15 @@ def one_cpu_for_teardown() -> int:
     by a normal-priority DDS thread, hence normal scheduling for every thread.
     """
     cpu = min(os.sched_getaffinity(0))
-    for name in os.listdir("/proc/self/task"):
-        tid = int(name)
+    for tid in _thread_ids():
         try:
             os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
             os.sched_setaffinity(tid, {cpu})
         except OSError:
-            continue          # the thread ended meanwhile
+            continue          # the thread ended meanwhile; a refusal must not stop the teardown
     return cpu
+
+
+def _thread_ids() -> list[int]:
+    """This process's thread ids now."""
+    return sorted(int(name) for name in os.listdir("/proc/self/task"))
