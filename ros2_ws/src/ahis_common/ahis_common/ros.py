@@ -177,8 +177,8 @@ def set_loop_process_priority(node: Node, priority: int) -> None:
     reader or answer its acknowledgements; at normal priority, a thread preempted while holding
     it stalled the loop thread's next write to that writer while a new reader's Python start-up
     had the CPU (``benchmarks/reader_join.py``, three runs of 8 joins, ticks late by over 30 ms:
-    44, 14, 29 at normal priority; 1, 21, 1 real-time). Below the executor: the DDS threads' work never
-    pre-empts the loop's. Above the safety monitor (``scheduling_priority`` 40): a burst of
+    44, 14, 29 at normal priority; 1, 21, 1 real-time). Below the executor: the DDS threads'
+    work never pre-empts the loop's. Above the safety monitor (``scheduling_priority`` 40): a burst of
     discovery work delays the monitor by milliseconds, and the monitor's own CPU must not delay
     the loop's writes (24 joins each: 19 ticks late by over 30 ms with the DDS threads at 30,
     6 at 45).
@@ -248,9 +248,9 @@ def use_loopback_udp() -> bool:
 
     The profile (:data:`LOOPBACK_UDP_PROFILE`) also replaces what LOCALHOST gives: sockets on
     127.0.0.1 only (LOCALHOST's listen on every interface), no multicast, discovery by unicast
-    to this host's participant ports. rmw_fastrtps applies
-    its own transports under LOCALHOST and leaves them to the profile under SYSTEM_DEFAULT,
-    so this process's range becomes SYSTEM_DEFAULT. Only LOCALHOST graphs without
+    to this host's participant ports. rmw_fastrtps applies its own transports under LOCALHOST
+    and leaves them to the profile under SYSTEM_DEFAULT, so this process's range becomes
+    SYSTEM_DEFAULT. Only LOCALHOST graphs without
     ``ROS_STATIC_PEERS`` change: a graph opened to the subnet or to named peers on purpose
     must stay reachable there. Returns whether the profile was applied.
     """
