@@ -10,10 +10,22 @@ readings (ControllerStatus.missed_samples) from just before the join until the r
 and any safety trip; after a trip it resets the monitor and arms again for the next try.
 
 A reader joining must cost the loop nothing: the goal is 0 missed readings and no trip in every
-try. Measured 2026-12-24 08:35-08:41 (slowed shared machine, nothing else running), two runs of
-``--tries 6``: 5 of 6 and 1 of 6 joins disturbed the loop (trips on stale sensor streams, 234-235
-missed readings: a 333 ms stall of the tick thread less the plant's 100-tick catch-up; see the
-session notes: Fast DDS opening the new reader's shared-memory port in the writing thread).
+try. ``ROS_STATIC_PEERS=127.0.0.1`` in the environment gives the container and the safety monitor
+rmw_fastrtps's own LOCALHOST transports (shared memory + UDPv4) instead of their loopback-UDP
+profile (``ahis_common.ros.use_loopback_udp``), for a side-by-side run.
+
+Measured 2026-12-24 (slowed shared machine, nothing else running), runs of ``--tries 8 --hold 3``
+unless said:
+
+- as shipped before: both the container and the safety monitor on shared memory (``--tries 6
+  --hold 6``, 3 runs): 7 of 18 joins disturbed, 4 trips, up to 238 missed readings (a ~333 ms
+  stall of the tick thread less the plant's 100-tick catch-up);
+- container on loopback UDP, its DDS threads at normal priority: 9 trips in 24 joins, the
+  container 87 ticks late by over 30 ms; with its DDS threads real-time: 7 trips, 23 late ticks.
+  These trips were the monitor's: ~340 ms silences of its streams with no reading missed;
+- and the monitor on loopback UDP as well: 0 of 24 joins disturbed, 0 trips (with the monitor on
+  shared memory in alternate runs: 2 trips in 24). Final code, ``--tries 10``: 1 join cost
+  12 readings, 0 trips.
 """
 from __future__ import annotations
 
@@ -30,19 +42,7 @@ sys.path.insert(0, str(REPO / "tests"))
 from harness import Launcher, arm_compensator, isolated_env  # noqa: E402
 
 LOOP = ("plant", "lvdt_sensor", "pressure_sensor", "roll_actuator", "compensator", "safety_monitor")
-READER = """
-import rclpy
-from ahis_common.ros import subscription
-from ahis_common.topics import TOPICS
-rclpy.init()
-node = rclpy.create_node("joining_reader")
-subs = [subscription(node, key, lambda _m: None) for key, t in TOPICS.items() if t.tick_stream]
-try:
-    while rclpy.ok():
-        rclpy.spin_once(node, timeout_sec=0.05)
-except (KeyboardInterrupt, RuntimeError):   # SIGINT is how the reader leaves (rclpy raises either)
-    pass
-"""
+READER = REPO / "tests" / "helpers" / "stream_reader.py"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -95,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
         for i in range(args.tries):
             spin(3.0)                      # settled, armed, no reader
             before, n_trips = status[0], len(trips)
-            reader = launcher.start(f"reader_{i + 1}", [sys.executable, "-c", READER], nodes=["joining_reader"])
+            reader = launcher.start(f"reader_{i + 1}", [sys.executable, str(READER)], nodes=["stream_reader"])
             spin(args.hold)
             reader.stop()                  # the leave is part of the try: SIGINT, as an operator's Ctrl-C
             spin(2.0)

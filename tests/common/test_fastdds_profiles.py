@@ -62,8 +62,96 @@ def test_the_experiment_processes_heartbeat_fast(module, monkeypatch):
     import importlib
     import os
     node_module = importlib.import_module(module)
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")   # restored after: main may move it
     monkeypatch.setenv("FASTDDS_DEFAULT_PROFILES_FILE", str(TEST_PROFILE))
     monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", str(TEST_PROFILE))
     monkeypatch.setattr(node_module, "run_node", lambda *a, **k: 0)
     assert node_module.main([]) == 0
     assert _heartbeat_ns(ET.parse(os.environ["FASTDDS_DEFAULT_PROFILES_FILE"]).getroot()) == [10_000_000]
+
+
+LOOPBACK_PROFILE = Path(ros.__file__).with_name(ros.LOOPBACK_UDP_PROFILE)
+F = f"{{{NS['f']}}}"
+
+
+def _default_participant(root):
+    return next(p for p in root.iter(f"{F}participant") if p.get("is_default_profile") == "true")
+
+
+def test_the_loopback_transport_fills_in_the_tests_participant_and_keeps_its_lease():
+    merged = ET.parse(ros.merged_profile(TEST_PROFILE, LOOPBACK_PROFILE)).getroot()
+    profiles = merged.find("f:profiles", NS)
+    participant = _default_participant(merged)
+    assert participant.get("profile_name") == "ahis_tests_short_lease"
+    assert participant.find("f:rtps/f:builtin/f:discovery_config/f:leaseDuration/f:sec", NS).text == "5"
+    assert participant.find("f:rtps/f:useBuiltinTransports", NS).text == "false"
+    used = [t.text for t in participant.findall("f:rtps/f:userTransports/f:transport_id", NS)]
+    # Fast DDS resolves a participant's transport ids while it parses, so the descriptors come first
+    assert list(profiles)[0].tag == f"{F}transport_descriptors"
+    assert [d.find("f:transport_id", NS).text for d in profiles.iter(f"{F}transport_descriptor")] == used
+    assert [a.text for a in profiles.iter(f"{F}address")] == ["127.0.0.1"] * 3   # whitelist, listening, peers
+    assert merged.find("f:log", NS) is not None
+
+
+def test_the_users_own_participant_settings_win(tmp_path):
+    own = tmp_path / "own.xml"
+    own.write_text(f'<profiles xmlns="{NS["f"]}"><participant profile_name="p" is_default_profile="true"><rtps>'
+                   "<useBuiltinTransports>true</useBuiltinTransports></rtps></participant></profiles>")
+    participant = _default_participant(ET.parse(ros.merged_profile(own, LOOPBACK_PROFILE)).getroot())
+    assert participant.find("f:rtps/f:useBuiltinTransports", NS).text == "true"
+    assert participant.find("f:rtps/f:builtin/f:initialPeersList", NS) is not None
+
+
+def test_a_file_without_a_participant_gets_the_whole_loopback_participant(tmp_path):
+    merged = ET.parse(ros.merged_profile(WRITER_PROFILE, LOOPBACK_PROFILE)).getroot()
+    assert _default_participant(merged).get("profile_name") == "ahis_loop_participant"
+    assert _heartbeat_ns(merged) == [10_000_000]
+
+
+@pytest.mark.parametrize("env, applies", [
+    ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}, True),
+    ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}, False),
+    ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_STATIC_PEERS": "192.168.1.7"}, False),
+])
+def test_loopback_udp_only_narrows_a_localhost_graph(env, applies, monkeypatch):
+    """rmw_fastrtps sets its own transports under LOCALHOST, so the range must move to
+    SYSTEM_DEFAULT for the profile to count; a graph opened beyond this host is left so."""
+    import os
+    monkeypatch.delenv("ROS_STATIC_PEERS", raising=False)
+    monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", str(TEST_PROFILE))
+    monkeypatch.setenv("FASTDDS_DEFAULT_PROFILES_FILE", str(TEST_PROFILE))
+    for k, v in env.items():
+        monkeypatch.setenv(k, v)
+    assert ros.use_loopback_udp() is applies
+    chosen = ET.parse(os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"]).getroot()
+    assert (_default_participant(chosen).find("f:rtps/f:userTransports", NS) is not None) is applies
+    assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == ("SYSTEM_DEFAULT" if applies else env["ROS_AUTOMATIC_DISCOVERY_RANGE"])
+
+
+@pytest.mark.parametrize("module", ["ahis_safety.nodes.safety_monitor", "ahis_sysid.nodes.recorder",
+                                    "ahis_live.nodes.live_view"])
+def test_the_readers_of_the_loop_streams_take_the_loopback_transport(module, monkeypatch):
+    """The processes of ours that read the 1 kHz streams: with shared memory a reader joining
+    stalled them (the monitor's stale trip), and at the default receive buffer they lost
+    datagrams (a recorder's bag seconds short)."""
+    import importlib
+    import os
+    node_module = importlib.import_module(module)
+    monkeypatch.delenv("ROS_STATIC_PEERS", raising=False)
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv("FASTDDS_DEFAULT_PROFILES_FILE", str(TEST_PROFILE))
+    monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", str(TEST_PROFILE))
+    monkeypatch.setattr(node_module, "run_node", lambda *a, **k: 0)
+    assert node_module.main([]) == 0
+    chosen = ET.parse(os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"]).getroot()
+    assert _default_participant(chosen).find("f:rtps/f:userTransports", NS) is not None
+    assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
+
+
+def test_the_loopback_transport_takes_a_deep_receive_buffer_and_the_default_send_buffer():
+    """4 MB receive: the Linux default (212 KB) overflowed in the monitor and the recorder.
+    Default send: at 4 MB a reader joining stalled each of the loop's writers ~20 ms
+    (``test_composed_realtime_loop_records_every_sample`` then failed on skipped frames)."""
+    descriptor = ET.parse(LOOPBACK_PROFILE).getroot().find("f:transport_descriptors/f:transport_descriptor", NS)
+    assert int(descriptor.find("f:receiveBufferSize", NS).text) >= 4 * 1024 * 1024
+    assert descriptor.find("f:sendBufferSize", NS) is None

@@ -41,6 +41,35 @@ def test_fifo_process_covers_the_threads_that_exist_and_what_is_started_later():
     assert result["grandchild"] == os.SCHED_FIFO
 
 
+KEEP_CHILD = """
+import json, threading
+from ahis_common import scheduling
+gate = threading.Event()
+def tick():
+    scheduling.fifo_thread(5)
+    ready.set(); gate.wait()
+ready = threading.Event()
+loop = threading.Thread(target=tick); loop.start(); ready.wait()
+other = threading.Thread(target=gate.wait); other.start()
+try:
+    scheduling.fifo_process(2, keep_realtime=True)   # the container's DDS threads, under its loop thread
+except PermissionError as exc:
+    print(json.dumps({"refused": str(exc)})); raise SystemExit(0)
+print(json.dumps({"loop": scheduling.policy(loop.native_id), "other": scheduling.policy(other.native_id),
+                  "main": scheduling.policy()}))
+gate.set()
+"""
+
+
+def test_fifo_process_can_leave_the_real_time_threads_at_their_own_priority():
+    out = subprocess.run([sys.executable, "-c", KEEP_CHILD], capture_output=True, text=True, timeout=60, check=True)
+    result = json.loads(out.stdout)
+    if "refused" in result:
+        pytest.skip(f"SCHED_FIFO refused here: {result['refused']}")
+    assert tuple(result["loop"]) == (os.SCHED_FIFO, 5)
+    assert tuple(result["other"]) == tuple(result["main"]) == (os.SCHED_FIFO, 2)
+
+
 TEARDOWN_CHILD = """
 import json, os, threading
 from ahis_common import scheduling

@@ -7,22 +7,29 @@
   roll-moment sine at the twin's resonance: the compensator stays armed, the safety monitor
   never trips, the differential pressure stays below the monitor's warning level (80 % of
   the RIG.md §6 limit) and the compensator misses fewer than MAX_MISSED_FRACTION of the samples.
+- Outside readers joining and leaving the armed loop, one after another: no trip, armed
+  throughout; the loop process and the monitor listen and send on 127.0.0.1 only, without
+  shared memory (``ahis_common.ros.use_loopback_udp``, which the recorder takes too).
 """
 from __future__ import annotations
 
 import os
 import signal
+import sys
 import time
 
 import numpy as np
 import pytest
 import rclpy
+import yaml
 
 from ahis_bringup.bench import STREAMS, bag_sample_counts
 from ahis_bringup.graph import DEFAULT_LAYOUT
 from ahis_common import limits as L
+from ahis_common.paths import config_dir
 from ahis_common.ros import call_service, subscription
 from ahis_common.topics import service
+from conftest import HELPERS
 from harness import wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.solo]
@@ -49,6 +56,9 @@ def test_composed_realtime_loop_records_every_sample(launcher, ros_node, tmp_pat
                            overrides={"plant": {"clock_mode": "realtime"}, "recorder": {"bag_root": str(tmp_path)}})
     assert procs["plant"] is procs["lvdt_sensor"]
     launcher.wait_ready(list(LOOP) + ["recorder"])
+    # at the default receive buffer the recorder lost datagrams and its bag ended seconds short
+    recorder = next(st.proc.pid for st in launcher.started if tuple(st.nodes) == ("recorder",))
+    assert _udp_addresses(recorder) == {"127.0.0.1"}, "the recorder is not on the loopback transport"
     req = service("record_start")[1].Request(name="composed_gaps")
     deadline = time.monotonic() + 60
     while True:
@@ -163,3 +173,78 @@ def test_lqg_moderate_armed_with_a_resonant_roll_moment_stays_armed_for_30_s(arm
         profile="sine", amplitude=30.0, frequency_hz=F_RES_HZ, ramp_s=1.0), timeout_s=30)
     assert r.success, r.message
     _hold_armed(ros_node, status, seen, ARMED_S)
+
+
+def _udp_addresses(pid: int) -> set[str]:
+    """Local IPv4 addresses of the UDP sockets process ``pid`` holds (from /proc)."""
+    inodes = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            target = os.readlink(f"/proc/{pid}/fd/{fd}")
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    addresses = set()
+    with open("/proc/net/udp") as fh:
+        next(fh)
+        for line in fh:
+            fields = line.split()
+            if fields[9] in inodes:
+                ip = bytes.fromhex(fields[1].split(":")[0])[::-1]   # little-endian hex
+                addresses.add(".".join(str(b) for b in ip))
+    return addresses
+
+
+JOINS = 3
+JOIN_HOLD_S = 3.0
+
+
+def _fds_and_threads(pid: int) -> tuple[list[str], dict[int, tuple[int, int]]]:
+    """Fast DDS shared-memory segments mapped by process ``pid``, and its threads' (policy, priority)."""
+    with open(f"/proc/{pid}/maps") as fh:
+        shared = [line.split()[-1] for line in fh if "/dev/shm/fastrtps_" in line or "/dev/shm/fastdds_" in line]
+    threads = {}
+    for tid in map(int, os.listdir(f"/proc/{pid}/task")):
+        try:
+            threads[tid] = (os.sched_getscheduler(tid), os.sched_getparam(tid).sched_priority)
+        except ProcessLookupError:
+            continue
+    return shared, threads
+
+
+def test_readers_joining_the_armed_loop_leave_it_armed_and_untripped(armed_rig, ros_node, launcher):
+    """Two stalls made a joining reader trip the armed loop, about one join in three on this
+    machine: (1) with shared memory, a writer's first write to a new reader's process opens that
+    process's port in the writing thread (the tick thread; in the monitor, the thread that
+    receives the streams), where Fast DDS's port check can sleep ~333 ms; (2) the tick thread
+    waiting on a DDS thread of its own process that held a writer's lock at normal priority
+    while the new reader's start-up had the CPU. So the loop and the monitor talk UDP on
+    127.0.0.1 only, and every thread of the loop process is real-time. Three joins make a pass
+    by luck unlikely; the monitor's stale-stream trip (100 ms) is the criterion, not a count of
+    missed samples, which a 2-core machine starting a reader's Python can cost now and then."""
+    status, seen = armed_rig
+    pids = {st.nodes[0] if len(st.nodes) == 1 else "loop": st.proc.pid for st in launcher.started}
+    for name in ("loop", "safety_monitor"):
+        addresses = _udp_addresses(pids[name])
+        assert addresses == {"127.0.0.1"}, f"{name}: UDP sockets on {addresses}"
+        shared, _ = _fds_and_threads(pids[name])
+        assert not shared, f"{name} maps Fast DDS shared-memory segments: {shared[:2]}"
+    _, threads = _fds_and_threads(pids["loop"])
+    normal = [tid for tid, (pol, _p) in threads.items() if pol != os.SCHED_FIFO]
+    assert not normal, f"loop process threads at normal scheduling: {normal} of {len(threads)}"
+    plant_yaml = yaml.safe_load((config_dir("ahis_plant_sim") / "plant.yaml").read_text())
+    assert max(p for _pol, p in threads.values()) == plant_yaml["plant"]["ros__parameters"]["tick_priority"]
+    first = status[-1]
+    for i in range(JOINS):
+        reader = launcher.start(f"stream_reader_{i}", [sys.executable, str(HELPERS / "stream_reader.py")],
+                                nodes=["stream_reader"])
+        _spin(ros_node, JOIN_HOLD_S)
+        assert reader.alive(), reader.output()
+        reader.stop()
+        _spin(ros_node, 1.0)
+        assert seen["tripped"] is None, f"safety tripped at join {i + 1}: {seen['tripped']}"
+    window = [s for s in status if s.last_sequence > first.last_sequence]
+    assert all(s.armed for s in window), "disarmed while readers joined"
+    print(f"\n{JOINS} joins: missed {window[-1].missed_samples - first.missed_samples} of "
+          f"{window[-1].last_sequence - first.last_sequence} samples")

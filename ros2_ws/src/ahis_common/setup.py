@@ -6,7 +6,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={package_name: ["*.xml"]},   # the Fast DDS writer profile (ros.use_fast_heartbeats)
+    package_data={package_name: ["*.xml"]},   # Fast DDS profiles (ros.use_fast_heartbeats, ros.use_loopback_udp)
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),

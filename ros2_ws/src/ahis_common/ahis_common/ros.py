@@ -22,7 +22,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from ahis_common.paramfile import ParameterFileError
-from ahis_common.scheduling import fifo_thread, one_cpu_for_teardown
+from ahis_common.scheduling import fifo_process, fifo_thread, one_cpu_for_teardown
 from ahis_common.topics import QosSpec, Topic, graph_namespace, namespace_remaps, relative, service, topic
 
 
@@ -139,28 +139,55 @@ def in_process_bus(node: Node) -> Optional[InProcessBus]:
     return _BUSES.get(id(node.context)) if _BUSES else None
 
 
-def set_loop_thread_priority(node: Node, priority: int, offset: int = 0) -> None:
-    """SCHED_FIFO at ``priority`` + ``offset`` (at least 1) for the calling thread, when ``node``
-    runs in the composed layout, where the whole loop runs in its tick owner's thread (the
-    plant's tick thread, the rig bridge's I/O thread), as ros2_control's controller manager
+LOOP_DDS_PRIORITY_OFFSET = -5
+"""The rig-loop container's DDS threads run this far below the tick thread's priority."""
+
+
+def set_loop_thread_priority(node: Node, priority: int) -> None:
+    """SCHED_FIFO at ``priority`` for the calling thread — the tick owner's loop thread (the
+    plant's tick thread, the rig bridge's I/O thread) — when ``node`` runs in the composed
+    layout, where the whole loop runs in that one thread, as ros2_control's controller manager
     runs its loop. On a loaded machine a normal-priority loop thread is descheduled for tens of
-    ms, and every publish that wakes the SCHED_FIFO safety monitor hands it the CPU. The
-    executor thread takes ``offset`` -1: it shares the GIL with the loop thread, and a
-    descheduled GIL holder would stall the loop just the same.
+    ms, and every publish that wakes the SCHED_FIFO safety monitor hands it the CPU.
 
     ``priority`` 0 is normal scheduling. In the separate layout the rest of the loop runs in
     other processes at normal priority, and one real-time process starves them on two cores
     (measured: the compensator 100 ms behind, stale sensor streams): normal scheduling, said
-    once (``offset`` 0). Without CAP_SYS_NICE: a warning, normal scheduling.
+    once. Without CAP_SYS_NICE: a warning, normal scheduling.
     """
     if priority <= 0:
         return
     if in_process_bus(node) is None:
-        if offset == 0:
-            node.get_logger().info(f"tick_priority {priority} applies in the composed layout only; normal scheduling")
+        node.get_logger().info(f"tick_priority {priority} applies in the composed layout only; normal scheduling")
         return
     try:
-        fifo_thread(max(1, priority + offset))
+        fifo_thread(priority)
+    except (AttributeError, OSError) as exc:
+        node.get_logger().warning(f"tick_priority {priority}: SCHED_FIFO refused ({exc}); normal scheduling")
+
+
+def set_loop_process_priority(node: Node, priority: int) -> None:
+    """For the tick owner's constructor, in the executor's thread, before it starts its loop
+    thread (which then calls :func:`set_loop_thread_priority`): SCHED_FIFO ``priority`` - 1 for
+    this thread and ``priority`` + :data:`LOOP_DDS_PRIORITY_OFFSET` for every other thread now
+    at normal scheduling — DDS's receive and event threads — composed layout only.
+
+    The executor thread shares the GIL with the loop thread, and a descheduled GIL holder
+    would stall the loop just the same. The DDS threads take a writer's lock to match a new
+    reader or answer its acknowledgements; at normal priority, a thread preempted while holding
+    it stalled the loop thread's next write to that writer while a new reader's Python start-up
+    had the CPU (``benchmarks/reader_join.py``, three runs of 8 joins, ticks late by over 30 ms:
+    44, 14, 29 at normal priority; 1, 21, 1 real-time). Below the executor: the DDS threads'
+    work never pre-empts the loop's. Above the safety monitor (``scheduling_priority`` 40): a burst of
+    discovery work delays the monitor by milliseconds, and the monitor's own CPU must not delay
+    the loop's writes (24 joins each: 19 ticks late by over 30 ms with the DDS threads at 30,
+    6 at 45).
+    """
+    if priority <= 0 or in_process_bus(node) is None:
+        return
+    try:
+        fifo_process(max(1, priority + LOOP_DDS_PRIORITY_OFFSET), keep_realtime=True)
+        fifo_thread(max(1, priority - 1))
     except (AttributeError, OSError) as exc:
         node.get_logger().warning(f"tick_priority {priority}: SCHED_FIFO refused ({exc}); normal scheduling")
 
@@ -182,6 +209,7 @@ def publisher(node: Node, key: str):
 
 
 FAST_HEARTBEAT_PROFILE = "fastdds_loop_writers.xml"
+LOOPBACK_UDP_PROFILE = "fastdds_loop_transport.xml"
 
 
 def use_fast_heartbeats() -> None:
@@ -200,13 +228,50 @@ def use_fast_heartbeats() -> None:
 
     Not for 1 kHz writers in real time: their samples are always unacknowledged, and the
     heartbeat work in Fast DDS's threads contends with the tick thread's writes (measured:
-    16 % vs 6 % missed ticks on a loaded machine). Fast DDS reads one profile file: when one is set
-    already (FASTDDS_/FASTRTPS_DEFAULT_PROFILES_FILE, e.g. the tests' short-lease profile),
-    this process gets that file with the writer profile added (:func:`merged_profile`),
-    unless that file defines a default writer profile of its own.
+    16 % vs 6 % missed ticks on a loaded machine).
     """
-    import os
-    own = Path(__file__).with_name(FAST_HEARTBEAT_PROFILE)
+    _add_profile(FAST_HEARTBEAT_PROFILE)
+
+
+def use_loopback_udp() -> bool:
+    """Give this process's participant UDPv4 on 127.0.0.1 only (call before ``rclpy.init``).
+
+    For the rig-loop container, whose tick thread writes the 1 kHz streams, and the processes
+    of ours that read them: the safety monitor (which must receive them within its 100 ms
+    stale timeout), the recorder (which must lose none) and the live view. With rmw_fastrtps's
+    LOCALHOST set-up a writer reaches a reader of another process on this host through shared
+    memory, and its first write to a reader's participant opens that participant's
+    shared-memory port in the writing thread, where Fast DDS's port health check can sleep a
+    third of its 1 s timeout. So an observer that joined while the loop was armed (``ros2
+    topic echo``, a recorder) stalled the tick by ~333 ms, or left the monitor's streams unread
+    as long, and the monitor tripped on a stale stream (``benchmarks/reader_join.py``). A UDP
+    write to a new locator is a ``sendto``. The profile's 4 MB receive buffer keeps a reader
+    that is late to take its datagrams from losing them (the profile says why that matters).
+
+    The profile (:data:`LOOPBACK_UDP_PROFILE`) also replaces what LOCALHOST gives: sockets on
+    127.0.0.1 only (LOCALHOST's listen on every interface), no multicast, discovery by unicast
+    to this host's participant ports. rmw_fastrtps applies its own transports under LOCALHOST
+    and leaves them to the profile under SYSTEM_DEFAULT, so this process's range becomes
+    SYSTEM_DEFAULT. Only LOCALHOST graphs without
+    ``ROS_STATIC_PEERS`` change: a graph opened to the subnet or to named peers on purpose
+    must stay reachable there. Returns whether the profile was applied.
+    """
+    if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") != "LOCALHOST" or os.environ.get("ROS_STATIC_PEERS"):
+        return False
+    _add_profile(LOOPBACK_UDP_PROFILE)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
+    return True
+
+
+def _add_profile(name: str) -> None:
+    """Point Fast DDS at the profile file ``name`` of this package, merged into the one already set.
+
+    Fast DDS reads one profile file: when one is set already (FASTDDS_/FASTRTPS_DEFAULT_PROFILES_FILE,
+    e.g. the tests' short-lease profile) this process gets that file with ``name`` merged in
+    (:func:`merged_profile`). Fast DDS 2.14 reads FASTRTPS_DEFAULT_PROFILES_FILE; both are set
+    so that a later Fast DDS that reads the other one gets the same file.
+    """
+    own = Path(__file__).with_name(name)
     user = os.environ.get("FASTDDS_DEFAULT_PROFILES_FILE") or os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE")
     path = merged_profile(Path(user), own) if user else own
     os.environ["FASTDDS_DEFAULT_PROFILES_FILE"] = os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(path)
@@ -215,12 +280,17 @@ def use_fast_heartbeats() -> None:
 _FASTDDS_NS = "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"
 
 
-def merged_profile(user: Path, writer_profile: Path) -> Path:
-    """``user``'s Fast DDS profile file plus the default ``data_writer`` of ``writer_profile``.
+def merged_profile(user: Path, addition: Path) -> Path:
+    """``user``'s Fast DDS profile file with what ``addition`` sets and ``user`` leaves unset.
 
-    Returns ``user`` itself when it already has a default data_writer profile or cannot be
-    read as a profile file; else a new file in the temp directory.
+    ``addition`` may hold a default ``data_writer`` (added when ``user`` has no default
+    writer), a default ``participant`` (added whole when ``user`` has none; else its
+    ``rtps`` settings fill in the ones ``user``'s default participant leaves unset, so
+    ``user``'s win) and ``transport_descriptors`` (added). Returns ``user`` itself when
+    nothing is added or it cannot be read as a profile file; else a file in the temp
+    directory named by its content.
     """
+    import copy
     import hashlib
     import tempfile
     import xml.etree.ElementTree as ET
@@ -234,10 +304,40 @@ def merged_profile(user: Path, writer_profile: Path) -> Path:
     profiles = root if root.tag == tag("profiles") else root.find(tag("profiles"))
     if profiles is None:
         return user
-    if any(w.get("is_default_profile") == "true" for w in profiles.iter(tag("data_writer"))):
-        return user
-    for writer in ET.parse(writer_profile).getroot().iter(tag("data_writer")):
+    extra = ET.parse(addition).getroot()
+
+    def default(kind: str, where) -> Optional[ET.Element]:
+        return next((e for e in where.iter(tag(kind)) if e.get("is_default_profile") == "true"), None)
+
+    def fill(into, add) -> None:
+        # element by element; rtps and builtin are opened, anything else (a locator list, the
+        # transport list) is one setting, taken whole or not at all
+        for child in add:
+            have = into.find(child.tag)
+            if have is None:
+                into.append(copy.deepcopy(child))
+            elif child.tag in (tag("rtps"), tag("builtin")):
+                fill(have, child)
+
+    before = ET.tostring(root)
+    writer = default("data_writer", extra)
+    if writer is not None and default("data_writer", profiles) is None:
         profiles.append(writer)
+    for descriptors in extra.iter(tag("transport_descriptors")):
+        mine = profiles.find(tag("transport_descriptors"))
+        if mine is None:
+            mine = ET.Element(tag("transport_descriptors"))
+            profiles.insert(0, mine)
+        mine.extend(descriptors)
+    participant = default("participant", extra)
+    if participant is not None:
+        theirs = default("participant", profiles)
+        if theirs is None:
+            profiles.append(participant)
+        else:
+            fill(theirs, participant)
+    if ET.tostring(root) == before:
+        return user
     # named by content, so every process of a graph shares one file instead of leaving one each
     data = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
     out = Path(tempfile.gettempdir()) / f"ahis-fastdds-{hashlib.sha256(data).hexdigest()[:16]}.xml"

@@ -2,8 +2,9 @@
 
 Priorities, highest first: the loop's thread in the rig-loop container (the plant's tick
 thread or the rig bridge's I/O thread: ``tick_priority``, 50 by default), the container's
-executor thread (one less), the safety monitor's whole process (``scheduling_priority``, 40 by
-default), then everything else at normal scheduling. Setting a real-time policy needs
+executor thread (one less), the container's other threads — DDS's — (five less), the safety
+monitor's whole process (``scheduling_priority``, 40 by default), then everything else at
+normal scheduling. Setting a real-time policy needs
 CAP_SYS_NICE (root, or ``setcap``); without it the callers warn and run at normal scheduling.
 
 A real-time policy is inherited by every thread and process started afterwards (SCHED_RESET_ON_FORK
@@ -25,13 +26,16 @@ def fifo_thread(priority: int, tid: int | None = None) -> None:
                           os.sched_param(priority))
 
 
-def fifo_process(priority: int) -> list[int]:
+def fifo_process(priority: int, keep_realtime: bool = False) -> list[int]:
     """SCHED_FIFO at ``priority`` for every thread of this process now (DDS's receive threads
     included: they were started before any node code runs); threads started later inherit it
-    from their creator. Returns the thread ids changed; raises OSError when the first is refused."""
+    from their creator. ``keep_realtime``: threads already at a real-time policy keep theirs.
+    Returns the thread ids changed; raises OSError when the first is refused."""
     changed = []
     for tid in _thread_ids():
         try:
+            if keep_realtime and os.sched_getscheduler(tid) != os.SCHED_OTHER:
+                continue
             fifo_thread(priority, tid)
         except ProcessLookupError:
             continue          # the thread ended meanwhile

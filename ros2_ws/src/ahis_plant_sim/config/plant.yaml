@@ -15,5 +15,5 @@ plant:
     lockstep_start_delay_s: 0.5    # settle time after the awaited publishers appear, before tick 0
     lockstep_min_subscribers: 0    # also wait for this many /rig/adc subscribers before tick 0
     realtime_spin_s: 0.0003        # realtime: sleep until deadline - this, then spin on the clock
-    tick_priority: 50              # realtime, composed layout: SCHED_FIFO priority 1..99 of the tick thread (the executor thread gets one less); refused without CAP_SYS_NICE: a warning, normal scheduling. 0 = normal scheduling. The separate layout always runs at normal priority
+    tick_priority: 50              # realtime, composed layout: SCHED_FIFO priority 1..99 of the tick thread (the executor thread gets one less, DDS's threads five less); refused without CAP_SYS_NICE: a warning, normal scheduling. 0 = normal scheduling. The separate layout always runs at normal priority
     timing_report_file: ""         # write timing statistics (JSON) here at exit (realtime: tick period error; lockstep: speed)

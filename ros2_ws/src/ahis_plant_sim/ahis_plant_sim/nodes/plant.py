@@ -33,8 +33,8 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from ahis_common.paramfile import Field
-from ahis_common.ros import (count_subscribers, publisher, request_shutdown, run_node, set_loop_thread_priority,
-                              subscription, use_fast_heartbeats, wait_for_observers)
+from ahis_common.ros import (count_subscribers, publisher, request_shutdown, run_node, set_loop_process_priority,
+                              set_loop_thread_priority, subscription, use_fast_heartbeats, wait_for_observers)
 from ahis_common.ros_parameters import params_files
 from ahis_common.scheduling import PRIORITY_BOUNDS
 from ahis_common.topics import MAX_CATCH_UP_TICKS, TICK_PERIOD_S, topic
@@ -157,7 +157,7 @@ class PlantNode(Node):
             self._start_poll_timer = self.create_timer(0.02, self._poll_start, clock=self._steady)
         else:
             sys.setswitchinterval(2e-4)   # the executor thread must not hold the GIL for 5 ms
-            set_loop_thread_priority(self, cfg["tick_priority"], -1)   # this (the executor's) thread
+            set_loop_process_priority(self, cfg["tick_priority"])   # this (the executor's) thread and DDS's
             self._thread = threading.Thread(target=self._realtime_loop, name="plant_tick", daemon=True)
             self._thread.start()
             self._finish_poll = self.create_timer(0.1, self._poll_finished, clock=self._steady)

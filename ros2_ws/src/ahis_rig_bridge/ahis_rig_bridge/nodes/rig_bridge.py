@@ -28,8 +28,8 @@ from rclpy.node import Node
 
 from ahis_common.paramfile import Field
 from ahis_common.paths import config_dir
-from ahis_common.ros import (publisher, run_node, service_server, set_loop_thread_priority, stamp_from_ns,
-                              subscription)
+from ahis_common.ros import (publisher, run_node, service_server, set_loop_process_priority,
+                              set_loop_thread_priority, stamp_from_ns, subscription)
 from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.scheduling import PRIORITY_BOUNDS
 from ahis_common.topics import topic
@@ -59,7 +59,7 @@ PARAMETERS = {
                                "(for a lockstep device: both commands of a sample applied together; real time: off)"),
     "tick_priority": Field("int", required=False, default=50, bounds=PRIORITY_BOUNDS,
                            doc="composed layout: SCHED_FIFO priority of the I/O thread, which runs the loop (the "
-                               "executor thread gets one less; above the safety monitor's); 0 = normal scheduling"),
+                               "executor thread gets one less, DDS's threads five less; above the safety monitor's); 0 = normal scheduling"),
 }
 """The bridge's parameters: rig_bridge.yaml's and three of the node's own (ahis_common.ros_parameters:
 typed, read-only)."""
@@ -104,7 +104,7 @@ class RigBridge(Node):
         service_server(self, "bridge_reset", self._on_reset)
         self.create_timer(self.cfg.status_period_s, self._publish_status)
         self._running = True
-        set_loop_thread_priority(self, self.tick_priority, -1)    # this (the executor's) thread
+        set_loop_process_priority(self, self.tick_priority)    # this (the executor's) thread and DDS's
         self._thread = threading.Thread(target=self._io_loop, name="rig_bridge_io", daemon=True)
         self._thread.start()
         self.get_logger().info(f"rig bridge on {self.device} ({self.cfg.baud} baud)")

@@ -20,7 +20,8 @@ from rclpy.node import Node
 
 from ahis_common.paths import config_dir
 from ahis_common.ros_parameters import load_node_configuration
-from ahis_common.ros import publisher, run_node, service_server, stamp_from_ns, stamp_to_ns, subscription
+from ahis_common.ros import (publisher, run_node, service_server, stamp_from_ns, stamp_to_ns, subscription,
+                              use_loopback_udp)
 from ahis_common.scheduling import fifo_process
 from ahis_common.topics import topic
 from ahis_safety.core.diagnostics import diagnostic_entries
@@ -155,6 +156,9 @@ class SafetyMonitorNode(Node):
 
 
 def main(args=None) -> int:
+    # the process that judges the streams: a reader joining must not stall its receiving
+    # (with shared memory: ~333 ms silences and stale trips, benchmarks/reader_join.py)
+    use_loopback_udp()
     return run_node(lambda: SafetyMonitorNode(own_process=True), args)
 
 
