@@ -24,8 +24,13 @@ unless said:
   container 87 ticks late by over 30 ms; with its DDS threads real-time: 7 trips, 23 late ticks.
   These trips were the monitor's: ~340 ms silences of its streams with no reading missed;
 - and the monitor on loopback UDP as well: 0 of 24 joins disturbed, 0 trips (with the monitor on
-  shared memory in alternate runs: 2 trips in 24). Final code, ``--tries 10``: 1 join cost
-  12 readings, 0 trips.
+  shared memory in alternate runs: 2 trips in 24);
+- the profile's send buffer back at the default (at 4 MB it stalled each writer ~20 ms per
+  join), ``--tries 10``, three runs one after another: 0 of 10 disturbed, 0 trips; with
+  ``ROS_STATIC_PEERS=127.0.0.1`` (both on shared memory): 3 trips, 0 missed readings; again
+  the profile: 0 of 10, 0 trips;
+- final code (the container's writes asynchronous, ``ahis_common.ros.use_asynchronous_writes``),
+  4 runs of ``--tries 10``: 1 join of 40 cost 100 readings, 0 trips.
 """
 from __future__ import annotations
 

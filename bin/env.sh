@@ -44,7 +44,9 @@ export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
 # asynchronous publication moves the send to Fast DDS's thread, and on two cores that made the
 # composed loop worse, not better (bin/ahis bench loop / lockstep, alternating, 2026-12-23:
 # latency p99 73-101 ms vs 5-8 ms, 14-239 bag gaps vs 0, lockstep 1.10-1.47x vs 1.19-1.91x).
-# Set it before sourcing this file to measure the other mode.
+# Set it before sourcing this file to measure the other mode. The real-time rig-loop container
+# writes asynchronously all the same (ahis_common.ros.use_asynchronous_writes: the numbers above
+# were with shared memory and its DDS threads at normal priority; AHIS_LOOP_PUBLICATION_MODE overrides).
 export RMW_FASTRTPS_PUBLICATION_MODE="${RMW_FASTRTPS_PUBLICATION_MODE:-SYNCHRONOUS}"
 export ROS_DOMAIN_ID="${AHIS_DOMAIN_ID:-${ROS_DOMAIN_ID:-42}}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${AHIS_DISCOVERY_RANGE:-LOCALHOST}"

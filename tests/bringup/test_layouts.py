@@ -169,3 +169,42 @@ def test_the_launch_files_start_every_node_of_the_graph_with_the_parameters_ahis
         assert params == expected, name
         assert (kw["package"], kw["executable"]) == (specs[name].package, specs[name].executable)
         assert kw["namespace"].args == ("namespace",) and kw["remappings"][0][0] == "/clock"
+
+
+@pytest.mark.parametrize("clock_mode, publication, heartbeats", [("realtime", "ASYNCHRONOUS", False),
+                                                                 ("lockstep", "SYNCHRONOUS", True)])
+def test_the_container_writes_asynchronously_in_real_time_only(clock_mode, publication, heartbeats, monkeypatch):
+    """Real time: the tick thread must not send to the outside readers itself. Lockstep keeps
+    the graph's synchronous writes and takes the fast heartbeats its back-pressure waits on."""
+    import os
+    import sys
+
+    from ahis_bringup import rig_loop
+    from ahis_common import ros
+    monkeypatch.setenv("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")    # bin/env.sh's, restored after
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv("FASTDDS_DEFAULT_PROFILES_FILE", "")
+    monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", "")
+    monkeypatch.delenv(ros.LOOP_PUBLICATION_MODE_ENV, raising=False)
+    took = []
+    monkeypatch.setattr(ros, "use_fast_heartbeats", lambda: took.append("heartbeats"))
+    monkeypatch.setattr(ros, "run_container", lambda factories, args: len(factories))
+    monkeypatch.setattr(sys, "setswitchinterval", lambda seconds: None)   # the container's own, not pytest's
+    argv = ["rig_loop", "--node", "ahis_plant_sim.nodes.plant:PlantNode", "--ros-args", "-p", f"clock_mode:={clock_mode}"]
+    assert rig_loop.main(argv) == 1
+    assert os.environ["RMW_FASTRTPS_PUBLICATION_MODE"] == publication
+    assert (took == ["heartbeats"]) is heartbeats
+
+
+def test_a_bad_loop_publication_mode_is_refused_with_the_value(monkeypatch, capsys):
+    import sys
+
+    from ahis_bringup import rig_loop
+    from ahis_common import ros
+    monkeypatch.setenv(ros.LOOP_PUBLICATION_MODE_ENV, "asynchronous please")
+    monkeypatch.setenv("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")
+    monkeypatch.setattr(ros, "run_container", lambda factories, args: pytest.fail("started with a bad mode"))
+    monkeypatch.setattr(sys, "setswitchinterval", lambda seconds: None)
+    argv = ["rig_loop", "--node", "ahis_plant_sim.nodes.plant:PlantNode", "--ros-args", "-p", "clock_mode:=realtime"]
+    assert rig_loop.main(argv) == 2
+    assert "AHIS_LOOP_PUBLICATION_MODE='asynchronous please'" in capsys.readouterr().err

@@ -67,7 +67,7 @@ def node_factory(component: str, cli_args: list[str]) -> Callable[[], object]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ahis_common.ros import run_container, use_fast_heartbeats, use_loopback_udp
+    from ahis_common.ros import run_container, use_asynchronous_writes, use_fast_heartbeats, use_loopback_udp
     argv = list(sys.argv if argv is None else argv)
     try:
         own, sections = split_sections(argv[1:])
@@ -79,6 +79,12 @@ def main(argv: list[str] | None = None) -> int:
     from ahis_plant_sim.nodes.plant import lockstep_requested
     if any(c.endswith(":PlantNode") and lockstep_requested(a) for c, a in sections):
         use_fast_heartbeats()   # the plant's lockstep back-pressure covers every writer in here
+    else:
+        try:
+            use_asynchronous_writes()   # the tick thread does not send to the outside readers itself
+        except ValueError as exc:
+            print(f"rig_loop: {exc}", file=sys.stderr, flush=True)
+            return 2
     use_loopback_udp()          # a reader joining must not stall the tick (its docstring says how)
     return run_container(factories, args=[argv[0], *own])
 

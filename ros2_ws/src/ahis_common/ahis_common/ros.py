@@ -233,6 +233,31 @@ def use_fast_heartbeats() -> None:
     _add_profile(FAST_HEARTBEAT_PROFILE)
 
 
+LOOP_PUBLICATION_MODE_ENV = "AHIS_LOOP_PUBLICATION_MODE"
+"""SYNCHRONOUS gives the real-time container the rest of the graph's mode (to measure it)."""
+
+
+def use_asynchronous_writes() -> None:
+    """Let Fast DDS's own thread send this process's DDS writes (call before ``rclpy.init``).
+
+    For the rig-loop container in real time: a write then queues the sample and returns, and
+    the sends to the outside readers (one ``sendto`` per reader process on the loopback
+    transport, :func:`use_loopback_udp`) run in Fast DDS's asynchronous thread, which
+    :func:`set_loop_process_priority` puts below the tick thread. With the tick thread sending
+    them itself, the tick period error p99 was 0.51-0.78 ms and the reading-to-command latency
+    p99 0.7-2.4 ms; asynchronously 0.20-0.24 ms and 0.16-0.44 ms, no sample missed, 0 bag gaps
+    in either (``ahis bench loop --seconds 20``, 4 runs each, alternating, 2026-12-24, slowed
+    machine). The rest of the graph keeps ``bin/env.sh``'s synchronous writes, and so does a
+    lockstep container: its back-pressure waits for the readers' acknowledgements anyway.
+    :data:`LOOP_PUBLICATION_MODE_ENV` overrides; a value other than SYNCHRONOUS or ASYNCHRONOUS
+    raises ValueError.
+    """
+    mode = os.environ.get(LOOP_PUBLICATION_MODE_ENV) or "ASYNCHRONOUS"
+    if mode not in ("SYNCHRONOUS", "ASYNCHRONOUS"):
+        raise ValueError(f"{LOOP_PUBLICATION_MODE_ENV}={mode!r}: expected SYNCHRONOUS or ASYNCHRONOUS")
+    os.environ["RMW_FASTRTPS_PUBLICATION_MODE"] = mode
+
+
 def use_loopback_udp() -> bool:
     """Give this process's participant UDPv4 on 127.0.0.1 only (call before ``rclpy.init``).
 
