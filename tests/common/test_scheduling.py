@@ -28,11 +28,17 @@ gate.set()
 """
 
 
-def test_fifo_process_covers_the_threads_that_exist_and_what_is_started_later():
-    out = subprocess.run([sys.executable, "-c", CHILD], capture_output=True, text=True, timeout=60, check=True)
+def _child_result(code: str) -> dict:
+    """What ``code``, run in a new Python process, prints as JSON; a skip where SCHED_FIFO is refused."""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True)
     result = json.loads(out.stdout)
     if "refused" in result:
         pytest.skip(f"SCHED_FIFO refused here: {result['refused']}")
+    return result
+
+
+def test_fifo_process_covers_the_threads_that_exist_and_what_is_started_later():
+    result = _child_result(CHILD)
     policies = {int(t): tuple(p) for t, p in result["policies"].items()}
     assert result["early"] in result["changed"] and result["late"] not in result["changed"]
     assert policies[result["late"]] == policies[result["early"]] == (os.SCHED_FIFO, 3)
@@ -62,10 +68,7 @@ gate.set()
 
 
 def test_fifo_process_can_leave_the_real_time_threads_at_their_own_priority():
-    out = subprocess.run([sys.executable, "-c", KEEP_CHILD], capture_output=True, text=True, timeout=60, check=True)
-    result = json.loads(out.stdout)
-    if "refused" in result:
-        pytest.skip(f"SCHED_FIFO refused here: {result['refused']}")
+    result = _child_result(KEEP_CHILD)
     assert tuple(result["loop"]) == (os.SCHED_FIFO, 5)
     assert tuple(result["other"]) == tuple(result["main"]) == (os.SCHED_FIFO, 2)
 

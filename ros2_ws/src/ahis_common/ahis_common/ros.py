@@ -277,9 +277,9 @@ def use_loopback_udp() -> bool:
     127.0.0.1 only (LOCALHOST's listen on every interface), no multicast, discovery by unicast
     to this host's participant ports. rmw_fastrtps applies its own transports under LOCALHOST
     and leaves them to the profile under SYSTEM_DEFAULT, so this process's range becomes
-    SYSTEM_DEFAULT. Only LOCALHOST graphs without
-    ``ROS_STATIC_PEERS`` change: a graph opened to the subnet or to named peers on purpose
-    must stay reachable there. Returns whether the profile was applied.
+    SYSTEM_DEFAULT. Only LOCALHOST graphs without ``ROS_STATIC_PEERS`` change: a graph opened
+    to the subnet or to named peers on purpose must stay reachable there. Returns whether the
+    profile was applied.
     """
     if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") != "LOCALHOST" or os.environ.get("ROS_STATIC_PEERS"):
         return False
