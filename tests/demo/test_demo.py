@@ -47,6 +47,8 @@ def test_report_has_every_section_and_every_referenced_file_exists(demo_report):
     assert refs
     for ref in refs:
         assert (out / ref).exists(), ref
+    # models as the reader writes them (the twins once came out as [np.float64(-97.64), ...] lists)
+    assert "np.float64" not in md and "G(s) = (" in md
     html = (out / "report.html").read_text()
     assert html.count("data:image/png;base64,") == 3     # command Bode, closed loop, drop tests
     assert "src='plots/" not in html                      # self-contained

@@ -155,3 +155,15 @@ class TestFitBehaviour:
             point_weights(bare, "std")
         with pytest.raises(FitError, match="weights must be one of"):
             point_weights(table, "sigma")
+
+
+def test_tf_text_writes_a_python_control_model_as_it_writes_a_fit():
+    """The report states the twins beside the fits, in the same form (numpy scalars' reprs
+    must not leak into the text)."""
+    import control
+    from ahis_sysid.core.report import tf_text
+    model = control.tf(np.array([-97.64, 10630.0]), np.array([1.0, 1.547, 176.7]))
+    assert tf_text(model) == "(-97.64 s + 1.063e+04) / (s^2 + 1.547 s + 176.7)"
+    # what a conversion leaves of an exact zero (the twin's integrator) is not a term
+    integrator = control.tf([-74.67, -3367.0], [1.0, 12.3, 180.4, 1817.0, 9.714e-09])
+    assert tf_text(integrator) == "(-74.67 s - 3367) / (s^4 + 12.3 s^3 + 180.4 s^2 + 1817 s)"

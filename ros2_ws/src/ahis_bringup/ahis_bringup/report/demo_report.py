@@ -10,7 +10,7 @@ import numpy as np
 from ahis_bringup.report import analysis, plots
 from ahis_bringup.report.document import Section, in_folder, referenced_files, write_report
 from ahis_bringup.report.plan import fmt_duration, grid_text
-from ahis_plant_sim.core.lti import num_den, siso_response
+from ahis_plant_sim.core.lti import siso_response
 
 
 class ReportError(RuntimeError):
@@ -92,7 +92,7 @@ def write(out: Path, o) -> None:
            + (" (orders chosen by `--orders auto`: `identification/command_roll/orders.md`)" if cf.get("orders") == "auto" else "")
            + ":")
     s.text(f"`G(s) = {tf_text(fit_c)}` (s in rad/s), fit {cf['fit_percent']:.2f} %, stable {cf['stable']}.")
-    s.text(f"Twin (the emulated plant's chain u̇→u→y, RIG.md §8): `G(s) = ({np.round(num_den(twin_cmd)[0], 3).tolist()}) / ({np.round(num_den(twin_cmd)[1], 3).tolist()})`. "
+    s.text(f"Twin (the emulated plant's chain u̇→u→y, RIG.md §8): `G(s) = {tf_text(twin_cmd)}`. "
            f"Largest difference between the identified model and the twin over the {cf['points']} measured "
            f"points ({cf['band_hz'][0]:.3g}–{cf['band_hz'][1]:.3g} Hz): **{cf['max_abs_error_vs_twin_db']:.2f} dB**.")
     s.image(rel(img / "command_roll_bode.png"), "Command → roll: measured points, identified model, twin")
@@ -114,7 +114,7 @@ def write(out: Path, o) -> None:
     s.text(f"Roll-moment sweeps ({plan.disturbance_amplitude_nm:g} N·m) open loop (compensator passive) and closed loop "
            f"(controller_mode lqg with each compensator file). Open-loop disturbance model identified with {fit_d.n_poles} poles, {fit_d.n_zeros} zeros: "
            f"`{tf_text(fit_d)}` (kN·m → mrad), fit {fit_d.statistics.fit_percent:.2f} %; twin: "
-           f"`({list(num_den(MOMENT_TO_ROLL)[0])}) / ({list(num_den(MOMENT_TO_ROLL)[1])})`.")
+           f"`{tf_text(MOMENT_TO_ROLL)}`.")
     s.image(rel(img / "closed_loop.png"), "Roll moment → roll: measured (markers) vs predicted (lines); attenuation below")
     rows = []
     fo = ident_d.table.freq_hz

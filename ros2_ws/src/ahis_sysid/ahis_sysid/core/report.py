@@ -8,22 +8,32 @@ from __future__ import annotations
 
 import datetime as _dt
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import TYPE_CHECKING, Optional, Sequence
 
 import numpy as np
 import yaml
 
-from ahis_plant_sim.core.lti import siso_response
+from ahis_plant_sim.core.lti import num_den, siso_response
 from ahis_sysid.core.frf import FrfTable
 from ahis_sysid.core.tf_fit import FitResult, OrderSelection
+
+if TYPE_CHECKING:
+    from control import TransferFunction
+
+
+RESIDUE = 1e-9
+"""A coefficient below this fraction of the polynomial's largest is left out of the text: far
+below 4 significant digits, it is what a state-space → transfer-function conversion leaves of
+an exact zero (the twin's command chain has 9.714e-09 beside 1817 where its integrator is)."""
 
 
 def _poly_text(coeffs: Sequence[float]) -> str:
     n = len(coeffs) - 1
+    cut = RESIDUE * max((abs(c) for c in coeffs), default=0.0)
     terms = []
     for i, c in enumerate(coeffs):
         p = n - i
-        if c == 0 and len(coeffs) > 1:
+        if abs(c) <= cut and len(coeffs) > 1:
             continue
         mag = f"{abs(c):.4g}"
         var = "" if p == 0 else ("s" if p == 1 else f"s^{p}")
@@ -35,20 +45,22 @@ def _poly_text(coeffs: Sequence[float]) -> str:
     return text[2:] if text.startswith("+ ") else "-" + text[2:]
 
 
-def tf_text(fit: FitResult) -> str:
-    """The fitted transfer function as text, ``(num) / (den)`` in powers of s (rad/s).
+def tf_text(model: FitResult | TransferFunction) -> str:
+    """A transfer function as text, ``(num) / (den)`` in powers of s (rad/s).
 
     Parameters
     ----------
-    fit : FitResult
-        The fitted model.
+    model : FitResult or control.TransferFunction
+        A fitted model, or a SISO python-control transfer function (e.g. the twin's).
 
     Returns
     -------
     str
-        E.g. ``(2.5) / (s^2 + 0.3 s + 40)``; coefficients to 4 significant digits, zero terms left out.
+        E.g. ``(2.5) / (s^2 + 0.3 s + 40)``; coefficients to 4 significant digits, zero terms
+        (and those below :data:`RESIDUE` of the largest) left out.
     """
-    return f"({_poly_text(fit.num)}) / ({_poly_text(fit.den)})"
+    num, den = (model.num, model.den) if isinstance(model, FitResult) else num_den(model)
+    return f"({_poly_text(num)}) / ({_poly_text(den)})"
 
 
 def write_model_yaml(path: str | Path, fit: FitResult, *, input_unit: str, output_unit: str,
