@@ -129,7 +129,7 @@ def test_loopback_udp_only_narrows_a_localhost_graph(env, applies, monkeypatch):
 
 
 @pytest.mark.parametrize("module", ["ahis_safety.nodes.safety_monitor", "ahis_sysid.nodes.recorder",
-                                    "ahis_live.nodes.live_view"])
+                                    "ahis_live.nodes.live_view", "ahis_sysid.nodes.sweep_manager"])
 def test_the_readers_of_the_loop_streams_take_the_loopback_transport(module, monkeypatch):
     """The processes of ours that read the 1 kHz streams: with shared memory a reader joining
     stalled them (the monitor's stale trip), and at the default receive buffer they lost

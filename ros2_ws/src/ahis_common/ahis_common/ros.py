@@ -263,7 +263,8 @@ def use_loopback_udp() -> bool:
 
     For the rig-loop container, whose tick thread writes the 1 kHz streams, and the processes
     of ours that read them: the safety monitor (which must receive them within its 100 ms
-    stale timeout), the recorder (which must lose none) and the live view. With rmw_fastrtps's
+    stale timeout), the recorder (which must lose none), the live view and the sweep manager
+    (its /rig/adc; at the default 212 KB receive buffer it lost datagrams under load). With rmw_fastrtps's
     LOCALHOST set-up a writer reaches a reader of another process on this host through shared
     memory, and its first write to a reader's participant opens that participant's
     shared-memory port in the writing thread, where Fast DDS's port health check can sleep a
