@@ -57,8 +57,7 @@ def test_composed_realtime_loop_records_every_sample(launcher, ros_node, tmp_pat
     assert procs["plant"] is procs["lvdt_sensor"]
     launcher.wait_ready(list(LOOP) + ["recorder"])
     # at the default receive buffer the recorder lost datagrams and its bag ended seconds short
-    recorder = next(st.proc.pid for st in launcher.started if tuple(st.nodes) == ("recorder",))
-    assert _udp_addresses(recorder) == {"127.0.0.1"}, "the recorder is not on the loopback transport"
+    assert _udp_addresses(_pids(launcher)["recorder"]) == {"127.0.0.1"}, "the recorder is not on the loopback transport"
     req = service("record_start")[1].Request(name="composed_gaps")
     deadline = time.monotonic() + 60
     while True:
@@ -175,6 +174,11 @@ def test_lqg_moderate_armed_with_a_resonant_roll_moment_stays_armed_for_30_s(arm
     _hold_armed(ros_node, status, seen, ARMED_S)
 
 
+def _pids(launcher) -> dict[str, int]:
+    """Process id by node name of what ``launcher`` started; the rig-loop container as "loop"."""
+    return {st.nodes[0] if len(st.nodes) == 1 else "loop": st.proc.pid for st in launcher.started}
+
+
 def _udp_addresses(pid: int) -> set[str]:
     """Local IPv4 addresses of the UDP sockets process ``pid`` holds (from /proc)."""
     inodes = set()
@@ -224,7 +228,7 @@ def test_readers_joining_the_armed_loop_leave_it_armed_and_untripped(armed_rig, 
     by luck unlikely; the monitor's stale-stream trip (100 ms) is the criterion, not a count of
     missed samples, which a 2-core machine starting a reader's Python can cost now and then."""
     status, seen = armed_rig
-    pids = {st.nodes[0] if len(st.nodes) == 1 else "loop": st.proc.pid for st in launcher.started}
+    pids = _pids(launcher)
     for name in ("loop", "safety_monitor"):
         addresses = _udp_addresses(pids[name])
         assert addresses == {"127.0.0.1"}, f"{name}: UDP sockets on {addresses}"
