@@ -13,7 +13,7 @@
       <!-- a reader that is late to take its datagrams loses them once the socket's buffer is full,
            and a reliable stream then waits for the writer's next heartbeat to repair the gap; the
            Linux default (212 992 bytes) holds ~70 ms of the monitor's three 1 kHz streams. Capped
-           by net.core.rmem_max (Fast DDS warns and takes what it gets). The send buffer stays at
+           by net.core.rmem_max (Fast DDS warns and takes what it gets; bin/setup raises it). The send buffer stays at
            the default: a loopback send never waits for it, and at 4 MB a reader joining stalled
            each of the container's writers' next write by ~20 ms (Fast DDS also takes the send
            buffer size as its writers' heartbeat piggyback interval). -->
