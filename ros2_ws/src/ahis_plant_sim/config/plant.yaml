@@ -14,11 +14,9 @@ plant:
     lockstep_timeout_s: 0.5        # wall time to wait for them; expiry = missed deadline, last value held
     lockstep_start_delay_s: 0.5    # settle time after the awaited publishers appear, before tick 0
     lockstep_min_subscribers: 0    # also wait for this many /rig/adc subscribers before tick 0
-    # realtime: sleep until deadline - this, then spin on the clock. 0: sleep only. A spin runs at the
-    # tick's real-time priority and holds the GIL: 0.0003 took ~30 % of a core from the graph's readers,
-    # and on 2 cores the full graph then collapsed (4 of 4 `ahis bench loop` runs lost samples, latency
-    # p99 30-140 ms; with 0: 0 of 5, p99 0.4-1.1 ms; 2026-12-24). Alone, the spin gives period-error p99
-    # 0.2 us vs 235 us (benchmarks/plant_realtime_ticks.py): worth it only with cores to spare.
+    # realtime: sleep until deadline - this, then spin on the clock; 0 = sleep only. The spin runs at the
+    # tick's real-time priority holding the GIL, so on 2 cores it takes the CPU the graph's readers need
+    # (they fall behind and lose samples: README, issue-14 loop row); worth it only with cores to spare.
     realtime_spin_s: 0.0
     tick_priority: 50              # realtime, composed layout: SCHED_FIFO priority 1..99 of the tick thread (the executor thread gets one less, DDS's threads five less); refused without CAP_SYS_NICE: a warning, normal scheduling. 0 = normal scheduling. The separate layout always runs at normal priority
     timing_report_file: ""         # write timing statistics (JSON) here at exit (realtime: tick period error; lockstep: speed)
