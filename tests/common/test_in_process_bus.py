@@ -16,18 +16,12 @@ pytestmark = pytest.mark.ros
 
 
 @pytest.fixture
-def contexts(ros_env):
-    import rclpy
-    from rclpy.context import Context
+def contexts(two_contexts):
     from ahis_common import ros
-    inside, outside = Context(), Context()
-    rclpy.init(args=[], context=inside)
-    rclpy.init(args=[], context=outside)
+    inside, outside = two_contexts
     bus = ros.enable_in_process(inside)
     yield inside, outside, bus
     ros._BUSES.pop(id(inside), None)
-    rclpy.try_shutdown(context=inside)
-    rclpy.try_shutdown(context=outside)
 
 
 def test_in_process_delivery_is_synchronous_single_and_also_reaches_dds(contexts):

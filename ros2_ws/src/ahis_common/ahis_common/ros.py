@@ -507,6 +507,82 @@ def drained_subscription(node: Node, msg_class, name: str, callback: Callable, q
     return sub
 
 
+class PolledStreams:
+    """Subscriptions that a thread of their own takes every ``period_s``, outside any executor.
+
+    For a node that reads 1 kHz streams and can take them in batches. An executor wake-up
+    rebuilds the wait set over every entity of the node (its parameter services, timers,
+    clients, action servers) before it dispatches, and in rclpy that costs far more than
+    taking the messages: the sweep manager, idle beside the real-time loop, took 23.4 % of a core
+    with /rig/adc as a paced subscription of its MultiThreadedExecutor, 13.8 % with /rig/adc
+    taken here and 8.7 % without it (``bin/ahis up``, one run each, 2026-12-24, slowed machine;
+    the safety monitor, on a SingleThreadedExecutor, gained nothing: 46 % vs 43 %, its cost is
+    in the messages). Here the subscriptions live on a private node,
+    ``<node name>_streams`` in the node's namespace, that no executor spins; the thread takes
+    what each holds (the topic's history must hold ``period_s`` of it) and calls its callback
+    once per message, oldest first.
+
+    Callbacks run in the polling thread, not the executor's: state they share with the node's
+    executor callbacks needs a lock. The thread starts with :meth:`start` (after the node is
+    built, so that it inherits the node's scheduling) and ends with :meth:`close`.
+    """
+
+    def __init__(self, node: Node, period_s: float) -> None:
+        self.period_s = period_s
+        self.node = Node(f"{node.get_name()}_streams", namespace=node.get_namespace(), context=node.context,
+                         use_global_arguments=False, start_parameter_services=False)
+        self._subs: list[tuple[object, Callable]] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=f"{node.get_name()}-streams", daemon=True)
+
+    def subscribe(self, key: str, callback: Callable) -> None:
+        """Take the topic ``key`` (its defined type and QoS); ``callback(msg)`` per message."""
+        t = topic(key)
+        self._subs.append((self.node.create_subscription(t.msg_class, t.ros_name, lambda _m: None,
+                                                         qos_profile(t.qos)), callback))
+
+    def start(self) -> "PolledStreams":
+        self._thread.start()
+        return self
+
+    def poll(self) -> int:
+        """Take and handle what every subscription holds now (what the thread does every
+        ``period_s``; call it yourself only while the thread is not started). Returns how many
+        messages."""
+        taken = 0
+        for sub, callback in self._subs:
+            while True:
+                with sub.handle:
+                    got = sub.handle.take_message(sub.msg_type, False)
+                if got is None:
+                    break
+                taken += 1
+                callback(got[0])
+        return taken
+
+    def _run(self) -> None:
+        next_poll = time.monotonic()
+        while not self._stop.is_set():
+            try:
+                self.poll()
+            except Exception:  # noqa: BLE001 - the node or its context destroyed meanwhile
+                if self._stop.is_set() or not self.node.context.ok():
+                    return
+                raise
+            next_poll += self.period_s
+            delay = next_poll - time.monotonic()
+            if delay < 0:
+                next_poll, delay = time.monotonic(), 0.0   # behind: poll again at once, no burst of catch-ups
+            self._stop.wait(delay)
+
+    def close(self) -> None:
+        """Stop the thread (after its current round) and destroy the private node."""
+        self._stop.set()
+        if self._thread.is_alive() and self._thread is not threading.current_thread():
+            self._thread.join(timeout=2.0)
+        self.node.destroy_node()
+
+
 def _parameters(callback: Callable) -> list:
     import inspect
     return list(inspect.signature(callback).parameters)

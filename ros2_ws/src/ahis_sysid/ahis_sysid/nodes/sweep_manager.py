@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.duration import Duration
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
@@ -42,8 +42,8 @@ from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S, MAX_ROLL_MOMENT
 from ahis_common.paths import config_dir
 from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
-from ahis_common.ros import (publisher, run_node, service_client, service_server, stamp_from_ns, stamp_to_ns,
-                             subscription, use_fast_heartbeats, use_loopback_udp)
+from ahis_common.ros import (PolledStreams, publisher, run_node, service_client, service_server, stamp_from_ns,
+                             stamp_to_ns, subscription, use_fast_heartbeats, use_loopback_udp)
 from ahis_common.topics import TICK_RATE_HZ, action, relative, service, topic
 from ahis_sysid.core.sweep_plan import (
     ChannelLimits, DropTestRequest, PlanRules, SweepRequest, SweepRequestError, plan_drop_test, plan_sweep,
@@ -74,6 +74,8 @@ SCHEMA = {
 
 STAMP_MEMORY = 60_000
 """AdcFrame stamps kept by sequence (60 s at 1 kHz): windows are marked with their exact frames."""
+ADC_POLL_PERIOD_S = 0.02
+"""How often the AdcFrames received are taken (50 batches of ~20 a second)."""
 MARKER_ACK_TIMEOUT_S = 5.0
 END_STATES = ("done", "aborted", "failed")
 
@@ -131,10 +133,11 @@ class SweepManager(Node):
         self.last_run: Run | None = None
         self.thread: threading.Thread | None = None
 
-        tick_group = MutuallyExclusiveCallbackGroup()
         self.group = ReentrantCallbackGroup()
-        # experiment time only: a paced observer (profiles start start_lead_s ahead, 0.2 s ≫ 20 ms)
-        subscription(self, "adc", self.on_adc, drain=1000, pace_s=0.02, callback_group=tick_group)
+        # the experiment clock, taken in batches every 20 ms by a thread of its own (profiles start
+        # start_lead_s ahead, 0.2 s ≫ 20 ms); in the executor it cost ~15 % of a core while idle
+        self.adc_stream = PolledStreams(self, ADC_POLL_PERIOD_S)
+        self.adc_stream.subscribe("adc", self.on_adc)
         subscription(self, "safety_status", self.on_safety, callback_group=self.group)
         self.progress_pub = publisher(self, "sweep_progress")
         self.marker_pub = publisher(self, "step_marker")
@@ -152,6 +155,7 @@ class SweepManager(Node):
             for key, start, srv in (("sweep", self._start_sweep, "sweep_start"),
                                     ("drop_test", self._start_drop_test, "drop_test"))]
         self.create_timer(1.0 / cfg["progress_rate_hz"], self.publish_progress, callback_group=self.group)
+        self.adc_stream.start()
         self.get_logger().info("sweep manager ready")
 
     # ------------------------------------------------------------ inputs
@@ -578,6 +582,7 @@ class SweepManager(Node):
                 self.lock.notify_all()
         if run is not None and self.thread is not None:
             self.thread.join(timeout=2.0)
+        self.adc_stream.close()
 
 
 def main(args=None) -> int:
