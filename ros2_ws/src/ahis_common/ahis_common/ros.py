@@ -510,14 +510,15 @@ def drained_subscription(node: Node, msg_class, name: str, callback: Callable, q
 class PolledStreams:
     """Subscriptions that a thread of their own takes every ``period_s``, outside any executor.
 
-    For a node that reads 1 kHz streams and can take them in batches. An executor wake-up
-    rebuilds the wait set over every entity of the node (its parameter services, timers,
-    clients, action servers) before it dispatches, and in rclpy that costs far more than
-    taking the messages: the sweep manager, idle beside the real-time loop, took 23.4 % of a core
-    with /rig/adc as a paced subscription of its MultiThreadedExecutor, 13.8 % with /rig/adc
-    taken here and 8.7 % without it (``bin/ahis up``, one run each, 2026-12-24, slowed machine;
-    the safety monitor, on a SingleThreadedExecutor, gained nothing: 46 % vs 43 %, its cost is
-    in the messages). Here the subscriptions live on a private node,
+    For a node that reads a 1 kHz stream it can take in batches while its executor serves many
+    other entities. Every executor wake-up rebuilds the wait set over all of the node's entities
+    (parameter services, timers, clients, action servers) before it dispatches: the sweep
+    manager (a MultiThreadedExecutor over two action servers and their services), idle beside
+    the real-time loop, took 23.4 % of a core with /rig/adc as a paced subscription of its
+    executor, 13.8 % with /rig/adc taken here and 8.7 % without it (``bin/ahis up``, one run
+    each, 2026-12-24, slowed machine). The safety monitor, whose executor serves little else,
+    gained nothing (46 % vs 43 %): its cost is in its 3000 messages a second themselves.
+    Here the subscriptions live on a private node,
     ``<node name>_streams`` in the node's namespace, that no executor spins; the thread takes
     what each holds (the topic's history must hold ``period_s`` of it) and calls its callback
     once per message, oldest first.
