@@ -85,6 +85,19 @@ def test_a_node_that_asks_for_its_own_shutdown_is_closed_like_on_a_signal(launch
     assert last.lvdt_left_v >= 5
 
 
+def test_a_stream_thread_that_fails_stops_the_process_with_exit_status_1_and_says_why(launcher, ros_node):
+    """A node must not run on without a stream it judges (the safety monitor): PolledStreams
+    logs the exception, and the process shuts down as on a signal, closing, but exits 1."""
+    proc = launcher.python("stopping_node", HELPERS / "stopping_node.py", "--stream-fails-after", "50")
+    wait_until(lambda: not proc.alive(), NODE_READY_S + PROCESS_EXIT_S, lambda: _spin(ros_node), "the helper to exit")
+    log = proc.output()
+    assert proc.popen.returncode == 1, log
+    assert "stopping_node-streams failed, stopping the process" in log and "frame 50 refused (test)" in log, log
+    assert "Traceback" in log, "the log says where it failed"
+    teardown = log[log.index("): stopping"):]
+    assert "closed:" in teardown and not shutdown_faults(teardown), log     # closed as on a signal
+
+
 def test_a_teardown_that_hangs_writes_where_it_hangs_to_the_log(launcher, ros_node):
     hang_s = HUNG_STOP_S + 1.5     # past the dump, well inside PROCESS_EXIT_S
     proc = launcher.python("stopping_node", HELPERS / "stopping_node.py", "--hang-in-close", str(hang_s))

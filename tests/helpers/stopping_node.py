@@ -9,7 +9,9 @@
 
 Arguments: ``--slow-start`` sleeps 3 s in the constructor after printing "building";
 ``--stop-after N`` asks for its own shutdown (``request_shutdown``) after N timer callbacks;
-``--hang-in-close S`` makes ``close()`` sleep S seconds first (a teardown that hangs).
+``--hang-in-close S`` makes ``close()`` sleep S seconds first (a teardown that hangs);
+``--stream-fails-after N`` reads its own /rig/adc through ``PolledStreams``, whose callback
+raises at the N-th frame (a node's stream thread that fails).
 """
 import gc
 import sys
@@ -18,12 +20,13 @@ import time
 
 from rclpy.node import Node
 
-from ahis_common.ros import publisher, request_shutdown, run_node, use_fast_heartbeats
+from ahis_common.ros import PolledStreams, publisher, request_shutdown, run_node, use_fast_heartbeats
 from ahis_common.topics import topic
 
 
 class StoppingNode(Node):
-    def __init__(self, slow_start: bool, stop_after: int, hang_in_close_s: float = 0.0) -> None:
+    def __init__(self, slow_start: bool, stop_after: int, hang_in_close_s: float = 0.0,
+                 stream_fails_after: int = 0) -> None:
         super().__init__("stopping_node")
         if slow_start:
             print("building", flush=True)
@@ -40,6 +43,18 @@ class StoppingNode(Node):
         self._lock = threading.Lock()
         self.thread = threading.Thread(target=self.tick, daemon=True)
         self.thread.start()
+        self.streams = None
+        if stream_fails_after:
+            frames = []
+
+            def on_frame(msg) -> None:
+                frames.append(msg.sequence)
+                if len(frames) == stream_fails_after:
+                    raise RuntimeError(f"frame {len(frames)} refused (test)")
+
+            self.streams = PolledStreams(self, 0.01)
+            self.streams.subscribe("adc", on_frame)
+            self.streams.start()
 
     def tick(self) -> None:
         seq = 0
@@ -62,6 +77,8 @@ class StoppingNode(Node):
 
     def close(self) -> None:
         time.sleep(self.hang_in_close_s)
+        if self.streams is not None:
+            self.streams.close()
         self._stop.set()
         self.thread.join(timeout=2.0)
         with self._lock:
@@ -76,7 +93,8 @@ if __name__ == "__main__":
     argv = sys.argv[1:]
     stop_after = int(argv[argv.index("--stop-after") + 1]) if "--stop-after" in argv else 0
     hang_s = float(argv[argv.index("--hang-in-close") + 1]) if "--hang-in-close" in argv else 0.0
+    fails_after = int(argv[argv.index("--stream-fails-after") + 1]) if "--stream-fails-after" in argv else 0
     # the frame close() publishes must reach a reader that dropped it (a loaded machine): at Fast
     # DDS's 3 s heartbeat the resend comes after run_node's linger has destroyed the writer
     use_fast_heartbeats()
-    raise SystemExit(run_node(lambda: StoppingNode("--slow-start" in argv, stop_after, hang_s)))
+    raise SystemExit(run_node(lambda: StoppingNode("--slow-start" in argv, stop_after, hang_s, fails_after)))

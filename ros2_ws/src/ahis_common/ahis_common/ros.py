@@ -452,8 +452,8 @@ def drained_subscription(node: Node, msg_class, name: str, callback: Callable, q
     instead of 6000 (benchmarks/demo_graph_lockstep.py). The topic's history depth
     (ahis_common.topics) must hold what arrives meanwhile; services of the node wait
     up to ``pace_s`` per paced subscription. ``sub.take_queued()`` handles what is queued now
-    (up to ``batch`` messages), outside the executor, and returns how many it took (a watchdog
-    calls it before deciding a stream is silent; the recorder until it returns 0 before closing).
+    (up to ``batch`` messages), outside the executor, and returns how many it took (the
+    recorder calls it until it returns 0 before closing).
 
     ``batched``: ``callback`` takes the tuple of messages of one wake-up instead (oldest
     first, no info), so a node in the loop can answer only the newest of a backlog.
@@ -503,7 +503,7 @@ def drained_subscription(node: Node, msg_class, name: str, callback: Callable, q
                 time.sleep(pace_s)
     sub = node.create_subscription(msg_class, name, on_message, qos, raw=raw, **kwargs)
     holder.append(sub)
-    sub.take_queued = take_queued   # for a node that must be up to date before it judges (a watchdog)
+    sub.take_queued = take_queued   # for a node that must be up to date first (the recorder closing)
     return sub
 
 
@@ -512,35 +512,43 @@ class PolledStreams:
 
     For a node that reads a 1 kHz stream it can take in batches while its executor serves many
     other entities. Every executor wake-up rebuilds the wait set over all of the node's entities
-    (parameter services, timers, clients, action servers) before it dispatches: the sweep
-    manager (a MultiThreadedExecutor over two action servers and their services), idle beside
-    the real-time loop, took 23.4 % of a core with /rig/adc as a paced subscription of its
-    executor, 13.8 % with /rig/adc taken here and 8.7 % without it (``bin/ahis up``, one run
-    each, 2026-12-24, slowed machine). The safety monitor, whose executor serves little else,
-    gained nothing (46 % vs 43 %): its cost is in its 3000 messages a second themselves.
-    Here the subscriptions live on a private node,
+    (parameter services, timers, clients, action servers, QoS event handlers) before it
+    dispatches: the sweep manager (a MultiThreadedExecutor over two action servers and their
+    services), idle beside the real-time loop, took 23.4 % of a core with /rig/adc as a paced
+    subscription of its executor, 13.8 % with /rig/adc taken here and 8.7 % without it
+    (``bin/ahis up``, one run each, 2026-12-24, slowed machine); the safety monitor, its three
+    streams and its watchdog here and read raw, 31 % → 18 % (docs/ARCHITECTURE.md, "Executor
+    cost"). Here the subscriptions live on a private node,
     ``<node name>_streams`` in the node's namespace, that no executor spins; the thread takes
     what each holds (the topic's history must hold ``period_s`` of it) and calls its callback
     once per message, oldest first.
 
     Callbacks run in the polling thread, not the executor's: state they share with the node's
-    executor callbacks needs a lock. The thread starts with :meth:`start` (after the node is
-    built, so that it inherits the node's scheduling) and ends with :meth:`close`.
+    executor callbacks needs a lock. ``after_poll()``, if given, runs in the thread after every
+    round (a watchdog that judges the streams just taken). The thread starts with :meth:`start`
+    (after the node is built, so that it inherits the node's scheduling) and ends with
+    :meth:`close`. An exception in it is logged and stops the process with a failure
+    (:func:`request_shutdown`): a node must not run on without the streams it judges.
     """
 
-    def __init__(self, node: Node, period_s: float) -> None:
+    def __init__(self, node: Node, period_s: float, after_poll: Optional[Callable[[], None]] = None) -> None:
+        if not period_s > 0:
+            raise ValueError(f"PolledStreams period must be > 0 s, got {period_s}")
         self.period_s = period_s
+        self.owner = node
         self.node = Node(f"{node.get_name()}_streams", namespace=node.get_namespace(), context=node.context,
                          use_global_arguments=False, start_parameter_services=False)
-        self._subs: list[tuple[object, Callable]] = []
+        self._subs: list[tuple[object, Callable, bool]] = []
+        self._after_poll = after_poll
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name=f"{node.get_name()}-streams", daemon=True)
 
-    def subscribe(self, key: str, callback: Callable) -> None:
-        """Take the topic ``key`` (its defined type and QoS); ``callback(msg)`` per message."""
+    def subscribe(self, key: str, callback: Callable, raw: bool = False) -> None:
+        """Take the topic ``key`` (its defined type and QoS); ``callback(msg)`` per message, or
+        ``callback(bytes)`` (the serialized CDR message) with ``raw``."""
         t = topic(key)
         self._subs.append((self.node.create_subscription(t.msg_class, t.ros_name, lambda _m: None,
-                                                         qos_profile(t.qos)), callback))
+                                                         qos_profile(t.qos), raw=raw), callback, raw))
 
     def start(self) -> "PolledStreams":
         self._thread.start()
@@ -551,10 +559,10 @@ class PolledStreams:
         ``period_s``; call it yourself only while the thread is not started). Returns how many
         messages."""
         taken = 0
-        for sub, callback in self._subs:
+        for sub, callback, raw in self._subs:
             while True:
                 with sub.handle:
-                    got = sub.handle.take_message(sub.msg_type, False)
+                    got = sub.handle.take_message(sub.msg_type, raw)
                 if got is None:
                     break
                 taken += 1
@@ -566,10 +574,15 @@ class PolledStreams:
         while not self._stop.is_set():
             try:
                 self.poll()
-            except Exception:  # noqa: BLE001 - the node or its context destroyed meanwhile
+                if self._after_poll is not None:
+                    self._after_poll()
+            except Exception as exc:  # noqa: BLE001 - reported, and the process stops
                 if self._stop.is_set() or not self.node.context.ok():
-                    return
-                raise
+                    return   # closing: the node or its context destroyed meanwhile
+                name = self._thread.name
+                self.owner.get_logger().fatal(f"{name} failed, stopping the process:\n{traceback.format_exc()}")
+                request_shutdown(self.owner, f"{name} failed: {exc!r}", failed=True)
+                return
             next_poll += self.period_s
             delay = next_poll - time.monotonic()
             if delay < 0:
@@ -716,6 +729,8 @@ class StopRequest:
 
     def __init__(self) -> None:
         self.reason = ""
+        self.failed = False
+        """A node asked to stop because part of it failed: the process exits with status 1."""
         self._event = threading.Event()
         self._lock = threading.Lock()
         self._guard = None
@@ -731,10 +746,11 @@ class StopRequest:
         with self._lock:
             self._guard = None
 
-    def set(self, reason: str) -> None:
+    def set(self, reason: str, failed: bool = False) -> None:
         with self._lock:
             if not self._event.is_set():
                 self.reason = reason
+                self.failed = failed
                 self._event.set()
                 if self._guard is not None:   # spinning (a node still being built is not hung)
                     faulthandler.dump_traceback_later(HUNG_STOP_S)
@@ -792,15 +808,16 @@ class _SignalWatcher:
 _STOPS: dict[int, StopRequest] = {}
 
 
-def request_shutdown(node: Node, reason: str) -> None:
+def request_shutdown(node: Node, reason: str, failed: bool = False) -> None:
     """End the process's spin as a signal would (close() runs, then the context goes).
 
-    For a node that decides to stop by itself (the plant after ``duration_s``). A node not
-    run by :func:`run_node` / :func:`run_container` gets its context shut down instead.
+    For a node that decides to stop by itself (the plant after ``duration_s``), or that cannot
+    go on (``failed``: the process then exits with status 1). A node not run by
+    :func:`run_node` / :func:`run_container` gets its context shut down instead.
     """
     stop = _STOPS.get(id(node.context))
     if stop is not None:
-        stop.set(reason)
+        stop.set(reason, failed)
     else:
         node.context.try_shutdown()
 
@@ -823,7 +840,8 @@ def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None,
        stops the node's own threads and may still publish (outputs zeroed, bags finalised);
     4. the writers linger (:data:`LINGER_S`) for their readers' acknowledgements; every thread
        moves to one CPU at normal scheduling (:func:`ahis_common.scheduling.one_cpu_for_teardown`);
-       nodes are destroyed, the context is shut down. Exit status 0.
+       nodes are destroyed, the context is shut down. Exit status 0, or 1 when a node
+       asked to stop because part of it failed (``request_shutdown(..., failed=True)``).
 
     A :class:`ParameterFileError` or ``ValueError`` raised while building the node is printed
     as one line and gives exit status 2.
@@ -907,7 +925,7 @@ def _run(factories: list[Callable[[], Node]], args: list[str], executor_factory:
         rclpy.try_shutdown()
         signals.restore()
         faulthandler.cancel_dump_traceback_later()
-    return 0
+    return 1 if stop.failed else 0
 
 
 def _stop_executor(executor) -> None:

@@ -19,18 +19,12 @@ import struct
 from pathlib import Path
 from typing import Iterable, Optional, Sequence
 
+from ahis_common.cdr import PRIMITIVES, STRING_TYPES
 from ahis_sysid.bag._errors import BagError
 
 DELIMITER = "=" * 80
 """The line rosbag2 puts before each dependency of a ros2msg schema."""
 
-PRIMITIVES: dict[str, tuple[str, int]] = {
-    "bool": ("?", 1), "byte": ("B", 1), "char": ("B", 1), "int8": ("b", 1), "uint8": ("B", 1),
-    "int16": ("h", 2), "uint16": ("H", 2), "int32": ("i", 4), "uint32": ("I", 4),
-    "int64": ("q", 8), "uint64": ("Q", 8), "float32": ("f", 4), "float64": ("d", 8),
-}
-"""Numeric ROS 2 field types: (struct format code, size in bytes)."""
-STRING_TYPES = ("string", "wstring")
 
 # builtin_interfaces/Time and Duration, for schemas that do not spell them out
 _BUILTIN_TIME = [("int32", "sec", None), ("uint32", "nanosec", None)]
