@@ -83,6 +83,31 @@ class TestPrediction:
         assert k is not None
         assert dp[k] < 0.9 * lim, "the slope prediction should trip ahead of the measured crossing"
 
+    def test_pressure_trips_at_the_first_tick_where_the_least_squares_prediction_reaches_the_level(self):
+        """|ΔP| + max(0, slope)·h, the slope fitted by numpy over the last window of |ΔP|, on a
+        noisy ramp with a reversal in it (which must not count), the motor at rest (no coast
+        term). Tolerance: the first crossing is asserted exactly, except where the reference
+        prediction lies within 1e-9 of the level (summation order)."""
+        cfg = installed_config()
+        lim = L.LIMIT_BY_NAME["differential_pressure"].limit
+        level = cfg.trip_fraction * lim
+        rng = np.random.default_rng(7)
+        # up to 0.85 of the limit, a fall as steep as would trip if its slope counted, up again
+        ramp = np.concatenate([np.linspace(0.3, 0.85, 400), np.linspace(0.85, 0.3, 15), np.linspace(0.3, 0.95, 400)])
+        dp = -(ramp * lim + rng.normal(0.0, 2e3, ramp.size))   # negative: judged by magnitude
+        w = cfg.pressure_slope_window
+        predicted = []
+        for k in range(dp.size):
+            window = np.abs(dp[max(0, k - w + 1):k + 1])
+            slope = np.polyfit(np.arange(window.size), window, 1)[0] / TS if window.size >= 2 else 0.0
+            predicted.append(abs(dp[k]) + max(0.0, slope) * cfg.prediction_horizon_s)
+        expected = next(k for k, p in enumerate(predicted) if p >= level)
+        assert abs(predicted[expected] - level) > 1e-9 * level and abs(predicted[expected - 1] - level) > 1e-9 * level
+        mon = SafetyMonitor(cfg)
+        assert feed(mon, [0.0] * dp.size, dp=dp) == expected
+        assert mon.trip.quantity == "differential_pressure"
+        assert mon.trip.value == pytest.approx(predicted[expected], rel=1e-9)
+
     def test_displacement_trips_on_position_plus_speed_times_horizon(self):
         cfg = replace(installed_config(), prediction_horizon_s=0.05)
         mon = SafetyMonitor(cfg)

@@ -65,6 +65,7 @@ zero speed.
 from __future__ import annotations
 
 import math
+import operator
 from collections import deque
 from dataclasses import dataclass, field, replace
 
@@ -115,9 +116,9 @@ SCHEMA = {
     "watchdog_rate_hz": Field("float", check="positive", doc="how often the stale-stream watchdog runs [Hz]"),
     "status_rate_hz": Field("float", check="positive", doc="SafetyStatus rate (also at once on every trip and reset) [Hz]"),
     "diagnostics_rate_hz": Field("float", check="positive", doc="/diagnostics rate [Hz]"),
-    "stream_pace_s": Field("float", bounds=(0.0, 0.005),
-                           doc="sleep after draining a 1 kHz stream, so wake-ups find batches (adds up to this to "
-                               "a trip's latency; 0 doubles the monitor's CPU, see ahis_common.ros.drained_subscription)"),
+    "stream_period_s": Field("float", bounds=(0.0005, 0.005),
+                             doc="how often the monitor's stream thread takes what arrived on the 1 kHz streams "
+                                 "(adds up to this to a trip's latency; shorter costs CPU) [s]"),
     "scheduling_priority": Field("int", bounds=PRIORITY_BOUNDS,
                                  doc="SCHED_FIFO priority of the whole monitor process, below the rig loop's "
                                      "(ahis_common.scheduling); 0 = normal scheduling"),
@@ -286,6 +287,12 @@ class SafetyMonitor:
         self._last_cmd_seq: int | None = None
         self._dp_pa = 0.0
         self._dp_history: deque[float] = deque(maxlen=self.config.pressure_slope_window)
+        self._dp_slope_pa_s = 0.0   # least-squares slope of |ΔP| over the history, set per reading
+        # the slope's weights per history length n: w_i = (i - mean i) / Σ(i - mean i)², with
+        # Σ(i - mean i)² = n(n² - 1)/12, so that slope = Σ w_i p_i (as Σ(i - mean i) = 0, the
+        # mean of p drops out)
+        self._slope_weights = {n: [(i - (n - 1) / 2.0) * 12.0 / (n * (n * n - 1)) for i in range(n)]
+                               for n in range(2, self.config.pressure_slope_window + 1)}
         self._values = dict.fromkeys(self.names, 0.0)
         self._predicted = dict.fromkeys(self.names, 0.0)
         self._peaks = dict.fromkeys(self.names, 0.0)
@@ -372,7 +379,10 @@ class SafetyMonitor:
             return self._latch(f"non-finite differential pressure ({differential_pa}) from /sensors/pressure",
                                stamp_ns)
         self._dp_pa = differential_pa
-        self._dp_history.append(abs(differential_pa))
+        hist = self._dp_history
+        hist.append(abs(differential_pa))
+        if len(hist) >= 2:
+            self._dp_slope_pa_s = sum(map(operator.mul, self._slope_weights[len(hist)], hist)) / TICK_PERIOD_S
         self._update_measured_quantities()
         return self._check(stamp_ns, MEASURED + ("mechanical_power",))
 
@@ -632,18 +642,8 @@ class SafetyMonitor:
                 + abs(self._speed_m_s) * self.config.prediction_horizon_s)
 
     def _predicted_dp(self) -> float:
-        hist = self._dp_history
-        n = len(hist)
         coast = self.config.pressure_per_displacement_pa_per_m * self.pending_travel_m()
-        if n < 2:
-            return abs(self._dp_pa) + coast
-        # least-squares slope of |ΔP| over the window, per tick
-        mean_i = (n - 1) / 2.0
-        mean_p = sum(hist) / n
-        num = sum((i - mean_i) * (p - mean_p) for i, p in enumerate(hist))
-        den = sum((i - mean_i) ** 2 for i in range(n))
-        slope_per_s = num / den / TICK_PERIOD_S
-        return abs(self._dp_pa) + coast + max(0.0, slope_per_s) * self.config.prediction_horizon_s
+        return abs(self._dp_pa) + coast + max(0.0, self._dp_slope_pa_s) * self.config.prediction_horizon_s
 
     def _update_measured_quantities(self) -> None:
         dp_pred = self._predicted_dp()
