@@ -35,6 +35,8 @@ def make_node(ros_env, monkeypatch):
         return node
     yield make
     for n in nodes:
+        if callable(getattr(n, "close", None)):   # a node's own threads end before it goes
+            n.close()
         n.destroy_node()
     rclpy.try_shutdown(context=ctx)
 

@@ -12,5 +12,5 @@ safety_monitor:
     watchdog_rate_hz: 100.0     # how often the stale-stream watchdog runs
     status_rate_hz: 20.0        # SafetyStatus (also published at once on every trip and reset)
     diagnostics_rate_hz: 2.0    # /diagnostics
-    stream_pace_s: 0.001        # sleep after each drain of a 1 kHz stream: wake-ups find batches (0 = one wake-up per message: about twice the CPU); the lockstep demo uses 0.002
+    stream_period_s: 0.001      # the stream thread takes what arrived on the 1 kHz streams this often (adds up to this to a trip's latency); the lockstep demo uses 0.002
     scheduling_priority: 40     # SCHED_FIFO for the whole monitor process, below the rig loop's tick (50) and executor (49); 0 = normal scheduling

@@ -164,13 +164,13 @@ class Graph:
         if missing or dead:
             raise DemoError(f"graph did not come up: missing {missing}, exited {dead}; logs in {log_dir}")
 
-    LOCKSTEP_SAFETY = {"stale_timeout_s": 5.0, "stream_pace_s": 0.002, "scheduling_priority": 0}
+    LOCKSTEP_SAFETY = {"stale_timeout_s": 5.0, "stream_period_s": 0.002, "scheduling_priority": 0}
     """The safety monitor's parameters for lockstep emulation (limits and trip levels unchanged):
 
     - stale-stream timeout 5 s: the watchdog runs on the wall clock, and in lockstep on a 2-core
       machine the sensor nodes (not paced by the plant) stall for more than the 100 ms default
       now and then; the graph fault tests do the same;
-    - stream pacing 2 ms (about one lockstep tick), twice safety.yaml's 1 ms: larger batches
+    - stream period 2 ms (about one lockstep tick), twice safety.yaml's 1 ms: larger batches
       free more CPU for the rest of the graph, and no real-time loop needs the monitor's answer;
     - normal scheduling: a lockstep loop runs at normal scheduling too, and a real-time monitor
       would take the CPU from the loop it watches whenever a batch arrives.

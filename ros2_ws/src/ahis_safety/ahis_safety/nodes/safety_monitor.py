@@ -3,9 +3,10 @@
 Thin shell around :class:`ahis_safety.core.monitor.SafetyMonitor` (the design,
 why it is conservative, and the reset policy are documented there).
 
-Subscribes: /rig/motor_speed_command, /sensors/pressure, /sensors/lvdt,
-/compensator/status (armed), /experiment/progress (a new run zeroes peaks and
-the displacement integral).
+Subscribes: /rig/motor_speed_command, /sensors/pressure, /sensors/lvdt (the 1 kHz
+streams, taken every ``stream_period_s`` by a thread of their own that also runs the
+stale-stream watchdog), /compensator/status (armed), /experiment/progress (a new run
+zeroes peaks and the displacement integral).
 Publishes: /safety/status (SafetyStatus, transient-local: latched for late
 joiners, at ``status_rate_hz`` and at once on a trip or reset) and /diagnostics.
 Service: /safety/reset (std_srvs/Trigger) — the only way to clear a trip.
@@ -13,14 +14,16 @@ Service: /safety/reset (std_srvs/Trigger) — the only way to clear a trip.
 from __future__ import annotations
 
 import math
+import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
+from ahis_common.cdr import ScalarReader
 from ahis_common.paths import config_dir
 from ahis_common.ros_parameters import load_node_configuration
-from ahis_common.ros import (publisher, run_node, service_server, stamp_from_ns, stamp_to_ns, subscription,
+from ahis_common.ros import (PolledStreams, publisher, run_node, service_server, stamp_from_ns, subscription,
                               use_loopback_udp)
 from ahis_common.scheduling import fifo_process
 from ahis_common.topics import topic
@@ -28,6 +31,12 @@ from ahis_safety.core.diagnostics import diagnostic_entries
 from ahis_safety.core.monitor import SCHEMA, WRITABLE, SafetyConfig, SafetyConfigError, SafetyMonitor, Trip
 
 RUNNING_STATES = ("starting", "settling", "recording")
+STAMP = ("header.stamp.sec", "header.stamp.nanosec")
+# what the core judges of each 1 kHz stream, read from the raw message (ahis_common.cdr)
+MOTOR_COMMAND = ScalarReader(topic("motor_command").msg_class, ("motor_speed_rad_s", "sequence") + STAMP)
+PRESSURE = ScalarReader(topic("pressure").msg_class, ("differential_pa", "valid") + STAMP)
+LVDT = ScalarReader(topic("lvdt").msg_class,
+                    ("roll_angle_rad", "left_displacement_m", "right_displacement_m", "valid") + STAMP)
 
 
 class SafetyMonitorNode(Node):
@@ -36,8 +45,10 @@ class SafetyMonitorNode(Node):
         whole process's scheduling (``scheduling_priority``); built beside others, in a test or
         a container, it leaves the process as it is."""
         super().__init__("safety_monitor", **node_options)
+        # the core is shared by the stream thread (readings, watchdog) and the executor's callbacks
+        self._lock = threading.Lock()
         conf = load_node_configuration(self, SCHEMA, config_dir("ahis_safety") / "safety.yaml", "safety_monitor",
-                                       writable={WRITABLE[0]: lambda v: self.core.set_trip_fraction(v)})
+                                       writable={WRITABLE[0]: self._set_trip_fraction})
         cfg, path = conf.values, conf.source
         try:
             self.core = SafetyMonitor(SafetyConfig.from_parameters(cfg), started_s=time.monotonic())
@@ -46,14 +57,19 @@ class SafetyMonitorNode(Node):
         self.status_msg_class = topic("safety_status").msg_class
         self.status_pub = publisher(self, "safety_status")
         self.diag_pub = publisher(self, "diagnostics")
-        pace = cfg["stream_pace_s"]   # 1 kHz streams: catch up per wake-up (and, if asked, batch them)
-        self.streams = [subscription(self, "motor_command", self.on_motor_command, drain=1000, pace_s=pace),
-                        subscription(self, "pressure", self.on_pressure, drain=1000, pace_s=pace),
-                        subscription(self, "lvdt", self.on_lvdt, drain=1000, pace_s=pace)]
+        # The 1 kHz streams and the watchdog are off the executor: each of its wake-ups rebuilds
+        # the wait set over all ~40 of the node's entities (parameter services, timers, QoS
+        # event handlers), and that, ~340 times a second, was most of the monitor's CPU
+        # (benchmarks/safety_monitor_cpu.py). The thread judges the readings it took before it
+        # judges their silence, so a backlog of this node's own is never a stale stream.
+        self.streams = PolledStreams(self, cfg["stream_period_s"], after_poll=self.on_watchdog)
+        self.streams.subscribe("motor_command", self.on_motor_command, raw=True)
+        self.streams.subscribe("pressure", self.on_pressure, raw=True)
+        self.streams.subscribe("lvdt", self.on_lvdt, raw=True)
+        self._next_watchdog_s = 0.0
         subscription(self, "controller_status", self.on_controller)
         subscription(self, "sweep_progress", self.on_progress)
         service_server(self, "safety_reset", self.on_reset)
-        self.create_timer(self.core.config.watchdog_period_s, self.on_watchdog)
         self.create_timer(1.0 / cfg["status_rate_hz"], self.publish_status)
         self.create_timer(1.0 / cfg["diagnostics_rate_hz"], self.publish_diagnostics)
         self.publish_status()
@@ -61,6 +77,14 @@ class SafetyMonitorNode(Node):
                                f"horizon {cfg['prediction_horizon_s'] * 1e3:.0f} ms, "
                                f"stale timeout {cfg['stale_timeout_s'] * 1e3:.0f} ms, "
                                f"{self._raise_priority(cfg['scheduling_priority'], own_process)}")
+        self.streams.start()   # after the scheduling: the thread inherits it
+
+    def close(self) -> None:
+        self.streams.close()
+
+    def _set_trip_fraction(self, value: float) -> None:
+        with self._lock:
+            self.core.set_trip_fraction(value)
 
     def _raise_priority(self, priority: int, own_process: bool) -> str:
         # A normal-priority monitor on a loaded two-core machine is descheduled for hundreds of ms
@@ -79,37 +103,52 @@ class SafetyMonitorNode(Node):
             return "normal scheduling (SCHED_FIFO refused)"
         return f"SCHED_FIFO priority {priority}"
 
-    # callbacks: convert, call the core, publish at once on a trip
-    def on_motor_command(self, msg) -> None:
-        self._tripped_now(self.core.on_motor_command(
-            float(msg.motor_speed_rad_s), int(msg.sequence), time.monotonic(), stamp_to_ns(msg.header.stamp)))
+    # stream thread: read the serialized message, call the core, publish at once on a trip
+    def on_motor_command(self, data: bytes) -> None:
+        speed, sequence, sec, nsec = MOTOR_COMMAND.read(data)
+        with self._lock:
+            trip = self.core.on_motor_command(speed, sequence, time.monotonic(), sec * 1_000_000_000 + nsec)
+        self._tripped_now(trip)
 
-    def on_pressure(self, msg) -> None:
-        self._tripped_now(self.core.on_pressure(
-            float(msg.differential_pa), time.monotonic(), stamp_to_ns(msg.header.stamp), bool(msg.valid)))
+    def on_pressure(self, data: bytes) -> None:
+        dp, valid, sec, nsec = PRESSURE.read(data)
+        with self._lock:
+            trip = self.core.on_pressure(dp, time.monotonic(), sec * 1_000_000_000 + nsec, valid)
+        self._tripped_now(trip)
 
-    def on_lvdt(self, msg) -> None:
-        self._tripped_now(self.core.on_lvdt(float(msg.roll_angle_rad), float(msg.left_displacement_m),
-                                            float(msg.right_displacement_m), time.monotonic(),
-                                            stamp_to_ns(msg.header.stamp), bool(msg.valid)))
-
-    def on_controller(self, msg) -> None:
-        self.core.on_controller(bool(msg.armed))
-
-    def on_progress(self, msg) -> None:
-        if msg.state in RUNNING_STATES and msg.run_name and msg.run_name != self.core.run_name:
-            self.core.start_run(msg.run_name)
-            self.get_logger().info(f"run {msg.run_name!r} started: peaks and displacement estimate zeroed")
+    def on_lvdt(self, data: bytes) -> None:
+        roll, left, right, valid, sec, nsec = LVDT.read(data)
+        with self._lock:
+            trip = self.core.on_lvdt(roll, left, right, time.monotonic(), sec * 1_000_000_000 + nsec, valid)
+        self._tripped_now(trip)
 
     def on_watchdog(self) -> None:
-        # messages already queued here are not a silent stream: take them first (when this node
-        # itself fell behind, the executor may run this timer before the streams' callbacks)
-        for sub in self.streams:
-            sub.take_queued()
-        self._tripped_now(self.core.check_watchdogs(time.monotonic(), self.get_clock().now().nanoseconds))
+        now = time.monotonic()
+        if now < self._next_watchdog_s:
+            return
+        self._next_watchdog_s = now + self.core.config.watchdog_period_s
+        with self._lock:
+            trip = self.core.check_watchdogs(now, self.get_clock().now().nanoseconds)
+        self._tripped_now(trip)
+
+    # executor callbacks
+    def on_controller(self, msg) -> None:
+        with self._lock:
+            self.core.on_controller(bool(msg.armed))
+
+    def on_progress(self, msg) -> None:
+        if msg.state not in RUNNING_STATES or not msg.run_name:
+            return
+        with self._lock:
+            new_run = msg.run_name != self.core.run_name
+            if new_run:
+                self.core.start_run(msg.run_name)
+        if new_run:
+            self.get_logger().info(f"run {msg.run_name!r} started: peaks and displacement estimate zeroed")
 
     def on_reset(self, request, response):
-        answer = self.core.reset(time.monotonic())
+        with self._lock:
+            answer = self.core.reset(time.monotonic())
         response.success, response.message = answer.success, answer.message
         if answer.success:   # rclpy forbids two severities at one call site
             self.get_logger().info(answer.message)
@@ -127,7 +166,8 @@ class SafetyMonitorNode(Node):
 
     # outputs
     def publish_status(self) -> None:
-        snap = self.core.snapshot()
+        with self._lock:
+            snap = self.core.snapshot()
         msg = self.status_msg_class()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.level = snap.level
@@ -145,7 +185,8 @@ class SafetyMonitorNode(Node):
         self.status_pub.publish(msg)
 
     def publish_diagnostics(self) -> None:
-        snap = self.core.snapshot(time.monotonic())
+        with self._lock:
+            snap = self.core.snapshot(time.monotonic())
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         for e in diagnostic_entries(snap, self.get_name()):
