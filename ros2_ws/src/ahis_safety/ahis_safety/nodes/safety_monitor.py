@@ -59,9 +59,11 @@ class SafetyMonitorNode(Node):
         self.diag_pub = publisher(self, "diagnostics")
         # The 1 kHz streams and the watchdog are off the executor: each of its wake-ups rebuilds
         # the wait set over all ~40 of the node's entities (parameter services, timers, QoS
-        # event handlers), and that, ~340 times a second, was most of the monitor's CPU
-        # (benchmarks/safety_monitor_cpu.py). The thread judges the readings it took before it
-        # judges their silence, so a backlog of this node's own is never a stale stream.
+        # event handlers), ~1 ms of CPU on a slow afternoon (idle, no streams: 11.5 % of a core
+        # with the watchdog a 100 Hz timer, 5.1 % at 40 Hz), and the streams woke it some 200
+        # times a second more (benchmarks/safety_monitor_cpu.py: 31 % -> 18 % in all).
+        # The thread judges the readings it took before it judges their silence, so a backlog
+        # of this node's own is never a stale stream.
         self.streams = PolledStreams(self, cfg["stream_period_s"], after_poll=self.on_watchdog)
         self.streams.subscribe("motor_command", self.on_motor_command, raw=True)
         self.streams.subscribe("pressure", self.on_pressure, raw=True)
