@@ -129,7 +129,8 @@ class _Graph:
                 self.procs.append(start_process(ps.name, ps.argv, self.log_dir))
             rclpy.init(args=[])
             self.node = rclpy.create_node("ahis_bench")
-            missing = wait_for_nodes(self.node, [s.name for s in specs], timeout_s=120.0)
+            missing = wait_for_nodes(self.node, [s.name for s in specs], timeout_s=120.0,
+                                     give_up=lambda: any(not p.alive() for p in self.procs))
             dead = [p.name for p in self.procs if not p.alive()]
             if missing or dead:
                 raise BenchError(f"graph did not come up: missing {missing}, exited {dead}; logs in {self.log_dir}")

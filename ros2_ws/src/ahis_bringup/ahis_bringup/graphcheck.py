@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import time
-from typing import Iterable
+from typing import Callable, Iterable, Optional
 
 import rclpy
 from rclpy.node import Node
@@ -15,13 +15,15 @@ def node_names(node: Node) -> set[str]:
     return {qualified(name, ns) for name, ns in node.get_node_names_and_namespaces()}
 
 
-def wait_for_nodes(node: Node, names: Iterable[str], timeout_s: float = 30.0) -> set[str]:
-    """Spin until every name is in the graph; return the missing ones (empty = all there)."""
+def wait_for_nodes(node: Node, names: Iterable[str], timeout_s: float = 30.0,
+                   give_up: Optional[Callable[[], bool]] = None) -> set[str]:
+    """Spin until every name is in the graph; return the missing ones (empty = all there).
+    ``give_up()`` true (a process that would bring them exited) ends the wait at once."""
     wanted = set(names)
     deadline = time.monotonic() + timeout_s
     while True:
         missing = wanted - node_names(node)
-        if not missing or time.monotonic() > deadline:
+        if not missing or time.monotonic() > deadline or (give_up is not None and give_up()):
             return missing
         rclpy.spin_once(node, timeout_sec=0.05)
 

@@ -159,7 +159,8 @@ class Graph:
         self.counts = {"lvdt": 0, "pressure": 0}
         self._count_subs = [subscription(self.node, key, lambda _m, k=key: self.counts.__setitem__(k, self.counts[k] + 1))
                             for key in self.counts]
-        missing = wait_for_nodes(self.node, [s.name for s in ready], timeout_s=timeout_s)
+        missing = wait_for_nodes(self.node, [s.name for s in ready], timeout_s=timeout_s,
+                                 give_up=lambda: any(not p.alive() for p in self.procs))
         dead = [p.name for p in self.procs if not p.alive()]
         if missing or dead:
             raise DemoError(f"graph did not come up: missing {missing}, exited {dead}; logs in {log_dir}")

@@ -145,7 +145,8 @@ def cmd_up(args) -> int:
     rclpy.init(args=[])
     node = client_node("ahis_cli_up", namespace)
     try:
-        missing_nodes = wait_for_nodes(node, [n for ps in layout for n in ps.nodes], timeout_s=args.timeout)
+        missing_nodes = wait_for_nodes(node, [n for ps in layout for n in ps.nodes], timeout_s=args.timeout,
+                                       give_up=lambda: any(not p.alive() for p in procs))
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
