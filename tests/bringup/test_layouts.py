@@ -171,11 +171,14 @@ def test_the_launch_files_start_every_node_of_the_graph_with_the_parameters_ahis
         assert kw["namespace"].args == ("namespace",) and kw["remappings"][0][0] == "/clock"
 
 
-@pytest.mark.parametrize("clock_mode, publication, heartbeats", [("realtime", "ASYNCHRONOUS", False),
-                                                                 ("lockstep", "SYNCHRONOUS", True)])
-def test_the_container_writes_asynchronously_in_real_time_only(clock_mode, publication, heartbeats, monkeypatch):
-    """Real time: the tick thread must not send to the outside readers itself. Lockstep keeps
-    the graph's synchronous writes and takes the fast heartbeats its back-pressure waits on."""
+@pytest.mark.parametrize("clock_mode, publication, heartbeats, executor", [
+    ("realtime", "ASYNCHRONOUS", False, "events_executor"), ("lockstep", "SYNCHRONOUS", True, "SingleThreadedExecutor")])
+def test_the_container_writes_asynchronously_and_dispatches_events_in_real_time_only(
+        clock_mode, publication, heartbeats, executor, monkeypatch):
+    """Real time: the tick thread must not send to the outside readers itself, and its executor
+    does not rebuild wait sets in Python under the tick's GIL. Lockstep keeps the graph's
+    synchronous writes, takes the fast heartbeats its back-pressure waits on, and the
+    SingleThreadedExecutor whose timers drive its ticks."""
     import os
     import sys
 
@@ -186,14 +189,40 @@ def test_the_container_writes_asynchronously_in_real_time_only(clock_mode, publi
     monkeypatch.setenv("FASTDDS_DEFAULT_PROFILES_FILE", "")
     monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", "")
     monkeypatch.delenv(ros.LOOP_PUBLICATION_MODE_ENV, raising=False)
-    took = []
+    monkeypatch.delenv(rig_loop.EXECUTOR_ENV, raising=False)
+    took, executors = [], []
     monkeypatch.setattr(ros, "use_fast_heartbeats", lambda: took.append("heartbeats"))
-    monkeypatch.setattr(ros, "run_container", lambda factories, args: len(factories))
+    monkeypatch.setattr(ros, "run_container",
+                        lambda factories, args, executor_factory: executors.append(executor_factory) or len(factories))
     monkeypatch.setattr(sys, "setswitchinterval", lambda seconds: None)   # the container's own, not pytest's
     argv = ["rig_loop", "--node", "ahis_plant_sim.nodes.plant:PlantNode", "--ros-args", "-p", f"clock_mode:={clock_mode}"]
     assert rig_loop.main(argv) == 1
     assert os.environ["RMW_FASTRTPS_PUBLICATION_MODE"] == publication
     assert (took == ["heartbeats"]) is heartbeats
+    assert [e.__name__ for e in executors] == [executor]
+
+
+@pytest.mark.parametrize("value, status, executor", [("single", 1, "SingleThreadedExecutor"), ("events", 1, "events_executor"),
+                                                     ("fast please", 2, None)])
+def test_the_real_time_container_executor_can_be_chosen_and_a_bad_choice_is_refused(value, status, executor,
+                                                                                    monkeypatch, capsys):
+    import sys
+
+    from ahis_bringup import rig_loop
+    from ahis_common import ros
+    monkeypatch.setenv(rig_loop.EXECUTOR_ENV, value)
+    monkeypatch.setenv("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")
+    monkeypatch.delenv(ros.LOOP_PUBLICATION_MODE_ENV, raising=False)
+    executors = []
+    monkeypatch.setattr(ros, "run_container",
+                        lambda factories, args, executor_factory: executors.append(executor_factory) or len(factories))
+    monkeypatch.setattr(ros, "use_loopback_udp", lambda: None)
+    monkeypatch.setattr(sys, "setswitchinterval", lambda seconds: None)
+    argv = ["rig_loop", "--node", "ahis_plant_sim.nodes.plant:PlantNode", "--ros-args", "-p", "clock_mode:=realtime"]
+    assert rig_loop.main(argv) == status
+    assert [e.__name__ for e in executors] == ([executor] if executor else [])
+    if executor is None:
+        assert "AHIS_LOOP_EXECUTOR must be 'events' or 'single', got 'fast please'" in capsys.readouterr().err
 
 
 def test_a_bad_loop_publication_mode_is_refused_with_the_value(monkeypatch, capsys):
@@ -203,7 +232,7 @@ def test_a_bad_loop_publication_mode_is_refused_with_the_value(monkeypatch, caps
     from ahis_common import ros
     monkeypatch.setenv(ros.LOOP_PUBLICATION_MODE_ENV, "asynchronous please")
     monkeypatch.setenv("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")
-    monkeypatch.setattr(ros, "run_container", lambda factories, args: pytest.fail("started with a bad mode"))
+    monkeypatch.setattr(ros, "run_container", lambda factories, args, **kw: pytest.fail("started with a bad mode"))
     monkeypatch.setattr(sys, "setswitchinterval", lambda seconds: None)
     argv = ["rig_loop", "--node", "ahis_plant_sim.nodes.plant:PlantNode", "--ros-args", "-p", "clock_mode:=realtime"]
     assert rig_loop.main(argv) == 2

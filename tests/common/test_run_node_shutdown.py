@@ -37,12 +37,17 @@ def _final_frame(ros_node, frames: list, proc) -> object:
     return frames[-1]
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_a_signal_winds_down_spinning_then_closes_with_the_context_still_valid(launcher, ros_node, sig):
+@pytest.mark.parametrize("sig, executor", [(signal.SIGINT, "single"), (signal.SIGTERM, "single"),
+                                           (signal.SIGINT, "events")],
+                         ids=["SIGINT", "SIGTERM", "SIGINT-EventsExecutor"])
+def test_a_signal_winds_down_spinning_then_closes_with_the_context_still_valid(launcher, ros_node, sig, executor):
+    """The EventsExecutor (the real-time container's) takes no guard condition to be woken by
+    the stop request: its spin loop must still see it, wind down with timers running, close."""
     frames: list = []
     sub = subscription(ros_node, "adc", frames.append, drain=5000)
     try:
-        proc = launcher.python("stopping_node", HELPERS / "stopping_node.py")
+        proc = launcher.python("stopping_node", HELPERS / "stopping_node.py",
+                               *(["--events"] if executor == "events" else []))
         launcher.wait_ready(["stopping_node"], timeout_s=NODE_READY_S)
         wait_until(lambda: len(frames) > 100, DISCOVERY_S, lambda: _spin(ros_node), "frames from the tick thread")
         proc.send(sig)

@@ -11,7 +11,8 @@ Arguments: ``--slow-start`` sleeps 3 s in the constructor after printing "buildi
 ``--stop-after N`` asks for its own shutdown (``request_shutdown``) after N timer callbacks;
 ``--hang-in-close S`` makes ``close()`` sleep S seconds first (a teardown that hangs);
 ``--stream-fails-after N`` reads its own /rig/adc through ``PolledStreams``, whose callback
-raises at the N-th frame (a node's stream thread that fails).
+raises at the N-th frame (a node's stream thread that fails); ``--events`` spins it with
+rclpy's EventsExecutor (``ahis_common.ros.events_executor``, as the real-time container).
 """
 import gc
 import sys
@@ -20,7 +21,9 @@ import time
 
 from rclpy.node import Node
 
-from ahis_common.ros import PolledStreams, publisher, request_shutdown, run_node, use_fast_heartbeats
+from rclpy.executors import SingleThreadedExecutor
+
+from ahis_common.ros import PolledStreams, events_executor, publisher, request_shutdown, run_node, use_fast_heartbeats
 from ahis_common.topics import topic
 
 
@@ -97,4 +100,6 @@ if __name__ == "__main__":
     # the frame close() publishes must reach a reader that dropped it (a loaded machine): at Fast
     # DDS's 3 s heartbeat the resend comes after run_node's linger has destroyed the writer
     use_fast_heartbeats()
-    raise SystemExit(run_node(lambda: StoppingNode("--slow-start" in argv, stop_after, hang_s, fails_after)))
+    executor = events_executor if "--events" in argv else SingleThreadedExecutor
+    raise SystemExit(run_node(lambda: StoppingNode("--slow-start" in argv, stop_after, hang_s, fails_after),
+                              executor_factory=executor))

@@ -20,6 +20,17 @@ from typing import Callable, Sequence
 
 from ahis_bringup.graph import NODE_FLAG
 
+EXECUTOR_ENV = "AHIS_LOOP_EXECUTOR"
+"""``events`` (the real-time default) or ``single``: the real-time container's executor.
+
+In real time the executor thread (services, parameters, timers, the safety status) shares the
+GIL with the tick thread, and rclpy's SingleThreadedExecutor rebuilds its wait set over every
+entity of the five nodes in Python at each wake-up: ~20 % of a core, idle. rclpy's C++
+EventsExecutor dispatches without that: 3 % of a core, and the armed loop's tick period error
+p99 437 → 181 µs, reading → command latency p99 501 → 293 µs (``ahis bench loop --seconds 20``,
+5 alternating runs each, 2026-12-24). In lockstep the executor drives the plant's ticks
+(zero-period timers) and stays the SingleThreadedExecutor."""
+
 GIL_SWITCH_INTERVAL_S = 2e-4
 """The tick thread and the executor thread share the GIL; with Python's 5 ms default a
 service callback could hold the tick back by five periods."""
@@ -67,7 +78,12 @@ def node_factory(component: str, cli_args: list[str]) -> Callable[[], object]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ahis_common.ros import run_container, use_asynchronous_writes, use_fast_heartbeats, use_loopback_udp
+    import os
+
+    from rclpy.executors import SingleThreadedExecutor
+
+    from ahis_common.ros import (events_executor, run_container, use_asynchronous_writes, use_fast_heartbeats,
+                                 use_loopback_udp)
     argv = list(sys.argv if argv is None else argv)
     try:
         own, sections = split_sections(argv[1:])
@@ -77,16 +93,22 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     from ahis_plant_sim.nodes.plant import lockstep_requested
+    executor = SingleThreadedExecutor
     if any(c.endswith(":PlantNode") and lockstep_requested(a) for c, a in sections):
         use_fast_heartbeats()   # the plant's lockstep back-pressure covers every writer in here
     else:
+        choice = os.environ.get(EXECUTOR_ENV, "events")
+        if choice not in ("events", "single"):
+            print(f"rig_loop: {EXECUTOR_ENV} must be 'events' or 'single', got {choice!r}", file=sys.stderr, flush=True)
+            return 2
+        executor = events_executor if choice == "events" else SingleThreadedExecutor
         try:
             use_asynchronous_writes()   # the tick thread does not send to the outside readers itself
         except ValueError as exc:
             print(f"rig_loop: {exc}", file=sys.stderr, flush=True)
             return 2
     use_loopback_udp()          # a reader joining must not stall the tick (its docstring says how)
-    return run_container(factories, args=[argv[0], *own])
+    return run_container(factories, args=[argv[0], *own], executor_factory=executor)
 
 
 if __name__ == "__main__":

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Callable, Optional, Sequence
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -714,6 +714,9 @@ default heartbeat period (3 s) an acknowledgement often takes longer than this, 
 is mostly a bounded grace for the readers, not a guarantee."""
 EXECUTOR_STOP_S = 2.0
 """How long to wait for executor callbacks still running (a multi-threaded executor's) to end."""
+EVENTS_SPIN_S = 0.05
+"""The timeout of each ``spin_once`` of an :func:`events_executor`: how soon its spin loop sees
+a stop request (it takes no guard condition to be woken by one)."""
 HUNG_STOP_S = 3.0
 """A process still running this long after a stop request while spinning, after its spin loop
 ended, or after its nodes' wind-down, writes every thread's stack to stderr, its log
@@ -822,6 +825,20 @@ def request_shutdown(node: Node, reason: str, failed: bool = False) -> None:
         node.context.try_shutdown()
 
 
+def events_executor():
+    """rclpy's EventsExecutor (C++): its wake-ups dispatch what is ready without rebuilding a
+    wait set over every entity of every node in Python, as the SingleThreadedExecutor does.
+
+    For the real-time rig-loop container (``ahis_bringup.rig_loop``), whose executor thread
+    shares the GIL with the tick thread. In rclpy 7.1.5 it takes no guard condition
+    ("Guard conditions not supported") and ``spin_once()`` without a timeout, once woken,
+    spins at 100 % of a core: :func:`run_node` and :func:`run_container` spin it with :data:`EVENTS_SPIN_S`
+    timeouts instead, and a stop request is seen within that.
+    """
+    from rclpy.experimental import EventsExecutor
+    return EventsExecutor()
+
+
 def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None,
              executor_factory: Callable[[], object] = SingleThreadedExecutor) -> int:
     """The whole ``main()`` of a node: init, build, announce readiness, spin, clean shutdown.
@@ -897,11 +914,15 @@ def _run(factories: list[Callable[[], Node]], args: list[str], executor_factory:
         executor = executor_factory()
         for node in nodes:
             executor.add_node(node)
-        stop.attach(nodes[0])
+        # rclpy's Python executors are woken by the stop request's guard condition; its C++
+        # EventsExecutor takes none (events_executor)
+        python_executor = isinstance(executor, Executor)
+        if python_executor:
+            stop.attach(nodes[0])
         for node in nodes:
             announce_ready(node)
         while not stop.is_set():
-            executor.spin_once()
+            executor.spin_once() if python_executor else executor.spin_once(timeout_sec=EVENTS_SPIN_S)
         faulthandler.dump_traceback_later(HUNG_STOP_S)
         for node in nodes:
             node.get_logger().info(f"{stop.reason}: stopping")
