@@ -94,3 +94,20 @@ def test_node_refuses_a_bad_rate_setting_with_the_entry_named(ros_env, launcher)
     proc = launcher.start("live_view", LIVE_VIEW.argv({"topic_rates": "/sensors/lvdt=often"}))
     assert proc.popen.wait(timeout=120) == 2
     assert "configuration error" in proc.output() and "'/sensors/lvdt=often'" in proc.output()
+
+
+@pytest.mark.ros
+def test_the_live_views_readers_live_in_its_namespace(ros_env, ros_node, launcher):
+    """Its taps node must resolve the streams' relative names where the live view itself runs
+    (a graph started with --namespace rig_a publishes /rig_a/rig/adc, not /rig/adc)."""
+    from ahis_bringup.graph import LIVE_VIEW
+    from harness import wait_until
+    from timeouts import NODE_READY_S
+    proc = launcher.start("live_view", LIVE_VIEW.argv({"port": 0}, namespace="/rig_a"))
+    wait_until(lambda: ("live_view_taps", "/rig_a") in ros_node.get_node_names_and_namespaces() or not proc.alive(),
+               NODE_READY_S, what="the live view's taps node")
+    assert proc.alive(), proc.output()
+    names = ros_node.get_node_names_and_namespaces()
+    assert ("live_view", "/rig_a") in names and ("live_view_taps", "/") not in names, names
+    proc.send(signal.SIGINT)
+    assert proc.popen.wait(timeout=30) == 0, proc.output()

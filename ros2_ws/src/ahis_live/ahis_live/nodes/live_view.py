@@ -133,7 +133,9 @@ class LiveView(Node):
         # samples in between in C++, so the Python cost follows the display rate, not the stream rate
         # (taking every sample cost ~35 us each under load, ~15 % of a core for the page's streams).
         from rclpy.node import Node as _Node
-        self.taps_node = _Node("live_view_taps", use_global_arguments=False)
+        # in this node's namespace and context: the topics' names are relative, as every node's
+        self.taps_node = _Node("live_view_taps", namespace=self.get_namespace(), context=self.context,
+                               use_global_arguments=False)
         tick_rates = [r for t, r in plan.rates.items() if r is not None and is_tick_stream(TOPICS_BY_NAME[t])]
         poll_hz = p["poll_rate_hz"] or min(500.0, max(10.0, 2.0 * max(tick_rates, default=100.0)))
         self.tap_period_s = 1.0 / poll_hz
