@@ -60,8 +60,8 @@ class SafetyMonitorNode(Node):
         # The 1 kHz streams and the watchdog are off the executor: each of its wake-ups rebuilds
         # the wait set over all ~40 of the node's entities (parameter services, timers, QoS
         # event handlers), ~1 ms of CPU on a slow afternoon (idle, no streams: 11.5 % of a core
-        # with the watchdog a 100 Hz timer, 5.1 % at 40 Hz), and the streams woke it some 200
-        # times a second more (benchmarks/safety_monitor_cpu.py: 31 % -> 18 % in all).
+        # with the watchdog a 100 Hz timer, 5.1 % at 40 Hz); with the streams on it as well,
+        # 31 % of a core, and 18 % with them here (benchmarks/safety_monitor_cpu.py).
         # The thread judges the readings it took before it judges their silence, so a backlog
         # of this node's own is never a stale stream.
         self.streams = PolledStreams(self, cfg["stream_period_s"], after_poll=self.on_watchdog)
