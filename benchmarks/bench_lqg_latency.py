@@ -25,7 +25,7 @@ def main(duration_s: float = 10.0) -> None:
     os.environ["ROS_DOMAIN_ID"] = str(lease.domain_id)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     import rclpy
-    from ahis_bringup.graph import graph
+    from ahis_bringup.graph import COMPENSATOR_WITHOUT_MONITOR, graph
     from ahis_bringup.graphcheck import wait_for_nodes, wait_for_subscribers
     from ahis_bringup.procs import start_process, stop_all
     from ahis_common.ros import call_service, publisher, stamp_from_ns, subscription
@@ -34,7 +34,7 @@ def main(duration_s: float = 10.0) -> None:
 
     spec = next(s for s in graph("emulated") if s.name == "compensator")
     logs = Path(tempfile.mkdtemp(prefix="bench_lqg_"))
-    proc = start_process("compensator", spec.argv(), logs, env=dict(os.environ))
+    proc = start_process("compensator", spec.argv(COMPENSATOR_WITHOUT_MONITOR), logs, env=dict(os.environ))
     rclpy.init()
     node = rclpy.create_node("bench_probe")
     try:

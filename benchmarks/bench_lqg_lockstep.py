@@ -43,7 +43,7 @@ def in_process(seconds: float) -> None:
 
 def graph_run(seconds: float) -> None:
     from ahis_bringup.domain import lease_domain
-    from ahis_bringup.graph import available, graph
+    from ahis_bringup.graph import COMPENSATOR_WITHOUT_MONITOR, available, graph
     needed = ("plant", "lvdt_sensor", "roll_actuator", "compensator")
     specs = {s.name: s for s in available(graph("emulated"))}
     if not all(n in specs for n in needed):
@@ -58,7 +58,7 @@ def graph_run(seconds: float) -> None:
     from ahis_common.ros import call_service, stamp_to_ns, subscription
     from ahis_common.topics import service
     logs = Path(tempfile.mkdtemp(prefix="bench_lockstep_"))
-    procs = [start_process(n, specs[n].argv(), logs, env=dict(os.environ)) for n in needed[1:]]
+    procs = [start_process(n, specs[n].argv(COMPENSATOR_WITHOUT_MONITOR if n == "compensator" else None), logs, env=dict(os.environ)) for n in needed[1:]]
     rclpy.init()
     node = rclpy.create_node("bench_probe")
     try:

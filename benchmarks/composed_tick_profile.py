@@ -119,7 +119,8 @@ def main() -> int:
     nodes = []
     try:
         for s in specs:
-            extra = {"clock_mode": "lockstep", "duration_s": 3600.0} if s.name == "plant" else None
+            extra = {"plant": {"clock_mode": "lockstep", "duration_s": 3600.0},
+                     "compensator": graph.COMPENSATOR_WITHOUT_MONITOR}.get(s.name)
             nodes.append(node_factory(s.component, s.ros_args(extra))())
         bus.seal()
         by_name = {n.get_name(): n for n in nodes}

@@ -64,6 +64,7 @@ def main(argv: list[str] | None = None) -> int:
 
     env, lease = isolated_env(args.profile)
     import rclpy
+    from ahis_bringup.graph import COMPENSATOR_WITHOUT_MONITOR
     from ahis_common.ros import call_service, service_client
     from ahis_common.topics import service
 
@@ -74,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     sent: list[tuple[str, str, float, float]] = []      # kind, bag, sent, answered (wall time)
     try:
         procs = launcher.graph(NODES, "composed", overrides={"plant": {"clock_mode": "lockstep"},
+                                                             "compensator": COMPENSATOR_WITHOUT_MONITOR,
                                                              "recorder": {"bag_root": str(log_dir / "bags")}})
         launcher.wait_ready(list(NODES))
         dist = service("set_disturbance")[1].Request(profile="sine", amplitude=300.0, frequency_hz=2.1)

@@ -5,7 +5,8 @@
 Waits until every topic has a subscriber (the recorder), publishes TICKS
 messages per topic paced at RATE_HZ (0 = as fast as possible), waits until
 every message is acknowledged (reliable QoS), prints one line
-``published <key>=<count> ...`` and exits.
+``published <key>=<count> ...`` and exits. The readings are zeros, marked invalid unless
+``RIG_STREAMS_VALID=1``; ``RIG_STREAMS_DEPTH`` overrides the topics' history depth.
 """
 import os
 import sys
@@ -37,6 +38,10 @@ def main() -> int:
     else:
         pubs = {k: publisher(node, k) for k in keys}
     msgs = {k: topic(k).msg_class() for k in keys}
+    if os.environ.get("RIG_STREAMS_VALID") == "1":   # readings of a rig at rest, not "no measurement"
+        for msg in msgs.values():
+            if hasattr(msg, "valid"):
+                msg.valid = True
     deadline = time.monotonic() + 60
     while any(p.get_subscription_count() < 1 for p in pubs.values()):
         if time.monotonic() > deadline:

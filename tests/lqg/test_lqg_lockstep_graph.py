@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import rclpy
 
-from ahis_bringup.graph import LAYOUTS, available, graph
+from ahis_bringup.graph import COMPENSATOR_WITHOUT_MONITOR, LAYOUTS, available, graph
 from ahis_common.ros import call_service, stamp_to_ns, subscription
 from ahis_common.topics import TICK_PERIOD_S, service as service_of
 from ahis_lqg.core import presets
@@ -42,7 +42,8 @@ def _specs_available() -> bool:
 def test_lockstep_resonant_roll_lqg_below_passive_aggressive_below_moderate(launcher, ros_node, layout):
     # the plant's end ends the rig_loop container (compensator included) in the composed layout, and a
     # loaded probe lags the lockstep plant by seconds: run well past the last segment, teardown stops it
-    launcher.graph(NEEDED, layout, overrides={"plant": {"clock_mode": "lockstep", "duration_s": 3 * SEGMENT_S + 60.0}})
+    launcher.graph(NEEDED, layout, overrides={"plant": {"clock_mode": "lockstep", "duration_s": 3 * SEGMENT_S + 60.0},
+                                               "compensator": COMPENSATOR_WITHOUT_MONITOR})
     launcher.wait_ready(list(NEEDED))
     readings: list[tuple[float, float]] = []
     anchor: list[tuple[int, float]] = []     # one reading's (AdcFrame sequence, stamp [s])

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import rclpy
 
+from ahis_bringup.graph import COMPENSATOR_WITHOUT_MONITOR
 from ahis_bringup.graphcheck import wait_for_subscribers
 from ahis_common.ros import call_service, publisher, stamp_from_ns, subscription
 from ahis_common.topics import service as service_of, topic
@@ -49,7 +50,8 @@ class Rig:
 
 
 def start(launcher, ros_node, **params):
-    launcher.node("compensator", **params)
+    # the test plays sensor and plant but not the safety monitor (tests/safety/test_monitor_loss.py does)
+    launcher.node("compensator", **{**COMPENSATOR_WITHOUT_MONITOR, **params})
     launcher.wait_ready(["compensator"])
     assert wait_for_subscribers(ros_node, topic("lvdt").name, timeout_s=DISCOVERY_S), launcher.logs()
     rig = Rig(ros_node)

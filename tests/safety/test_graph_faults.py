@@ -7,6 +7,8 @@ in both layouts (ahis_bringup.graph.LAYOUTS) where the fault exists in both.
   command stream.
 - Killing the rig-loop container (composed layout): the plant goes with it (no frame after
   the kill), and the safety monitor, in its own process, trips on the lost streams.
+- Killing the safety monitor (composed): the compensator trips itself on its silence, and the
+  plant's command goes to zero.
 - An aggressive controller pushed into saturation at the roll resonance: the
   monitor trips, and no PlantTruth message ever shows a quantity at or past its
   RIG.md §6 limit.
@@ -172,6 +174,37 @@ def test_killing_the_rig_loop_container_takes_the_plant_with_it_and_trips_the_mo
     assert all(stamp_to_ns(t.header.stamp) <= killed_ns for t in late), "frames sampled after the kill"
     assert "stale" in statuses[-1].trip_reason or "lost" in statuses[-1].trip_reason, statuses[-1].trip_reason
     print(f"\nrig_loop SIGKILL -> safety: {statuses[-1].trip_reason!r}")
+
+
+@pytest.mark.parametrize("layout", ["composed"])
+@pytest.mark.parametrize("graph_up", [{"stale_s": 1.0}], indirect=True)
+def test_killing_the_safety_monitor_trips_the_compensator_and_the_motor_command_goes_to_zero(graph_up, ros_node):
+    """The monitor runs in its own process; the composed loop goes on without it. The compensator
+    (in the container, its executor the real-time EventsExecutor) trips itself when the monitor's
+    status stops: the excitation ends and the plant receives zero commands."""
+    procs, truths, statuses, spin = graph_up
+    controller: list = []
+    sub = subscription(ros_node, "controller_status", controller.append)
+    try:
+        _arm(ros_node)
+        r = call_service(ros_node, "set_excitation", service("set_excitation")[1].Request(
+            profile="sine", amplitude=50.0, frequency_hz=1.0), timeout_s=SERVICE_CALL_S)
+        assert r.success, r.message
+        wait_until(lambda: _loop_healthy(truths) and _monitor_sees_commanding(statuses), 60, spin,
+                   "the compensator commanding and the safety monitor seeing it")
+        os.kill(procs["safety_monitor"].pid, signal.SIGKILL)
+        procs["safety_monitor"].popen.wait(timeout=10)
+        wait_until(lambda: controller and "safety monitor silent" in controller[-1].message, 30, spin,
+                   lambda: f"the compensator's trip (its last status: {controller[-1].message if controller else None!r})")
+        assert not controller[-1].armed
+        n = len(truths)
+        wait_until(lambda: len(truths) > n + 300, 30, spin, "plant truths after the trip")
+        # the command the plant held: zero from the first tick after the trip (give it 100 ticks of backlog)
+        held = {t.motor_speed_command_rad_s for t in truths[n + 100:]}
+        assert held == {0.0}, sorted(held)[:5]
+        print(f"\nsafety monitor SIGKILL -> {controller[-1].message!r}")
+    finally:
+        ros_node.destroy_subscription(sub)
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)

@@ -78,6 +78,9 @@ LOOP_NODES = ("plant", "rig_bridge", "lvdt_sensor", "pressure_sensor", "roll_act
 """Nodes in the 1 kHz tick; the composed layout puts them into one process."""
 TICK_OWNERS = ("plant", "rig_bridge")
 """Nodes that own the tick (publish AdcFrame k): built last in the container."""
+COMPENSATOR_WITHOUT_MONITOR = {"safety_timeout_s": 0.0}
+"""The compensator's overrides in a graph that runs no safety monitor on purpose (a test or a
+benchmark of the loop alone): it then arms without one (compensator.yaml, ``safety_timeout_s``)."""
 
 
 EMULATED = (

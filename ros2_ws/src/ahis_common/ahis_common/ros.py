@@ -435,6 +435,14 @@ def subscription(node: Node, key: str, callback: Callable, raw: bool = False, dr
     return node.create_subscription(t.msg_class, t.ros_name, callback, qos_profile(t.qos), raw=raw, **kwargs)
 
 
+def take_next(sub, raw: bool = False):
+    """The oldest message queued on the subscription ``sub``, taken outside the executor:
+    ``(message, info)``, or None when nothing is queued. rclpy has no public call for it; a node
+    uses it to be up to date before it judges a stream (or its silence) itself."""
+    with sub.handle:
+        return sub.handle.take_message(sub.msg_type, raw)
+
+
 def drained_subscription(node: Node, msg_class, name: str, callback: Callable, qos: QoSProfile,
                          raw: bool = False, batch: int = 1000, pace_s: float = 0.0, batched: bool = False,
                          **kwargs):
@@ -464,8 +472,7 @@ def drained_subscription(node: Node, msg_class, name: str, callback: Callable, q
             sub = holder[0]
             msgs = [] if first is None else [first]
             while len(msgs) < batch:
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, raw)
+                taken = take_next(sub, raw)
                 if taken is None:
                     break
                 msgs.append(taken[0])
@@ -482,8 +489,7 @@ def drained_subscription(node: Node, msg_class, name: str, callback: Callable, q
     def take_queued() -> int:
         sub = holder[0]
         for count in range(batch):
-            with sub.handle:
-                taken = sub.handle.take_message(sub.msg_type, raw)
+            taken = take_next(sub, raw)
             if taken is None:
                 return count
             callback(*taken) if with_info else callback(taken[0])
@@ -561,8 +567,7 @@ class PolledStreams:
         taken = 0
         for sub, callback, raw in self._subs:
             while True:
-                with sub.handle:
-                    got = sub.handle.take_message(sub.msg_type, raw)
+                got = take_next(sub, raw)
                 if got is None:
                     break
                 taken += 1

@@ -14,4 +14,6 @@ compensator:
     bumpless_s: 0.1          # fade time of the command step at a mode change / arming [s]
     watchdog_s: 0.05         # no measurement for this long -> stale flag, zero command published
     status_rate_hz: 50.0
+    safety_timeout_s: 0.5    # no /safety/status (the monitor sends 20 Hz) this long: the monitor is gone, so
+                             # no arming or excitation, and an armed or exciting compensator trips [s]; 0 = none required
     max_motor_speed_rad_s: 0.0   # command clamp; 0 = ahis_common.limits.MAX_CONTROLLER_MOTOR_SPEED_RAD_S (85 % of the flow-limited speed, below the safety trip); above it is rejected

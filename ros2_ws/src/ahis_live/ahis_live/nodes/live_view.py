@@ -35,7 +35,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from ahis_common.paths import config_dir
 from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
-from ahis_common.ros import qos_profile, run_node, use_loopback_udp
+from ahis_common.ros import qos_profile, run_node, take_next, use_loopback_udp
 from ahis_common.topics import TOPICS, Topic
 
 TOPICS_BY_NAME = {t.name: t for t in TOPICS.values()}
@@ -210,8 +210,7 @@ class LiveView(Node):
                     if sub is None:
                         continue
                     for _ in range(4 if s.mode == "tap" else 5000):
-                        with sub.handle:
-                            taken = sub.handle.take_message(sub.msg_type, True)
+                        taken = take_next(sub, raw=True)
                         if taken is None:
                             break
                         self._handle(s, taken[0])

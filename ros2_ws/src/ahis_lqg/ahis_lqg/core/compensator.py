@@ -464,6 +464,9 @@ CONFIG_SCHEMA = {
     "bumpless_s": Field("float", check="nonnegative", doc="ramp time of a mode change [s]"),
     "watchdog_s": Field("float", check="positive", doc="no roll reading this long: stale, disarm [s] (writable at run time)"),
     "status_rate_hz": Field("float", check="positive", doc="/compensator/status rate [Hz]"),
+    "safety_timeout_s": Field("float", check="nonnegative",
+                              doc="no /safety/status this long: arming and excitation refused, and an armed or "
+                                  "exciting compensator trips (zero command); 0 = no safety monitor required [s]"),
     "max_motor_speed_rad_s": Field("float", check=lambda v: None if
                                    0 <= v <= MAX_CONTROLLER_MOTOR_SPEED_RAD_S else
                                    f"must be in [0, {MAX_CONTROLLER_MOTOR_SPEED_RAD_S:.6g}] rad/s "

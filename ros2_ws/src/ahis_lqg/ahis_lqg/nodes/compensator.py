@@ -8,7 +8,10 @@ services, the watchdog and the status topic.
 Excitation (``/compensator/set_excitation``, rad/s, additive): applied when armed
 (closed-loop identification) or in passive mode (open-loop identification: the law
 outputs zero and the excitation alone reaches the plant). A tripped safety status
-stops everything.
+stops everything, and so does a safety monitor gone silent: with no /safety/status for
+``safety_timeout_s`` the compensator refuses to arm or excite, and an armed or exciting one
+trips itself (zero command) — the monitor runs in a process of its own, and nothing else would
+notice it had died.
 """
 from __future__ import annotations
 
@@ -20,7 +23,7 @@ import time
 from ahis_common.paths import config_dir
 from ahis_common.paramfile import ParameterFileError
 from ahis_common.ros_parameters import load_node_configuration
-from ahis_common.ros import publisher, service_server, stamp_from_ns, stamp_to_ns, subscription, run_node
+from ahis_common.ros import publisher, service_server, stamp_from_ns, stamp_to_ns, subscription, run_node, take_next
 from ahis_common.topics import MAX_CATCH_UP_TICKS, TICK_PERIOD_S
 from ahis_lqg.core import compensator as core
 from ahis_plant_sim.core.profiles import ProfileError, ProfileSpec, make_profile, start_tick
@@ -38,6 +41,8 @@ both means this process is far behind, and the plant's command watchdog is what 
 MAX_PREDICTED_GAP_TICKS = 100
 """Longest gap in the reading sequence the estimator is stepped through: 100 ms, the plant's
 command watchdog (plant.yaml); it bounds the catch-up work of one reading to a few ms."""
+MAX_QUEUED_SAFETY_STATUSES = 10
+"""Statuses taken at most before judging the monitor's silence (the topic keeps only the newest)."""
 
 SCHEMA = core.CONFIG_SCHEMA
 """The node's parameters (one definition, in the core: the offline studies build from the same file)."""
@@ -82,6 +87,9 @@ class CompensatorNode(Node):
         self.pub_cmd = publisher(self, "motor_command")
         self.pub_status = publisher(self, "controller_status")
         self.sub_lvdt = subscription(self, "lvdt", self.on_readings, drain=100, batched=True)
+        self.last_safety_s: float | None = None   # monotonic time of the last /safety/status
+        self.started_s = time.monotonic()
+        self.monitor_lost = False
         self.sub_safety = subscription(self, "safety_status", self.on_safety)
         self.srv_mode = service_server(self, "set_mode", self.on_set_mode)
         self.srv_arm = service_server(self, "arm", self.on_arm)
@@ -178,12 +186,42 @@ class CompensatorNode(Node):
 
     @_under_lock
     def on_safety(self, msg) -> None:
+        self.last_safety_s = time.monotonic()
+        if self.monitor_lost:
+            self.monitor_lost = False
+            self.get_logger().info("safety monitor status again" + (": trip cleared, arm to resume" if not msg.tripped else ""))
         was = self.comp.tripped
         self.comp.trip(bool(msg.tripped))
         if msg.tripped and not was:
-            self.message = f"safety tripped ({msg.trip_reason}): disarmed"
+            self.profile = None    # a reset must not bring the excitation back (passive mode plays it)
+            self.message = f"safety tripped ({msg.trip_reason}): disarmed, excitation stopped"
             self.get_logger().warning(self.message)
             self.on_status()
+
+    def _monitor_silence_s(self) -> float | None:
+        """Seconds without a safety status (since the start when none came) if no status came
+        within ``safety_timeout_s``; None when one did, or when none is required (0)."""
+        timeout = self.cfg["safety_timeout_s"]
+        if timeout <= 0 or (self.last_safety_s is not None and time.monotonic() - self.last_safety_s <= timeout):
+            return None
+        # statuses that arrived while this process was held up count: take them before judging
+        for _ in range(MAX_QUEUED_SAFETY_STATUSES if self.sub_safety is not None else 0):
+            taken = take_next(self.sub_safety)
+            if taken is None:
+                break
+            self.on_safety(taken[0])
+        now = time.monotonic()
+        if self.last_safety_s is not None and now - self.last_safety_s <= timeout:
+            return None
+        return now - (self.started_s if self.last_safety_s is None else self.last_safety_s)
+
+    def _monitor_refusal(self, what: str) -> str | None:
+        silence = self._monitor_silence_s()
+        if silence is None:
+            return None
+        heard = "no safety status yet" if self.last_safety_s is None else "no safety status"
+        return (f"{what} refused: {heard} for {silence * 1e3:.0f} ms, more than safety_timeout_s "
+                f"{self.cfg['safety_timeout_s'] * 1e3:g} ms (is the safety monitor running?)")
 
     # ----------------------------------------------------------- services
     def on_set_mode(self, request, response):
@@ -240,6 +278,9 @@ class CompensatorNode(Node):
                 age_ms = (time.monotonic() - self.last_rx_wall) * 1e3
                 raise core.CompensatorError(f"arming refused: no roll measurement for {age_ms:.0f} ms, more than "
                                             f"the {self.cfg['watchdog_s'] * 1e3:g} ms watchdog (stale)")
+            refusal = self._monitor_refusal("arming") if request.data else None
+            if refusal:
+                raise core.CompensatorError(refusal)
             self.comp.arm(bool(request.data))
             response.success, response.message = True, "armed" if request.data else "disarmed"
         except core.CompensatorError as exc:
@@ -255,6 +296,9 @@ class CompensatorNode(Node):
     @_under_lock
     def on_set_excitation(self, request, response):
         try:
+            refusal = self._monitor_refusal("excitation") if request.profile != "none" else None
+            if refusal:
+                raise ProfileError(refusal)
             spec = ProfileSpec(request.profile, request.amplitude, request.offset, request.frequency_hz,
                                request.start_hz, request.stop_hz, request.duration_s,
                                tuple(request.frequencies_hz), request.file_path, request.ramp_s,
@@ -284,6 +328,15 @@ class CompensatorNode(Node):
     # ------------------------------------------------------------- status
     @_under_lock
     def on_status(self) -> None:
+        if (self.comp.armed or self.profile is not None) and not self.comp.tripped:
+            silence = self._monitor_silence_s()
+            if silence is not None:
+                self.monitor_lost = True
+                self.comp.trip(True)
+                self.profile = None    # as on a monitor's trip (on_safety)
+                self.message = (f"safety monitor silent for {silence * 1e3:.0f} ms (safety_timeout_s "
+                                f"{self.cfg['safety_timeout_s'] * 1e3:g} ms): tripped, disarmed, excitation stopped")
+                self.get_logger().error(self.message)
         if self.last_rx_wall is not None and time.monotonic() - self.last_rx_wall > self.cfg["watchdog_s"]:
             if not self.stale:
                 self.stale = True
