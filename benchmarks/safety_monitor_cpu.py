@@ -1,13 +1,14 @@
 """The safety monitor's own CPU, per thread, beside a stand-in for the 1 kHz loop's three streams.
 
     bin/env.sh python benchmarks/safety_monitor_cpu.py [--seconds 8] [--repeats 3]
-        [--period 0.001 --period 0.005 ...] [--command LABEL=CMD ...]
+        [--period 0.001 --period 0.005 ...] [--executor events --executor single]
+        [--command LABEL=CMD ...]
 
 The stand-in (benchmarks/_rig_loop_standin.py) publishes /rig/motor_speed_command,
 /sensors/pressure and /sensors/lvdt at 1 kHz; the monitor, installed configuration, runs in its
 own process at its own scheduling. For each variant (each ``--period``: the monitor's
-``stream_period_s``; each ``--command``: another monitor's command line, e.g. an older
-commit's), runs alternate so that the machine's background load spreads over all of them.
+``stream_period_s``; each ``--executor``: its process's executor, ``AHIS_MONITOR_EXECUTOR``;
+each ``--command``: another monitor's command line, e.g. an older commit's), runs alternate so that the machine's background load spreads over all of them.
 First, the cost of taking one reading as a message object and raw with its fields read
 (``ahis_common.cdr``), in this process. Then, per run, the process's share of one core and that of its busiest threads (main: the
 executor's; python: the other Python threads, the stream thread among them; dds: DDS's), from
@@ -134,11 +135,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="runs per variant [3]")
     ap.add_argument("--period", type=float, action="append", default=[],
                     help="stream_period_s of a variant of the installed monitor [s] (repeatable)")
+    ap.add_argument("--executor", action="append", default=[], choices=("events", "single"),
+                    help="the installed monitor with this executor (AHIS_MONITOR_EXECUTOR; repeatable)")
     ap.add_argument("--command", action="append", default=[],
                     help="LABEL=CMD: another monitor's command line as a variant (repeatable)")
     args = ap.parse_args(argv)
     base = installed_monitor()
     variants = {f"installed, stream_period_s {p:g}": base + ["-p", f"stream_period_s:={p}"] for p in args.period}
+    for name in args.executor:
+        variants[f"installed, {name} executor"] = ["env", f"AHIS_MONITOR_EXECUTOR={name}", *base]
     for spec in args.command:
         label, _, cmd = spec.partition("=")
         if not cmd:

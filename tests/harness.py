@@ -220,21 +220,32 @@ def wait_until(predicate: Callable[[], bool], timeout_s: float, spin: Callable[[
             time.sleep(0.01)
 
 
-def arm_compensator(ros_node):
-    """Arm the compensator; its answer. A compensator that has not had a roll reading for its
-    watchdog time refuses as stale, and on a loaded machine the loop's readings pause like that
-    for a moment (the separate layout's DDS path; a lockstep plant waiting for a slow reader's
-    acknowledgement): it is asked again, for up to ARM_RETRY_S."""
+RETRIED_REFUSALS = ("stale", "no safety status")
+"""Refusals that a moment ends, so the call is made again: a compensator that has not had a
+roll reading for its watchdog time refuses as stale (on a loaded machine the loop's readings
+pause like that: the separate layout's DDS path; a lockstep plant waiting for a slow reader's
+acknowledgement), and one that has not yet heard the safety monitor refuses to arm or excite
+(discovery between two processes started together can take a second or more)."""
+
+
+def call_until_answered(ros_node, key: str, request):
+    """Call the service ``key`` until it accepts or refuses for a reason not in RETRIED_REFUSALS,
+    for up to ARM_RETRY_S; its last answer."""
     from ahis_common.ros import call_service
-    from ahis_common.topics import service
     answer = {}
 
     def answered() -> bool:
-        answer["r"] = call_service(ros_node, "arm", service("arm")[1].Request(data=True), timeout_s=SERVICE_CALL_S)
-        return answer["r"].success or "stale" not in answer["r"].message
+        answer["r"] = call_service(ros_node, key, request, timeout_s=SERVICE_CALL_S)
+        return answer["r"].success or not any(r in answer["r"].message for r in RETRIED_REFUSALS)
     wait_until(answered, ARM_RETRY_S, lambda: time.sleep(0.2),
-               lambda: f"the compensator to answer arm with other than stale (its last answer: {answer['r'].message})")
+               lambda: f"{key} answered other than {' or '.join(RETRIED_REFUSALS)} (its last answer: {answer['r'].message})")
     return answer["r"]
+
+
+def arm_compensator(ros_node):
+    """Arm the compensator (:func:`call_until_answered`); its answer."""
+    from ahis_common.topics import service
+    return call_until_answered(ros_node, "arm", service("arm")[1].Request(data=True))
 
 
 def isolated_env(profile: Path | None = None) -> tuple[dict[str, str], object]:

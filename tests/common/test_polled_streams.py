@@ -23,9 +23,19 @@ def _seen(node, name_ns: tuple[str, str], present: bool, timeout_s: float = 15.0
     return False
 
 
+def _matched_writer(writer, key):
+    from ahis_common.ros import publisher
+    pub = publisher(writer, key)
+    deadline = time.monotonic() + 30
+    while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert pub.get_subscription_count() == 1
+    return pub
+
+
 def test_every_message_arrives_once_in_order_in_the_polling_thread(two_contexts):
     import rclpy
-    from ahis_common.ros import PolledStreams, publisher
+    from ahis_common.ros import PolledStreams
     reader_ctx, writer_ctx = two_contexts
     owner = rclpy.create_node("owner", namespace="/rig_a", context=reader_ctx)
     writer = rclpy.create_node("writer", namespace="/rig_a", context=writer_ctx)
@@ -33,11 +43,7 @@ def test_every_message_arrives_once_in_order_in_the_polling_thread(two_contexts)
     streams = PolledStreams(owner, 0.01)
     streams.subscribe("adc", lambda m: got.append((m.sequence, threading.current_thread().name)))
     assert streams.node.get_fully_qualified_name() == "/rig_a/owner_streams"
-    pub = publisher(writer, "adc")
-    deadline = time.monotonic() + 30
-    while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-        time.sleep(0.02)
-    assert pub.get_subscription_count() == 1, "the private node's reader matched the writer in its namespace"
+    pub = _matched_writer(writer, "adc")   # the private node's reader matched the writer in its namespace
     streams.start()
     msg = pub.msg_type()
     for k in range(300):
@@ -59,17 +65,14 @@ def test_every_message_arrives_once_in_order_in_the_polling_thread(two_contexts)
 
 def test_poll_without_the_thread_takes_what_is_queued_and_returns_the_count(two_contexts):
     import rclpy
-    from ahis_common.ros import PolledStreams, publisher
+    from ahis_common.ros import PolledStreams
     reader_ctx, writer_ctx = two_contexts
     owner = rclpy.create_node("owner", context=reader_ctx)
     writer = rclpy.create_node("writer", context=writer_ctx)
     got: list[int] = []
     streams = PolledStreams(owner, 1.0)
     streams.subscribe("lvdt", lambda m: got.append(m.sequence))
-    pub = publisher(writer, "lvdt")
-    deadline = time.monotonic() + 30
-    while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-        time.sleep(0.02)
+    pub = _matched_writer(writer, "lvdt")
     assert streams.poll() == 0, "nothing published yet"
     msg = pub.msg_type()
     for k in range(20):
@@ -84,16 +87,6 @@ def test_poll_without_the_thread_takes_what_is_queued_and_returns_the_count(two_
     streams.close()   # never started: only the node goes
     writer.destroy_node()
     owner.destroy_node()
-
-
-def _matched_writer(writer, key):
-    from ahis_common.ros import publisher
-    pub = publisher(writer, key)
-    deadline = time.monotonic() + 30
-    while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-        time.sleep(0.02)
-    assert pub.get_subscription_count() == 1
-    return pub
 
 
 def test_raw_subscriptions_hand_the_serialized_bytes_and_after_poll_follows_each_round(two_contexts):

@@ -27,7 +27,7 @@ from ahis_bringup.graph import LIVE_VIEW, graph
 from ahis_bringup.procs import ManagedProcess, executable_path
 from ahis_common.ros import call_service, publisher, subscription
 from ahis_common.topics import service
-from harness import shutdown_faults, wait_until
+from harness import call_until_answered, shutdown_faults, wait_until
 from timeouts import DISCOVERY_S, NODE_READY_S, SERVICE_CALL_S
 
 pytestmark = [pytest.mark.ros, pytest.mark.solo]
@@ -83,8 +83,7 @@ def test_every_node_process_exits_cleanly_on_a_signal(launcher, ros_node, tmp_pa
         spin = lambda: _spin(ros_node)  # noqa: E731
         wait_until(lambda: len(truth) > 100, DISCOVERY_S, spin, "PlantTruth from the plant")
         srv = service("set_excitation")[1]
-        r = call_service(ros_node, "set_excitation", srv.Request(profile="step", amplitude=EXCITATION_RAD_S),
-                         timeout_s=SERVICE_CALL_S)
+        r = call_until_answered(ros_node, "set_excitation", srv.Request(profile="step", amplitude=EXCITATION_RAD_S))
         assert r.success, r.message
         if clock == "lockstep":
             wait_until(lambda: _excited(truth), DISCOVERY_S, spin, "the excitation in the plant's motor-speed command")

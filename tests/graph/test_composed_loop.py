@@ -30,7 +30,7 @@ from ahis_common.paths import config_dir
 from ahis_common.ros import call_service, subscription
 from ahis_common.topics import service
 from conftest import HELPERS
-from harness import wait_until
+from harness import arm_compensator, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.solo]
 pytest.importorskip("ahis_plant_sim.nodes.plant")
@@ -133,7 +133,7 @@ def armed_rig(launcher, ros_node):
                "readings at the compensator and the pressure stream")
     r = call_service(ros_node, "set_mode", service("set_mode")[1].Request(mode="lqg", preset="moderate"), timeout_s=60)
     assert r.success, r.message
-    r = call_service(ros_node, "arm", service("arm")[1].Request(data=True), timeout_s=30)
+    r = arm_compensator(ros_node)
     assert r.success, r.message
     wait_until(lambda: status[-1].armed, 30, spin, "the armed status")
     seen["dp_peak"] = 0.0

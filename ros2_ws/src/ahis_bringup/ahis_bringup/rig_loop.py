@@ -29,7 +29,9 @@ entity of the five nodes in Python at each wake-up: ~20 % of a core, idle. rclpy
 EventsExecutor dispatches without that: 3 % of a core, and the armed loop's tick period error
 p99 437 → 181 µs, reading → command latency p99 501 → 293 µs (``ahis bench loop --seconds 20``,
 5 alternating runs each, 2026-12-24). In lockstep the executor drives the plant's ticks
-(zero-period timers) and stays the SingleThreadedExecutor."""
+(zero-period timers) and stays the SingleThreadedExecutor: under the EventsExecutor those
+timers starved the services (the sweep's call to /roll_actuator/set_profile went unanswered
+for 5 s in 2 of 2 ``ahis bench lockstep`` runs, 2026-12-25)."""
 
 GIL_SWITCH_INTERVAL_S = 2e-4
 """The tick thread and the executor thread share the GIL; with Python's 5 ms default a
@@ -78,11 +80,9 @@ def node_factory(component: str, cli_args: list[str]) -> Callable[[], object]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import os
-
     from rclpy.executors import SingleThreadedExecutor
 
-    from ahis_common.ros import (events_executor, run_container, use_asynchronous_writes, use_fast_heartbeats,
+    from ahis_common.ros import (executor_from_env, run_container, use_asynchronous_writes, use_fast_heartbeats,
                                  use_loopback_udp)
     argv = list(sys.argv if argv is None else argv)
     try:
@@ -97,12 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     if any(c.endswith(":PlantNode") and lockstep_requested(a) for c, a in sections):
         use_fast_heartbeats()   # the plant's lockstep back-pressure covers every writer in here
     else:
-        choice = os.environ.get(EXECUTOR_ENV, "events")
-        if choice not in ("events", "single"):
-            print(f"rig_loop: {EXECUTOR_ENV} must be 'events' or 'single', got {choice!r}", file=sys.stderr, flush=True)
-            return 2
-        executor = events_executor if choice == "events" else SingleThreadedExecutor
         try:
+            executor = executor_from_env(EXECUTOR_ENV)
             use_asynchronous_writes()   # the tick thread does not send to the outside readers itself
         except ValueError as exc:
             print(f"rig_loop: {exc}", file=sys.stderr, flush=True)

@@ -832,16 +832,34 @@ def request_shutdown(node: Node, reason: str, failed: bool = False) -> None:
 
 def events_executor():
     """rclpy's EventsExecutor (C++): its wake-ups dispatch what is ready without rebuilding a
-    wait set over every entity of every node in Python, as the SingleThreadedExecutor does.
+    wait set over every entity of every node in Python, as the SingleThreadedExecutor does
+    (~1 ms of CPU per wake-up in a node with ~40 entities).
 
     For the real-time rig-loop container (``ahis_bringup.rig_loop``), whose executor thread
-    shares the GIL with the tick thread. In rclpy 7.1.5 it takes no guard condition
+    shares the GIL with the tick thread, and for the safety monitor's own process, whose
+    executor thread (SCHED_FIFO, above every reader) woke ~100 times a second for statuses and
+    timers. Not for a node that waits on a service call inside a callback (the sweep manager:
+    it needs its callback groups and threads). In rclpy 7.1.5 it takes no guard condition
     ("Guard conditions not supported") and ``spin_once()`` without a timeout, once woken,
     spins at 100 % of a core: :func:`run_node` and :func:`run_container` spin it with :data:`EVENTS_SPIN_S`
     timeouts instead, and a stop request is seen within that.
     """
     from rclpy.experimental import EventsExecutor
     return EventsExecutor()
+
+
+EXECUTORS = {"events": events_executor, "single": SingleThreadedExecutor}
+"""What :func:`executor_from_env` chooses from."""
+
+
+def executor_from_env(env_name: str, default: str = "events") -> Callable[[], object]:
+    """The executor factory the environment variable ``env_name`` names (a key of
+    :data:`EXECUTORS`; unset or empty: ``default``), so that a process can be run with the
+    other one to compare, or to fall back. ValueError naming the variable and the value."""
+    choice = os.environ.get(env_name) or default
+    if choice not in EXECUTORS:
+        raise ValueError(f"{env_name} must be {' or '.join(map(repr, EXECUTORS))}, got {choice!r}")
+    return EXECUTORS[choice]
 
 
 def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None,

@@ -14,6 +14,7 @@ Service: /safety/reset (std_srvs/Trigger) — the only way to clear a trip.
 from __future__ import annotations
 
 import math
+import sys
 import threading
 import time
 
@@ -23,8 +24,8 @@ from rclpy.node import Node
 from ahis_common.cdr import ScalarReader
 from ahis_common.paths import config_dir
 from ahis_common.ros_parameters import load_node_configuration
-from ahis_common.ros import (PolledStreams, publisher, run_node, service_server, stamp_from_ns, subscription,
-                              use_loopback_udp)
+from ahis_common.ros import (PolledStreams, executor_from_env, publisher, run_node, service_server, stamp_from_ns,
+                              subscription, use_loopback_udp)
 from ahis_common.scheduling import fifo_process
 from ahis_common.topics import topic
 from ahis_safety.core.diagnostics import diagnostic_entries
@@ -198,11 +199,24 @@ class SafetyMonitorNode(Node):
         self.diag_pub.publish(arr)
 
 
+EXECUTOR_ENV = "AHIS_MONITOR_EXECUTOR"
+"""``events`` (default) or ``single``: the executor of the monitor's own process. The streams and
+the stale watchdog run on their own thread either way; the executor serves the controller status,
+the run progress, the reset service, parameters and the status timers. The SingleThreadedExecutor
+took 7.9–8.2 % of a core for that, the EventsExecutor 2.3–2.8 % (armed real-time loop,
+``ahis bench loop`` beside ``benchmarks/graph_cpu.py --threads``, 2 runs each, 2026-12-25)."""
+
+
 def main(args=None) -> int:
+    try:
+        executor = executor_from_env(EXECUTOR_ENV)
+    except ValueError as exc:
+        print(f"safety_monitor: {exc}", file=sys.stderr, flush=True)
+        return 2
     # the process that judges the streams: a reader joining must not stall its receiving
     # (with shared memory: ~333 ms silences and stale trips, benchmarks/reader_join.py)
     use_loopback_udp()
-    return run_node(lambda: SafetyMonitorNode(own_process=True), args)
+    return run_node(lambda: SafetyMonitorNode(own_process=True), args, executor_factory=executor)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,50 @@
+"""Which executor a process spins: ``ahis_common.ros.executor_from_env`` and the safety monitor's main.
+
+No processes: run_node is replaced, so what is checked is the choice handed to it. That each
+executor serves a node is tested elsewhere (tests/bringup/test_run_node_shutdown.py, and every
+graph test through the installed monitor and the real-time container).
+"""
+from __future__ import annotations
+
+import pytest
+
+ENV = "AHIS_TEST_EXECUTOR"
+
+
+@pytest.mark.parametrize("value, expected", [(None, "events_executor"), ("", "events_executor"),
+                                             ("events", "events_executor"), ("single", "SingleThreadedExecutor")])
+def test_the_variable_names_the_executor_and_unset_means_the_default(value, expected, monkeypatch):
+    from ahis_common.ros import executor_from_env
+    if value is None:
+        monkeypatch.delenv(ENV, raising=False)
+    else:
+        monkeypatch.setenv(ENV, value)
+    assert executor_from_env(ENV).__name__ == expected
+    assert executor_from_env(ENV, default="single").__name__ == (
+        "SingleThreadedExecutor" if not value else expected)
+
+
+def test_a_value_that_names_no_executor_is_refused_with_the_variable_and_the_value(monkeypatch):
+    from ahis_common.ros import executor_from_env
+    monkeypatch.setenv(ENV, "Events")
+    with pytest.raises(ValueError, match=r"AHIS_TEST_EXECUTOR must be 'events' or 'single', got 'Events'"):
+        executor_from_env(ENV)
+
+
+@pytest.mark.parametrize("value, status, executor", [(None, 0, "events_executor"), ("single", 0, "SingleThreadedExecutor"),
+                                                     ("multi", 2, None)])
+def test_the_safety_monitor_process_spins_the_chosen_executor(value, status, executor, monkeypatch, capsys):
+    pytest.importorskip("rclpy")
+    from ahis_safety.nodes import safety_monitor
+    if value is None:
+        monkeypatch.delenv(safety_monitor.EXECUTOR_ENV, raising=False)
+    else:
+        monkeypatch.setenv(safety_monitor.EXECUTOR_ENV, value)
+    spun = []
+    monkeypatch.setattr(safety_monitor, "use_loopback_udp", lambda: None)
+    monkeypatch.setattr(safety_monitor, "run_node",
+                        lambda factory, args, executor_factory: spun.append(executor_factory) or 0)
+    assert safety_monitor.main([]) == status
+    assert [e.__name__ for e in spun] == ([executor] if executor else [])
+    if executor is None:
+        assert "AHIS_MONITOR_EXECUTOR must be 'events' or 'single', got 'multi'" in capsys.readouterr().err
