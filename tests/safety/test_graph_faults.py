@@ -82,6 +82,14 @@ def _arm(ros_node, mode="passive", preset=""):
     assert r.success, r.message
 
 
+def _arm_and_excite(ros_node) -> None:
+    """Arm in passive mode and start the 1 Hz, 50 rad/s sine excitation: it alone reaches the motor."""
+    _arm(ros_node)
+    r = call_service(ros_node, "set_excitation", service("set_excitation")[1].Request(
+        profile="sine", amplitude=50.0, frequency_hz=1.0), timeout_s=SERVICE_CALL_S)
+    assert r.success, r.message
+
+
 def _loop_healthy(truths, ticks: int = 50) -> bool:
     """The plant's last ``ticks`` truths (as received) show a command that keeps changing (the 1 Hz
     excitation: every command differs) and no stop."""
@@ -114,10 +122,7 @@ def _monitor_sees_commanding(statuses) -> bool:
 ], indirect=["graph_up"], ids=["composed-realtime", "separate-lockstep"])
 def test_killing_the_compensator_stops_the_motor_within_the_watchdog_time(graph_up, ros_node):
     procs, truths, statuses, spin = graph_up
-    _arm(ros_node)
-    r = call_service(ros_node, "set_excitation", service("set_excitation")[1].Request(
-        profile="sine", amplitude=50.0, frequency_hz=1.0), timeout_s=SERVICE_CALL_S)
-    assert r.success, r.message
+    _arm_and_excite(ros_node)
     # kill a healthy loop only: a compensator process that falls behind its 1 kHz readings stops
     # answering them (by design), and the plant's watchdog then stops the motor before the kill
     wait_until(lambda: _loop_healthy(truths) and _monitor_sees_commanding(statuses), 60, spin,
@@ -154,10 +159,7 @@ def test_killing_the_compensator_stops_the_motor_within_the_watchdog_time(graph_
 def test_killing_the_rig_loop_container_takes_the_plant_with_it_and_trips_the_monitor(graph_up, ros_node):
     procs, truths, statuses, spin = graph_up
     assert procs["plant"] is procs["compensator"], "composed: one process"
-    _arm(ros_node)
-    r = call_service(ros_node, "set_excitation", service("set_excitation")[1].Request(
-        profile="sine", amplitude=50.0, frequency_hz=1.0), timeout_s=30)
-    assert r.success, r.message
+    _arm_and_excite(ros_node)
     wait_until(lambda: abs(truths[-1].motor_speed_command_rad_s) > 1.0, 60, spin, "the compensator commanding")
     wait_until(lambda: _monitor_sees_commanding(statuses), 30, spin, "the safety monitor to see the motor commanded")
     os.kill(procs["plant"].pid, signal.SIGKILL)
@@ -186,10 +188,7 @@ def test_killing_the_safety_monitor_trips_the_compensator_and_the_motor_command_
     controller: list = []
     sub = subscription(ros_node, "controller_status", controller.append)
     try:
-        _arm(ros_node)
-        r = call_service(ros_node, "set_excitation", service("set_excitation")[1].Request(
-            profile="sine", amplitude=50.0, frequency_hz=1.0), timeout_s=SERVICE_CALL_S)
-        assert r.success, r.message
+        _arm_and_excite(ros_node)
         wait_until(lambda: _loop_healthy(truths) and _monitor_sees_commanding(statuses), 60, spin,
                    "the compensator commanding and the safety monitor seeing it")
         os.kill(procs["safety_monitor"].pid, signal.SIGKILL)
