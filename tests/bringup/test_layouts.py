@@ -56,6 +56,39 @@ def test_a_loop_node_named_own_process_runs_alone_beside_the_container():
     assert list(alone.argv) == next(s for s in specs if s.name == "compensator").argv()
 
 
+@pytest.mark.parametrize("layout", G.LAYOUTS)
+def test_in_a_lockstep_graph_the_processes_outside_the_loop_start_batch_scheduled(layout):
+    specs = G.graph("emulated")
+    lockstep = G.processes(specs, layout, {"plant": {"clock_mode": "lockstep"}})
+    realtime = G.processes(specs, layout, {"plant": {"clock_mode": "realtime"}})
+    n = len(G.OBSERVER_SCHEDULING)
+    for ps, rt in zip(lockstep, realtime):
+        in_loop = set(ps.nodes) & set(G.LOOP_NODES)
+        assert (ps.argv[:n] == G.OBSERVER_SCHEDULING) == (not in_loop), ps.name
+        if not in_loop:
+            assert ps.argv[n:] == rt.argv, ps.name    # the same command otherwise
+    assert {ps.name for ps in lockstep if ps.argv[:n] == G.OBSERVER_SCHEDULING} == \
+        {"safety_monitor", "recorder", "sweep_manager"}
+    # the installed plant.yaml runs in real time: nothing is prefixed then
+    assert all(ps.argv[:n] != G.OBSERVER_SCHEDULING for ps in G.processes(specs, layout))
+
+
+def test_the_observer_prefix_gives_the_process_and_the_threads_it_starts_sched_batch():
+    """The prefix is a real command (util-linux's chrt) whose policy the node process inherits, DDS's
+    threads included (they start after it). Fails where chrt is missing: then the lockstep graph would
+    run its readers at normal scheduling."""
+    import os
+    import subprocess
+    import sys
+    probe = ("import os, threading\n"
+             "seen = [os.sched_getscheduler(0)]\n"
+             "t = threading.Thread(target=lambda: seen.append(os.sched_getscheduler(0))); t.start(); t.join()\n"
+             "print(*seen)")
+    out = subprocess.run([*G.OBSERVER_SCHEDULING, sys.executable, "-c", probe], capture_output=True, text=True,
+                         timeout=30, check=True).stdout.split()
+    assert out == [str(os.SCHED_BATCH)] * 2
+
+
 def test_unknown_layout_and_bad_container_arguments_are_refused():
     with pytest.raises(KeyError, match="composed, separate"):
         G.processes(G.graph("emulated"), "merged")

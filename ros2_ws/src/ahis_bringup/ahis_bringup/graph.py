@@ -12,9 +12,12 @@ Two layouts (:data:`LAYOUTS`):
   monitor, recorder, sweep manager) in its own process. The safety monitor stays outside
   on purpose: it must not share fate with what it guards.
 - ``separate``: every node in its own process (each node's console script, as ``ros2 run``).
+
+In a lockstep graph every process outside the loop runs under :data:`OBSERVER_SCHEDULING`.
 """
 from __future__ import annotations
 
+import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -78,6 +81,20 @@ LOOP_NODES = ("plant", "rig_bridge", "lvdt_sensor", "pressure_sensor", "roll_act
 """Nodes in the 1 kHz tick; the composed layout puts them into one process."""
 TICK_OWNERS = ("plant", "rig_bridge")
 """Nodes that own the tick (publish AdcFrame k): built last in the container."""
+OBSERVER_SCHEDULING = ("chrt", "--batch", "0")
+"""Command prefix of the processes outside the loop (safety monitor, recorder, sweep manager, live
+view) when the plant runs in lockstep: Linux's SCHED_BATCH, for the process and every thread it
+starts. A lockstep loop computes its ticks back to back, and each of its writes wakes the DDS
+receive thread of every reader process; a normal-priority thread woken so pre-empts the loop on
+its core, a batch one waits for the scheduler's next tick or an idle core. Their fair share of
+the CPU is unchanged, so a reader is never starved. ``ahis bench lockstep --seconds 20``,
+composed, 4 alternating rounds (2026-12-25, slowed machine): 1.45x real time median [1.33, 1.55]
+at normal scheduling, 1.83x [1.52, 1.93] with these readers batch. The loop thread at SCHED_FIFO
+10 instead gave as much (1.81x [1.71, 2.11]) but would leave the readers nothing whenever two
+lockstep loops share the two cores, as the tests' two workers do. In real time the loop and the
+monitor run SCHED_FIFO and no reader pre-empts them: nothing changes there (a monitor whose
+``scheduling_priority`` is set replaces the batch policy with its own). Without ``chrt``
+(util-linux) the observers run at normal scheduling."""
 COMPENSATOR_WITHOUT_MONITOR = {"safety_timeout_s": 0.0}
 """The compensator's overrides in a graph that runs no safety monitor on purpose (a test or a
 benchmark of the loop alone): it then arms without one (compensator.yaml, ``safety_timeout_s``)."""
@@ -202,9 +219,14 @@ def processes(specs: tuple[NodeSpec, ...], layout: str = DEFAULT_LAYOUT,
     namespace (``ahis_common.topics.graph_namespace``), given to every node; a process's node
     names are then ``ns/name``. ``params_files``: given to every node after its installed one
     (each node applies its own section and ``/**``; :func:`check_params_file_sections` first).
+    With the plant in lockstep the processes of non-loop nodes start under :data:`OBSERVER_SCHEDULING`.
     """
     overrides = overrides or {}
     layout_check(layout)
+    from ahis_plant_sim.nodes.plant import lockstep_requested
+    observer_prefix = OBSERVER_SCHEDULING if shutil.which(OBSERVER_SCHEDULING[0]) and any(
+        s.name == "plant" and lockstep_requested(s.ros_args(overrides.get(s.name), namespace, params_files))
+        for s in specs) else ()
     loop = [s for s in specs if s.name in LOOP_NODES and s.component and s.name not in own_process] \
         if layout == "composed" else []
     out: list[ProcessSpec] = []
@@ -216,7 +238,8 @@ def processes(specs: tuple[NodeSpec, ...], layout: str = DEFAULT_LAYOUT,
         out.append(ProcessSpec(CONTAINER_NAME, tuple(argv), tuple(qualified(s.name, namespace) for s in loop)))
     for s in specs:
         if s not in loop:
-            out.append(ProcessSpec(s.name, tuple(s.argv(overrides.get(s.name), namespace, params_files)),
+            prefix = () if s.name in LOOP_NODES else observer_prefix
+            out.append(ProcessSpec(s.name, (*prefix, *s.argv(overrides.get(s.name), namespace, params_files)),
                                    (qualified(s.name, namespace),)))
     return out
 
