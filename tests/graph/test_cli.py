@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from harness import shutdown_faults
+from timeouts import SERVICE_CALL_S
 
 REPO = Path(__file__).resolve().parents[2]
 AHIS = REPO / "bin" / "ahis"
@@ -42,13 +43,22 @@ def test_no_subcommand_prints_help_and_fails():
 
 @pytest.mark.ros
 @pytest.mark.solo
-def test_up_status_down(ros_env, tmp_path):
+def test_up_status_down(ros_env, ros_node, tmp_path):
+    from ahis_common.ros import call_service
+    from ahis_common.topics import service
     env = dict(ros_env, AHIS_RUN_DIR=str(tmp_path / "run"))
     env.pop("AHIS_DOMAIN_ID", None)
     up = run(["up", "--timeout", "60"], env=env, timeout=180)
     try:
         assert up.returncode == 0, up.stdout + up.stderr
         assert f"ROS domain {ros_env['ROS_DOMAIN_ID']}" in up.stdout
+        # 'up' returns once the compensator has heard the safety monitor: an operator's first arm
+        # is not refused for the monitor's silence
+        assert "compensator hears the safety monitor" in up.stdout, up.stdout
+        arm = service("arm")[1].Request
+        answer = call_service(ros_node, "arm", arm(data=True), timeout_s=SERVICE_CALL_S)
+        assert "safety status" not in answer.message, answer.message
+        call_service(ros_node, "arm", arm(data=False), timeout_s=SERVICE_CALL_S)
         st = run(["status", "--json"], env=env)
         assert st.returncode == 0, st.stderr
         status = json.loads(st.stdout)

@@ -73,6 +73,7 @@ def test_a_lost_safety_monitor_disarms_stops_the_excitation_and_zeroes_the_comma
         time.sleep(timeout_s)
         refused = arm()
         assert not refused.success and "no safety status yet" in refused.message, refused.message
+        assert controller and controller[-1].safety_status_age_s == -1.0     # none yet, as its status says
         refused = excite()
         assert not refused.success and "safety monitor" in refused.message, refused.message
 
@@ -81,6 +82,9 @@ def test_a_lost_safety_monitor_disarms_stops_the_excitation_and_zeroes_the_comma
         monitor = launcher.node("safety_monitor", stale_timeout_s=STALE_TIMEOUT_S)
         wait_until(lambda: safety, 60, spin, "the safety monitor's status")
         _arm_until(arm, spin, 30, "arming with the monitor running")
+        n = len(controller)
+        wait_until(lambda: len(controller) > n, 30, spin, "a compensator status")
+        assert 0.0 <= controller[-1].safety_status_age_s <= timeout_s
         r = excite()
         assert r.success, r.message
         wait_until(lambda: len(commands) > 200 and abs(commands[-1].motor_speed_rad_s) > 1.0, 30, spin,
@@ -96,6 +100,7 @@ def test_a_lost_safety_monitor_disarms_stops_the_excitation_and_zeroes_the_comma
                    lambda: f"the compensator to notice (last status: {controller[-1].message if controller else None!r})")
         noticed_s = time.monotonic() - killed
         trip_message = controller[-1].message
+        assert controller[-1].safety_status_age_s > timeout_s       # the silence it tripped on, in its status
         assert not controller[-1].armed
         tripped_at = controller[-1].last_sequence
         n = len(commands)

@@ -16,4 +16,5 @@ uint64 backlog_readings               # readings queued behind a newer one: take
 uint64 nan_measurements               # non-finite measurements answered with a zero command
 bool stale_measurement                # no measurement within the watchdog time
 uint64 last_sequence
+float64 safety_status_age_s           # since the last /safety/status [s]; -1: none yet (arming is refused while over safety_timeout_s)
 string message

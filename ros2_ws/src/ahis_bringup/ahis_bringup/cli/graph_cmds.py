@@ -144,9 +144,14 @@ def cmd_up(args) -> int:
 
     rclpy.init(args=[])
     node = client_node("ahis_cli_up", namespace)
+    started_s = time.monotonic()
+    guarded = {"compensator", "safety_monitor"} <= {s.name for s in ready}
+    monitor_age_s = None
     try:
         missing_nodes = wait_for_nodes(node, [n for ps in layout for n in ps.nodes], timeout_s=args.timeout,
                                        give_up=lambda: any(not p.alive() for p in procs))
+        if guarded and not missing_nodes:
+            monitor_age_s = _compensator_hears_monitor(node, max(5.0, args.timeout - (time.monotonic() - started_s)))
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -162,6 +167,11 @@ def cmd_up(args) -> int:
         print("graph did not come up completely; stopping it")
         stop_graph(namespace, grace_s=3.0)
         return 1
+    if guarded and monitor_age_s is None:
+        print("warning: the compensator has not heard the safety monitor yet: it refuses to arm or excite "
+              "until it does (see the safety_monitor log)")
+    elif guarded:
+        print(f"  compensator hears the safety monitor (its last status {monitor_age_s * 1e3:.0f} ms old)")
     if any(p.name == "live_view" for p in procs):
         from ahis_bringup.cli.live import print_urls, wait_for_urls
         urls = wait_for_urls(run_dir() / "live_view.json", None, 30.0)
@@ -172,6 +182,28 @@ def cmd_up(args) -> int:
           f"(discovery {os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'default')}); "
           f"'bin/ahis down{'' if namespace == '/' else ' --namespace ' + namespace.strip('/')}' stops it")
     return 0
+
+
+def _compensator_hears_monitor(node, timeout_s: float) -> float | None:
+    """The compensator's ``safety_status_age_s`` [s] from its first status that says it has heard the
+    safety monitor, within ``timeout_s``; None if none did. Until then the compensator refuses to arm
+    (``safety_timeout_s``), and an operator arming at once would be refused."""
+    import rclpy
+
+    from ahis_common.ros import subscription
+    heard: list[float] = []
+
+    def on_status(msg) -> None:
+        if msg.safety_status_age_s >= 0.0:
+            heard.append(msg.safety_status_age_s)
+    sub = subscription(node, "controller_status", on_status)
+    deadline = time.monotonic() + timeout_s
+    try:
+        while not heard and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    finally:
+        node.destroy_subscription(sub)
+    return heard[0] if heard else None
 
 
 def cmd_down(args) -> int:

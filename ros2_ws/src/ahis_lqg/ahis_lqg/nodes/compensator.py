@@ -366,6 +366,7 @@ class CompensatorNode(Node):
         s.nan_measurements = self.comp.nan_count
         s.stale_measurement = self.stale
         s.last_sequence = self.last_seq or 0
+        s.safety_status_age_s = -1.0 if self.last_safety_s is None else time.monotonic() - self.last_safety_s
         s.message = self.message
         self.pub_status.publish(s)
 
