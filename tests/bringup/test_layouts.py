@@ -57,20 +57,22 @@ def test_a_loop_node_named_own_process_runs_alone_beside_the_container():
 
 
 @pytest.mark.parametrize("layout", G.LAYOUTS)
-def test_in_a_lockstep_graph_the_processes_outside_the_loop_start_batch_scheduled(layout):
+def test_a_lockstep_graph_runs_on_shared_memory_and_its_observers_batch_scheduled(layout):
     specs = G.graph("emulated")
     lockstep = G.processes(specs, layout, {"plant": {"clock_mode": "lockstep"}})
     realtime = G.processes(specs, layout, {"plant": {"clock_mode": "realtime"}})
-    n = len(G.OBSERVER_SCHEDULING)
+    env, batch = G.LOCKSTEP_PREFIX, G.OBSERVER_SCHEDULING
     for ps, rt in zip(lockstep, realtime):
+        assert ps.argv[:len(env)] == env, ps.name
+        rest = ps.argv[len(env):]
         in_loop = set(ps.nodes) & set(G.LOOP_NODES)
-        assert (ps.argv[:n] == G.OBSERVER_SCHEDULING) == (not in_loop), ps.name
+        assert (rest[:len(batch)] == batch) == (not in_loop), ps.name
         if not in_loop:
-            assert ps.argv[n:] == rt.argv, ps.name    # the same command otherwise
-    assert {ps.name for ps in lockstep if ps.argv[:n] == G.OBSERVER_SCHEDULING} == \
+            assert rest[len(batch):] == rt.argv, ps.name    # the same command otherwise
+    assert {ps.name for ps in lockstep if batch[0] in ps.argv[:len(env) + 1]} == \
         {"safety_monitor", "recorder", "sweep_manager"}
     # the installed plant.yaml runs in real time: nothing is prefixed then
-    assert all(ps.argv[:n] != G.OBSERVER_SCHEDULING for ps in G.processes(specs, layout))
+    assert all(ps.argv[0] not in (env[0], batch[0]) for ps in G.processes(specs, layout))
 
 
 def test_the_observer_prefix_gives_the_process_and_the_threads_it_starts_sched_batch():

@@ -112,12 +112,16 @@ def test_a_file_without_a_participant_gets_the_whole_loopback_participant(tmp_pa
     ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}, True),
     ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}, False),
     ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_STATIC_PEERS": "192.168.1.7"}, False),
+    ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", ros.LOOP_TRANSPORT_ENV: "udp"}, True),
+    ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", ros.LOOP_TRANSPORT_ENV: "shm"}, False),   # a lockstep graph
 ])
 def test_loopback_udp_only_narrows_a_localhost_graph(env, applies, monkeypatch):
     """rmw_fastrtps sets its own transports under LOCALHOST, so the range must move to
-    SYSTEM_DEFAULT for the profile to count; a graph opened beyond this host is left so."""
+    SYSTEM_DEFAULT for the profile to count; a graph opened beyond this host, or a lockstep graph on
+    shared memory, is left so."""
     import os
     monkeypatch.delenv("ROS_STATIC_PEERS", raising=False)
+    monkeypatch.delenv(ros.LOOP_TRANSPORT_ENV, raising=False)
     monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", str(TEST_PROFILE))
     monkeypatch.setenv("FASTDDS_DEFAULT_PROFILES_FILE", str(TEST_PROFILE))
     for k, v in env.items():
@@ -126,6 +130,13 @@ def test_loopback_udp_only_narrows_a_localhost_graph(env, applies, monkeypatch):
     chosen = ET.parse(os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"]).getroot()
     assert (_default_participant(chosen).find("f:rtps/f:userTransports", NS) is not None) is applies
     assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == ("SYSTEM_DEFAULT" if applies else env["ROS_AUTOMATIC_DISCOVERY_RANGE"])
+
+
+def test_an_unknown_loop_transport_is_refused_with_the_variable_and_the_value(monkeypatch):
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv(ros.LOOP_TRANSPORT_ENV, "carrier pigeon")
+    with pytest.raises(ValueError, match=f"{ros.LOOP_TRANSPORT_ENV}='carrier pigeon': expected udp or shm"):
+        ros.use_loopback_udp()
 
 
 @pytest.mark.parametrize("module", ["ahis_safety.nodes.safety_monitor", "ahis_sysid.nodes.recorder",
@@ -138,6 +149,7 @@ def test_the_readers_of_the_loop_streams_take_the_loopback_transport(module, mon
     import os
     node_module = importlib.import_module(module)
     monkeypatch.delenv("ROS_STATIC_PEERS", raising=False)
+    monkeypatch.delenv(ros.LOOP_TRANSPORT_ENV, raising=False)
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     monkeypatch.setenv("FASTDDS_DEFAULT_PROFILES_FILE", str(TEST_PROFILE))
     monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", str(TEST_PROFILE))

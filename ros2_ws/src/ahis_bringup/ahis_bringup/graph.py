@@ -13,7 +13,8 @@ Two layouts (:data:`LAYOUTS`):
   on purpose: it must not share fate with what it guards.
 - ``separate``: every node in its own process (each node's console script, as ``ros2 run``).
 
-In a lockstep graph every process outside the loop runs under :data:`OBSERVER_SCHEDULING`.
+In a lockstep graph every process starts under :data:`LOCKSTEP_PREFIX`, and every process outside
+the loop under :data:`OBSERVER_SCHEDULING` too.
 """
 from __future__ import annotations
 
@@ -95,6 +96,9 @@ lockstep loops share the two cores, as the tests' two workers do. In real time t
 monitor run SCHED_FIFO and no reader pre-empts them: nothing changes there (a monitor whose
 ``scheduling_priority`` is set replaces the batch policy with its own). Without ``chrt``
 (util-linux) the observers run at normal scheduling."""
+LOCKSTEP_PREFIX = ("env", "AHIS_LOOP_TRANSPORT=shm")
+"""Command prefix of every process of a lockstep graph: the 1 kHz streams over shared memory
+(``ahis_common.ros.LOOP_TRANSPORT_ENV``, whose docstring gives the measurement)."""
 COMPENSATOR_WITHOUT_MONITOR = {"safety_timeout_s": 0.0}
 """The compensator's overrides in a graph that runs no safety monitor on purpose (a test or a
 benchmark of the loop alone): it then arms without one (compensator.yaml, ``safety_timeout_s``)."""
@@ -219,26 +223,29 @@ def processes(specs: tuple[NodeSpec, ...], layout: str = DEFAULT_LAYOUT,
     namespace (``ahis_common.topics.graph_namespace``), given to every node; a process's node
     names are then ``ns/name``. ``params_files``: given to every node after its installed one
     (each node applies its own section and ``/**``; :func:`check_params_file_sections` first).
-    With the plant in lockstep the processes of non-loop nodes start under :data:`OBSERVER_SCHEDULING`.
+    With the plant in lockstep every process starts under :data:`LOCKSTEP_PREFIX`, and those of the
+    non-loop nodes under :data:`OBSERVER_SCHEDULING` too.
     """
     overrides = overrides or {}
     layout_check(layout)
     from ahis_plant_sim.nodes.plant import lockstep_requested
-    observer_prefix = OBSERVER_SCHEDULING if shutil.which(OBSERVER_SCHEDULING[0]) and any(
-        s.name == "plant" and lockstep_requested(s.ros_args(overrides.get(s.name), namespace, params_files))
-        for s in specs) else ()
+    lockstep = any(s.name == "plant" and lockstep_requested(s.ros_args(overrides.get(s.name), namespace, params_files))
+                   for s in specs)
+    loop_prefix = LOCKSTEP_PREFIX if lockstep else ()
+    observer_prefix = (*loop_prefix, *(OBSERVER_SCHEDULING if lockstep and shutil.which(OBSERVER_SCHEDULING[0])
+                                       else ()))
     loop = [s for s in specs if s.name in LOOP_NODES and s.component and s.name not in own_process] \
         if layout == "composed" else []
     out: list[ProcessSpec] = []
     if loop:
         loop.sort(key=lambda s: s.name in TICK_OWNERS)   # stable: the tick owner last
-        argv = [str(executable_path("ahis_bringup", CONTAINER_NAME))]
+        argv = [*loop_prefix, str(executable_path("ahis_bringup", CONTAINER_NAME))]
         for s in loop:
             argv += [NODE_FLAG, s.component, *s.ros_args(overrides.get(s.name), namespace, params_files)]
         out.append(ProcessSpec(CONTAINER_NAME, tuple(argv), tuple(qualified(s.name, namespace) for s in loop)))
     for s in specs:
         if s not in loop:
-            prefix = () if s.name in LOOP_NODES else observer_prefix
+            prefix = loop_prefix if s.name in LOOP_NODES else observer_prefix
             out.append(ProcessSpec(s.name, (*prefix, *s.argv(overrides.get(s.name), namespace, params_files)),
                                    (qualified(s.name, namespace),)))
     return out

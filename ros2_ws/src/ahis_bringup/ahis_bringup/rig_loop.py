@@ -103,7 +103,11 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as exc:
             print(f"rig_loop: {exc}", file=sys.stderr, flush=True)
             return 2
-    use_loopback_udp()          # a reader joining must not stall the tick (its docstring says how)
+    try:
+        use_loopback_udp()      # a reader joining must not stall the tick (its docstring says how)
+    except ValueError as exc:
+        print(f"rig_loop: {exc}", file=sys.stderr, flush=True)
+        return 2
     return run_container(factories, args=[argv[0], *own], executor_factory=executor)
 
 

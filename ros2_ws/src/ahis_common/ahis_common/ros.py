@@ -210,6 +210,10 @@ def publisher(node: Node, key: str):
 
 FAST_HEARTBEAT_PROFILE = "fastdds_loop_writers.xml"
 LOOPBACK_UDP_PROFILE = "fastdds_loop_transport.xml"
+LOOP_TRANSPORT_ENV = "AHIS_LOOP_TRANSPORT"
+"""``udp`` (unset: :func:`use_loopback_udp`'s profile) or ``shm`` (rmw_fastrtps's LOCALHOST set-up,
+shared memory first): the transport of the processes that write and read the 1 kHz streams. A
+lockstep graph sets ``shm`` for all of them (``ahis_bringup.graph.LOCKSTEP_PREFIX``)."""
 
 
 def use_fast_heartbeats() -> None:
@@ -281,8 +285,19 @@ def use_loopback_udp() -> bool:
     SYSTEM_DEFAULT. Only LOCALHOST graphs without ``ROS_STATIC_PEERS`` change: a graph opened
     to the subnet or to named peers on purpose must stay reachable there. Returns whether the
     profile was applied.
+
+    With :data:`LOOP_TRANSPORT_ENV` ``shm`` (a lockstep graph) the process keeps LOCALHOST's shared
+    memory. A lockstep loop has no deadline for a joining reader to stall, and each write to a reader
+    process costs less than a ``sendto`` on loopback: ``ahis bench lockstep --seconds 20``, composed,
+    observers batch-scheduled, 3 alternating rounds (2026-12-25, slowed machine): UDP 1.94x real time
+    median [1.76, 2.20], shared memory 2.43x [2.33, 2.52], every sample recorded in all six. A value
+    other than udp or shm raises ValueError.
     """
-    if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") != "LOCALHOST" or os.environ.get("ROS_STATIC_PEERS"):
+    transport = os.environ.get(LOOP_TRANSPORT_ENV) or "udp"
+    if transport not in ("udp", "shm"):
+        raise ValueError(f"{LOOP_TRANSPORT_ENV}={transport!r}: expected udp or shm")
+    if transport == "shm" or os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") != "LOCALHOST" \
+            or os.environ.get("ROS_STATIC_PEERS"):
         return False
     _add_profile(LOOPBACK_UDP_PROFILE)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
