@@ -82,8 +82,8 @@ def test_a_lost_safety_monitor_disarms_stops_the_excitation_and_zeroes_the_comma
         monitor = launcher.node("safety_monitor", stale_timeout_s=STALE_TIMEOUT_S)
         wait_until(lambda: safety, 60, spin, "the safety monitor's status")
         _arm_until(arm, spin, 30, "arming with the monitor running")
-        n = len(controller)
-        wait_until(lambda: len(controller) > n, 30, spin, "a compensator status")
+        # a status published since the arm (one from before it may still be on its way to the probe)
+        wait_until(lambda: controller and controller[-1].armed, 30, spin, "an armed compensator's status")
         assert 0.0 <= controller[-1].safety_status_age_s <= timeout_s
         r = excite()
         assert r.success, r.message
