@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ahis_common.paths import executable_path, share_dir
+from ahis_common.ros import LOOP_TRANSPORT_ENV
 from ahis_common.topics import namespace_remaps
 
 
@@ -96,7 +97,7 @@ lockstep loops share the two cores, as the tests' two workers do. In real time t
 monitor run SCHED_FIFO and no reader pre-empts them: nothing changes there (a monitor whose
 ``scheduling_priority`` is set replaces the batch policy with its own). Without ``chrt``
 (util-linux) the observers run at normal scheduling."""
-LOCKSTEP_PREFIX = ("env", "AHIS_LOOP_TRANSPORT=shm")
+LOCKSTEP_PREFIX = ("env", f"{LOOP_TRANSPORT_ENV}=shm")
 """Command prefix of every process of a lockstep graph: the 1 kHz streams over shared memory
 (``ahis_common.ros.LOOP_TRANSPORT_ENV``, whose docstring gives the measurement)."""
 COMPENSATOR_WITHOUT_MONITOR = {"safety_timeout_s": 0.0}
@@ -232,8 +233,8 @@ def processes(specs: tuple[NodeSpec, ...], layout: str = DEFAULT_LAYOUT,
     lockstep = any(s.name == "plant" and lockstep_requested(s.ros_args(overrides.get(s.name), namespace, params_files))
                    for s in specs)
     loop_prefix = LOCKSTEP_PREFIX if lockstep else ()
-    observer_prefix = (*loop_prefix, *(OBSERVER_SCHEDULING if lockstep and shutil.which(OBSERVER_SCHEDULING[0])
-                                       else ()))
+    observer_prefix = (*loop_prefix, *OBSERVER_SCHEDULING) if lockstep and shutil.which(OBSERVER_SCHEDULING[0]) \
+        else loop_prefix
     loop = [s for s in specs if s.name in LOOP_NODES and s.component and s.name not in own_process] \
         if layout == "composed" else []
     out: list[ProcessSpec] = []

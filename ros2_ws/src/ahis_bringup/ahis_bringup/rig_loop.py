@@ -94,16 +94,12 @@ def main(argv: list[str] | None = None) -> int:
     sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     from ahis_plant_sim.nodes.plant import lockstep_requested
     executor = SingleThreadedExecutor
-    if any(c.endswith(":PlantNode") and lockstep_requested(a) for c, a in sections):
-        use_fast_heartbeats()   # the plant's lockstep back-pressure covers every writer in here
-    else:
-        try:
+    try:   # the environment's choices, each refused with its variable and value
+        if any(c.endswith(":PlantNode") and lockstep_requested(a) for c, a in sections):
+            use_fast_heartbeats()   # the plant's lockstep back-pressure covers every writer in here
+        else:
             executor = executor_from_env(EXECUTOR_ENV)
             use_asynchronous_writes()   # the tick thread does not send to the outside readers itself
-        except ValueError as exc:
-            print(f"rig_loop: {exc}", file=sys.stderr, flush=True)
-            return 2
-    try:
         use_loopback_udp()      # a reader joining must not stall the tick (its docstring says how)
     except ValueError as exc:
         print(f"rig_loop: {exc}", file=sys.stderr, flush=True)
