@@ -215,7 +215,6 @@ def test_the_container_writes_asynchronously_and_dispatches_events_in_real_time_
     synchronous writes, takes the fast heartbeats its back-pressure waits on, and the
     SingleThreadedExecutor whose timers drive its ticks."""
     import os
-    import sys
 
     from ahis_bringup import rig_loop
     from ahis_common import ros
@@ -229,7 +228,6 @@ def test_the_container_writes_asynchronously_and_dispatches_events_in_real_time_
     monkeypatch.setattr(ros, "use_fast_heartbeats", lambda: took.append("heartbeats"))
     monkeypatch.setattr(ros, "run_container",
                         lambda factories, args, executor_factory: executors.append(executor_factory) or len(factories))
-    monkeypatch.setattr(sys, "setswitchinterval", lambda seconds: None)   # the container's own, not pytest's
     argv = ["rig_loop", "--node", "ahis_plant_sim.nodes.plant:PlantNode", "--ros-args", "-p", f"clock_mode:={clock_mode}"]
     assert rig_loop.main(argv) == 1
     assert os.environ["RMW_FASTRTPS_PUBLICATION_MODE"] == publication
@@ -241,8 +239,6 @@ def test_the_container_writes_asynchronously_and_dispatches_events_in_real_time_
                                                      ("fast please", 2, None)])
 def test_the_real_time_container_executor_can_be_chosen_and_a_bad_choice_is_refused(value, status, executor,
                                                                                     monkeypatch, capsys):
-    import sys
-
     from ahis_bringup import rig_loop
     from ahis_common import ros
     monkeypatch.setenv(rig_loop.EXECUTOR_ENV, value)
@@ -252,7 +248,6 @@ def test_the_real_time_container_executor_can_be_chosen_and_a_bad_choice_is_refu
     monkeypatch.setattr(ros, "run_container",
                         lambda factories, args, executor_factory: executors.append(executor_factory) or len(factories))
     monkeypatch.setattr(ros, "use_loopback_udp", lambda: None)
-    monkeypatch.setattr(sys, "setswitchinterval", lambda seconds: None)
     argv = ["rig_loop", "--node", "ahis_plant_sim.nodes.plant:PlantNode", "--ros-args", "-p", "clock_mode:=realtime"]
     assert rig_loop.main(argv) == status
     assert [e.__name__ for e in executors] == ([executor] if executor else [])
@@ -261,14 +256,11 @@ def test_the_real_time_container_executor_can_be_chosen_and_a_bad_choice_is_refu
 
 
 def test_a_bad_loop_publication_mode_is_refused_with_the_value(monkeypatch, capsys):
-    import sys
-
     from ahis_bringup import rig_loop
     from ahis_common import ros
     monkeypatch.setenv(ros.LOOP_PUBLICATION_MODE_ENV, "asynchronous please")
     monkeypatch.setenv("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")
     monkeypatch.setattr(ros, "run_container", lambda factories, args, **kw: pytest.fail("started with a bad mode"))
-    monkeypatch.setattr(sys, "setswitchinterval", lambda seconds: None)
     argv = ["rig_loop", "--node", "ahis_plant_sim.nodes.plant:PlantNode", "--ros-args", "-p", "clock_mode:=realtime"]
     assert rig_loop.main(argv) == 2
     assert "AHIS_LOOP_PUBLICATION_MODE='asynchronous please'" in capsys.readouterr().err

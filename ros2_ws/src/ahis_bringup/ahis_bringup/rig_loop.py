@@ -33,10 +33,6 @@ p99 437 → 181 µs, reading → command latency p99 501 → 293 µs (``ahis ben
 timers starved the services (the sweep's call to /roll_actuator/set_profile went unanswered
 for 5 s in 2 of 2 ``ahis bench lockstep`` runs, 2026-12-25)."""
 
-GIL_SWITCH_INTERVAL_S = 2e-4
-"""The tick thread and the executor thread share the GIL; with Python's 5 ms default a
-service callback could hold the tick back by five periods."""
-
 
 class ContainerUsageError(ValueError):
     pass
@@ -91,7 +87,6 @@ def main(argv: list[str] | None = None) -> int:
     except ContainerUsageError as exc:
         print(f"rig_loop: {exc}", file=sys.stderr, flush=True)
         return 2
-    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     from ahis_plant_sim.nodes.plant import lockstep_requested
     executor = SingleThreadedExecutor
     try:   # the environment's choices, each refused with its variable and value

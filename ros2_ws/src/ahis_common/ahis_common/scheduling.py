@@ -14,10 +14,28 @@ may set it for the whole process: a node built beside others (a test, a containe
 from __future__ import annotations
 
 import os
+import sys
 import threading
 
 PRIORITY_BOUNDS = (0, 99)
 """A priority parameter's range: 0 is normal scheduling, 1..99 a SCHED_FIFO priority."""
+
+LOOP_GIL_SWITCH_INTERVAL_S = 5e-5
+"""Python's GIL switch interval in a process whose loop thread shares the GIL with its executor's
+thread (the plant's realtime tick, the rig bridge's I/O thread): a woken tick thread waits for
+the GIL until the executor's callback drops it, at most this long after asking.
+
+Python's default (5 ms) would hold the tick back by five periods. Measured on the composed loop
+(``ahis bench loop --seconds 20``, 2026-12-25, slowed machine, in alternation), tick period error
+p99 / max, medians: 2e-4 330 µs / 3.4 ms (7 runs); 5e-5 170 µs / 5.7 ms (13 runs); 2e-5 117 µs /
+8.7 ms (9 runs); 1e-5 239 µs / 87 ms (3 runs: there the hand-overs themselves stall the tick).
+0 missed ticks and 0 bag gaps in every run. 5e-5 halves the p99 and stays well off that cliff.
+``benchmarks/wakeup_floor.py`` shows the mechanism without ROS."""
+
+
+def quick_gil_handover() -> None:
+    """Set :data:`LOOP_GIL_SWITCH_INTERVAL_S` for this process (its loop's tick owner calls it)."""
+    sys.setswitchinterval(LOOP_GIL_SWITCH_INTERVAL_S)
 
 
 def fifo_thread(priority: int, tid: int | None = None) -> None:

@@ -36,7 +36,7 @@ from ahis_common.paramfile import Field
 from ahis_common.ros import (count_subscribers, publisher, request_shutdown, run_node, set_loop_process_priority,
                               set_loop_thread_priority, subscription, use_fast_heartbeats, wait_for_observers)
 from ahis_common.ros_parameters import params_files
-from ahis_common.scheduling import PRIORITY_BOUNDS
+from ahis_common.scheduling import PRIORITY_BOUNDS, quick_gil_handover
 from ahis_common.topics import MAX_CATCH_UP_TICKS, TICK_PERIOD_S, topic
 from ahis_plant_sim.core.parameters import load_rig_parameters
 from ahis_plant_sim.core.rig import PLANT_MODELS, RigEmulator
@@ -156,7 +156,7 @@ class PlantNode(Node):
         if self.lockstep:
             self._start_poll_timer = self.create_timer(0.02, self._poll_start, clock=self._steady)
         else:
-            sys.setswitchinterval(2e-4)   # the executor thread must not hold the GIL for 5 ms
+            quick_gil_handover()
             set_loop_process_priority(self, cfg["tick_priority"])   # this (the executor's) thread and DDS's
             self._thread = threading.Thread(target=self._realtime_loop, name="plant_tick", daemon=True)
             self._thread.start()

@@ -19,7 +19,6 @@ rig_bridge.yaml holds their defaults, a ``--params-file`` or ``-p`` sets them.
 """
 from __future__ import annotations
 
-import sys
 import threading
 import time
 
@@ -31,7 +30,7 @@ from ahis_common.paths import config_dir
 from ahis_common.ros import (publisher, run_node, service_server, set_loop_process_priority,
                               set_loop_thread_priority, stamp_from_ns, subscription)
 from ahis_common.ros_parameters import load_node_configuration
-from ahis_common.scheduling import PRIORITY_BOUNDS
+from ahis_common.scheduling import PRIORITY_BOUNDS, quick_gil_handover
 from ahis_common.topics import topic
 
 from ahis_rig_bridge.config import SCHEMA, SECTION, bridge_config
@@ -45,9 +44,6 @@ PRESENCE_CHECK_S = 0.05
 KEEPALIVE_S = 0.01
 """Without new commands, the gate's output is rewritten this often: keeps the device's 50 ms
 watchdog fed and carries the host's own watchdog/trip/latch decisions to the device."""
-GIL_SWITCH_INTERVAL_S = 0.0005
-"""The I/O thread and the executor share the GIL; Python's default 5 ms hand-over would
-delay a command callback by up to five ticks."""
 
 PARAMETERS = {
     **SCHEMA,
@@ -69,7 +65,7 @@ class RigBridge(Node):
     def __init__(self, **node_options) -> None:
         """``node_options``: rclpy Node keywords (a container passes ``cli_args``, ``use_global_arguments``)."""
         super().__init__("rig_bridge", **node_options)
-        sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
+        quick_gil_handover()
         conf = load_node_configuration(self, PARAMETERS, config_dir("ahis_rig_bridge") / "rig_bridge.yaml", SECTION)
         params = conf.values
         self.cfg = bridge_config(params, conf.source)
