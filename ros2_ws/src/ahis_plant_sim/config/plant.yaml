@@ -16,7 +16,7 @@ plant:
     lockstep_min_subscribers: 0    # also wait for this many /rig/adc subscribers before tick 0
     # realtime: sleep until deadline - this, then spin on the clock; 0 = sleep only. The spin runs at the
     # tick's real-time priority holding the GIL, so on 2 cores it takes the CPU the graph's readers need
-    # (they fall behind and lose samples: README, issue-14 loop row); worth it only with cores to spare.
+    # (they fall behind and lose samples: benchmarks/README.md, measurement history, issue-14 loop row); worth it only with cores to spare.
     realtime_spin_s: 0.0
     tick_priority: 50              # realtime, composed layout: SCHED_FIFO priority 1..99 of the tick thread (the executor thread gets one less, DDS's threads five less); refused without CAP_SYS_NICE: a warning, normal scheduling. 0 = normal scheduling. The separate layout always runs at normal priority
     timing_report_file: ""         # write timing statistics (JSON) here at exit (realtime: tick period error; lockstep: speed)
