@@ -60,7 +60,8 @@ def monitor(launcher, ros_node):
     proc = launcher.node("safety_monitor")
     launcher.wait_ready(["safety_monitor"])
     probe = Probe(ros_node)
-    assert wait_for_subscribers(ros_node, topic("motor_command").name, timeout_s=DISCOVERY_S)
+    for key in probe.pubs:   # each topic matches on its own: a stream still unmatched reads as silent
+        assert wait_for_subscribers(ros_node, topic(key).name, timeout_s=DISCOVERY_S), key
     wait_until(lambda: probe.latest() is not None, 30, probe.spin, "the latched SafetyStatus")
     yield probe, proc
     probe.close()
