@@ -58,6 +58,9 @@ def test_a_loop_node_named_own_process_runs_alone_beside_the_container():
 
 @pytest.mark.parametrize("layout", G.LAYOUTS)
 def test_a_lockstep_graph_runs_on_shared_memory_and_its_observers_batch_scheduled(layout):
+    from ahis_common import ros
+    assert f"{ros.LOOP_TRANSPORT_ENV}=shm" in G.LOCKSTEP_PREFIX
+    assert f"{ros.NODE_EXECUTOR_ENV}=single" in G.LOCKSTEP_PREFIX   # deterministic: no machine-timed replies
     specs = G.graph("emulated")
     lockstep = G.processes(specs, layout, {"plant": {"clock_mode": "lockstep"}})
     realtime = G.processes(specs, layout, {"plant": {"clock_mode": "realtime"}})

@@ -1,4 +1,4 @@
-"""Which executor a process spins: ``ahis_common.ros.executor_from_env`` and the safety monitor's main.
+"""Which executor a process spins: ``ahis_common.ros.executor_from_env``, the safety monitor's main and the loop nodes' mains.
 
 No processes: run_node is replaced, so what is checked is the choice handed to it. That each
 executor serves a node is tested elsewhere (tests/bringup/test_run_node_shutdown.py, and every
@@ -48,3 +48,29 @@ def test_the_safety_monitor_process_spins_the_chosen_executor(value, status, exe
     assert [e.__name__ for e in spun] == ([executor] if executor else [])
     if executor is None:
         assert "AHIS_MONITOR_EXECUTOR must be 'events' or 'single', got 'multi'" in capsys.readouterr().err
+
+
+LOOP_NODE_MAINS = ("ahis_plant_sim.nodes.lvdt_sensor", "ahis_plant_sim.nodes.pressure_sensor",
+                   "ahis_plant_sim.nodes.roll_actuator", "ahis_lqg.nodes.compensator")
+
+
+@pytest.mark.parametrize("module", LOOP_NODE_MAINS)
+@pytest.mark.parametrize("value, status, executor", [(None, 0, "events_executor"), ("single", 0, "SingleThreadedExecutor"),
+                                                     ("fast", 2, None)])
+def test_a_loop_node_in_its_own_process_spins_the_chosen_executor(module, value, status, executor, monkeypatch, capsys):
+    pytest.importorskip("rclpy")
+    import importlib
+
+    from ahis_common import ros
+    main = importlib.import_module(module).main
+    if value is None:
+        monkeypatch.delenv(ros.NODE_EXECUTOR_ENV, raising=False)
+    else:
+        monkeypatch.setenv(ros.NODE_EXECUTOR_ENV, value)
+    spun = []
+    monkeypatch.setattr(ros, "run_node", lambda factory, args, executor_factory: spun.append(executor_factory) or 0)
+    assert main([]) == status
+    assert [e.__name__ for e in spun] == ([executor] if executor else [])
+    if executor is None:
+        err = capsys.readouterr().err
+        assert "AHIS_NODE_EXECUTOR must be 'events' or 'single', got 'fast'" in err and "Node:" in err

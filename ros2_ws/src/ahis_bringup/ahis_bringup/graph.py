@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ahis_common.paths import executable_path, share_dir
-from ahis_common.ros import LOOP_TRANSPORT_ENV
+from ahis_common.ros import LOOP_TRANSPORT_ENV, NODE_EXECUTOR_ENV
 from ahis_common.topics import namespace_remaps
 
 
@@ -97,9 +97,10 @@ lockstep loops share the two cores, as the tests' two workers do. In real time t
 monitor run SCHED_FIFO and no reader pre-empts them: nothing changes there (a monitor whose
 ``scheduling_priority`` is set replaces the batch policy with its own). Without ``chrt``
 (util-linux) the observers run at normal scheduling."""
-LOCKSTEP_PREFIX = ("env", f"{LOOP_TRANSPORT_ENV}=shm")
-"""Command prefix of every process of a lockstep graph: the 1 kHz streams over shared memory
-(``ahis_common.ros.LOOP_TRANSPORT_ENV``, whose docstring gives the measurement)."""
+LOCKSTEP_PREFIX = ("env", f"{LOOP_TRANSPORT_ENV}=shm", f"{NODE_EXECUTOR_ENV}=single")
+"""Command prefix of every process of a lockstep graph: the 1 kHz streams over shared memory, and
+the loop's nodes on their own spin the SingleThreadedExecutor (``ahis_common.ros``:
+``LOOP_TRANSPORT_ENV``, ``NODE_EXECUTOR_ENV``, whose docstrings give the measurements)."""
 COMPENSATOR_WITHOUT_MONITOR = {"safety_timeout_s": 0.0}
 """The compensator's overrides in a graph that runs no safety monitor on purpose (a test or a
 benchmark of the loop alone): it then arms without one (compensator.yaml, ``safety_timeout_s``)."""

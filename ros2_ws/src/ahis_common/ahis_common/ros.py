@@ -877,6 +877,31 @@ def executor_from_env(env_name: str, default: str = "events") -> Callable[[], ob
     return EXECUTORS[choice]
 
 
+NODE_EXECUTOR_ENV = "AHIS_NODE_EXECUTOR"
+"""``events`` (unset: the default) or ``single``: the executor of a loop node that runs in its own
+process (the separate layout, ``ros2 run``): lvdt_sensor, pressure_sensor, roll_actuator and
+compensator, through :func:`run_loop_node`. There every reading crosses a process and wakes the
+receiver's executor, and the SingleThreadedExecutor's wait-set rebuilds in Python cost more than
+the tick: the real-time separate layout fell ~250 ms behind and lost samples. ``ahis bench loop
+--seconds 20 --layout separate``, 3 alternating rounds, 2026-12-25, slowed machine: single missed
+28 / 14 / 8.7 %, latency p50 252 / 177 / 202 ms, 5 953 / 2 941 / 1 822 bag gaps; events missed
+0 / 0 / 0, latency p50 2.6 / 4.9 / 6.1 ms, p99 44 / 64 / 58 ms, 0 bag gaps. A lockstep graph sets
+``single`` (``ahis_bringup.graph.LOCKSTEP_PREFIX``): in separate lockstep (2 rounds) events ran
+0.73x / 0.87x against 0.37x / 0.48x, but one run missed 2 deadlines (a reply held 0.5 s), and a
+lockstep run must not depend on the machine's timing."""
+
+
+def run_loop_node(factory: Callable[[], Node], args: Optional[list[str]] = None) -> int:
+    """``main()`` of a loop node in its own process: :func:`run_node` with the executor
+    :data:`NODE_EXECUTOR_ENV` names. A bad value: one line naming it, exit status 2."""
+    try:
+        executor = executor_from_env(NODE_EXECUTOR_ENV)
+    except ValueError as exc:
+        print(f"{getattr(factory, '__name__', 'node')}: {exc}", file=sys.stderr, flush=True)
+        return 2
+    return run_node(factory, args, executor_factory=executor)
+
+
 def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None,
              executor_factory: Callable[[], object] = SingleThreadedExecutor) -> int:
     """The whole ``main()`` of a node: init, build, announce readiness, spin, clean shutdown.

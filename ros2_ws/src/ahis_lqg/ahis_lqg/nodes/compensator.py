@@ -23,7 +23,7 @@ import time
 from ahis_common.paths import config_dir
 from ahis_common.paramfile import ParameterFileError
 from ahis_common.ros_parameters import load_node_configuration
-from ahis_common.ros import publisher, service_server, stamp_from_ns, stamp_to_ns, subscription, run_node, take_next
+from ahis_common.ros import publisher, service_server, stamp_from_ns, stamp_to_ns, subscription, run_loop_node, take_next
 from ahis_common.topics import MAX_CATCH_UP_TICKS, TICK_PERIOD_S
 from ahis_lqg.core import compensator as core
 from ahis_plant_sim.core.profiles import ProfileError, ProfileSpec, make_profile, start_tick
@@ -377,4 +377,4 @@ class CompensatorNode(Node):
 
 
 def main(args=None) -> int:
-    return run_node(CompensatorNode, args)
+    return run_loop_node(CompensatorNode, args)

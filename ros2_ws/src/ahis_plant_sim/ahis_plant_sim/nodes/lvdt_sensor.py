@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from ahis_common.ros import run_node
+from ahis_common.ros import run_loop_node
 from ahis_plant_sim.nodes._sensor_node import SensorNode
 
 
@@ -23,7 +23,7 @@ class LvdtSensorNode(SensorNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(LvdtSensorNode, args)
+    return run_loop_node(LvdtSensorNode, args)
 
 
 if __name__ == "__main__":

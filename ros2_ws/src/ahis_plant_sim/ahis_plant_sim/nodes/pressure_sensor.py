@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from ahis_common.ros import run_node
+from ahis_common.ros import run_loop_node
 from ahis_plant_sim.nodes._sensor_node import SensorNode
 
 
@@ -21,7 +21,7 @@ class PressureSensorNode(SensorNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(PressureSensorNode, args)
+    return run_loop_node(PressureSensorNode, args)
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@ from rclpy.node import Node
 
 from ahis_common.limits import MAX_ROLL_MOMENT_NM
 from ahis_common.paramfile import Field
-from ahis_common.ros import publisher, run_node, service_server, subscription
+from ahis_common.ros import publisher, run_loop_node, service_server, subscription
 from ahis_common.topics import TICK_PERIOD_S
 from ahis_plant_sim.core.profiles import NO_PROFILE, Profile, ProfileError, ProfileSpec, make_profile, start_tick
 from ahis_plant_sim.nodes._params import load_node_config
@@ -83,7 +83,7 @@ class RollActuatorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(RollActuatorNode, args)
+    return run_loop_node(RollActuatorNode, args)
 
 
 if __name__ == "__main__":
