@@ -883,12 +883,14 @@ process (the separate layout, ``ros2 run``): lvdt_sensor, pressure_sensor, roll_
 compensator, through :func:`run_loop_node`. There every reading crosses a process and wakes the
 receiver's executor, and the SingleThreadedExecutor's wait-set rebuilds in Python cost more than
 the tick: the real-time separate layout fell ~250 ms behind and lost samples. ``ahis bench loop
---seconds 20 --layout separate``, 3 alternating rounds, 2026-12-25, slowed machine: single missed
-28 / 14 / 8.7 %, latency p50 252 / 177 / 202 ms, 5 953 / 2 941 / 1 822 bag gaps; events missed
-0 / 0 / 0, latency p50 2.6 / 4.9 / 6.1 ms, p99 44 / 64 / 58 ms, 0 bag gaps. A lockstep graph sets
+--seconds 20 --layout separate``, 2026-12-25, slowed machine, two sittings of 3 alternating rounds:
+single missed 28 / 14 / 8.7 % and 29 / 23 / 3.4 %, latency p50 177–252 ms; events missed 0 / 0 / 0
+and 0.5 / 2.7 / 2.0 %, latency p50 2.6–6.1 ms and 14–26 ms (bag gaps 5 953 / 2 941 / 1 822 and
+5 801 / 5 160 / 676 against 0 / 0 / 0 and 101 / 824 / 405). Better in every pair, but the layout
+still does not hold real time on two cores: the composed one does. A lockstep graph sets
 ``single`` (``ahis_bringup.graph.LOCKSTEP_PREFIX``): in separate lockstep (2 rounds) events ran
-0.73x / 0.87x against 0.37x / 0.48x, but one run missed 2 deadlines (a reply held 0.5 s), and a
-lockstep run must not depend on the machine's timing."""
+0.73x / 0.87x against 0.37x / 0.48x, but one of those runs missed 2 deadlines (a command 0.5 s
+late), and a missed deadline makes a lockstep run's results depend on the machine."""
 
 
 def run_loop_node(factory: Callable[[], Node], args: Optional[list[str]] = None) -> int:
