@@ -50,7 +50,7 @@ def test_the_safety_monitor_process_spins_the_chosen_executor(value, status, exe
         assert "AHIS_MONITOR_EXECUTOR must be 'events' or 'single', got 'multi'" in capsys.readouterr().err
 
 
-LOOP_NODE_MAINS = ("ahis_plant_sim.nodes.lvdt_sensor", "ahis_plant_sim.nodes.pressure_sensor",
+LOOP_NODE_MAINS = ("ahis_plant_sim.nodes.plant", "ahis_plant_sim.nodes.lvdt_sensor", "ahis_plant_sim.nodes.pressure_sensor",
                    "ahis_plant_sim.nodes.roll_actuator", "ahis_lqg.nodes.compensator")
 
 
@@ -69,8 +69,26 @@ def test_a_loop_node_in_its_own_process_spins_the_chosen_executor(module, value,
         monkeypatch.setenv(ros.NODE_EXECUTOR_ENV, value)
     spun = []
     monkeypatch.setattr(ros, "run_node", lambda factory, args, executor_factory: spun.append(executor_factory) or 0)
-    assert main([]) == status
+    assert main([]) == status     # the installed plant.yaml: real time
     assert [e.__name__ for e in spun] == ([executor] if executor else [])
     if executor is None:
         err = capsys.readouterr().err
         assert "AHIS_NODE_EXECUTOR must be 'events' or 'single', got 'fast'" in err and "Node:" in err
+
+
+@pytest.mark.parametrize("value", [None, "events"])
+def test_a_lockstep_plant_always_spins_the_single_threaded_executor(value, monkeypatch):
+    """Its zero-period timers drive the ticks; under the EventsExecutor they starve its services."""
+    pytest.importorskip("rclpy")
+    from ahis_common import ros
+    from ahis_plant_sim.nodes import plant
+    if value is None:
+        monkeypatch.delenv(ros.NODE_EXECUTOR_ENV, raising=False)
+    else:
+        monkeypatch.setenv(ros.NODE_EXECUTOR_ENV, value)
+    spun, heartbeats = [], []
+    monkeypatch.setattr(plant, "use_fast_heartbeats", lambda: heartbeats.append(True))
+    monkeypatch.setattr(plant, "run_node", lambda factory, args, executor_factory=None: spun.append(executor_factory) or 0)
+    monkeypatch.setattr(ros, "run_node", lambda factory, args, executor_factory: spun.append(executor_factory) or 0)
+    assert plant.main(["plant", "--ros-args", "-p", "clock_mode:=lockstep"]) == 0
+    assert spun == [None] and heartbeats == [True]    # run_node's default: the SingleThreadedExecutor

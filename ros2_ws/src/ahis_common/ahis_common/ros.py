@@ -879,8 +879,9 @@ def executor_from_env(env_name: str, default: str = "events") -> Callable[[], ob
 
 NODE_EXECUTOR_ENV = "AHIS_NODE_EXECUTOR"
 """``events`` (unset: the default) or ``single``: the executor of a loop node that runs in its own
-process (the separate layout, ``ros2 run``): lvdt_sensor, pressure_sensor, roll_actuator and
-compensator, through :func:`run_loop_node`. There every reading crosses a process and wakes the
+process (the separate layout, ``ros2 run``): lvdt_sensor, pressure_sensor, roll_actuator,
+compensator, and the plant in real time (in lockstep its zero-period timers need the
+SingleThreadedExecutor), through :func:`run_loop_node`. There every reading crosses a process and wakes the
 receiver's executor, and the SingleThreadedExecutor's wait-set rebuilds in Python cost more than
 the tick: the real-time separate layout fell ~250 ms behind and lost samples. ``ahis bench loop
 --seconds 20 --layout separate``, 2026-12-25, slowed machine, two sittings of 3 alternating rounds:
@@ -890,7 +891,9 @@ and 0.5 / 2.7 / 2.0 %, latency p50 2.6–6.1 ms and 14–26 ms (bag gaps 5 953 /
 still does not hold real time on two cores: the composed one does. A lockstep graph sets
 ``single`` (``ahis_bringup.graph.LOCKSTEP_PREFIX``): in separate lockstep (2 rounds) events ran
 0.73x / 0.87x against 0.37x / 0.48x, but one of those runs missed 2 deadlines (a command 0.5 s
-late), and a missed deadline makes a lockstep run's results depend on the machine."""
+late), and a missed deadline makes a lockstep run's results depend on the machine. The realtime
+plant too, 3 alternating rounds (the other loop nodes on events): latency p50 3.1 / 8.0 / 3.3 ms
+against 11 / 10 / 25 ms, tick period error p99 11 / 23 / 12 ms against 34 / 30 / 70 ms."""
 
 
 def run_loop_node(factory: Callable[[], Node], args: Optional[list[str]] = None) -> int:

@@ -33,8 +33,9 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from ahis_common.paramfile import Field
-from ahis_common.ros import (count_subscribers, publisher, request_shutdown, run_node, set_loop_process_priority,
-                              set_loop_thread_priority, subscription, use_fast_heartbeats, wait_for_observers)
+from ahis_common.ros import (count_subscribers, publisher, request_shutdown, run_loop_node, run_node,
+                              set_loop_process_priority, set_loop_thread_priority, subscription, use_fast_heartbeats,
+                              wait_for_observers)
 from ahis_common.ros_parameters import params_files
 from ahis_common.scheduling import PRIORITY_BOUNDS, quick_gil_handover
 from ahis_common.topics import MAX_CATCH_UP_TICKS, TICK_PERIOD_S, topic
@@ -477,7 +478,8 @@ def lockstep_requested(cli_args: list[str]) -> bool:
 def main(args: list[str] | None = None) -> int:
     if lockstep_requested(list(sys.argv if args is None else args)):
         use_fast_heartbeats()   # lockstep back-pressure (BACKPRESSURE_TICKS)
-    return run_node(PlantNode, args)   # timers on the steady clock: SingleThreadedExecutor
+        return run_node(PlantNode, args)   # zero-period timers drive the ticks: the SingleThreadedExecutor
+    return run_loop_node(PlantNode, args)
 
 
 if __name__ == "__main__":
