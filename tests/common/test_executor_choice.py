@@ -41,9 +41,8 @@ def test_the_safety_monitor_process_spins_the_chosen_executor(value, status, exe
     else:
         monkeypatch.setenv(safety_monitor.EXECUTOR_ENV, value)
     spun = []
-    monkeypatch.setattr(safety_monitor, "use_loopback_udp", lambda: None)
     monkeypatch.setattr(safety_monitor, "run_node",
-                        lambda factory, args, executor_factory: spun.append(executor_factory) or 0)
+                        lambda factory, args, executor_factory, loopback_udp: spun.append(executor_factory) or 0)
     assert safety_monitor.main([]) == status
     assert [e.__name__ for e in spun] == ([executor] if executor else [])
     if executor is None:

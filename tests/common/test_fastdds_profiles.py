@@ -65,7 +65,7 @@ def test_the_experiment_processes_heartbeat_fast(module, monkeypatch):
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")   # restored after: main may move it
     monkeypatch.setenv("FASTDDS_DEFAULT_PROFILES_FILE", str(TEST_PROFILE))
     monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", str(TEST_PROFILE))
-    monkeypatch.setattr(node_module, "run_node", lambda *a, **k: 0)
+    monkeypatch.setattr(ros, "_run", lambda *a, **k: 0)   # run_node takes the profile, then would start
     assert node_module.main([]) == 0
     assert _heartbeat_ns(ET.parse(os.environ["FASTDDS_DEFAULT_PROFILES_FILE"]).getroot()) == [10_000_000]
 
@@ -153,7 +153,7 @@ def test_the_readers_of_the_loop_streams_take_the_loopback_transport(module, mon
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     monkeypatch.setenv("FASTDDS_DEFAULT_PROFILES_FILE", str(TEST_PROFILE))
     monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", str(TEST_PROFILE))
-    monkeypatch.setattr(node_module, "run_node", lambda *a, **k: 0)
+    monkeypatch.setattr(ros, "_run", lambda *a, **k: 0)   # run_node takes the profile, then would start
     assert node_module.main([]) == 0
     chosen = ET.parse(os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"]).getroot()
     assert _default_participant(chosen).find("f:rtps/f:userTransports", NS) is not None
@@ -167,3 +167,20 @@ def test_the_loopback_transport_takes_a_deep_receive_buffer_and_the_default_send
     descriptor = ET.parse(LOOPBACK_PROFILE).getroot().find("f:transport_descriptors/f:transport_descriptor", NS)
     assert int(descriptor.find("f:receiveBufferSize", NS).text) >= 4 * 1024 * 1024
     assert descriptor.find("f:sendBufferSize", NS) is None
+
+
+@pytest.mark.parametrize("module", ["ahis_safety.nodes.safety_monitor", "ahis_sysid.nodes.recorder",
+                                    "ahis_sysid.nodes.sweep_manager", "ahis_live.nodes.live_view"])
+def test_a_reader_of_the_loop_refuses_an_unknown_transport_before_it_starts(module, monkeypatch, capsys):
+    """The readers take the loopback profile through run_node: a bad value is one line and exit 2,
+    before rclpy starts (no traceback, no node built)."""
+    import importlib
+    import os
+    for var in ("FASTDDS_DEFAULT_PROFILES_FILE", "FASTRTPS_DEFAULT_PROFILES_FILE"):   # main's heartbeats, undone after
+        monkeypatch.setenv(var, os.environ.get(var, ""))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv(ros.LOOP_TRANSPORT_ENV, "carrier pigeon")
+    monkeypatch.setattr(ros, "_run", lambda *a, **k: pytest.fail("started with a bad transport"))
+    main = importlib.import_module(module).main
+    assert main([]) == 2
+    assert f"configuration error: {ros.LOOP_TRANSPORT_ENV}='carrier pigeon'" in capsys.readouterr().err

@@ -881,19 +881,15 @@ NODE_EXECUTOR_ENV = "AHIS_NODE_EXECUTOR"
 """``events`` (unset: the default) or ``single``: the executor of a loop node that runs in its own
 process (the separate layout, ``ros2 run``): lvdt_sensor, pressure_sensor, roll_actuator,
 compensator, and the plant in real time (in lockstep its zero-period timers need the
-SingleThreadedExecutor), through :func:`run_loop_node`. There every reading crosses a process and wakes the
-receiver's executor, and the SingleThreadedExecutor's wait-set rebuilds in Python cost more than
-the tick: the real-time separate layout fell ~250 ms behind and lost samples. ``ahis bench loop
---seconds 20 --layout separate``, 2026-12-25, slowed machine, two sittings of 3 alternating rounds:
-single missed 28 / 14 / 8.7 % and 29 / 23 / 3.4 %, latency p50 177–252 ms; events missed 0 / 0 / 0
-and 0.5 / 2.7 / 2.0 %, latency p50 2.6–6.1 ms and 14–26 ms (bag gaps 5 953 / 2 941 / 1 822 and
-5 801 / 5 160 / 676 against 0 / 0 / 0 and 101 / 824 / 405). Better in every pair, but the layout
-still does not hold real time on two cores: the composed one does. A lockstep graph sets
-``single`` (``ahis_bringup.graph.LOCKSTEP_PREFIX``): in separate lockstep (2 rounds) events ran
-0.73x / 0.87x against 0.37x / 0.48x, but one of those runs missed 2 deadlines (a command 0.5 s
-late), and a missed deadline makes a lockstep run's results depend on the machine. The realtime
-plant too, 3 alternating rounds (the other loop nodes on events): latency p50 3.1 / 8.0 / 3.3 ms
-against 11 / 10 / 25 ms, tick period error p99 11 / 23 / 12 ms against 34 / 30 / 70 ms."""
+SingleThreadedExecutor), through :func:`run_loop_node`. There every reading crosses a process and
+wakes the receiver's executor, and the SingleThreadedExecutor's wait-set rebuilds in Python cost
+more than the tick. ``ahis bench loop --seconds 20 --layout separate`` (2026-12-25, slowed machine,
+two sittings of 3 alternating rounds): missed 3.4–29 % → 0–2.7 %, latency p50 177–252 ms →
+2.6–26 ms; the plant on it as well: latency p50 10–25 → 3–8 ms. Better in every pair, but the
+layout still does not hold real time on two cores (the composed one does). A lockstep graph sets
+``single`` (``ahis_bringup.graph.LOCKSTEP_PREFIX``): with events one of two separate lockstep runs
+missed 2 deadlines, and a missed deadline makes a lockstep run's results depend on the machine.
+benchmarks/README.md's measurement history has every figure."""
 
 
 def run_loop_node(factory: Callable[[], Node], args: Optional[list[str]] = None) -> int:
@@ -908,8 +904,11 @@ def run_loop_node(factory: Callable[[], Node], args: Optional[list[str]] = None)
 
 
 def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None,
-             executor_factory: Callable[[], object] = SingleThreadedExecutor) -> int:
+             executor_factory: Callable[[], object] = SingleThreadedExecutor, loopback_udp: bool = False) -> int:
     """The whole ``main()`` of a node: init, build, announce readiness, spin, clean shutdown.
+
+    ``loopback_udp``: a reader of the loop's 1 kHz streams; :func:`use_loopback_udp` before
+    ``rclpy.init`` (its docstring says why), a bad :data:`LOOP_TRANSPORT_ENV` refused as below.
 
     Once built, every object made so far is frozen out of the garbage collector's walks
     (``gc.freeze``), so a full collection cannot stall a real-time thread for tens of ms.
@@ -931,6 +930,12 @@ def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None,
     A :class:`ParameterFileError` or ``ValueError`` raised while building the node is printed
     as one line and gives exit status 2.
     """
+    if loopback_udp:
+        try:
+            use_loopback_udp()
+        except ValueError as exc:
+            print(f"[node] configuration error: {exc}", file=sys.stderr, flush=True)
+            return 2
     return _run([factory], args if args is not None else sys.argv, executor_factory, composed=False)
 
 

@@ -35,7 +35,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from ahis_common.paths import config_dir
 from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
-from ahis_common.ros import qos_profile, run_node, take_next, use_loopback_udp
+from ahis_common.ros import qos_profile, run_node, take_next
 from ahis_common.topics import TOPICS, Topic
 
 TOPICS_BY_NAME = {t.name: t for t in TOPICS.values()}
@@ -235,8 +235,7 @@ class LiveView(Node):
 
 
 def main(args=None) -> int:
-    use_loopback_udp()   # a reader of the 1 kHz streams: UDP on 127.0.0.1, a deep receive buffer
-    return run_node(LiveView, args)
+    return run_node(LiveView, args, loopback_udp=True)   # a reader of the 1 kHz streams
 
 
 if __name__ == "__main__":

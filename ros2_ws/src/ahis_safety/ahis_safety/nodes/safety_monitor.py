@@ -25,7 +25,7 @@ from ahis_common.cdr import ScalarReader
 from ahis_common.paths import config_dir
 from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import (PolledStreams, executor_from_env, publisher, run_node, service_server, stamp_from_ns,
-                              subscription, use_loopback_udp)
+                              subscription)
 from ahis_common.scheduling import fifo_process
 from ahis_common.topics import topic
 from ahis_safety.core.diagnostics import diagnostic_entries
@@ -215,8 +215,7 @@ def main(args=None) -> int:
         return 2
     # the process that judges the streams: a reader joining must not stall its receiving
     # (with shared memory: ~333 ms silences and stale trips, benchmarks/reader_join.py)
-    use_loopback_udp()
-    return run_node(lambda: SafetyMonitorNode(own_process=True), args, executor_factory=executor)
+    return run_node(lambda: SafetyMonitorNode(own_process=True), args, executor_factory=executor, loopback_udp=True)
 
 
 if __name__ == "__main__":

@@ -33,8 +33,7 @@ from rclpy.serialization import deserialize_message
 from ahis_common.paths import config_dir
 from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
-from ahis_common.ros import (drained_subscription, qos_profile, run_node, service_server, use_fast_heartbeats,
-                             use_loopback_udp)
+from ahis_common.ros import drained_subscription, qos_profile, run_node, service_server, use_fast_heartbeats
 from ahis_common.topics import recorded_topics, topic
 from ahis_sysid.bag import BagError, BagTopic, BagWriter
 
@@ -244,8 +243,7 @@ def topic_by_any(name: str):
 
 def main(args=None) -> int:
     use_fast_heartbeats()   # a dropped start/stop reply is resent within ~10 ms
-    use_loopback_udp()      # must lose none of the 1 kHz streams (its docstring says how)
-    return run_node(Recorder, args)
+    return run_node(Recorder, args, loopback_udp=True)   # must lose none of the 1 kHz streams
 
 
 if __name__ == "__main__":

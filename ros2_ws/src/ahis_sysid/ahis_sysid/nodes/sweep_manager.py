@@ -43,7 +43,7 @@ from ahis_common.paths import config_dir
 from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import (PolledStreams, publisher, run_node, service_client, service_server, stamp_from_ns,
-                             stamp_to_ns, subscription, use_fast_heartbeats, use_loopback_udp)
+                             stamp_to_ns, subscription, use_fast_heartbeats)
 from ahis_common.topics import TICK_RATE_HZ, action, relative, service, topic
 from ahis_sysid.core.sweep_plan import (
     ChannelLimits, DropTestRequest, PlanRules, SweepRequest, SweepRequestError, plan_drop_test, plan_sweep,
@@ -587,10 +587,10 @@ class SweepManager(Node):
 
 def main(args=None) -> int:
     use_fast_heartbeats()   # a dropped marker or service request is resent within ~10 ms
-    use_loopback_udp()      # a reader of the 1 kHz /rig/adc (its docstring says why)
     # a running action's execute callback holds one thread for the run; the run's service calls
     # and the other handlers need the rest
-    return run_node(SweepManager, args, executor_factory=lambda: MultiThreadedExecutor(num_threads=6))
+    return run_node(SweepManager, args, executor_factory=lambda: MultiThreadedExecutor(num_threads=6),
+                    loopback_udp=True)   # a reader of the 1 kHz /rig/adc
 
 
 if __name__ == "__main__":
