@@ -9,12 +9,12 @@ import pytest
 import rclpy
 
 from ahis_bringup.graph import COMPENSATOR_WITHOUT_MONITOR
-from ahis_bringup.graphcheck import wait_for_subscribers
 from ahis_common.ros import call_service, publisher, stamp_from_ns, subscription
 from ahis_common.topics import service as service_of, topic
 from ahis_lqg.core import compensator as core
 from ahis_lqg.core import compfile, presets
 from ahis_msgs.msg import LvdtReading
+from harness import wait_until
 from timeouts import DISCOVERY_S, SERVICE_CALL_S
 
 pytestmark = pytest.mark.ros
@@ -53,8 +53,12 @@ def start(launcher, ros_node, **params):
     # the test plays sensor and plant but not the safety monitor (tests/safety/test_monitor_loss.py does)
     launcher.node("compensator", **{**COMPENSATOR_WITHOUT_MONITOR, **params})
     launcher.wait_ready(["compensator"])
-    assert wait_for_subscribers(ros_node, topic("lvdt").name, timeout_s=DISCOVERY_S), launcher.logs()
     rig = Rig(ros_node)
+    # each of the test's endpoints matches on its own: a reading sent before its writer matched,
+    # or a command sent before the test's reader matched, is lost (volatile durability)
+    wait_until(lambda: rig.pub.get_subscription_count() >= 1 and all(s.get_publisher_count() >= 1 for s in rig.subs),
+               DISCOVERY_S, lambda: rclpy.spin_once(ros_node, timeout_sec=0.05),
+               lambda: f"the test's endpoints to match the compensator's\n{launcher.logs()}")
     return rig
 
 

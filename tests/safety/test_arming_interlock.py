@@ -10,7 +10,6 @@ import time
 import pytest
 import rclpy
 
-from ahis_bringup.graphcheck import wait_for_subscribers
 from ahis_common import limits as L
 from ahis_common.ros import call_service, publisher, subscription
 from ahis_common.topics import service, topic
@@ -32,7 +31,10 @@ def test_arming_is_refused_while_tripped_and_allowed_after_reset(launcher, ros_n
     csub = subscription(ros_node, "controller_status", controller.append)
     cmd = publisher(ros_node, "motor_command")
     try:
-        assert wait_for_subscribers(ros_node, topic("motor_command").name, timeout_s=DISCOVERY_S)
+        # each endpoint matches on its own: a command or a status sent before its match is lost
+        wait_until(lambda: cmd.get_subscription_count() >= 1 and sub.get_publisher_count() >= 1
+                   and csub.get_publisher_count() >= 1, DISCOVERY_S,
+                   lambda: rclpy.spin_once(ros_node, timeout_sec=0.05), "the test's endpoints to match")
         time.sleep(1.0)
         over = L.motor_speed_from_actuator_speed(L.LIMIT_BY_NAME["volumetric_flow"].limit / L.ACTUATOR_AREA_M2)
         cmd.publish(topic("motor_command").msg_class(sequence=1, motor_speed_rad_s=0.95 * over))

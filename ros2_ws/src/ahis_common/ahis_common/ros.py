@@ -143,7 +143,7 @@ LOOP_DDS_PRIORITY_OFFSET = -5
 """The rig-loop container's DDS threads run this far below the tick thread's priority."""
 
 
-def set_loop_thread_priority(node: Node, priority: int) -> None:
+def set_loop_thread_priority(node: Node, priority: int) -> bool:
     """SCHED_FIFO at ``priority`` for the calling thread — the tick owner's loop thread (the
     plant's tick thread, the rig bridge's I/O thread) — when ``node`` runs in the composed
     layout, where the whole loop runs in that one thread, as ros2_control's controller manager
@@ -153,17 +153,20 @@ def set_loop_thread_priority(node: Node, priority: int) -> None:
     ``priority`` 0 is normal scheduling. In the separate layout the rest of the loop runs in
     other processes at normal priority, and one real-time process starves them on two cores
     (measured: the compensator 100 ms behind, stale sensor streams): normal scheduling, said
-    once. Without CAP_SYS_NICE: a warning, normal scheduling.
+    once. Without CAP_SYS_NICE: a warning, normal scheduling. Returns whether the thread now
+    runs at SCHED_FIFO.
     """
     if priority <= 0:
-        return
+        return False
     if in_process_bus(node) is None:
         node.get_logger().info(f"tick_priority {priority} applies in the composed layout only; normal scheduling")
-        return
+        return False
     try:
         fifo_thread(priority)
     except (AttributeError, OSError) as exc:
         node.get_logger().warning(f"tick_priority {priority}: SCHED_FIFO refused ({exc}); normal scheduling")
+        return False
+    return True
 
 
 def set_loop_process_priority(node: Node, priority: int) -> None:
@@ -252,7 +255,10 @@ def use_asynchronous_writes() -> None:
     p99 0.7-2.4 ms; asynchronously 0.20-0.24 ms and 0.16-0.44 ms, no sample missed, 0 bag gaps
     in either (``ahis bench loop --seconds 20``, 4 runs each, alternating, 2026-12-24, slowed
     machine). The rest of the graph keeps ``bin/env.sh``'s synchronous writes, and so does a
-    lockstep container: its back-pressure waits for the readers' acknowledgements anyway.
+    lockstep container: there the hand-off to Fast DDS's thread costs more than it frees
+    (``ahis bench lockstep --seconds 20``, composed, 4 alternating rounds, 2026-12-25, slowed
+    machine: synchronous 1.60 / 1.78 / 1.96 / 2.78x real time, asynchronous 1.14 / 1.26 / 1.55 /
+    2.15x, every sample recorded in all eight).
     :data:`LOOP_PUBLICATION_MODE_ENV` overrides; a value other than SYNCHRONOUS or ASYNCHRONOUS
     raises ValueError.
     """
@@ -894,21 +900,22 @@ benchmarks/README.md's measurement history has every figure."""
 
 def run_loop_node(factory: Callable[[], Node], args: Optional[list[str]] = None) -> int:
     """``main()`` of a loop node in its own process: :func:`run_node` with the executor
-    :data:`NODE_EXECUTOR_ENV` names. A bad value: one line naming it, exit status 2."""
-    try:
-        executor = executor_from_env(NODE_EXECUTOR_ENV)
-    except ValueError as exc:
-        print(f"{getattr(factory, '__name__', 'node')}: {exc}", file=sys.stderr, flush=True)
-        return 2
-    return run_node(factory, args, executor_factory=executor)
+    :data:`NODE_EXECUTOR_ENV` names."""
+    return run_node(factory, args, executor_env=NODE_EXECUTOR_ENV)
 
 
 def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None,
-             executor_factory: Callable[[], object] = SingleThreadedExecutor, loopback_udp: bool = False) -> int:
+             executor_factory: Callable[[], object] = SingleThreadedExecutor, loopback_udp: bool = False,
+             executor_env: Optional[str] = None) -> int:
     """The whole ``main()`` of a node: init, build, announce readiness, spin, clean shutdown.
 
-    ``loopback_udp``: a reader of the loop's 1 kHz streams; :func:`use_loopback_udp` before
-    ``rclpy.init`` (its docstring says why), a bad :data:`LOOP_TRANSPORT_ENV` refused as below.
+    The process's choices from the environment, each made before ``rclpy.init``; a bad value is
+    one line naming the variable and the value, exit status 2, no node built:
+
+    - ``executor_env``: the variable that chooses the executor instead of ``executor_factory``
+      (:func:`executor_from_env`, ``events`` when unset);
+    - ``loopback_udp``: a reader of the loop's 1 kHz streams; :func:`use_loopback_udp` (its
+      docstring says why), which reads :data:`LOOP_TRANSPORT_ENV`.
 
     Once built, every object made so far is frozen out of the garbage collector's walks
     (``gc.freeze``), so a full collection cannot stall a real-time thread for tens of ms.
@@ -930,12 +937,14 @@ def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None,
     A :class:`ParameterFileError` or ``ValueError`` raised while building the node is printed
     as one line and gives exit status 2.
     """
-    if loopback_udp:
-        try:
+    try:
+        if executor_env is not None:
+            executor_factory = executor_from_env(executor_env)
+        if loopback_udp:
             use_loopback_udp()
-        except ValueError as exc:
-            print(f"[node] configuration error: {exc}", file=sys.stderr, flush=True)
-            return 2
+    except ValueError as exc:
+        print(f"[node] configuration error: {exc}", file=sys.stderr, flush=True)
+        return 2
     return _run([factory], args if args is not None else sys.argv, executor_factory, composed=False)
 
 

@@ -14,7 +14,6 @@ Service: /safety/reset (std_srvs/Trigger) — the only way to clear a trip.
 from __future__ import annotations
 
 import math
-import sys
 import threading
 import time
 
@@ -24,8 +23,7 @@ from rclpy.node import Node
 from ahis_common.cdr import ScalarReader
 from ahis_common.paths import config_dir
 from ahis_common.ros_parameters import load_node_configuration
-from ahis_common.ros import (PolledStreams, executor_from_env, publisher, run_node, service_server, stamp_from_ns,
-                              subscription)
+from ahis_common.ros import PolledStreams, publisher, run_node, service_server, stamp_from_ns, subscription
 from ahis_common.scheduling import fifo_process
 from ahis_common.topics import topic
 from ahis_safety.core.diagnostics import diagnostic_entries
@@ -208,14 +206,9 @@ took 7.9–8.2 % of a core for that, the EventsExecutor 2.3–2.8 % (armed real-
 
 
 def main(args=None) -> int:
-    try:
-        executor = executor_from_env(EXECUTOR_ENV)
-    except ValueError as exc:
-        print(f"safety_monitor: {exc}", file=sys.stderr, flush=True)
-        return 2
     # the process that judges the streams: a reader joining must not stall its receiving
     # (with shared memory: ~333 ms silences and stale trips, benchmarks/reader_join.py)
-    return run_node(lambda: SafetyMonitorNode(own_process=True), args, executor_factory=executor, loopback_udp=True)
+    return run_node(lambda: SafetyMonitorNode(own_process=True), args, executor_env=EXECUTOR_ENV, loopback_udp=True)
 
 
 if __name__ == "__main__":
