@@ -237,8 +237,11 @@ def test_readers_joining_the_armed_loop_leave_it_armed_and_untripped(armed_rig, 
     _, threads = _fds_and_threads(pids["loop"])
     normal = [tid for tid, (pol, _p) in threads.items() if pol != os.SCHED_FIFO]
     assert not normal, f"loop process threads at normal scheduling: {normal} of {len(threads)}"
-    plant_yaml = yaml.safe_load((config_dir("ahis_plant_sim") / "plant.yaml").read_text())
-    assert max(p for _pol, p in threads.values()) == plant_yaml["plant"]["ros__parameters"]["tick_priority"]
+    plant_yaml = yaml.safe_load((config_dir("ahis_plant_sim") / "plant.yaml").read_text())["plant"]["ros__parameters"]
+    assert max(p for _pol, p in threads.values()) == plant_yaml["tick_priority"]
+    spin = f"tick thread: spin {plant_yaml['realtime_spin_s'] * 1e6:g} µs before each deadline"
+    loop = next(st.proc for st in launcher.started if "plant" in st.nodes)
+    assert spin in loop.output(), "the real-time tick thread spins as plant.yaml says"
     first = status[-1]
     for i in range(JOINS):
         reader = launcher.start(f"stream_reader_{i}", [sys.executable, str(HELPERS / "stream_reader.py")],

@@ -235,10 +235,11 @@ def test_the_real_time_timing_report_counts_every_frame_of_the_run(launcher, tmp
     of the wake-ups (a loaded separate layout reported 146 % missed that way)."""
     import json
     report = tmp_path / "timing.json"
-    plant = launcher.node("plant", duration_s=0.5, timing_report_file=str(report))
+    plant = launcher.node("plant", duration_s=0.5, timing_report_file=str(report), realtime_spin_s=1e-4)
     plant.popen.wait(timeout=PROCESS_EXIT_S)
     assert plant.popen.returncode == 0, plant.output()
     rep = json.loads(report.read_text())
+    assert rep["spin_s"] == 0.0, "a tick thread at normal scheduling (its own process) only sleeps"
     assert rep["frames"] == 500                                       # 0.5 s at 1 kHz
     # every frame is a wake-up's own, owed by one or skipped; the run can end inside a catch-up
     # burst, whose owed frames were counted late but not all published

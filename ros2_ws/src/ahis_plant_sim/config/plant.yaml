@@ -14,9 +14,10 @@ plant:
     lockstep_timeout_s: 0.5        # wall time to wait for them; expiry = missed deadline, last value held
     lockstep_start_delay_s: 0.5    # settle time after the awaited publishers appear, before tick 0
     lockstep_min_subscribers: 0    # also wait for this many /rig/adc subscribers before tick 0
-    # realtime: sleep until deadline - this, then spin on the clock; 0 = sleep only. The spin runs at the
-    # tick's real-time priority holding the GIL, so on 2 cores it takes the CPU the graph's readers need
-    # (they fall behind and lose samples: benchmarks/README.md, measurement history, issue-14 loop row); worth it only with cores to spare.
-    realtime_spin_s: 0.0
+    # realtime, tick thread at SCHED_FIFO (composed layout): sleep until deadline - this, then spin on the
+    # clock, holding the GIL; 0 = sleep only. The spin absorbs the wake-up latency (this VM: p50 ~45 µs,
+    # p99 ~100 µs, benchmarks/wakeup_floor.py) and takes ~10 % of a core from the graph's readers; 300 µs
+    # took so much that they lost samples (benchmarks/README.md, measurement history, issue-14 loop row).
+    realtime_spin_s: 0.0001
     tick_priority: 50              # realtime, composed layout: SCHED_FIFO priority 1..99 of the tick thread (the executor thread gets one less, DDS's threads five less); refused without CAP_SYS_NICE: a warning, normal scheduling. 0 = normal scheduling. The separate layout always runs at normal priority
     timing_report_file: ""         # write timing statistics (JSON) here at exit (realtime: tick period error; lockstep: speed)

@@ -5,7 +5,7 @@ MotorSpeedCommand and DisturbanceCommand. The physics is ahis_plant_sim.core.rig
 
 - realtime: a dedicated thread ticks at 1 kHz on the steady clock (time.monotonic_ns)
   with absolute deadlines: sleep until ``realtime_spin_s`` before the deadline, then spin
-  on the clock. Frame k is the state at t_k, stamped with t_k's wall time; commands are
+  on the clock (a real-time tick thread only; at normal scheduling it only sleeps). Frame k is the state at t_k, stamped with t_k's wall time; commands are
   latest-value-held and apply from the next step. A late tick publishes every frame it
   owes, back to back (a real rig's board samples on its own clock and the host reads
   the backlog: a late host delays commands, it does not lose samples); only a stall of
@@ -67,7 +67,7 @@ SCHEMA = {
     "lockstep_timeout_s": Field("float", check="positive", doc="lockstep: wall time to wait for them; expiry = missed deadline, last value held [s]"),
     "lockstep_start_delay_s": Field("float", check="nonnegative", doc="lockstep: settle time after the awaited publishers appear, before tick 0 [s]"),
     "lockstep_min_subscribers": Field("int", check="nonnegative", doc="lockstep: also wait for this many /rig/adc subscribers before tick 0"),
-    "realtime_spin_s": Field("float", check="nonnegative", doc="realtime: sleep until the deadline minus this, then spin on the clock [s]"),
+    "realtime_spin_s": Field("float", check="nonnegative", doc="realtime, tick thread at SCHED_FIFO (composed layout): sleep until the deadline minus this, then spin on the clock [s]; at normal scheduling the tick only sleeps"),
     "tick_priority": Field("int", bounds=PRIORITY_BOUNDS,
                            doc="realtime, composed layout: SCHED_FIFO priority of the tick thread, 0 = normal"),
     "timing_report_file": Field("str", doc="write timing statistics (JSON) here at exit"),
@@ -144,6 +144,7 @@ class PlantNode(Node):
         self._tick_start_ns = np.zeros(cap, dtype=np.int64)
         self._tick_late_ns = np.zeros(cap, dtype=np.int64)
         self._n_recorded = 0
+        self.spin_s = 0.0            # the spin the tick thread uses (realtime_spin_s, or none: _realtime_loop)
         self._timeout_timer = None
         self._free_run_timer = None
         self._start_poll_timer = None
@@ -350,9 +351,13 @@ class PlantNode(Node):
 
     # -- realtime ---------------------------------------------------------------------
     def _realtime_loop(self) -> None:
-        set_loop_thread_priority(self, self.cfg["tick_priority"])
+        # the spin wants a thread the scheduler leaves alone; at normal priority it would take the
+        # CPU of the separate layout's other loop processes and still be preempted
+        if set_loop_thread_priority(self, self.cfg["tick_priority"]):
+            self.spin_s = self.cfg["realtime_spin_s"]
+        self.get_logger().info(f"tick thread: spin {self.spin_s * 1e6:g} µs before each deadline")
         period = 1_000_000
-        spin = int(self.cfg["realtime_spin_s"] * 1e9)
+        spin = int(self.spin_s * 1e9)
         starts, lates, cap = self._tick_start_ns, self._tick_late_ns, self._tick_start_ns.size
         mono, sleep, wall = time.monotonic_ns, time.sleep, time.time_ns
         deadline = mono() + period
@@ -432,7 +437,7 @@ class PlantNode(Node):
         # ticks: the tick thread's wake-ups (timed); frames: every tick of the emulation, the frames a
         # wake-up published late in a catch-up (late_ticks) and those a stall skipped (missed_ticks)
         return {"ticks": int(n), "frames": int(self.k), "missed_ticks": int(self.missed_ticks),
-                "late_ticks": int(self.late_ticks),
+                "late_ticks": int(self.late_ticks), "spin_s": self.spin_s,
                 "period_error_us": {"p50": float(np.percentile(err, 50)), "p99": float(np.percentile(err, 99)),
                                     "max": float(err.max())},
                 "lateness_us": {"p50": float(np.percentile(late, 50)), "p99": float(np.percentile(late, 99)),
