@@ -5,8 +5,9 @@ MotorSpeedCommand and DisturbanceCommand. The physics is ahis_plant_sim.core.rig
 
 - realtime: a dedicated thread ticks at 1 kHz on the steady clock (time.monotonic_ns)
   with absolute deadlines: sleep until ``realtime_spin_s`` before the deadline, then spin
-  on the clock (a real-time tick thread only; at normal scheduling it only sleeps). Frame k is the state at t_k, stamped with t_k's wall time; commands are
-  latest-value-held and apply from the next step. A late tick publishes every frame it
+  on the clock (a real-time tick thread only; at normal scheduling it only sleeps). Frame
+  k is the state at t_k, stamped with t_k's wall time; commands are latest-value-held and
+  apply from the next step. A late tick publishes every frame it
   owes, back to back (a real rig's board samples on its own clock and the host reads
   the backlog: a late host delays commands, it does not lose samples); only a stall of
   more than ``MAX_CATCH_UP_TICKS`` skips frames (the missed ticks). No logging and no
