@@ -180,6 +180,30 @@ def test_passive_mode_passes_the_excitation_and_reports_it(launcher, ros_node):
         rig.close()
 
 
+def test_the_status_comes_with_the_stream_and_from_the_timer_when_the_stream_is_silent(launcher, ros_node):
+    """With readings flowing, the node's stream handler publishes the status after every
+    ``status_rate_hz``·Ts-th answered reading (in the composed layout: the tick thread, not an
+    executor callback the tick would wait for); with the stream silent the timer goes on."""
+    rate_hz = compfile_free_cfg()["status_rate_hz"]
+    every = round(1.0 / (rate_hz * TS))
+    rig = start(launcher, ros_node)
+    try:
+        n = 5 * every
+        for k in range(n):
+            rig.step(k, 0.0)
+        stream_statuses = set(range(every - 1, n, every))     # sequence of the every-th reading, and so on
+        wait_until(lambda: stream_statuses <= {s.last_sequence for s in rig.status}, DISCOVERY_S,
+                   lambda: rclpy.spin_once(ros_node, timeout_sec=0.05),
+                   lambda: f"statuses for readings {sorted(stream_statuses)}; got "
+                           f"{sorted({s.last_sequence for s in rig.status})}")
+        before = len(rig.status)
+        wait_until(lambda: len(rig.status) >= before + 3, 30 * every * TS + DISCOVERY_S,
+                   lambda: rclpy.spin_once(ros_node, timeout_sec=0.05), "statuses from the timer")
+        assert all(s.last_sequence == n - 1 for s in rig.status[before:])
+    finally:
+        rig.close()
+
+
 def test_missing_readings_raise_the_stale_flag(launcher, ros_node):
     rig = start(launcher, ros_node)
     try:

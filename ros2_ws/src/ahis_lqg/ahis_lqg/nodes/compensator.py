@@ -41,6 +41,9 @@ both means this process is far behind, and the plant's command watchdog is what 
 MAX_PREDICTED_GAP_TICKS = 100
 """Longest gap in the reading sequence the estimator is stepped through: 100 ms, the plant's
 command watchdog (plant.yaml); it bounds the catch-up work of one reading to a few ms."""
+STATUS_TIMER_SLACK = 1.5
+"""The status timer publishes once the stream's handler has not for this many status periods: a
+stream status late by jitter is not doubled, and a silent stream's statuses resume within 2.5."""
 MAX_QUEUED_SAFETY_STATUSES = 10
 """Statuses taken at most before judging the monitor's silence (the topic keeps only the newest)."""
 
@@ -94,7 +97,15 @@ class CompensatorNode(Node):
         self.srv_mode = service_server(self, "set_mode", self.on_set_mode)
         self.srv_arm = service_server(self, "arm", self.on_arm)
         self.srv_exc = service_server(self, "set_excitation", self.on_set_excitation)
-        self.timer = self.create_timer(1.0 / self.cfg["status_rate_hz"], self.on_status)
+        # the stream's own handler publishes the status every _status_every readings, after the
+        # command (composed layout: in the tick thread, so no executor callback builds it while the
+        # tick waits for the GIL or this lock); the timer makes the checks a silent stream needs and
+        # publishes when the stream has not for STATUS_TIMER_SLACK periods
+        self._status_period_s = 1.0 / self.cfg["status_rate_hz"]
+        self._status_every = max(1, round(self._status_period_s / self.ts))
+        self._readings_since_status = 0
+        self._stream_status_s = -math.inf
+        self.timer = self.create_timer(self._status_period_s, self._on_status_timer)
         self.profile = None
         self.profile_start_s = 0.0
         self.profile_start_seq = None
@@ -183,6 +194,11 @@ class CompensatorNode(Node):
         self.last_result = res
         if self.stale:
             self.stale = False
+        self._readings_since_status += 1
+        if self._readings_since_status >= self._status_every:
+            self._readings_since_status = 0
+            self._stream_status_s = time.monotonic()
+            self._publish_status()
 
     @_under_lock
     def on_safety(self, msg) -> None:
@@ -328,6 +344,18 @@ class CompensatorNode(Node):
     # ------------------------------------------------------------- status
     @_under_lock
     def on_status(self) -> None:
+        """The checks, then the status at once (a service's answer, a trip)."""
+        self._check_silences()
+        self._publish_status()
+
+    @_under_lock
+    def _on_status_timer(self) -> None:
+        self._check_silences()
+        if time.monotonic() - self._stream_status_s >= STATUS_TIMER_SLACK * self._status_period_s:
+            self._publish_status()
+
+    def _check_silences(self) -> None:
+        """The monitor's silence (trip), the sensor stream's (one zero command), readings too old."""
         if (self.comp.armed or self.profile is not None) and not self.comp.tripped:
             silence = self._monitor_silence_s()
             if silence is not None:
@@ -349,6 +377,8 @@ class CompensatorNode(Node):
             self.get_logger().warning(f"{self.too_old} readings arrived older than "
                                       f"{MAX_READING_AGE_NS * 1e-6:g} ms and were not answered "
                                       "(this process cannot keep up with the stream)", throttle_duration_sec=5.0)
+
+    def _publish_status(self) -> None:
         s = ControllerStatus()
         s.header.stamp = self.get_clock().now().to_msg()
         s.mode, s.preset, s.armed = self.comp.mode, self.preset, self.comp.armed
