@@ -140,6 +140,48 @@ def test_sigkill_mid_run_then_repair_gives_every_message_up_to_the_last_chunk(la
     assert seqs["/rig/adc"] == list(range(3000))
 
 
+def test_samples_lost_to_a_recorder_that_fell_behind_are_reported_at_the_stop(launcher, ros_node, tmp_path):
+    """A recorder stopped (SIGSTOP) longer than its socket's receive buffer and the writer's history
+    hold loses samples; DDS says so, and the stop's answer names the topic with a count no larger
+    than the bag's real gap."""
+    from ahis_bringup.procs import start_process
+    rec = _start_recorder(launcher, ros_node, tmp_path)
+    _record_start(ros_node, "behind")
+    # 5 kHz for 6 s; the writer keeps the last 40 ms. Stopped 3 s, the recorder owes ~15 000
+    # datagrams, over twice what its 4 MB receive buffer held here (~6 500: 3 500 of 10 000 lost in 2 s)
+    ticks, rate, depth = 30000, 5000, 200
+    pub = start_process("rig_streams", [sys.executable, str(HELPERS / "rig_streams.py"), str(ticks), str(rate), "adc"],
+                        launcher.log_dir, env=dict(launcher.env, RIG_STREAMS_DEPTH=str(depth)))
+    launcher.procs.append(pub)
+    import rclpy
+    from ahis_common.ros import subscription
+    seen = []
+    probe = subscription(ros_node, "adc", seen.append)   # the stream flows: stop the recorder now
+    try:
+        deadline = time.monotonic() + 60
+        while not seen:
+            assert time.monotonic() < deadline and pub.alive(), pub.output()
+            rclpy.spin_once(ros_node, timeout_sec=0.05)
+    finally:
+        ros_node.destroy_subscription(probe)
+    os.kill(rec.pid, signal.SIGSTOP)
+    try:
+        time.sleep(3.0)
+    finally:
+        os.kill(rec.pid, signal.SIGCONT)
+    out = _wait_exit(pub, 120)
+    assert f"adc={ticks}" in out, out
+    stop = call_service(ros_node, "record_stop", service("record_stop")[1].Request(), timeout_s=SERVICE_CALL_S)
+    assert stop.success, stop.message
+    seqs = _sequences(tmp_path / "behind")["/rig/adc"]
+    missing = ticks - len(set(seqs))
+    assert missing > 0, "the recorder lost nothing: the test did not make it fall behind"
+    import re
+    said = re.search(r"samples lost \(DDS's count, at least\): /rig/adc (\d+)", stop.message)
+    assert said, stop.message
+    assert 0 < int(said.group(1)) <= missing, (stop.message, missing)
+
+
 def test_with_use_sim_time_the_log_times_follow_clock(launcher, ros_node, tmp_path):
     """``use_sim_time:=true``: log time = /clock at reception (ros2 bag record --use-sim-time), so a bag
     of an experiment in emulated time spans the experiment's time, not the wall time it took."""

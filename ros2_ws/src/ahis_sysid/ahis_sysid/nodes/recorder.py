@@ -17,6 +17,12 @@ topics (``latched_replay``, default /safety/status): the last message received
 before the start is written at the start, as rosbag2 would receive it on
 subscribing. Step markers are latched too but are events of one run, so they
 are not replayed into the next bag.
+
+Samples DDS reports lost to the recorder while a bag is open (a reliable writer's history
+moved past what this reader had taken: the recorder fell that far behind) are said at
+once in a warning and again in the stop's answer (or the finalising line), per topic. DDS's
+count is a lower bound (a recorder stopped 2 s under a 5 kHz stream: equal to the bag's gap in
+most runs, 3 522 of 3 757 and 3 533 of 4 271 in two); the bag's sequence numbers give the gaps.
 """
 from __future__ import annotations
 
@@ -26,6 +32,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
@@ -74,6 +81,7 @@ class Recorder(Node):
         # the newest sample of each tick stream written to the open bag: a stop with until_sequence
         # reads its sequence (one deserialize per stream and check, not one per message)
         self.newest: dict[str, bytes] = {}
+        self.lost: dict[str, int] = {}   # samples DDS reported lost per topic, in the open bag
         self.subs = []
         self.tick_subs = {}   # tick stream name -> its subscription
         replay = {n.strip() for n in cfg["latched_replay"].split(",") if n.strip()}
@@ -83,7 +91,8 @@ class Recorder(Node):
                              reliability=qos.reliability, durability=qos.durability)
             cb = self._callback(t.name, t.name in replay, t.tick_stream)
             sub = drained_subscription(self, t.msg_class, t.ros_name, cb, qos, raw=True, batch=2000,
-                                       pace_s=cfg["pace_s"])
+                                       pace_s=cfg["pace_s"],
+                                       event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_lost(t.name)))
             self.subs.append(sub)
             if t.tick_stream:
                 self.tick_subs[t.name] = sub
@@ -108,6 +117,16 @@ class Recorder(Node):
                 if tick_stream:
                     self.newest[name] = data
         return callback
+
+    def _on_lost(self, name: str):
+        def on_lost(info) -> None:
+            if self.writer is None or name not in self.active_topics:
+                return
+            self.lost[name] = self.lost.get(name, 0) + int(info.total_count_change)
+            self.get_logger().warning(f"{name}: DDS reported {self.lost[name]} samples lost so far; the bag "
+                                      f"{self.writer.path.name} misses them (this recorder fell behind)",
+                                      throttle_duration_sec=5.0)
+        return on_lost
 
     def on_start(self, request, response):
         response.success = False
@@ -142,6 +161,7 @@ class Recorder(Node):
             return response
         self.active_topics = {t.name for t in wanted}
         self.newest = {}
+        self.lost = {}
         for tname, (data, recv, sent) in self.latched.items():
             if tname in self.active_topics:
                 self.writer.write(tname, data, recv, sent)
@@ -175,6 +195,10 @@ class Recorder(Node):
         response.message = f"bag {path} closed with {count} messages"
         if short:
             response.message += f"; {', '.join(short)} had not reached tick {until} within {wait_s:g} s"
+        if self.lost:
+            response.message += "; samples lost (DDS's count, at least): " + ", ".join(
+                f"{name} {n}" for name, n in sorted(self.lost.items()))
+        if short or self.lost:
             self.get_logger().warning(response.message)
         else:
             self.get_logger().info(response.message)
@@ -232,7 +256,8 @@ class Recorder(Node):
         """SIGINT/SIGTERM: finalise the open bag."""
         if self.writer is not None:
             path, count = self._finish()
-            print(f"[recorder] finalised {path} ({count} messages)", flush=True)
+            lost = "".join(f"; {name}: {n} samples lost (DDS's count)" for name, n in sorted(self.lost.items()))
+            print(f"[recorder] finalised {path} ({count} messages{lost})", flush=True)
 
 
 def topic_by_any(name: str):
