@@ -128,6 +128,12 @@ class Recorder(Node):
                                       throttle_duration_sec=5.0)
         return on_lost
 
+    def _lost_text(self) -> str:
+        """What the last bag lost, for its closing line ('' when DDS reported nothing)."""
+        if not self.lost:
+            return ""
+        return "; samples lost (DDS's count, at least): " + ", ".join(f"{n} {c}" for n, c in sorted(self.lost.items()))
+
     def on_start(self, request, response):
         response.success = False
         try:
@@ -195,9 +201,7 @@ class Recorder(Node):
         response.message = f"bag {path} closed with {count} messages"
         if short:
             response.message += f"; {', '.join(short)} had not reached tick {until} within {wait_s:g} s"
-        if self.lost:
-            response.message += "; samples lost (DDS's count, at least): " + ", ".join(
-                f"{name} {n}" for name, n in sorted(self.lost.items()))
+        response.message += self._lost_text()
         if short or self.lost:
             self.get_logger().warning(response.message)
         else:
@@ -256,8 +260,7 @@ class Recorder(Node):
         """SIGINT/SIGTERM: finalise the open bag."""
         if self.writer is not None:
             path, count = self._finish()
-            lost = "".join(f"; {name}: {n} samples lost (DDS's count)" for name, n in sorted(self.lost.items()))
-            print(f"[recorder] finalised {path} ({count} messages{lost})", flush=True)
+            print(f"[recorder] finalised {path} ({count} messages){self._lost_text()}", flush=True)
 
 
 def topic_by_any(name: str):
