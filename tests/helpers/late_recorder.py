@@ -12,10 +12,9 @@ import time
 from pathlib import Path
 
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
-from ahis_common.ros import run_node, service_server
+from ahis_common.ros import PooledExecutor, run_node, service_server
 
 
 class LateRecorder(Node):
@@ -58,4 +57,4 @@ class LateRecorder(Node):
 
 
 if __name__ == "__main__":
-    raise SystemExit(run_node(LateRecorder, executor_factory=lambda: MultiThreadedExecutor(num_threads=2)))
+    raise SystemExit(run_node(LateRecorder, executor_factory=lambda: PooledExecutor(num_threads=2)))

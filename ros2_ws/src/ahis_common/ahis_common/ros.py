@@ -16,7 +16,8 @@ from pathlib import Path
 from typing import Callable, Optional, Sequence
 
 import rclpy
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import (ConditionReachedException, Executor, ExternalShutdownException, MultiThreadedExecutor,
+                             ShutdownException, SingleThreadedExecutor, TimeoutException)
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -867,6 +868,56 @@ def events_executor():
     """
     from rclpy.experimental import EventsExecutor
     return EventsExecutor()
+
+
+class PooledExecutor(MultiThreadedExecutor):
+    """rclpy's MultiThreadedExecutor, less its busy wait: for a node whose callbacks block
+    (the sweep manager's run waits on service calls, its action holds a thread for a run).
+
+    In rclpy 7.1 (Jazzy) the executor yields a callback's task again on every pass of its wait
+    loop until a pool thread has started it, and MultiThreadedExecutor submits it to the pool
+    each time; meanwhile the pool thread that should start it waits for the GIL that this loop
+    holds. An idle node with a 10 Hz timer and a 20 Hz subscription took 88–99 % of a core and
+    ran a third of its callbacks (benchmarks/multithreaded_executor_spin.py); the sweep manager
+    took half a core in ``ahis bench lockstep``, ~2 000 dispatches a second for a 20 Hz
+    subscription. Later rclpy fixed it (discussed in ros2/rclpy#1547). Here a task goes to the
+    pool once; yielded again before a pool thread started it, the executor waits for that start
+    (at most :attr:`START_WAIT_S`) instead of looping. A coroutine task that awaits is handed
+    to the pool again each time it is yielded, as in rclpy.
+    """
+
+    START_WAIT_S = 0.05
+    """Longest wait for a queued task to start (all pool threads busy) before the loop goes on."""
+
+    def __init__(self, num_threads: Optional[int] = None, context=None) -> None:
+        super().__init__(num_threads=num_threads, context=context)
+        self._starts: dict[object, threading.Event] = {}   # tasks in the pool, not finished
+        self.submitted = 0   # tasks handed to the pool (a test's count)
+
+    def _spin_once_impl(self, timeout_sec=None, wait_condition: Callable[[], bool] = lambda: False) -> None:
+        try:
+            handler, _entity, _node = self.wait_for_ready_callbacks(timeout_sec, None, wait_condition)
+        except (ExternalShutdownException, ShutdownException, TimeoutException, ConditionReachedException):
+            return
+        started = self._starts.get(handler)
+        if started is not None:
+            started.wait(self.START_WAIT_S)
+            return
+        started = self._starts[handler] = threading.Event()
+
+        def run() -> None:
+            started.set()
+            try:
+                handler()
+            finally:
+                self._starts.pop(handler, None)
+        self.submitted += 1
+        self._executor.submit(run)
+        self._futures.append(handler)
+        for future in self._futures[:]:
+            if future.done():
+                self._futures.remove(future)
+                future.result()   # a callback's exception ends the spin, as in MultiThreadedExecutor
 
 
 EXECUTORS = {"events": events_executor, "single": SingleThreadedExecutor}

@@ -20,7 +20,7 @@ request, a safety trip (SafetyStatus.tripped), AdcFrames stopping for
 
 Each run executes in its own thread that blocks on experiment-time
 conditions fed by the AdcFrame callback; services, actions and clients use a
-reentrant callback group on a multi-threaded executor so that the thread
+reentrant callback group on a multi-threaded executor (ahis_common.ros.PooledExecutor) so that the thread
 and the service handlers can call other nodes' services synchronously.
 """
 from __future__ import annotations
@@ -35,14 +35,13 @@ from datetime import datetime, timezone
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.duration import Duration
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
 from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S, MAX_ROLL_MOMENT_NM
 from ahis_common.paths import config_dir
 from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
-from ahis_common.ros import (PolledStreams, publisher, run_node, service_client, service_server, stamp_from_ns,
+from ahis_common.ros import (PolledStreams, PooledExecutor, publisher, run_node, service_client, service_server, stamp_from_ns,
                              stamp_to_ns, subscription, use_fast_heartbeats)
 from ahis_common.topics import TICK_RATE_HZ, action, relative, service, topic
 from ahis_sysid.core.sweep_plan import (
@@ -589,7 +588,7 @@ def main(args=None) -> int:
     use_fast_heartbeats()   # a dropped marker or service request is resent within ~10 ms
     # a running action's execute callback holds one thread for the run; the run's service calls
     # and the other handlers need the rest
-    return run_node(SweepManager, args, executor_factory=lambda: MultiThreadedExecutor(num_threads=6),
+    return run_node(SweepManager, args, executor_factory=lambda: PooledExecutor(num_threads=6),
                     loopback_udp=True)   # a reader of the 1 kHz /rig/adc
 
 
