@@ -37,12 +37,13 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.duration import Duration
 from rclpy.node import Node
 
+from ahis_common.cdr import ScalarReader
 from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S, MAX_ROLL_MOMENT_NM
 from ahis_common.paths import config_dir
 from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import (PolledStreams, PooledExecutor, publisher, run_node, service_client, service_server, stamp_from_ns,
-                             stamp_to_ns, subscription, use_fast_heartbeats)
+                             subscription, use_fast_heartbeats)
 from ahis_common.topics import TICK_RATE_HZ, action, relative, service, topic
 from ahis_sysid.core.sweep_plan import (
     ChannelLimits, DropTestRequest, PlanRules, SweepRequest, SweepRequestError, plan_drop_test, plan_sweep,
@@ -75,6 +76,9 @@ STAMP_MEMORY = 60_000
 """AdcFrame stamps kept by sequence (60 s at 1 kHz): windows are marked with their exact frames."""
 ADC_POLL_PERIOD_S = 0.02
 """How often the AdcFrames received are taken (50 batches of ~20 a second)."""
+ADC_CLOCK = ScalarReader(topic("adc").msg_class, ("sequence", "header.stamp.sec", "header.stamp.nanosec"))
+"""What the experiment clock needs of an AdcFrame, read from its serialized bytes: building the
+message object was most of this node's CPU while idle (py-spy, 2026-12-25)."""
 MARKER_ACK_TIMEOUT_S = 5.0
 END_STATES = ("done", "aborted", "failed")
 
@@ -136,7 +140,7 @@ class SweepManager(Node):
         # the experiment clock, taken in batches every 20 ms by a thread of its own (profiles start
         # start_lead_s ahead, 0.2 s ≫ 20 ms); in the executor it cost ~15 % of a core while idle
         self.adc_stream = PolledStreams(self, ADC_POLL_PERIOD_S)
-        self.adc_stream.subscribe("adc", self.on_adc)
+        self.adc_stream.subscribe("adc", self.on_adc, raw=True)
         subscription(self, "safety_status", self.on_safety, callback_group=self.group)
         self.progress_pub = publisher(self, "sweep_progress")
         self.marker_pub = publisher(self, "step_marker")
@@ -158,10 +162,11 @@ class SweepManager(Node):
         self.get_logger().info("sweep manager ready")
 
     # ------------------------------------------------------------ inputs
-    def on_adc(self, msg) -> None:
+    def on_adc(self, data: bytes) -> None:
+        k, sec, nsec = ADC_CLOCK.read(data)
         with self.lock:
-            self.last_k = int(msg.sequence)
-            self.last_ns = stamp_to_ns(msg.header.stamp)
+            self.last_k = k
+            self.last_ns = sec * 1_000_000_000 + nsec
             self.stamps[self.last_k] = self.last_ns
             self.stamp_order.append(self.last_k)
             while len(self.stamp_order) > STAMP_MEMORY:
