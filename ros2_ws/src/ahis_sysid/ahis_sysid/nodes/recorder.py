@@ -12,7 +12,8 @@ Log time = reception time (rmw ``received_timestamp``), publish time = the
 publisher's ``source_timestamp``, as rosbag2 records them. With ``use_sim_time:=true``
 the log time is the node's ROS time at reception instead (/clock, which a lockstep plant
 publishes), as ``ros2 bag record --use-sim-time`` stamps: a bag of an experiment run in
-emulated time then spans the experiment's time, and a replay keeps its timing. Latched state
+emulated time then spans the experiment's time, and a replay keeps its timing (one reading of
+that clock serves the messages taken within :data:`SIM_CLOCK_REUSE_NS` after it). Latched state
 topics (``latched_replay``, default /safety/status): the last message received
 before the start is written at the start, as rosbag2 would receive it on
 subscribing. Step markers are latched too but are events of one run, so they
@@ -60,6 +61,11 @@ SCHEMA = {
 
 STOP_WAIT_MAX_S = 60.0
 """The longest wait a stop may ask for (StopRecording ``wait_s``)."""
+SIM_CLOCK_REUSE_NS = 500_000
+"""``use_sim_time``: how long (steady time) one reading of /clock serves as the log time of the
+messages taken after it. rclpy's ``Clock.now()`` costs ~6 µs, and one per message was a tenth of a
+core in ``ahis bench lockstep`` (py-spy); a message is logged when it is taken, up to ``pace_s``
+after it arrived, so 0.5 ms more spread costs a bag nothing."""
 
 
 def default_bag_root() -> Path:
@@ -74,6 +80,7 @@ class Recorder(Node):
         self.bag_root = Path(cfg["bag_root"] or default_bag_root()).expanduser()
         self.cfg = cfg
         self.sim_time = bool(self.get_parameter("use_sim_time").value)
+        self._sim_read = (-SIM_CLOCK_REUSE_NS, 0)   # (steady ns, /clock ns) of the last reading
         self.writer: BagWriter | None = None
         self.last_closed: tuple[Path, int] | None = None   # (bag, messages) of the last stop
         self.active_topics: set[str] = set()
@@ -107,7 +114,7 @@ class Recorder(Node):
     def _callback(self, name: str, latched: bool, tick_stream: bool):
         def callback(data: bytes, info) -> None:
             wall = int(info.get("received_timestamp", 0)) or time.time_ns()
-            recv = self.get_clock().now().nanoseconds if self.sim_time else wall
+            recv = self._sim_now() if self.sim_time else wall
             sent = int(info.get("source_timestamp", 0)) or wall
             if latched:
                 self.latched[name] = (data, recv, sent)
@@ -117,6 +124,14 @@ class Recorder(Node):
                 if tick_stream:
                     self.newest[name] = data
         return callback
+
+    def _sim_now(self) -> int:
+        steady = time.monotonic_ns()
+        read_at, now = self._sim_read
+        if steady - read_at >= SIM_CLOCK_REUSE_NS:
+            now = self.get_clock().now().nanoseconds
+            self._sim_read = (steady, now)
+        return now
 
     def _on_lost(self, name: str):
         def on_lost(info) -> None:
