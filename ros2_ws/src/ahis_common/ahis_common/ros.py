@@ -877,8 +877,8 @@ class PooledExecutor(MultiThreadedExecutor):
     In rclpy 7.1 (Jazzy) the executor yields a callback's task again on every pass of its wait
     loop until a pool thread has started it, and MultiThreadedExecutor submits it to the pool
     each time; meanwhile the pool thread that should start it waits for the GIL that this loop
-    holds. An idle node with a 10 Hz timer and a 20 Hz subscription took 88–99 % of a core and
-    ran a third of its callbacks (benchmarks/multithreaded_executor_spin.py); the sweep manager
+    holds. An idle node with a 10 Hz timer and a 20 Hz subscription took a whole core (86–112 %)
+    and ran a third of its callbacks (benchmarks/multithreaded_executor_spin.py); the sweep manager
     took half a core in ``ahis bench lockstep``, ~2 000 dispatches a second for a 20 Hz
     subscription. Later rclpy fixed it (discussed in ros2/rclpy#1547). Here a task goes to the
     pool once; yielded again before a pool thread started it, the executor waits for that start
@@ -892,7 +892,6 @@ class PooledExecutor(MultiThreadedExecutor):
     def __init__(self, num_threads: Optional[int] = None, context=None) -> None:
         super().__init__(num_threads=num_threads, context=context)
         self._starts: dict[object, threading.Event] = {}   # tasks in the pool, not finished
-        self.submitted = 0   # tasks handed to the pool (a test's count)
 
     def _spin_once_impl(self, timeout_sec=None, wait_condition: Callable[[], bool] = lambda: False) -> None:
         try:
@@ -911,7 +910,6 @@ class PooledExecutor(MultiThreadedExecutor):
                 handler()
             finally:
                 self._starts.pop(handler, None)
-        self.submitted += 1
         self._executor.submit(run)
         self._futures.append(handler)
         for future in self._futures[:]:

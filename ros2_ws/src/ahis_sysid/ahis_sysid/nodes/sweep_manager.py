@@ -20,8 +20,8 @@ request, a safety trip (SafetyStatus.tripped), AdcFrames stopping for
 
 Each run executes in its own thread that blocks on experiment-time
 conditions fed by the AdcFrame callback; services, actions and clients use a
-reentrant callback group on a multi-threaded executor (ahis_common.ros.PooledExecutor) so that the thread
-and the service handlers can call other nodes' services synchronously.
+reentrant callback group on a multi-threaded executor (ahis_common.ros.PooledExecutor)
+so that the thread and the service handlers can call other nodes' services synchronously.
 """
 from __future__ import annotations
 
@@ -42,8 +42,8 @@ from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S, MAX_ROLL_MOMENT
 from ahis_common.paths import config_dir
 from ahis_common.paramfile import Field
 from ahis_common.ros_parameters import load_node_configuration
-from ahis_common.ros import (PolledStreams, PooledExecutor, publisher, run_node, service_client, service_server, stamp_from_ns,
-                             subscription, use_fast_heartbeats)
+from ahis_common.ros import (PolledStreams, PooledExecutor, publisher, run_node, service_client, service_server,
+                             stamp_from_ns, subscription, use_fast_heartbeats)
 from ahis_common.topics import TICK_RATE_HZ, action, relative, service, topic
 from ahis_sysid.core.sweep_plan import (
     ChannelLimits, DropTestRequest, PlanRules, SweepRequest, SweepRequestError, plan_drop_test, plan_sweep,
