@@ -8,16 +8,17 @@ and a subscription to that topic, in one reentrant callback group (as the sweep 
 spins it on each executor in turn, alternating, ``--repeats`` times. Each run prints the spinning
 process's CPU as a share of one core, the callbacks it ran per second (30 expected), and how
 often the executor handed out a callback's task per second (``dispatches``: PooledExecutor
-hands a task out about twice, the second time met by a wait for the pool thread to start it). ``--hogs N`` runs N busy-loop processes beside it, as a
-loaded machine. A ROS domain of its own, so that nothing else on the machine is seen.
+hands a task out about twice, the second time met by a wait for the pool thread to start it).
+``--hogs N`` runs N busy-loop processes beside it, as a loaded machine. On a leased isolated
+domain (ahis_bringup.domain), so that nothing else on the machine is seen.
 
 Goal: the node costs a few % of a core and runs every callback; no test asserts it.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
-import random
 import resource
 import statistics
 import subprocess
@@ -31,6 +32,7 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import String
 
+from ahis_bringup.domain import lease_domain
 from ahis_common.ros import PooledExecutor
 
 TOPIC = "executor_spin_probe"
@@ -92,10 +94,11 @@ def main() -> int:
         return publisher_main()
     if args.role == "probe":
         result = measure(args.executor, args.seconds)
-        print(repr(result), flush=True)
+        print(json.dumps(result), flush=True)
         os._exit(0)   # the executor's pool threads would hold the exit up
 
-    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(150, 200)))
+    lease = lease_domain()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(lease.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     me = [sys.executable, os.path.abspath(__file__)]
     helpers = [subprocess.Popen(me + ["--role", "publisher"], env=env)]
     helpers += [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(args.hogs)]
@@ -105,14 +108,16 @@ def main() -> int:
             for kind in EXECUTORS:
                 out = subprocess.run(me + ["--role", "probe", "--executor", kind, "--seconds", str(args.seconds)],
                                      env=env, capture_output=True, text=True, timeout=args.seconds + 60)
-                result = eval(out.stdout.strip().splitlines()[-1])   # noqa: S307 - our own repr of a dict
+                result = json.loads(out.stdout.strip().splitlines()[-1])
                 results[kind].append(result)
-                print(f"{kind:22s} CPU {result['cpu_percent']:5.1f} % of a core, callbacks {result['callbacks_per_s']:5.1f}/s, "
-                      f"dispatches {result['dispatches_per_s']:7.1f}/s", flush=True)
+                print(f"{kind:22s} CPU {result['cpu_percent']:5.1f} % of a core, "
+                      f"callbacks {result['callbacks_per_s']:5.1f}/s, dispatches {result['dispatches_per_s']:7.1f}/s",
+                      flush=True)
     finally:
         for p in helpers:
             p.terminate()
             p.wait(timeout=10)
+        lease.release()
     print(f"medians over {args.repeats} runs of {args.seconds:g} s ({args.hogs} hogs, load average "
           f"{os.getloadavg()[0]:.2f}):")
     for kind, runs in results.items():

@@ -25,6 +25,8 @@ PRIMITIVES: dict[str, tuple[str, int]] = {
 }
 """Numeric ROS 2 field types (``.msg`` spelling): (struct format code, size in bytes)."""
 STRING_TYPES = ("string", "wstring")
+HEADER_STAMP = ("header.stamp.sec", "header.stamp.nanosec")
+"""The fields of a std_msgs/Header's stamp, for :class:`ScalarReader` (ns = sec·10⁹ + nanosec)."""
 
 _IDL_NAMES = {"boolean": "bool", "octet": "byte", "double": "float64", "float": "float32"}
 """The generated classes' spelling of a few primitives (get_fields_and_field_types)."""

@@ -20,7 +20,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
-from ahis_common.cdr import ScalarReader
+from ahis_common.cdr import HEADER_STAMP, ScalarReader
 from ahis_common.paths import config_dir
 from ahis_common.ros_parameters import load_node_configuration
 from ahis_common.ros import PolledStreams, publisher, run_node, service_server, stamp_from_ns, subscription
@@ -30,12 +30,11 @@ from ahis_safety.core.diagnostics import diagnostic_entries
 from ahis_safety.core.monitor import SCHEMA, WRITABLE, SafetyConfig, SafetyConfigError, SafetyMonitor, Trip
 
 RUNNING_STATES = ("starting", "settling", "recording")
-STAMP = ("header.stamp.sec", "header.stamp.nanosec")
 # what the core judges of each 1 kHz stream, read from the raw message (ahis_common.cdr)
-MOTOR_COMMAND = ScalarReader(topic("motor_command").msg_class, ("motor_speed_rad_s", "sequence") + STAMP)
-PRESSURE = ScalarReader(topic("pressure").msg_class, ("differential_pa", "valid") + STAMP)
+MOTOR_COMMAND = ScalarReader(topic("motor_command").msg_class, ("motor_speed_rad_s", "sequence") + HEADER_STAMP)
+PRESSURE = ScalarReader(topic("pressure").msg_class, ("differential_pa", "valid") + HEADER_STAMP)
 LVDT = ScalarReader(topic("lvdt").msg_class,
-                    ("roll_angle_rad", "left_displacement_m", "right_displacement_m", "valid") + STAMP)
+                    ("roll_angle_rad", "left_displacement_m", "right_displacement_m", "valid") + HEADER_STAMP)
 
 
 class SafetyMonitorNode(Node):

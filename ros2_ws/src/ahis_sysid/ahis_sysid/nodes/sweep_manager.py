@@ -37,7 +37,7 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.duration import Duration
 from rclpy.node import Node
 
-from ahis_common.cdr import ScalarReader
+from ahis_common.cdr import HEADER_STAMP, ScalarReader
 from ahis_common.limits import MAX_CONTROLLER_MOTOR_SPEED_RAD_S, MAX_ROLL_MOMENT_NM
 from ahis_common.paths import config_dir
 from ahis_common.paramfile import Field
@@ -76,7 +76,7 @@ STAMP_MEMORY = 60_000
 """AdcFrame stamps kept by sequence (60 s at 1 kHz): windows are marked with their exact frames."""
 ADC_POLL_PERIOD_S = 0.02
 """How often the AdcFrames received are taken (50 batches of ~20 a second)."""
-ADC_CLOCK = ScalarReader(topic("adc").msg_class, ("sequence", "header.stamp.sec", "header.stamp.nanosec"))
+ADC_CLOCK = ScalarReader(topic("adc").msg_class, ("sequence",) + HEADER_STAMP)
 """What the experiment clock needs of an AdcFrame, read from its serialized bytes: building the
 message object was most of this node's CPU while idle (py-spy, 2026-12-25)."""
 MARKER_ACK_TIMEOUT_S = 5.0
